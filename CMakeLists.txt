@@ -1,0 +1,52 @@
+cmake_minimum_required(VERSION 3.18)
+project(clrt LANGUAGES CXX)
+
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+
+option(CLRT_SANITIZE "build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+find_package(Threads REQUIRED)
+find_package(OpenCL REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(doctest REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(TINYOBJ REQUIRED IMPORTED_TARGET tinyobjloader)
+pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
+find_path(CLHPP_INCLUDE CL/opencl.hpp REQUIRED)
+find_package(embree 3 QUIET)
+
+# Floating-point contraction off everywhere: the host tracer must do exactly the kernels'
+# arithmetic (the kernels build with FP_CONTRACT OFF), and the slab test relies on IEEE
+# infinities, so never fast-math.
+add_compile_options(-Wall -Wextra -ffp-contract=off -fno-fast-math)
+if(CLRT_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+file(GLOB CLRT_LIB_SOURCES CONFIGURE_DEPENDS
+  src/core/*.cpp src/scene/*.cpp src/bvh/*.cpp src/trace/*.cpp src/render/*.cpp)
+add_library(clrt_lib STATIC ${CLRT_LIB_SOURCES})
+target_include_directories(clrt_lib PUBLIC src kernels ${CLHPP_INCLUDE})
+target_compile_definitions(clrt_lib PUBLIC
+  CLRT_KERNEL_DIR="${CMAKE_SOURCE_DIR}/kernels"
+  CL_HPP_TARGET_OPENCL_VERSION=120 CL_HPP_MINIMUM_OPENCL_VERSION=120 CL_HPP_ENABLE_EXCEPTIONS)
+target_link_libraries(clrt_lib PUBLIC OpenCL::OpenCL nlohmann_json::nlohmann_json
+  PkgConfig::TINYOBJ PkgConfig::STB Threads::Threads)
+if(embree_FOUND)
+  target_compile_definitions(clrt_lib PUBLIC CLRT_HAVE_EMBREE=1)
+  target_link_libraries(clrt_lib PUBLIC embree)
+endif()
+
+file(GLOB CLRT_APP_SOURCES CONFIGURE_DEPENDS src/app/*.cpp)
+add_executable(clrt ${CLRT_APP_SOURCES})
+target_link_libraries(clrt PRIVATE clrt_lib CLI11::CLI11)
+
+enable_testing()
+add_subdirectory(tests)

@@ -1,0 +1,8 @@
+#!/usr/bin/env bash
+# demo.sh - set up (packages, meshes, build) and render the default scene.
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")"
+scripts/setup.sh
+mkdir -p out
+./build/clrt render assets/scenes/default.json -o out/default.png
+echo "wrote out/default.png"

@@ -1,0 +1,33 @@
+/// Portability layer shared by the host compiler (C++17) and OpenCL C 1.2.
+/// Every kernel header includes this first; it is the only place that tells the two apart.
+#ifndef RT_COMMON_H
+#define RT_COMMON_H
+
+#ifdef __OPENCL_VERSION__
+#pragma OPENCL FP_CONTRACT OFF
+#define RT_GLOBAL __global
+#define RT_CONST __constant
+#define RT_FN static inline
+#define RT_AS_INT(x) as_int(x)
+#define RT_AS_FLOAT(x) as_float(x)
+#else
+#include <cstdint>
+#include <cmath>
+#include <cstddef>
+typedef unsigned int uint; /* same typedef as glibc's; OpenCL C has it built in */
+#define RT_GLOBAL
+#define RT_CONST
+#define RT_FN static inline
+#include <cstring>
+static inline int rt_as_int_(float f) { int i; std::memcpy(&i, &f, 4); return i; }
+static inline float rt_as_float_(int i) { float f; std::memcpy(&f, &i, 4); return f; }
+#define RT_AS_INT(x) rt_as_int_(x)
+#define RT_AS_FLOAT(x) rt_as_float_(x)
+#endif
+
+/// Fixed traversal stack depth; the builders never make a tree deeper than this.
+#define RT_MAX_DEPTH 64
+/// Index meaning "none": a miss's instance and primitive ids.
+#define RT_INVALID 0xFFFFFFFFu
+
+#endif

@@ -1,0 +1,290 @@
+/// The one traversal: ray setup, the robust slab test, the watertight triangle test and the
+/// ordered two-level walk, written once in the subset of C shared by C++17 and OpenCL C 1.2.
+///
+/// Precision-generic: the includer defines RT_REAL (float or double), RT_REAL_INF, RT_REAL_EPS
+/// (unit roundoff) and the RT_SQRT/RT_ABS/RT_ISFINITE/RT_ISNAN functions, then includes this
+/// file. There is deliberately no include guard: the host includes it once per precision,
+/// each time inside its own namespace (see src/trace/traverse.h); OpenCL includes it once.
+///
+/// Methods: slab test of Ize, "Robust BVH Ray Traversal" (JCGT 2013): NaN-ignoring comparisons
+/// and the far distance widened by 1 + 2 gamma(3); watertight ray/triangle test of Woop, Benthin
+/// and Wald (JCGT 2013). The direction is never normalised, so t of an instance hit is the
+/// world-space t.
+
+/// Three reals; plain struct, no operators, so the same code compiles on both sides.
+typedef struct RtVec {
+  RT_REAL x, y, z;
+} RtVec;
+
+RT_FN RtVec rt_vec(RT_REAL x, RT_REAL y, RT_REAL z) {
+  RtVec v;
+  v.x = x;
+  v.y = y;
+  v.z = z;
+  return v;
+}
+RT_FN RtVec rt_sub(RtVec a, RtVec b) { return rt_vec(a.x - b.x, a.y - b.y, a.z - b.z); }
+RT_FN RT_REAL rt_axis(RtVec v, int axis) { return axis == 0 ? v.x : (axis == 1 ? v.y : v.z); }
+
+/// A ray prepared for traversal in one space (world, or one instance's object space).
+typedef struct RtRaySetup {
+  RtVec o, d;                /* origin and direction */
+  RtVec inv_d;               /* 1 / d per component (+-inf for +-0) */
+  int kx, ky, kz;            /* Woop's axis permutation: kz = largest |d| */
+  RT_REAL sx, sy, sz;        /* Woop's shear constants */
+  RT_REAL tmin;              /* lower end of the interval */
+} RtRaySetup;
+
+/// Accumulated result of a query, in the working precision.
+typedef struct RtHitR {
+  RT_REAL t, u, v;
+  uint instance_id, prim_id;
+  uint steps;
+} RtHitR;
+
+/// Global arrays of the flattened scene (see src/bvh/scene_buffers.h).
+typedef struct RtSceneView {
+  RT_GLOBAL const RtNode* nodes;         /* all BLAS nodes, absolute indices */
+  RT_GLOBAL const RtTriangle* tris;      /* all BLAS triangles, leaf order */
+  RT_GLOBAL const RtNode* tlas;          /* TLAS nodes; leaves index instances */
+  RT_GLOBAL const RtInstance* instances; /* instances in TLAS leaf order */
+  uint tlas_root;                        /* root of the TLAS */
+} RtSceneView;
+
+/// Ordered-walk state: the node to visit next and a fixed stack of (node, entry t).
+typedef struct RtWalk {
+  uint node;
+  uint sp;
+  uint stack[RT_MAX_DEPTH];
+  RT_REAL stack_t[RT_MAX_DEPTH];
+} RtWalk;
+
+#define RT_WALK_DONE 0xFFFFFFFFu
+#define RT_WALK_POP 0xFFFFFFFEu
+
+/// True when a ray can be traced: finite origin and direction, non-zero direction and an
+/// ordered, non-NaN interval. Other rays are misses (and never occluded), at constant cost.
+RT_FN int rt_ray_valid(RtVec o, RtVec d, RT_REAL tmin, RT_REAL tmax) {
+  if (!(RT_ISFINITE(o.x) && RT_ISFINITE(o.y) && RT_ISFINITE(o.z))) return 0;
+  if (!(RT_ISFINITE(d.x) && RT_ISFINITE(d.y) && RT_ISFINITE(d.z))) return 0;
+  if (d.x == (RT_REAL)0 && d.y == (RT_REAL)0 && d.z == (RT_REAL)0) return 0;
+  if (RT_ISNAN(tmin) || RT_ISNAN(tmax) || !(tmin <= tmax) || !(tmin < RT_REAL_INF)) return 0;
+  return 1;
+}
+
+/// Precomputes the reciprocal direction and Woop's shear for a ray in one space.
+RT_FN RtRaySetup rt_setup(RtVec o, RtVec d, RT_REAL tmin) {
+  RtRaySetup r;
+  r.o = o;
+  r.d = d;
+  r.inv_d = rt_vec((RT_REAL)1 / d.x, (RT_REAL)1 / d.y, (RT_REAL)1 / d.z);
+  RT_REAL ax = RT_ABS(d.x), ay = RT_ABS(d.y), az = RT_ABS(d.z);
+  r.kz = (ax >= ay && ax >= az) ? 0 : (ay >= az ? 1 : 2);
+  r.kx = r.kz == 2 ? 0 : r.kz + 1;
+  r.ky = r.kx == 2 ? 0 : r.kx + 1;
+  if (rt_axis(d, r.kz) < (RT_REAL)0) {
+    int k = r.kx;
+    r.kx = r.ky;
+    r.ky = k;
+  }
+  RT_REAL dz = rt_axis(d, r.kz);
+  r.sx = rt_axis(d, r.kx) / dz;
+  r.sy = rt_axis(d, r.ky) / dz;
+  r.sz = (RT_REAL)1 / dz;
+  r.tmin = tmin;
+  return r;
+}
+
+/// Entry distance of the ray into a node's box within [tmin, tmax], or +inf on a miss.
+/// NaNs from 0 * inf (origin on a slab plane, zero direction component) are ignored by the
+/// comparisons, which keeps such a ray inside that slab.
+RT_FN RT_REAL rt_box_entry(const RtRaySetup* r, RT_GLOBAL const RtNode* n, RT_REAL tmax) {
+  const RT_REAL widen = (RT_REAL)1 + (RT_REAL)2 * ((RT_REAL)3 * RT_REAL_EPS) /
+                                         ((RT_REAL)1 - (RT_REAL)3 * RT_REAL_EPS);
+  RT_REAL t0 = r->tmin, t1 = tmax;
+  RT_REAL a, b, s;
+  a = ((RT_REAL)n->min_x - r->o.x) * r->inv_d.x;
+  b = ((RT_REAL)n->max_x - r->o.x) * r->inv_d.x;
+  if (a > b) { s = a; a = b; b = s; }
+  b = b * widen;
+  t0 = a > t0 ? a : t0;
+  t1 = b < t1 ? b : t1;
+  a = ((RT_REAL)n->min_y - r->o.y) * r->inv_d.y;
+  b = ((RT_REAL)n->max_y - r->o.y) * r->inv_d.y;
+  if (a > b) { s = a; a = b; b = s; }
+  b = b * widen;
+  t0 = a > t0 ? a : t0;
+  t1 = b < t1 ? b : t1;
+  a = ((RT_REAL)n->min_z - r->o.z) * r->inv_d.z;
+  b = ((RT_REAL)n->max_z - r->o.z) * r->inv_d.z;
+  if (a > b) { s = a; a = b; b = s; }
+  b = b * widen;
+  t0 = a > t0 ? a : t0;
+  t1 = b < t1 ? b : t1;
+  return t0 <= t1 ? t0 : RT_REAL_INF;
+}
+
+/// Watertight ray/triangle test (Woop et al. 2013, without backface culling). On a hit with
+/// tmin < t < hit->t it updates t, u, v and prim_id and returns 1. Zero-area triangles
+/// (det == 0) and rays in the triangle's plane never hit.
+RT_FN int rt_triangle(const RtRaySetup* r, RT_GLOBAL const RtTriangle* tri, RtHitR* hit) {
+  RtVec a = rt_sub(rt_vec(tri->v0_x, tri->v0_y, tri->v0_z), r->o);
+  RtVec b = rt_sub(rt_vec(tri->v1_x, tri->v1_y, tri->v1_z), r->o);
+  RtVec c = rt_sub(rt_vec(tri->v2_x, tri->v2_y, tri->v2_z), r->o);
+  RT_REAL az = rt_axis(a, r->kz), bz = rt_axis(b, r->kz), cz = rt_axis(c, r->kz);
+  RT_REAL ax = rt_axis(a, r->kx) - r->sx * az, ay = rt_axis(a, r->ky) - r->sy * az;
+  RT_REAL bx = rt_axis(b, r->kx) - r->sx * bz, by = rt_axis(b, r->ky) - r->sy * bz;
+  RT_REAL cx = rt_axis(c, r->kx) - r->sx * cz, cy = rt_axis(c, r->ky) - r->sy * cz;
+  RT_REAL u = cx * by - cy * bx;
+  RT_REAL v = ax * cy - ay * cx;
+  RT_REAL w = bx * ay - by * ax;
+  if ((u < (RT_REAL)0 || v < (RT_REAL)0 || w < (RT_REAL)0) &&
+      (u > (RT_REAL)0 || v > (RT_REAL)0 || w > (RT_REAL)0))
+    return 0;
+  RT_REAL det = u + v + w;
+  if (det == (RT_REAL)0 || !(det == det)) return 0;
+  RT_REAL tt = u * (r->sz * az) + v * (r->sz * bz) + w * (r->sz * cz);
+  RT_REAL inv_det = (RT_REAL)1 / det;
+  RT_REAL t = tt * inv_det;
+  if (!(t > r->tmin && t < hit->t)) return 0;
+  hit->t = t;
+  hit->u = v * inv_det;
+  hit->v = w * inv_det;
+  hit->prim_id = tri->prim_id;
+  return 1;
+}
+
+/// Starts an ordered walk at root; the root box is tested first.
+RT_FN void rt_walk_begin(RtWalk* w, RT_GLOBAL const RtNode* nodes, uint root,
+                         const RtRaySetup* r, RT_REAL tmax) {
+  w->sp = 0;
+  w->node = rt_box_entry(r, nodes + root, tmax) < RT_REAL_INF ? root : RT_WALK_DONE;
+}
+
+/// Pops the nearest pending node whose entry distance is still below tmax.
+RT_FN uint rt_walk_pop(RtWalk* w, RT_REAL tmax) {
+  while (w->sp > 0) {
+    w->sp--;
+    if (w->stack_t[w->sp] < tmax) return w->stack[w->sp];
+  }
+  return RT_WALK_DONE;
+}
+
+/// Advances the walk to the next leaf whose box the ray enters before tmax, visiting the
+/// nearer child first. Returns the leaf's index, or RT_WALK_DONE. The leaf's primitives are
+/// the caller's business: one walk serves the TLAS and the BLAS, closest and any hit.
+RT_FN uint rt_walk_next(RtWalk* w, RT_GLOBAL const RtNode* nodes, const RtRaySetup* r,
+                        RT_REAL tmax, uint* steps) {
+  if (w->node == RT_WALK_POP) w->node = rt_walk_pop(w, tmax);
+  while (w->node != RT_WALK_DONE) {
+    RT_GLOBAL const RtNode* n = nodes + w->node;
+    (*steps)++;
+    if (n->count > 0) {
+      uint leaf = w->node;
+      w->node = RT_WALK_POP;
+      return leaf;
+    }
+    uint near_id = n->left_first, far_id = n->left_first + 1;
+    RT_REAL t_near = rt_box_entry(r, nodes + near_id, tmax);
+    RT_REAL t_far = rt_box_entry(r, nodes + far_id, tmax);
+    if (t_far < t_near) {
+      RT_REAL ts = t_near;
+      uint s = near_id;
+      t_near = t_far;
+      near_id = far_id;
+      t_far = ts;
+      far_id = s;
+    }
+    if (t_near == RT_REAL_INF) {
+      w->node = rt_walk_pop(w, tmax);
+    } else {
+      w->node = near_id;
+      if (t_far != RT_REAL_INF && w->sp < RT_MAX_DEPTH) {
+        w->stack[w->sp] = far_id;
+        w->stack_t[w->sp] = t_far;
+        w->sp++;
+      }
+    }
+  }
+  return RT_WALK_DONE;
+}
+
+/// Walks one BLAS with a ray in its object space. any != 0 stops at the first hit.
+/// Returns 1 when something was hit.
+RT_FN int rt_blas_query(RtSceneView s, uint root, const RtRaySetup* r, RtHitR* hit, int any) {
+  RtWalk w;
+  int found = 0;
+  rt_walk_begin(&w, s.nodes, root, r, hit->t);
+  uint leaf;
+  while ((leaf = rt_walk_next(&w, s.nodes, r, hit->t, &hit->steps)) != RT_WALK_DONE) {
+    RT_GLOBAL const RtNode* n = s.nodes + leaf;
+    for (uint i = 0; i < n->count; ++i) {
+      if (rt_triangle(r, s.tris + n->left_first + i, hit)) {
+        found = 1;
+        if (any) return 1;
+      }
+    }
+  }
+  return found;
+}
+
+/// Moves a world ray into an instance's object space: o' = M o, d' = M d (no normalisation).
+RT_FN RtRaySetup rt_instance_ray(RT_GLOBAL const RtInstance* in, RtVec o, RtVec d, RT_REAL tmin) {
+  RtVec oo = rt_vec((RT_REAL)in->ofw0_x * o.x + (RT_REAL)in->ofw0_y * o.y +
+                        (RT_REAL)in->ofw0_z * o.z + (RT_REAL)in->ofw0_w,
+                    (RT_REAL)in->ofw1_x * o.x + (RT_REAL)in->ofw1_y * o.y +
+                        (RT_REAL)in->ofw1_z * o.z + (RT_REAL)in->ofw1_w,
+                    (RT_REAL)in->ofw2_x * o.x + (RT_REAL)in->ofw2_y * o.y +
+                        (RT_REAL)in->ofw2_z * o.z + (RT_REAL)in->ofw2_w);
+  RtVec od = rt_vec((RT_REAL)in->ofw0_x * d.x + (RT_REAL)in->ofw0_y * d.y + (RT_REAL)in->ofw0_z * d.z,
+                    (RT_REAL)in->ofw1_x * d.x + (RT_REAL)in->ofw1_y * d.y + (RT_REAL)in->ofw1_z * d.z,
+                    (RT_REAL)in->ofw2_x * d.x + (RT_REAL)in->ofw2_y * d.y + (RT_REAL)in->ofw2_z * d.z);
+  return rt_setup(oo, od, tmin);
+}
+
+/// Starts a query: a miss record whose t is the ray's tmax.
+RT_FN RtHitR rt_hit_init(RT_REAL tmax) {
+  RtHitR h;
+  h.t = tmax;
+  h.u = (RT_REAL)0;
+  h.v = (RT_REAL)0;
+  h.instance_id = RT_INVALID;
+  h.prim_id = RT_INVALID;
+  h.steps = 0;
+  return h;
+}
+
+/// Two-level query: TLAS walk, then for each instance leaf the ray in object space and its
+/// BLAS walk. Returns 1 on a hit; hit->t is then the world-space t.
+RT_FN int rt_query_tlas(RtSceneView s, RtVec o, RtVec d, RT_REAL tmin, RtHitR* hit, int any) {
+  if (!rt_ray_valid(o, d, tmin, hit->t)) return 0;
+  RtRaySetup wr = rt_setup(o, d, tmin);
+  RtWalk w;
+  int found = 0;
+  rt_walk_begin(&w, s.tlas, s.tlas_root, &wr, hit->t);
+  uint leaf;
+  while ((leaf = rt_walk_next(&w, s.tlas, &wr, hit->t, &hit->steps)) != RT_WALK_DONE) {
+    RT_GLOBAL const RtNode* n = s.tlas + leaf;
+    for (uint i = 0; i < n->count; ++i) {
+      RT_GLOBAL const RtInstance* in = s.instances + n->left_first + i;
+      RtRaySetup orr = rt_instance_ray(in, o, d, tmin);
+      if (rt_blas_query(s, in->node_offset, &orr, hit, any)) {
+        hit->instance_id = in->instance_id;
+        found = 1;
+        if (any) return 1;
+      }
+    }
+  }
+  return found;
+}
+
+/// Single-BLAS query for a scene of one identity instance: no TLAS walk, no transform.
+RT_FN int rt_query_single(RtSceneView s, RtVec o, RtVec d, RT_REAL tmin, RtHitR* hit, int any) {
+  if (!rt_ray_valid(o, d, tmin, hit->t)) return 0;
+  RtRaySetup r = rt_setup(o, d, tmin);
+  if (rt_blas_query(s, 0, &r, hit, any)) {
+    hit->instance_id = 0;
+    return 1;
+  }
+  return 0;
+}

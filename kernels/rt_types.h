@@ -1,0 +1,117 @@
+/// The one definition of every structure that crosses between host and device.
+/// Rules: only float / uint fields, in 16-byte rows with explicit padding; each struct's size
+/// and every field offset are listed in RT_LAYOUT below, which the host checks with
+/// static_assert and the probe kernel (kernels/probe.cl) checks on the device.
+#ifndef RT_TYPES_H
+#define RT_TYPES_H
+#include "rt_common.h"
+
+/// BVH node, used for both the BLAS (over triangles) and the TLAS (over instances). 32 bytes.
+/// Children of an inner node are stored as a pair: left_first and left_first + 1.
+typedef struct RtNode {
+  float min_x, min_y, min_z; /* box minimum */
+  uint left_first;           /* inner: index of left child; leaf: first primitive */
+  float max_x, max_y, max_z; /* box maximum */
+  uint count;                /* leaf: number of primitives; inner: 0 */
+} RtNode;
+
+/// Triangle in leaf order, vertices in object space. 48 bytes.
+typedef struct RtTriangle {
+  float v0_x, v0_y, v0_z; /* vertex 0 */
+  uint prim_id;           /* index of this triangle in the mesh as loaded (OBJ order) */
+  float v1_x, v1_y, v1_z; /* vertex 1 */
+  uint pad1;              /* unused, zero */
+  float v2_x, v2_y, v2_z; /* vertex 2 */
+  uint pad2;              /* unused, zero */
+} RtTriangle;
+
+/// Instance in TLAS leaf order: the object-from-world transform (3 rows of a 4x4 matrix whose
+/// last row is 0 0 0 1) and where its BLAS lives in the shared node and triangle arrays. 64 bytes.
+typedef struct RtInstance {
+  float ofw0_x, ofw0_y, ofw0_z, ofw0_w; /* object_from_world, row 0 */
+  float ofw1_x, ofw1_y, ofw1_z, ofw1_w; /* object_from_world, row 1 */
+  float ofw2_x, ofw2_y, ofw2_z, ofw2_w; /* object_from_world, row 2 */
+  uint instance_id;                     /* index of the instance in the scene file */
+  uint node_offset;                     /* root of its BLAS in the node array */
+  uint tri_offset;                      /* first triangle of its BLAS in the triangle array */
+  uint flags;                           /* RT_INSTANCE_* bits */
+} RtInstance;
+
+/// Instance flag: the transform has a negative determinant (a mirror).
+#define RT_INSTANCE_MIRRORED 1u
+
+/// Ray: origin, direction (not normalised), parametric interval [tmin, tmax]. 32 bytes, the same
+/// as one record of a ray file.
+typedef struct RtRay {
+  float o_x, o_y, o_z; /* origin */
+  float tmin;          /* smallest accepted t */
+  float d_x, d_y, d_z; /* direction; its length is the unit of t */
+  float tmax;          /* largest accepted t */
+} RtRay;
+
+/// Closest-hit result. 32 bytes. A miss has t = +inf and both ids RT_INVALID.
+typedef struct RtHit {
+  float t;          /* ray parameter of the hit */
+  float u, v;       /* barycentrics: p = (1-u-v) v0 + u v1 + v v2 */
+  uint instance_id; /* scene instance index */
+  uint prim_id;     /* triangle index in its mesh as loaded */
+  uint steps;       /* nodes visited (statistics) */
+  uint pad0, pad1;  /* unused, zero */
+} RtHit;
+
+/// Uniform per-launch parameters of the trace kernels. 16 bytes.
+typedef struct RtLaunch {
+  uint ray_count;      /* rays in the batch */
+  uint instance_count; /* instances in the scene */
+  uint tlas_root;      /* root node of the TLAS in the node array */
+  uint pad0;           /* unused, zero */
+} RtLaunch;
+
+/// Pinhole camera: eye and an orthonormal frame; y of the image runs down. 64 bytes.
+typedef struct RtCamera {
+  float eye_x, eye_y, eye_z; /* eye position */
+  float tan_half_fov;        /* tan(fov_y / 2) */
+  float right_x, right_y, right_z; /* unit vector to the image's right */
+  float aspect;                    /* width / height */
+  float up_x, up_y, up_z; /* unit vector to the image's top */
+  uint width;             /* image width in pixels */
+  float fwd_x, fwd_y, fwd_z; /* unit view direction */
+  uint height;               /* image height in pixels */
+} RtCamera;
+
+/* The layout table: X(struct, field, offset) for every field, S(struct, size) per struct. */
+#define RT_LAYOUT(X, S)                                                                        \
+  S(RtNode, 32) X(RtNode, min_x, 0) X(RtNode, min_y, 4) X(RtNode, min_z, 8)                    \
+  X(RtNode, left_first, 12) X(RtNode, max_x, 16) X(RtNode, max_y, 20) X(RtNode, max_z, 24)     \
+  X(RtNode, count, 28)                                                                         \
+  S(RtTriangle, 48) X(RtTriangle, v0_x, 0) X(RtTriangle, v0_y, 4) X(RtTriangle, v0_z, 8)       \
+  X(RtTriangle, prim_id, 12) X(RtTriangle, v1_x, 16) X(RtTriangle, v1_y, 20)                   \
+  X(RtTriangle, v1_z, 24) X(RtTriangle, pad1, 28) X(RtTriangle, v2_x, 32)                      \
+  X(RtTriangle, v2_y, 36) X(RtTriangle, v2_z, 40) X(RtTriangle, pad2, 44)                      \
+  S(RtInstance, 64) X(RtInstance, ofw0_x, 0) X(RtInstance, ofw0_y, 4)                          \
+  X(RtInstance, ofw0_z, 8) X(RtInstance, ofw0_w, 12) X(RtInstance, ofw1_x, 16)                 \
+  X(RtInstance, ofw1_y, 20) X(RtInstance, ofw1_z, 24) X(RtInstance, ofw1_w, 28)                \
+  X(RtInstance, ofw2_x, 32) X(RtInstance, ofw2_y, 36) X(RtInstance, ofw2_z, 40)                \
+  X(RtInstance, ofw2_w, 44) X(RtInstance, instance_id, 48) X(RtInstance, node_offset, 52)      \
+  X(RtInstance, tri_offset, 56) X(RtInstance, flags, 60)                                       \
+  S(RtRay, 32) X(RtRay, o_x, 0) X(RtRay, o_y, 4) X(RtRay, o_z, 8) X(RtRay, tmin, 12)           \
+  X(RtRay, d_x, 16) X(RtRay, d_y, 20) X(RtRay, d_z, 24) X(RtRay, tmax, 28)                     \
+  S(RtHit, 32) X(RtHit, t, 0) X(RtHit, u, 4) X(RtHit, v, 8) X(RtHit, instance_id, 12)          \
+  X(RtHit, prim_id, 16) X(RtHit, steps, 20) X(RtHit, pad0, 24) X(RtHit, pad1, 28)              \
+  S(RtLaunch, 16) X(RtLaunch, ray_count, 0) X(RtLaunch, instance_count, 4)                     \
+  X(RtLaunch, tlas_root, 8) X(RtLaunch, pad0, 12)                                             \
+  S(RtCamera, 64) X(RtCamera, eye_x, 0) X(RtCamera, eye_y, 4) X(RtCamera, eye_z, 8)            \
+  X(RtCamera, tan_half_fov, 12) X(RtCamera, right_x, 16) X(RtCamera, right_y, 20)              \
+  X(RtCamera, right_z, 24) X(RtCamera, aspect, 28) X(RtCamera, up_x, 32) X(RtCamera, up_y, 36) \
+  X(RtCamera, up_z, 40) X(RtCamera, width, 44) X(RtCamera, fwd_x, 48) X(RtCamera, fwd_y, 52)   \
+  X(RtCamera, fwd_z, 56) X(RtCamera, height, 60)
+
+#ifndef __OPENCL_VERSION__
+#define RT_CHECK_OFFSET(T, f, off) static_assert(offsetof(T, f) == off, #T "." #f " offset");
+#define RT_CHECK_SIZE(T, size) static_assert(sizeof(T) == size, #T " size");
+RT_LAYOUT(RT_CHECK_OFFSET, RT_CHECK_SIZE)
+#undef RT_CHECK_OFFSET
+#undef RT_CHECK_SIZE
+#endif
+
+#endif

@@ -1,0 +1,63 @@
+#!/usr/bin/env bash
+# scripts/setup.sh - make this checkout ready to run: install missing Debian
+# packages, fetch the scanned meshes (assets/fetch.sh), configure and build.
+# Quick (well under a second plus the no-op build) when everything is present.
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+
+PKGS=(cmake g++ make pocl-opencl-icd ocl-icd-opencl-dev opencl-clhpp-headers
+      libstb-dev libtinyobjloader-dev doctest-dev nlohmann-json3-dev libcli11-dev
+      assimp-utils libembree-dev clang-14 clinfo python3-matplotlib)
+
+# ---- 1. Debian packages ------------------------------------------------------
+if command -v dpkg-query >/dev/null 2>&1; then
+  # one dpkg-query for all; a package it does not know is simply not listed
+  installed="$(dpkg-query -W -f='${Package} ${Status}\n' "${PKGS[@]}" 2>/dev/null \
+               | awk '/install ok installed$/ {print $1}' || true)"
+  missing=()
+  for p in "${PKGS[@]}"; do
+    grep -qxF "$p" <<<"$installed" || missing+=("$p")
+  done
+  # node + npm may come from outside apt: only the command matters
+  command -v npm >/dev/null 2>&1 || missing+=(npm)
+
+  if [ "${#missing[@]}" -gt 0 ]; then
+    echo "setup: installing ${missing[*]}"
+    SUDO=()
+    if [ "$(id -u)" != 0 ]; then
+      if command -v sudo >/dev/null 2>&1; then SUDO=(sudo); else SUDO=(none); fi
+    fi
+    if [ "${SUDO[*]}" = none ]; then
+      echo "setup: WARNING: not root and no sudo; cannot install: ${missing[*]}" >&2
+    else
+      "${SUDO[@]}" apt-get update -qq
+      "${SUDO[@]}" env DEBIAN_FRONTEND=noninteractive \
+        apt-get install -y -qq --no-install-recommends "${missing[@]}"
+    fi
+  else
+    echo "setup: all ${#PKGS[@]} Debian packages present (and npm)"
+  fi
+else
+  echo "setup: WARNING: no dpkg-query (not Debian?); install these yourself: ${PKGS[*]} npm" >&2
+fi
+
+# ---- 2. scanned meshes -------------------------------------------------------
+assets/fetch.sh
+
+# ---- 3. configure + build ----------------------------------------------------
+if [ ! -f CMakeLists.txt ]; then
+  echo "setup: ERROR: no CMakeLists.txt in $(pwd)" >&2
+  exit 1
+fi
+# a cache made for another source tree (moved/copied checkout) cannot be reused
+if [ -f build/CMakeCache.txt ] && \
+   ! grep -qxF "CMAKE_HOME_DIRECTORY:INTERNAL=$(pwd -P)" build/CMakeCache.txt; then
+  echo "setup: build/ was configured for another source tree; reconfiguring"
+  rm -rf build
+fi
+if [ ! -f build/CMakeCache.txt ]; then
+  echo "setup: configuring build/ (Release)"
+  cmake -S . -B build -DCMAKE_BUILD_TYPE=Release
+fi
+echo "setup: building build/"
+cmake --build build -j2

@@ -1,0 +1,41 @@
+#include "app.h"
+
+#include <cstdio>
+
+#include "core/timer.h"
+#include "trace/host_tracer.h"
+
+namespace clrt {
+
+void SceneArgs::add(CLI::App* cmd) {
+  cmd->add_option("scene", scene, "scene file (.json) or mesh (.obj)")->required();
+  cmd->add_option("--tlas", tlas, "TLAS builder: sah or ploc")->capture_default_str();
+  cmd->add_flag("--verbose,-v", verbose, "print build details");
+}
+
+std::unique_ptr<World> SceneArgs::load() const {
+  WorldOptions options;
+  options.tlas_builder = parse_tlas_builder(tlas);
+  Timer t;
+  Scene s = load_scene(scene);
+  double load_ms = t.ms();
+  auto world = std::make_unique<World>(std::move(s), options);
+  if (verbose)
+    std::printf("loaded %s in %.1f ms, BLAS build %.1f ms, TLAS %.3f ms\n", scene.c_str(), load_ms,
+                world->blas_build_ms(), world->tlas().stats.build_ms);
+  return world;
+}
+
+void DeviceArgs::add(CLI::App* cmd) {
+  cmd->add_option("--device", device, "host, cl, cl:P:D or auto (first GPU, else first OpenCL device, else host)")
+      ->capture_default_str();
+  cmd->add_option("--threads", threads, "host tracer threads (0 = all cores)");
+}
+
+std::unique_ptr<Tracer> DeviceArgs::make(bool announce) const {
+  std::unique_ptr<Tracer> t = std::make_unique<HostTracer>(Precision::single, threads);
+  if (announce) std::printf("device: %s\n", t->name().c_str());
+  return t;
+}
+
+}  // namespace clrt

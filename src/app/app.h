@@ -1,0 +1,36 @@
+#pragma once
+/// Shared pieces of the clrt subcommands.
+#include <CLI/CLI.hpp>
+
+#include <memory>
+#include <string>
+
+#include "bvh/world.h"
+#include "trace/tracer.h"
+
+namespace clrt {
+
+/// Options every command that loads a scene shares.
+struct SceneArgs {
+  std::string scene;
+  std::string tlas = "sah";
+  bool verbose = false;
+  void add(CLI::App* cmd);
+  /// Loads and builds the world (scene JSON or .obj).
+  std::unique_ptr<World> load() const;
+};
+
+/// --device host|cl|cl:P:D|auto, --threads.
+struct DeviceArgs {
+  std::string device = "auto";
+  int threads = 0;
+  void add(CLI::App* cmd);
+  /// The tracer chosen; prints which one when `announce`.
+  std::unique_ptr<Tracer> make(bool announce = true) const;
+};
+
+void add_info(CLI::App& app);
+void add_render(CLI::App& app);
+void add_trace(CLI::App& app);
+
+}  // namespace clrt

@@ -1,0 +1,71 @@
+#include "blas.h"
+
+#include "core/error.h"
+#include "core/timer.h"
+
+namespace clrt {
+
+RtTriangle make_triangle(const Mesh& mesh, uint32_t prim) {
+  Vec3 a = mesh.vertex(prim, 0), b = mesh.vertex(prim, 1), c = mesh.vertex(prim, 2);
+  RtTriangle t{};
+  t.v0_x = a.x, t.v0_y = a.y, t.v0_z = a.z;
+  t.v1_x = b.x, t.v1_y = b.y, t.v1_z = b.z;
+  t.v2_x = c.x, t.v2_y = c.y, t.v2_z = c.z;
+  t.prim_id = prim;
+  return t;
+}
+
+namespace {
+
+Aabb triangle_box(const RtTriangle& t) {
+  Aabb b;
+  b.grow(Vec3{t.v0_x, t.v0_y, t.v0_z});
+  b.grow(Vec3{t.v1_x, t.v1_y, t.v1_z});
+  b.grow(Vec3{t.v2_x, t.v2_y, t.v2_z});
+  return b;
+}
+
+/// True when the triangle has non-zero area (cross product evaluated in double).
+bool has_area(const Mesh& mesh, size_t prim) {
+  Vec3d a{mesh.vertex(prim, 0)}, b{mesh.vertex(prim, 1)}, c{mesh.vertex(prim, 2)};
+  Vec3d n = cross(b - a, c - a);
+  return finite(n) && (n.x != 0 || n.y != 0 || n.z != 0);
+}
+
+}  // namespace
+
+Blas Blas::build(const Mesh& mesh, const BuildOptions& options) {
+  Timer timer;
+  size_t n = mesh.triangle_count();
+  if (n >= size_t(RT_INVALID) / 2) throw Error(mesh.file, "too many triangles for 32-bit indices");
+  std::vector<Aabb> boxes(n);
+  for (size_t i = 0; i < n; ++i)
+    if (has_area(mesh, i)) boxes[i] = triangle_box(make_triangle(mesh, uint32_t(i)));
+  BuiltTree tree = build_binned_sah(boxes, options);
+  Blas blas;
+  blas.nodes_ = std::move(tree.nodes);
+  blas.tris_.reserve(tree.order.size());
+  for (uint32_t prim : tree.order) blas.tris_.push_back(make_triangle(mesh, prim));
+  blas.stats_ = tree_stats(blas.nodes_);
+  blas.stats_.build_ms = timer.ms();
+  return blas;
+}
+
+void Blas::refit(const Mesh& mesh) {
+  Timer timer;
+  for (RtTriangle& t : tris_) {
+    if (t.prim_id >= mesh.triangle_count())
+      throw Error(mesh.file, "refit: mesh has fewer triangles than the BLAS");
+    t = make_triangle(mesh, t.prim_id);
+  }
+  refit_tree(nodes_, [&](uint32_t first, uint32_t count) {
+    Aabb b;
+    for (uint32_t i = first; i < first + count; ++i) b.grow(triangle_box(tris_[i]));
+    return b;
+  });
+  double build_ms = stats_.build_ms;
+  stats_ = tree_stats(nodes_);
+  stats_.build_ms = build_ms;
+}
+
+}  // namespace clrt

@@ -1,0 +1,38 @@
+#pragma once
+/// Bottom-level acceleration structure: a binned SAH BVH over one mesh's triangles.
+#include <vector>
+
+#include "scene/mesh.h"
+#include "sah_builder.h"
+
+namespace clrt {
+
+class Blas {
+ public:
+  /// Builds over the mesh's triangles. Zero-area and non-finite triangles are left out: no
+  /// ray can hit them, and they would only spoil the SAH.
+  static Blas build(const Mesh& mesh, const BuildOptions& options = {});
+
+  /// Recomputes all boxes and triangle vertices from new positions of the same topology
+  /// (series part 4); the tree shape is kept.
+  void refit(const Mesh& mesh);
+
+  const std::vector<RtNode>& nodes() const { return nodes_; }
+  const std::vector<RtTriangle>& triangles() const { return tris_; }
+  const BuildStats& stats() const { return stats_; }
+  bool empty() const { return nodes_.empty(); }
+  Aabb bounds() const { return empty() ? Aabb{} : node_box(nodes_[0]); }
+  size_t memory_bytes() const {
+    return nodes_.size() * sizeof(RtNode) + tris_.size() * sizeof(RtTriangle);
+  }
+
+ private:
+  std::vector<RtNode> nodes_;
+  std::vector<RtTriangle> tris_;
+  BuildStats stats_;
+};
+
+/// Triangle record for triangle prim of a mesh.
+RtTriangle make_triangle(const Mesh& mesh, uint32_t prim);
+
+}  // namespace clrt

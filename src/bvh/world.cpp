@@ -1,0 +1,141 @@
+#include "world.h"
+
+#include <cstdio>
+
+#include "core/error.h"
+#include "core/timer.h"
+
+namespace clrt {
+
+RtInstance make_instance(const Mat4& ofw, uint32_t instance_id, uint32_t node_offset,
+                         uint32_t tri_offset) {
+  RtInstance r{};
+  float* rows[3] = {&r.ofw0_x, &r.ofw1_x, &r.ofw2_x};
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 4; ++j) rows[i][j] = float(ofw(i, j));
+  r.instance_id = instance_id;
+  r.node_offset = node_offset;
+  r.tri_offset = tri_offset;
+  r.flags = ofw.det3() < 0 ? RT_INSTANCE_MIRRORED : 0u;
+  return r;
+}
+
+std::string frame_path(const std::string& pattern, int frame) {
+  char buf[4096];
+  int n = std::snprintf(buf, sizeof buf, pattern.c_str(), frame);
+  if (n < 0 || size_t(n) >= sizeof buf) throw Error(pattern, "bad frame pattern");
+  return buf;
+}
+
+World::World(Scene scene, const WorldOptions& options)
+    : scene_(std::move(scene)), options_(options) {
+  Timer timer;
+  size_t m = scene_.meshes.size();
+  blas_.reserve(m);
+  size_t nodes = 0, tris = 0;
+  for (size_t i = 0; i < m; ++i) {
+    blas_.push_back(Blas::build(scene_.meshes[i], options_.blas));
+    rebuild_sah_.push_back(blas_.back().stats().sah_cost);
+    node_offset_.push_back(uint32_t(nodes));
+    tri_offset_.push_back(uint32_t(tris));
+    nodes += blas_.back().nodes().size();
+    tris += blas_.back().triangles().size();
+    if (nodes >= size_t(RT_INVALID) - 1 || tris >= size_t(RT_INVALID))
+      throw Error(scene_.path, "scene exceeds 32-bit node or triangle indices");
+  }
+  blas_build_ms_ = timer.ms();
+  mesh_frame_.assign(m, -1);
+  buffers_.nodes.resize(nodes);
+  buffers_.tris.resize(tris);
+  for (size_t i = 0; i < m; ++i) flatten_mesh(i);
+  if (scene_.instances.size() >= size_t(RT_INVALID))
+    throw Error(scene_.path, "too many instances for 32-bit indices");
+  buffers_.instance_count = uint32_t(scene_.instances.size());
+  set_time(0);
+}
+
+void World::flatten_mesh(size_t mesh) {
+  const Blas& b = blas_[mesh];
+  uint32_t no = node_offset_[mesh], to = tri_offset_[mesh];
+  for (size_t k = 0; k < b.nodes().size(); ++k) {
+    RtNode n = b.nodes()[k];
+    n.left_first += n.count > 0 ? to : no;
+    buffers_.nodes[no + k] = n;
+  }
+  std::copy(b.triangles().begin(), b.triangles().end(), buffers_.tris.begin() + to);
+}
+
+void World::update_instances(double t) {
+  size_t n = scene_.instances.size();
+  world_from_object_.resize(n);
+  object_from_world_.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    const Instance& inst = scene_.instances[i];
+    Mat4 m = inst.world_from_object_at(t);
+    if (inst.motion.active()) check_transform(m, scene_.path + ": instances[" + std::to_string(i) + "] at t=" + std::to_string(t));
+    world_from_object_[i] = m;
+    object_from_world_[i] = m.inverse();
+  }
+}
+
+FrameTimings World::set_time(double t) {
+  FrameTimings ft;
+  for (size_t m = 0; m < scene_.meshes.size(); ++m) {
+    const std::string& pattern = scene_.frame_patterns[m];
+    if (pattern.empty()) continue;
+    int frame = int(t * scene_.fps + 1e-9);
+    if (frame == mesh_frame_[m]) continue;
+    Mesh next = load_obj(frame_path(pattern, frame), scene_.meshes[m].name);
+    if (next.indices != scene_.meshes[m].indices)
+      throw Error(next.file, "frame topology differs from the mesh's first frame");
+    scene_.meshes[m].positions = std::move(next.positions);
+    scene_.meshes[m].corner_normals = std::move(next.corner_normals);
+    Timer timer;
+    blas_[m].refit(scene_.meshes[m]);
+    ft.refit_ms += timer.ms();
+    ft.refits++;
+    if (blas_[m].stats().sah_cost > options_.rebuild_threshold * rebuild_sah_[m]) {
+      timer.reset();
+      Blas rebuilt = Blas::build(scene_.meshes[m], options_.blas);
+      if (rebuilt.nodes().size() == blas_[m].nodes().size() &&
+          rebuilt.triangles().size() == blas_[m].triangles().size()) {
+        blas_[m] = std::move(rebuilt);
+        rebuild_sah_[m] = blas_[m].stats().sah_cost;
+        ft.rebuilds++;
+      }
+      ft.rebuild_ms += timer.ms();
+    }
+    flatten_mesh(m);
+    mesh_frame_[m] = frame;
+  }
+  update_instances(t);
+  Timer timer;
+  size_t n = scene_.instances.size();
+  const Mat4 identity;
+  buffers_.single = n == 1 && scene_.meshes.size() == 1 && world_from_object_[0].is_identity() &&
+                    !blas_[0].empty();
+  buffers_.instances.clear();
+  if (buffers_.single) {
+    tlas_ = Tlas{};
+    buffers_.tlas.clear();
+    buffers_.instances.push_back(make_instance(identity, 0, 0, 0));
+  } else {
+    std::vector<Aabb> boxes(n);
+    for (size_t i = 0; i < n; ++i) {
+      const Blas& b = blas_[scene_.instances[i].mesh];
+      if (!b.empty()) boxes[i] = world_from_object_[i].transform_box(b.bounds());
+    }
+    tlas_ = build_tlas(boxes, options_.tlas_builder);
+    buffers_.tlas = tlas_.nodes;
+    buffers_.instances.reserve(tlas_.order.size());
+    for (uint32_t i : tlas_.order) {
+      uint32_t mesh = scene_.instances[i].mesh;
+      buffers_.instances.push_back(
+          make_instance(object_from_world_[i], i, node_offset_[mesh], tri_offset_[mesh]));
+    }
+  }
+  ft.tlas_ms = timer.ms();
+  return ft;
+}
+
+}  // namespace clrt

@@ -1,0 +1,96 @@
+#pragma once
+/// The world: a scene with one BLAS per mesh, a TLAS over its instances at the current time,
+/// and the flattened arrays (SceneBuffers) that both tracers read.
+#include <string>
+#include <vector>
+
+#include "blas.h"
+#include "scene/scene.h"
+#include "tlas.h"
+
+namespace clrt {
+
+/// Every array the tracers read, with absolute indices and no pointers.
+struct SceneBuffers {
+  std::vector<RtNode> nodes;          ///< all BLAS nodes, mesh after mesh
+  std::vector<RtTriangle> tris;       ///< all BLAS triangles in leaf order
+  std::vector<RtNode> tlas;           ///< TLAS nodes (empty when single or no instances)
+  std::vector<RtInstance> instances;  ///< instances in TLAS leaf order
+  uint32_t instance_count = 0;        ///< instances in the scene (including unplaced empty ones)
+  bool single = false;                ///< one identity instance of one mesh: no TLAS walk
+
+  uint32_t tlas_root() const { return tlas.empty() ? RT_INVALID : 0u; }
+  /// View for either precision's traversal (rt_float::RtSceneView, rt_double::RtSceneView).
+  template <typename View>
+  View view() const {
+    View v;
+    v.nodes = nodes.data();
+    v.tris = tris.data();
+    v.tlas = tlas.data();
+    v.instances = instances.data();
+    v.tlas_root = tlas_root();
+    return v;
+  }
+  size_t memory_bytes() const {
+    return nodes.size() * sizeof(RtNode) + tris.size() * sizeof(RtTriangle) +
+           tlas.size() * sizeof(RtNode) + instances.size() * sizeof(RtInstance);
+  }
+};
+
+/// Time spent on one update of the world, in milliseconds.
+struct FrameTimings {
+  double tlas_ms = 0, refit_ms = 0, rebuild_ms = 0;
+  size_t refits = 0, rebuilds = 0;
+};
+
+/// Options for building a world.
+struct WorldOptions {
+  TlasBuilder tlas_builder = TlasBuilder::binned_sah;
+  BuildOptions blas;
+  /// A refit deforming mesh is rebuilt when its SAH cost exceeds the cost of its last
+  /// rebuild by this factor.
+  double rebuild_threshold = 1.3;
+};
+
+class World {
+ public:
+  explicit World(Scene scene, const WorldOptions& options = {});
+
+  /// Moves the world to time t seconds: instance motion, deforming meshes (frame
+  /// floor(t * fps) of each "frames" sequence: refit, or rebuilt past the threshold),
+  /// then a TLAS rebuild.
+  FrameTimings set_time(double t);
+
+  const Scene& scene() const { return scene_; }
+  const SceneBuffers& buffers() const { return buffers_; }
+  const std::vector<Blas>& blases() const { return blas_; }
+  const Tlas& tlas() const { return tlas_; }
+  /// world_from_object of instance i at the current time.
+  const Mat4& world_from_object(size_t i) const { return world_from_object_[i]; }
+  const Mat4& object_from_world(size_t i) const { return object_from_world_[i]; }
+  double blas_build_ms() const { return blas_build_ms_; }
+
+ private:
+  void flatten_mesh(size_t mesh);
+  void update_instances(double t);
+
+  Scene scene_;
+  WorldOptions options_;
+  std::vector<Blas> blas_;
+  std::vector<double> rebuild_sah_;   ///< SAH cost at each mesh's last full build
+  std::vector<int> mesh_frame_;       ///< frame index each deforming mesh shows
+  std::vector<uint32_t> node_offset_, tri_offset_;
+  std::vector<Mat4> world_from_object_, object_from_world_;
+  Tlas tlas_;
+  SceneBuffers buffers_;
+  double blas_build_ms_ = 0;
+};
+
+/// Instance record for the device: float object_from_world and the BLAS location.
+RtInstance make_instance(const Mat4& object_from_world, uint32_t instance_id,
+                         uint32_t node_offset, uint32_t tri_offset);
+
+/// Expands a printf-style frame pattern ("wave_%03d.obj") for frame f.
+std::string frame_path(const std::string& pattern, int frame);
+
+}  // namespace clrt

@@ -1,0 +1,308 @@
+#include "scene.h"
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <map>
+#include <set>
+
+#include "core/error.h"
+#include "core/file_util.h"
+
+namespace clrt {
+
+using nlohmann::json;
+
+Mat4 Instance::world_from_object_at(double t) const {
+  if (!motion.active()) return world_from_object;
+  double tt = t + motion.phase;
+  Mat4 spin = Mat4::rotate(motion.spin_axis, motion.spin_deg_per_s * tt);
+  double h = std::fabs(std::sin(M_PI * tt / motion.period));
+  return Mat4::translate(motion.bounce * h) * world_from_object * spin;
+}
+
+size_t Scene::instanced_triangle_count() const {
+  size_t n = 0;
+  for (const Instance& i : instances) n += meshes[i.mesh].triangle_count();
+  return n;
+}
+
+size_t Scene::unique_triangle_count() const {
+  size_t n = 0;
+  for (const Mesh& m : meshes) n += m.triangle_count();
+  return n;
+}
+
+bool Scene::animated() const {
+  for (const Instance& i : instances)
+    if (i.motion.active()) return true;
+  for (const std::string& p : frame_patterns)
+    if (!p.empty()) return true;
+  return false;
+}
+
+Aabb Scene::world_bounds() const {
+  Aabb b;
+  for (const Instance& i : instances) b.grow(i.world_from_object.transform_box(meshes[i.mesh].bounds()));
+  return b;
+}
+
+void check_transform(const Mat4& m, const std::string& where) {
+  for (double v : m.m)
+    if (!std::isfinite(v)) throw Error(where, "transform has a non-finite entry");
+  if (m(3, 0) != 0 || m(3, 1) != 0 || m(3, 2) != 0 || m(3, 3) != 1)
+    throw Error(where, "matrix last row must be 0 0 0 1");
+  double c = m.condition();
+  if (!(c <= kMaxCondition)) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.3g", c);
+    throw Error(where, std::string("transform is singular or nearly so (condition number ") +
+                           (std::isfinite(c) ? buf : "inf") + ", limit 1e7)");
+  }
+}
+
+Camera frame_bounds(const Aabb& b) {
+  Camera c;
+  Vec3d center{b.center()}, ext{b.extent()};
+  double radius = 0.5 * length(ext);
+  if (!(radius > 0)) radius = 1;
+  c.target = center;
+  c.fov_y = 45;
+  double dist = radius / std::sin(c.fov_y * 0.5 * M_PI / 180.0);
+  c.eye = center + Vec3d{0.0, 0.35, 1.0} * (dist / length(Vec3d{0.0, 0.35, 1.0}));
+  return c;
+}
+
+namespace {
+
+/// Typed access to one JSON object with its location in the file for messages.
+class Reader {
+ public:
+  Reader(const json& j, std::string file, std::string where)
+      : j_(j), file_(std::move(file)), where_(std::move(where)) {
+    if (!j_.is_object()) fail("must be an object");
+  }
+  [[noreturn]] void fail(const std::string& what) const {
+    throw Error(file_, (where_.empty() ? std::string() : where_ + ": ") + what);
+  }
+  std::string key(const std::string& k) const { return where_.empty() ? k : where_ + "." + k; }
+  void allow(std::initializer_list<const char*> keys) const {
+    std::set<std::string> ok(keys.begin(), keys.end());
+    for (auto it = j_.begin(); it != j_.end(); ++it)
+      if (!ok.count(it.key())) fail("unknown key '" + it.key() + "'");
+  }
+  bool has(const char* k) const { return j_.contains(k); }
+  const json& raw(const char* k) const { return j_.at(k); }
+  double number(const char* k) const {
+    const json& v = j_.at(k);
+    if (!v.is_number()) Reader::fail_at(file_, key(k), "must be a number");
+    double d = v.get<double>();
+    if (!std::isfinite(d)) Reader::fail_at(file_, key(k), "must be finite");
+    return d;
+  }
+  double number(const char* k, double dflt) const { return has(k) ? number(k) : dflt; }
+  std::string string(const char* k) const {
+    const json& v = j_.at(k);
+    if (!v.is_string()) fail_at(file_, key(k), "must be a string");
+    return v.get<std::string>();
+  }
+  std::vector<double> numbers(const char* k, size_t n) const {
+    const json& v = j_.at(k);
+    if (!v.is_array() || v.size() != n)
+      fail_at(file_, key(k), "must be an array of " + std::to_string(n) + " numbers");
+    std::vector<double> out;
+    for (const json& e : v) {
+      if (!e.is_number()) fail_at(file_, key(k), "must contain only numbers");
+      double d = e.get<double>();
+      if (!std::isfinite(d)) fail_at(file_, key(k), "must contain only finite numbers");
+      out.push_back(d);
+    }
+    return out;
+  }
+  Vec3d vec3(const char* k) const {
+    auto v = numbers(k, 3);
+    return {v[0], v[1], v[2]};
+  }
+  Vec3d vec3(const char* k, Vec3d dflt) const { return has(k) ? vec3(k) : dflt; }
+  const json& array(const char* k) const {
+    const json& v = j_.at(k);
+    if (!v.is_array()) fail_at(file_, key(k), "must be an array");
+    return v;
+  }
+  [[noreturn]] static void fail_at(const std::string& file, const std::string& k, const std::string& what) {
+    throw Error(file, k + ": " + what);
+  }
+  const std::string& file() const { return file_; }
+
+ private:
+  const json& j_;
+  std::string file_, where_;
+};
+
+Mat4 parse_transform(const Reader& r, const std::string& where) {
+  Mat4 m;
+  if (r.has("matrix")) {
+    if (r.has("translate") || r.has("rotate") || r.has("scale"))
+      r.fail("give either 'matrix' or 'translate'/'rotate'/'scale', not both");
+    auto v = r.numbers("matrix", 16);
+    for (int i = 0; i < 16; ++i) m.m[i] = v[i];
+  } else {
+    Vec3d t = r.vec3("translate", {0, 0, 0});
+    Mat4 rot;
+    if (r.has("rotate")) {
+      auto v = r.numbers("rotate", 4);
+      Vec3d axis{v[0], v[1], v[2]};
+      if (!(length(axis) > 0)) Reader::fail_at(r.file(), r.key("rotate"), "axis must be non-zero");
+      rot = Mat4::rotate(axis, v[3]);
+    }
+    Vec3d s{1, 1, 1};
+    if (r.has("scale")) {
+      const json& sj = r.raw("scale");
+      if (sj.is_number()) {
+        double k = r.number("scale");
+        s = {k, k, k};
+      } else {
+        s = r.vec3("scale");
+      }
+    }
+    m = Mat4::translate(t) * rot * Mat4::scale(s);
+  }
+  check_transform(m, r.file() + ": " + where);
+  return m;
+}
+
+}  // namespace
+
+Scene parse_scene(const std::string& text, const std::string& path) {
+  json root;
+  try {
+    root = json::parse(text);
+  } catch (const json::parse_error& e) {
+    std::string msg = e.what();
+    size_t p = msg.find("parse error");
+    throw Error(path, p == std::string::npos ? msg : msg.substr(p));
+  }
+  Reader top(root, path, "");
+  top.allow({"meshes", "instances", "camera", "lights", "sky", "fps"});
+  Scene scene;
+  scene.path = path;
+  std::string dir = parent_dir(path);
+  std::map<std::string, uint32_t> by_name;
+  if (!top.has("meshes")) top.fail("missing key 'meshes'");
+  const json& meshes = top.array("meshes");
+  if (meshes.size() > 65536) top.fail("too many meshes (" + std::to_string(meshes.size()) + ", limit 65536)");
+  for (size_t i = 0; i < meshes.size(); ++i) {
+    std::string where = "meshes[" + std::to_string(i) + "]";
+    Reader m(meshes[i], path, where);
+    m.allow({"name", "file", "frames"});
+    if (!m.has("name") || !m.has("file")) m.fail("needs 'name' and 'file'");
+    std::string name = m.string("name");
+    if (by_name.count(name)) m.fail("duplicate mesh name '" + name + "'");
+    Mesh mesh = load_obj(join_path(dir, m.string("file")), name);
+    by_name[name] = uint32_t(scene.meshes.size());
+    scene.meshes.push_back(std::move(mesh));
+    scene.frame_patterns.push_back(m.has("frames") ? join_path(dir, m.string("frames")) : "");
+  }
+  if (!top.has("instances")) top.fail("missing key 'instances'");
+  const json& instances = top.array("instances");
+  if (instances.size() >= 0xFFFFFFF0u) top.fail("too many instances");
+  scene.instances.reserve(instances.size());
+  for (size_t i = 0; i < instances.size(); ++i) {
+    std::string where = "instances[" + std::to_string(i) + "]";
+    Reader r(instances[i], path, where);
+    r.allow({"mesh", "translate", "rotate", "scale", "matrix", "color", "mirror", "motion"});
+    if (!r.has("mesh")) r.fail("missing key 'mesh'");
+    std::string name = r.string("mesh");
+    auto it = by_name.find(name);
+    if (it == by_name.end()) Reader::fail_at(path, r.key("mesh"), "unknown mesh '" + name + "'");
+    Instance inst;
+    inst.mesh = it->second;
+    inst.world_from_object = parse_transform(r, where);
+    inst.color = r.vec3("color", inst.color);
+    inst.mirror = r.number("mirror", 0);
+    if (inst.mirror < 0 || inst.mirror > 1) Reader::fail_at(path, r.key("mirror"), "must be in 0..1");
+    if (r.has("motion")) {
+      Reader mo(r.raw("motion"), path, where + ".motion");
+      mo.allow({"spin", "bounce", "period", "phase"});
+      if (mo.has("spin")) {
+        auto v = mo.numbers("spin", 4);
+        inst.motion.spin_axis = {v[0], v[1], v[2]};
+        if (!(length(inst.motion.spin_axis) > 0)) mo.fail("spin axis must be non-zero");
+        inst.motion.spin_deg_per_s = v[3];
+      }
+      inst.motion.bounce = mo.vec3("bounce", {0, 0, 0});
+      inst.motion.period = mo.number("period", 1);
+      if (!(inst.motion.period > 0)) mo.fail("period must be positive");
+      inst.motion.phase = mo.number("phase", 0);
+    }
+    scene.instances.push_back(inst);
+  }
+  if (top.has("camera")) {
+    Reader c(top.raw("camera"), path, "camera");
+    c.allow({"eye", "target", "up", "fov_y"});
+    scene.camera.eye = c.vec3("eye", scene.camera.eye);
+    scene.camera.target = c.vec3("target", scene.camera.target);
+    scene.camera.up = c.vec3("up", scene.camera.up);
+    scene.camera.fov_y = c.number("fov_y", 45);
+    if (!(scene.camera.fov_y > 0 && scene.camera.fov_y < 180)) c.fail("fov_y must be in (0, 180)");
+    Vec3d fwd = scene.camera.target - scene.camera.eye;
+    if (!(length(fwd) > 0) || !(length(cross(fwd, scene.camera.up)) > 0))
+      c.fail("eye, target and up must span a view (eye != target, up not along the view)");
+  } else {
+    scene.camera = frame_bounds(scene.world_bounds());
+  }
+  if (top.has("lights")) {
+    const json& lights = top.array("lights");
+    for (size_t i = 0; i < lights.size(); ++i) {
+      Reader l(lights[i], path, "lights[" + std::to_string(i) + "]");
+      l.allow({"type", "position", "direction", "intensity"});
+      Light light;
+      std::string type = l.has("type") ? l.string("type") : "point";
+      if (type == "point") {
+        light.type = Light::Type::point;
+        if (!l.has("position")) l.fail("a point light needs 'position'");
+        light.position = l.vec3("position");
+      } else if (type == "directional") {
+        light.type = Light::Type::directional;
+        if (!l.has("direction")) l.fail("a directional light needs 'direction'");
+        light.direction = l.vec3("direction");
+        if (!(length(light.direction) > 0)) l.fail("direction must be non-zero");
+        light.direction = normalize(light.direction);
+      } else {
+        l.fail("type must be 'point' or 'directional'");
+      }
+      light.intensity = l.vec3("intensity", light.intensity);
+      scene.lights.push_back(light);
+    }
+  }
+  if (top.has("sky")) {
+    Reader s(top.raw("sky"), path, "sky");
+    s.allow({"top", "bottom"});
+    scene.sky_top = s.vec3("top", scene.sky_top);
+    scene.sky_bottom = s.vec3("bottom", scene.sky_bottom);
+  }
+  scene.fps = top.number("fps", 24);
+  if (!(scene.fps > 0)) top.fail("fps must be positive");
+  return scene;
+}
+
+Scene load_scene(const std::string& path) {
+  if (ends_with(path, ".obj") || ends_with(path, ".OBJ")) {
+    Scene scene;
+    scene.path = path;
+    scene.meshes.push_back(load_obj(path, "mesh"));
+    scene.frame_patterns.push_back("");
+    scene.instances.push_back(Instance{});
+    Aabb b = scene.world_bounds();
+    scene.camera = frame_bounds(b);
+    Light light;
+    Vec3d c{b.center()};
+    double r = b.empty() ? 1.0 : length(Vec3d{b.extent()});
+    light.position = c + Vec3d{0.6, 1.0, 0.8} * r;
+    scene.lights.push_back(light);
+    return scene;
+  }
+  return parse_scene(read_file(path), path);
+}
+
+}  // namespace clrt

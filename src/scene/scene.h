@@ -1,0 +1,82 @@
+#pragma once
+/// Scenes: meshes, placed instances, camera, lights, animation. Loaded from the JSON scene
+/// format (README "Scene format") or from a bare .obj file.
+#include <string>
+#include <vector>
+
+#include "core/mat4.h"
+#include "mesh.h"
+
+namespace clrt {
+
+/// Pinhole camera; fov_y in degrees.
+struct Camera {
+  Vec3d eye{0, 0, 5}, target{0, 0, 0}, up{0, 1, 0};
+  double fov_y = 45;
+};
+
+/// Point light (position) or directional light (direction it shines towards).
+struct Light {
+  enum class Type { point, directional } type = Type::point;
+  Vec3d position{0, 0, 0};
+  Vec3d direction{0, -1, 0};
+  Vec3d intensity{1, 1, 1};
+};
+
+/// Per-instance motion, evaluated at time t seconds: a spin about an axis through the
+/// object origin (degrees per second) applied first, then a bounce: an offset
+/// |sin(pi t / period)| * bounce added to the translation.
+struct Motion {
+  Vec3d spin_axis{0, 1, 0};
+  double spin_deg_per_s = 0;
+  Vec3d bounce{0, 0, 0};
+  double period = 1;  ///< seconds of one bounce
+  double phase = 0;   ///< seconds added to t for this instance
+  bool active() const { return spin_deg_per_s != 0 || bounce.x != 0 || bounce.y != 0 || bounce.z != 0; }
+};
+
+/// A placed mesh. world_from_object = T R S (or the given matrix); the inverse is derived.
+struct Instance {
+  uint32_t mesh = 0;
+  Mat4 world_from_object;
+  Vec3d color{0.8, 0.8, 0.8};
+  double mirror = 0;
+  Motion motion;
+  /// Transform at time t (seconds): world_from_object with the motion applied.
+  Mat4 world_from_object_at(double t) const;
+};
+
+/// Largest accepted condition number of an instance's 3x3 part: past it, float
+/// object-space rays lose more than about half their significant digits.
+constexpr double kMaxCondition = 1e7;
+
+struct Scene {
+  std::string path;                 ///< file the scene came from
+  std::vector<Mesh> meshes;         ///< unique meshes, one BLAS each
+  std::vector<std::string> frame_patterns; ///< per mesh: printf pattern of per-frame OBJ files or ""
+  std::vector<Instance> instances;
+  Camera camera;
+  std::vector<Light> lights;
+  Vec3d sky_top{0.55, 0.7, 0.95}, sky_bottom{0.95, 0.95, 0.95};
+  double fps = 24;
+  size_t instanced_triangle_count() const;
+  size_t unique_triangle_count() const;
+  bool animated() const;
+  Aabb world_bounds() const;
+};
+
+/// Loads a JSON scene or a bare .obj (one identity instance, a framing camera, one light).
+/// Throws Error naming the file and the offending key.
+Scene load_scene(const std::string& path);
+
+/// Parses scene JSON text; base_dir resolves mesh paths. Exposed for tests and fuzzing.
+Scene parse_scene(const std::string& text, const std::string& path);
+
+/// Checks an instance transform: finite, last row 0 0 0 1, condition number below
+/// kMaxCondition. Throws Error(where, ...) otherwise.
+void check_transform(const Mat4& m, const std::string& where);
+
+/// Camera looking at the bounds from the front, a little above.
+Camera frame_bounds(const Aabb& b);
+
+}  // namespace clrt

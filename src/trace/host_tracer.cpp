@@ -1,0 +1,124 @@
+#include "host_tracer.h"
+
+#include <atomic>
+#include <functional>
+#include <thread>
+
+#include "core/error.h"
+#include "core/timer.h"
+#include "traverse.h"
+
+namespace clrt {
+
+void parallel_for(size_t n, int threads, const std::function<void(size_t, size_t)>& body) {
+  size_t t = threads > 0 ? size_t(threads) : std::max(1u, std::thread::hardware_concurrency());
+  const size_t chunk = 1024;
+  if (t <= 1 || n <= chunk) {
+    body(0, n);
+    return;
+  }
+  std::atomic<size_t> next{0};
+  auto worker = [&] {
+    for (;;) {
+      size_t b = next.fetch_add(chunk);
+      if (b >= n) return;
+      body(b, std::min(n, b + chunk));
+    }
+  };
+  std::vector<std::thread> pool;
+  for (size_t i = 1; i < t; ++i) pool.emplace_back(worker);
+  worker();
+  for (std::thread& th : pool) th.join();
+}
+
+namespace {
+
+/// One query through either precision's traversal; Ns is rt_float or rt_double's view type.
+template <typename View>
+struct Query;
+
+#define CLRT_QUERY(NS, REAL)                                                                \
+  template <>                                                                               \
+  struct Query<NS::RtSceneView> {                                                           \
+    using HitR = NS::RtHitR;                                                                \
+    static int run(const SceneBuffers& s, const NS::RtSceneView& v, const RtRay& r,         \
+                   HitR& h, int any) {                                                      \
+      h = NS::rt_hit_init(REAL(r.tmax));                                                    \
+      NS::RtVec o = NS::rt_vec(REAL(r.o_x), REAL(r.o_y), REAL(r.o_z));                      \
+      NS::RtVec d = NS::rt_vec(REAL(r.d_x), REAL(r.d_y), REAL(r.d_z));                      \
+      return s.single ? NS::rt_query_single(v, o, d, REAL(r.tmin), &h, any)                 \
+                      : NS::rt_query_tlas(v, o, d, REAL(r.tmin), &h, any);                  \
+    }                                                                                       \
+  };
+CLRT_QUERY(rt_float, float)
+CLRT_QUERY(rt_double, double)
+#undef CLRT_QUERY
+
+template <typename View>
+RtHit closest_one(const SceneBuffers& s, const View& v, const RtRay& ray) {
+  typename Query<View>::HitR h;
+  RtHit out{};
+  if (Query<View>::run(s, v, ray, h, 0)) {
+    out.t = float(h.t);
+    out.u = float(h.u);
+    out.v = float(h.v);
+    out.instance_id = h.instance_id;
+    out.prim_id = h.prim_id;
+  } else {
+    out.t = INFINITY;
+    out.instance_id = out.prim_id = RT_INVALID;
+  }
+  out.steps = h.steps;
+  return out;
+}
+
+template <typename View>
+bool occluded_one(const SceneBuffers& s, const View& v, const RtRay& ray) {
+  typename Query<View>::HitR h;
+  return Query<View>::run(s, v, ray, h, 1) != 0;
+}
+
+}  // namespace
+
+HostTracer::HostTracer(Precision precision, int threads)
+    : precision_(precision),
+      threads_(threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()))) {}
+
+std::string HostTracer::name() const {
+  return std::string(precision_ == Precision::single ? "host float" : "host double") + " (" +
+         std::to_string(threads_) + (threads_ == 1 ? " thread)" : " threads)");
+}
+
+RtHit HostTracer::closest(const RtRay& ray) const {
+  if (!scene_) throw Error("host tracer", "no scene set");
+  if (precision_ == Precision::single)
+    return closest_one(*scene_, scene_->view<rt_float::RtSceneView>(), ray);
+  return closest_one(*scene_, scene_->view<rt_double::RtSceneView>(), ray);
+}
+
+bool HostTracer::occluded(const RtRay& ray) const {
+  if (!scene_) throw Error("host tracer", "no scene set");
+  if (precision_ == Precision::single)
+    return occluded_one(*scene_, scene_->view<rt_float::RtSceneView>(), ray);
+  return occluded_one(*scene_, scene_->view<rt_double::RtSceneView>(), ray);
+}
+
+void HostTracer::closest(const std::vector<RtRay>& rays, std::vector<RtHit>& hits) {
+  Timer timer;
+  hits.resize(rays.size());
+  parallel_for(rays.size(), threads_, [&](size_t b, size_t e) {
+    for (size_t i = b; i < e; ++i) hits[i] = closest(rays[i]);
+  });
+  timings_ = {timer.ms(), 0};
+}
+
+void HostTracer::occluded(const std::vector<RtRay>& rays, std::vector<uint8_t>& occ) {
+  Timer timer;
+  occ.resize(rays.size());
+  parallel_for(rays.size(), threads_, [&](size_t b, size_t e) {
+    for (size_t i = b; i < e; ++i) occ[i] = occluded(rays[i]) ? 1 : 0;
+  });
+  timings_ = {timer.ms(), 0};
+}
+
+}  // namespace clrt

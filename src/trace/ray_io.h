@@ -1,0 +1,20 @@
+#pragma once
+/// Ray and hit files: back-to-back little-endian records. Ray: 8 float32 {ox, oy, oz, tmin,
+/// dx, dy, dz, tmax} (32 bytes, RtRay). Hit: {float t, u, v; uint32 instance, primitive}
+/// (20 bytes); a miss has t = +inf and both ids 0xFFFFFFFF. Occlusion: one uint8 per ray.
+#include <string>
+#include <vector>
+
+#include "rt_types.h"
+
+namespace clrt {
+
+constexpr size_t kHitRecordBytes = 20;
+
+std::vector<RtRay> read_rays(const std::string& path);
+void write_rays(const std::string& path, const std::vector<RtRay>& rays);
+std::vector<RtHit> read_hits(const std::string& path);
+void write_hits(const std::string& path, const std::vector<RtHit>& hits);
+void write_occlusion(const std::string& path, const std::vector<uint8_t>& occluded);
+
+}  // namespace clrt

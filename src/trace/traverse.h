@@ -1,0 +1,36 @@
+#pragma once
+/// The shared traversal (kernels/rt_trace.h) compiled by the host compiler twice: in single
+/// precision (rt_float, the host tracer, bit-for-bit the kernels' arithmetic) and in double
+/// precision (rt_double, the reference tracer of the error reports).
+#include <cmath>
+#include <limits>
+
+#include "rt_types.h"
+
+namespace clrt {
+namespace rt_float {
+#define RT_REAL float
+#define RT_REAL_INF std::numeric_limits<float>::infinity()
+#define RT_REAL_EPS (std::numeric_limits<float>::epsilon() * 0.5f)
+#define RT_ABS std::fabs
+#define RT_ISFINITE std::isfinite
+#define RT_ISNAN std::isnan
+#include "rt_trace.h"
+#undef RT_REAL
+#undef RT_REAL_INF
+#undef RT_REAL_EPS
+}  // namespace rt_float
+
+namespace rt_double {
+#define RT_REAL double
+#define RT_REAL_INF std::numeric_limits<double>::infinity()
+#define RT_REAL_EPS (std::numeric_limits<double>::epsilon() * 0.5)
+#include "rt_trace.h"
+#undef RT_REAL
+#undef RT_REAL_INF
+#undef RT_REAL_EPS
+#undef RT_ABS
+#undef RT_ISFINITE
+#undef RT_ISNAN
+}  // namespace rt_double
+}  // namespace clrt

@@ -1,0 +1,37 @@
+// The host tracer against the brute-force double-precision oracle on the real meshes.
+#include <doctest/doctest.h>
+
+#include "oracle.h"
+#include "trace/host_tracer.h"
+
+using namespace clrt;
+
+namespace {
+
+void check_mesh(const char* file, size_t ray_count) {
+  Scene scene = load_scene(test::cached_mesh(file));
+  World world(std::move(scene));
+  REQUIRE(world.buffers().single);
+  test::Oracle oracle(world);
+  std::vector<RtRay> rays = test::test_rays(world.scene().meshes[0], oracle.bounds(), ray_count, 1234);
+  HostTracer tracer;
+  tracer.set_scene(world.buffers());
+  std::vector<RtHit> hits;
+  tracer.closest(rays, hits);
+  test::Comparison c = test::compare_with_oracle(oracle, rays, hits);
+  MESSAGE(std::string(file) << ": " << c.summary());
+  CHECK_MESSAGE(c.ok(), c.summary());
+  // Any-hit agrees with closest-hit on every ray.
+  std::vector<uint8_t> occ;
+  tracer.occluded(rays, occ);
+  size_t disagree = 0;
+  for (size_t i = 0; i < rays.size(); ++i) disagree += (occ[i] != 0) != (hits[i].instance_id != RT_INVALID);
+  CHECK_MESSAGE(disagree == 0, disagree << " rays where any-hit and closest-hit disagree");
+}
+
+}  // namespace
+
+TEST_CASE("host tracer vs oracle: bunny") { check_mesh("bunny.obj", 100000); }
+TEST_CASE("host tracer vs oracle: armadillo") { check_mesh("armadillo.obj", 100000); }
+TEST_CASE("host tracer vs oracle: dragon 48k") { check_mesh("dragon_48k.obj", 100000); }
+TEST_CASE("host tracer vs oracle: dragon 871k") { check_mesh("dragon_871k.obj", 100000); }
