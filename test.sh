@@ -5,4 +5,5 @@ set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")"
 scripts/setup.sh
 cd build
+export CLRT_REQUIRE_OPENCL=1
 exec ctest --output-on-failure -j2 "$@"

@@ -3,7 +3,13 @@
 #ifndef RT_COMMON_H
 #define RT_COMMON_H
 
-#ifdef __OPENCL_VERSION__
+#if defined(__OPENCL_VERSION__) || defined(__OPENCL_C_VERSION__)
+/* RT_DEVICE: compiled by an OpenCL C compiler (drivers define __OPENCL_VERSION__, a bare
+   clang -cl-std=CL1.2 only __OPENCL_C_VERSION__). */
+#define RT_DEVICE 1
+#endif
+
+#ifdef RT_DEVICE
 #pragma OPENCL FP_CONTRACT OFF
 #define RT_GLOBAL __global
 #define RT_CONST __constant

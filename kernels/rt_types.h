@@ -106,7 +106,7 @@ typedef struct RtCamera {
   X(RtCamera, up_z, 40) X(RtCamera, width, 44) X(RtCamera, fwd_x, 48) X(RtCamera, fwd_y, 52)   \
   X(RtCamera, fwd_z, 56) X(RtCamera, height, 60)
 
-#ifndef __OPENCL_VERSION__
+#ifndef RT_DEVICE
 #define RT_CHECK_OFFSET(T, f, off) static_assert(offsetof(T, f) == off, #T "." #f " offset");
 #define RT_CHECK_SIZE(T, size) static_assert(sizeof(T) == size, #T " size");
 RT_LAYOUT(RT_CHECK_OFFSET, RT_CHECK_SIZE)

@@ -13,5 +13,25 @@ foreach(src ${CLRT_TEST_SOURCES})
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE clrt_test_main)
   add_dependencies(${name} clrt)
-  doctest_discover_tests(${name} TEST_PREFIX "${name}: ")
+  doctest_discover_tests(${name} TEST_PREFIX "${name}: " PROPERTIES SKIP_RETURN_CODE 77)
 endforeach()
+
+# The kernels as a strict OpenCL C 1.2 compiler sees them (syntax only, warnings are errors),
+# one run per kernel variant, so NVIDIA, AMD and Intel drivers will take them.
+find_program(CLRT_CLANG NAMES clang-15 clang-14 clang)
+foreach(variant "" "-DRT_SINGLE" "-DRT_OCCLUSION" "-DRT_SINGLE -DRT_OCCLUSION")
+  string(REPLACE " " ";" variant_args "${variant}")
+  string(MAKE_C_IDENTIFIER "trace${variant}" test_name)
+  if(CLRT_CLANG)
+    add_test(NAME "opencl_c_1.2_syntax:${test_name}" COMMAND ${CLRT_CLANG} -x cl -cl-std=CL1.2 -fsyntax-only
+      -Werror -Xclang -finclude-default-header -I ${CMAKE_SOURCE_DIR}/kernels ${variant_args}
+      ${CMAKE_SOURCE_DIR}/kernels/trace.cl)
+  else()
+    add_test(NAME "opencl_c_1.2_syntax:${test_name}" COMMAND ${CMAKE_COMMAND} -E echo "SKIPPED: no clang found")
+    set_tests_properties("opencl_c_1.2_syntax:${test_name}" PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED")
+  endif()
+endforeach()
+if(CLRT_CLANG)
+  add_test(NAME "opencl_c_1.2_syntax:probe" COMMAND ${CLRT_CLANG} -x cl -cl-std=CL1.2 -fsyntax-only -Werror
+    -Xclang -finclude-default-header -I ${CMAKE_SOURCE_DIR}/kernels ${CMAKE_SOURCE_DIR}/kernels/probe.cl)
+endif()

@@ -3,6 +3,8 @@
 #include <cstdio>
 
 #include "core/timer.h"
+#include "core/error.h"
+#include "trace/cl_tracer.h"
 #include "trace/host_tracer.h"
 
 namespace clrt {
@@ -32,9 +34,29 @@ void DeviceArgs::add(CLI::App* cmd) {
   cmd->add_option("--threads", threads, "host tracer threads (0 = all cores)");
 }
 
-std::unique_ptr<Tracer> DeviceArgs::make(bool announce) const {
-  std::unique_ptr<Tracer> t = std::make_unique<HostTracer>(Precision::single, threads);
-  if (announce) std::printf("device: %s\n", t->name().c_str());
+std::unique_ptr<Tracer> DeviceArgs::make(bool occlusion, bool announce) const {
+  std::unique_ptr<Tracer> t;
+  std::string why;
+  if (device == "host") {
+    why = "as asked";
+  } else if (device == "auto") {
+    std::vector<ClDeviceInfo> devices = list_cl_devices();
+    if (devices.empty()) {
+      why = "auto: no OpenCL device found";
+    } else {
+      bool gpu = false;
+      for (const ClDeviceInfo& d : devices) gpu = gpu || d.type == "GPU";
+      why = gpu ? "auto: first GPU" : "auto: no GPU, first OpenCL device";
+      t = std::make_unique<ClTracer>(std::make_shared<ClContext>("cl"), occlusion);
+    }
+  } else if (device == "cl" || device.rfind("cl:", 0) == 0) {
+    why = "as asked";
+    t = std::make_unique<ClTracer>(std::make_shared<ClContext>(device), occlusion);
+  } else {
+    throw Error("--device", "'" + device + "' is not host, cl, cl:P:D or auto");
+  }
+  if (!t) t = std::make_unique<HostTracer>(Precision::single, threads);
+  if (announce) std::printf("device: %s (%s)\n", t->name().c_str(), why.c_str());
   return t;
 }
 

@@ -25,12 +25,16 @@ struct DeviceArgs {
   std::string device = "auto";
   int threads = 0;
   void add(CLI::App* cmd);
-  /// The tracer chosen; prints which one when `announce`.
-  std::unique_ptr<Tracer> make(bool announce = true) const;
+  /// The tracer chosen: host, an OpenCL device, or for auto the first GPU, else the first
+  /// OpenCL device, else host; prints which one (and why) when `announce`. `occlusion`:
+  /// the caller will trace any-hit rays (build that kernel up front).
+  std::unique_ptr<Tracer> make(bool occlusion, bool announce = true) const;
 };
 
 void add_info(CLI::App& app);
 void add_render(CLI::App& app);
 void add_trace(CLI::App& app);
+void add_devices(CLI::App& app);
+void add_rays(CLI::App& app);
 
 }  // namespace clrt

@@ -27,7 +27,7 @@ void add_render(CLI::App& app) {
     Timer total;
     auto world = args->load();
     double build_ms = total.ms();
-    auto tracer = dev->make();
+    auto tracer = dev->make(!world->scene().lights.empty());
     for (int f = 0; f < *frames; ++f) {
       std::string path = *out;
       if (*frames > 1 || out->find('%') != std::string::npos) path = frame_path(*out, f);

@@ -20,7 +20,7 @@ void add_trace(CLI::App& app) {
   cmd->callback([=] {
     auto world = args->load();
     std::vector<RtRay> rays = read_rays(*rays_path);
-    auto tracer = dev->make();
+    auto tracer = dev->make(*occlusion);
     tracer->set_scene(world->buffers());
     if (*occlusion) {
       std::vector<uint8_t> occ;

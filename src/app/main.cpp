@@ -14,6 +14,8 @@ int main(int argc, char** argv) {
   clrt::add_info(app);
   clrt::add_render(app);
   clrt::add_trace(app);
+  clrt::add_devices(app);
+  clrt::add_rays(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

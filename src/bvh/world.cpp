@@ -63,6 +63,7 @@ void World::flatten_mesh(size_t mesh) {
     buffers_.nodes[no + k] = n;
   }
   std::copy(b.triangles().begin(), b.triangles().end(), buffers_.tris.begin() + to);
+  buffers_.blas_version++;
 }
 
 void World::update_instances(double t) {

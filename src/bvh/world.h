@@ -18,6 +18,7 @@ struct SceneBuffers {
   std::vector<RtInstance> instances;  ///< instances in TLAS leaf order
   uint32_t instance_count = 0;        ///< instances in the scene (including unplaced empty ones)
   bool single = false;                ///< one identity instance of one mesh: no TLAS walk
+  uint64_t blas_version = 0;          ///< bumped whenever nodes or tris change (refit, rebuild)
 
   uint32_t tlas_root() const { return tlas.empty() ? RT_INVALID : 0u; }
   /// View for either precision's traversal (rt_float::RtSceneView, rt_double::RtSceneView).

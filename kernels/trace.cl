@@ -1,0 +1,79 @@
+/// Trace kernels: load a ray, run the shared traversal, store the hit. Variants by -D:
+///   RT_SINGLE     one identity instance of one mesh: the BLAS walk alone, no transform
+///   RT_OCCLUSION  also build the any-hit kernel (scenes with lights, occlusion queries)
+#include "rt_types.h"
+
+#define RT_REAL float
+#define RT_REAL_INF INFINITY
+#define RT_REAL_EPS (FLT_EPSILON * 0.5f)
+#define RT_ABS fabs
+#define RT_ISFINITE isfinite
+#define RT_ISNAN isnan
+#include "rt_trace.h"
+
+/// Runs the variant's query for one ray.
+RT_FN int rt_query(RtSceneView s, RtRay r, RtHitR* h, int any) {
+  *h = rt_hit_init(r.tmax);
+  RtVec o = rt_vec(r.o_x, r.o_y, r.o_z);
+  RtVec d = rt_vec(r.d_x, r.d_y, r.d_z);
+#ifdef RT_SINGLE
+  return rt_query_single(s, o, d, r.tmin, h, any);
+#else
+  return rt_query_tlas(s, o, d, r.tmin, h, any);
+#endif
+}
+
+RT_FN RtSceneView rt_view(__global const RtNode* nodes, __global const RtTriangle* tris,
+                          __global const RtNode* tlas, __global const RtInstance* instances,
+                          uint tlas_root) {
+  RtSceneView s;
+  s.nodes = nodes;
+  s.tris = tris;
+  s.tlas = tlas;
+  s.instances = instances;
+  s.tlas_root = tlas_root;
+  return s;
+}
+
+/// Closest hit of rays[i] into hits[i]; a miss is t = +inf with both ids RT_INVALID.
+__kernel void rt_closest_kernel(__global const RtNode* nodes, __global const RtTriangle* tris,
+                                __global const RtNode* tlas, __global const RtInstance* instances,
+                                uint tlas_root, __global const RtRay* rays, __global RtHit* hits,
+                                uint ray_count) {
+  uint i = (uint)get_global_id(0);
+  if (i >= ray_count) return;
+  RtSceneView s = rt_view(nodes, tris, tlas, instances, tlas_root);
+  RtHitR h;
+  RtHit out;
+  if (rt_query(s, rays[i], &h, 0)) {
+    out.t = h.t;
+    out.u = h.u;
+    out.v = h.v;
+    out.instance_id = h.instance_id;
+    out.prim_id = h.prim_id;
+  } else {
+    out.t = INFINITY;
+    out.u = 0.0f;
+    out.v = 0.0f;
+    out.instance_id = RT_INVALID;
+    out.prim_id = RT_INVALID;
+  }
+  out.steps = h.steps;
+  out.pad0 = 0u;
+  out.pad1 = 0u;
+  hits[i] = out;
+}
+
+#ifdef RT_OCCLUSION
+/// Any hit of rays[i] within (tmin, tmax): occluded[i] = 1, else 0.
+__kernel void rt_occluded_kernel(__global const RtNode* nodes, __global const RtTriangle* tris,
+                                 __global const RtNode* tlas, __global const RtInstance* instances,
+                                 uint tlas_root, __global const RtRay* rays,
+                                 __global uchar* occluded, uint ray_count) {
+  uint i = (uint)get_global_id(0);
+  if (i >= ray_count) return;
+  RtSceneView s = rt_view(nodes, tris, tlas, instances, tlas_root);
+  RtHitR h;
+  occluded[i] = (uchar)(rt_query(s, rays[i], &h, 1) ? 1 : 0);
+}
+#endif

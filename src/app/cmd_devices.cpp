@@ -1,0 +1,26 @@
+#include <cstdio>
+
+#include "app.h"
+#include "trace/cl_context.h"
+
+namespace clrt {
+
+void add_devices(CLI::App& app) {
+  auto* cmd = app.add_subcommand("devices", "list OpenCL platforms and devices with their limits");
+  cmd->callback([] {
+    std::vector<ClDeviceInfo> devices = list_cl_devices();
+    if (devices.empty()) std::printf("no OpenCL platform or device found; tracing commands use --device host\n");
+    int platform = -1;
+    for (const ClDeviceInfo& d : devices) {
+      if (d.platform != platform) std::printf("platform %d: %s\n", platform = d.platform, d.platform_name.c_str());
+      std::printf("  %s  %s (%s, %s, %s)\n", d.spec().c_str(), d.name.c_str(), d.type.c_str(), d.version.c_str(),
+                  d.c_version.c_str());
+      std::printf("      %u compute units @ %u MHz, global memory %.0f MiB, max allocation %.0f MiB, local %.0f KiB, "
+                  "work-group %zu, fp64 %s, correctly rounded fp32 divide %s\n",
+                  d.compute_units, d.clock_mhz, d.global_mem / 1048576.0, d.max_alloc / 1048576.0, d.local_mem / 1024.0,
+                  d.max_work_group, d.fp64 ? "yes" : "no", d.correctly_rounded_div ? "yes" : "no");
+    }
+  });
+}
+
+}  // namespace clrt

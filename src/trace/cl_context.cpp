@@ -1,0 +1,151 @@
+#include "cl_context.h"
+
+#include <cstdlib>
+
+#include "core/error.h"
+#include "core/file_util.h"
+#include "core/timer.h"
+
+namespace clrt {
+
+const char* cl_error_name(cl_int code) {
+  switch (code) {
+#define CLRT_CASE(c) \
+  case c:            \
+    return #c;
+    CLRT_CASE(CL_SUCCESS) CLRT_CASE(CL_DEVICE_NOT_FOUND) CLRT_CASE(CL_DEVICE_NOT_AVAILABLE)
+    CLRT_CASE(CL_COMPILER_NOT_AVAILABLE) CLRT_CASE(CL_MEM_OBJECT_ALLOCATION_FAILURE)
+    CLRT_CASE(CL_OUT_OF_RESOURCES) CLRT_CASE(CL_OUT_OF_HOST_MEMORY)
+    CLRT_CASE(CL_PROFILING_INFO_NOT_AVAILABLE) CLRT_CASE(CL_BUILD_PROGRAM_FAILURE)
+    CLRT_CASE(CL_INVALID_VALUE) CLRT_CASE(CL_INVALID_DEVICE) CLRT_CASE(CL_INVALID_CONTEXT)
+    CLRT_CASE(CL_INVALID_COMMAND_QUEUE) CLRT_CASE(CL_INVALID_MEM_OBJECT)
+    CLRT_CASE(CL_INVALID_BUILD_OPTIONS) CLRT_CASE(CL_INVALID_PROGRAM)
+    CLRT_CASE(CL_INVALID_PROGRAM_EXECUTABLE) CLRT_CASE(CL_INVALID_KERNEL_NAME)
+    CLRT_CASE(CL_INVALID_KERNEL) CLRT_CASE(CL_INVALID_ARG_INDEX) CLRT_CASE(CL_INVALID_ARG_VALUE)
+    CLRT_CASE(CL_INVALID_ARG_SIZE) CLRT_CASE(CL_INVALID_KERNEL_ARGS)
+    CLRT_CASE(CL_INVALID_WORK_DIMENSION) CLRT_CASE(CL_INVALID_WORK_GROUP_SIZE)
+    CLRT_CASE(CL_INVALID_GLOBAL_WORK_SIZE) CLRT_CASE(CL_INVALID_BUFFER_SIZE)
+    CLRT_CASE(CL_INVALID_PLATFORM) CLRT_CASE(CL_INVALID_OPERATION)
+#undef CLRT_CASE
+    default:
+      return "unknown OpenCL error";
+  }
+}
+
+std::vector<ClDeviceInfo> list_cl_devices() {
+  std::vector<ClDeviceInfo> out;
+  std::vector<cl::Platform> platforms;
+  try {
+    cl::Platform::get(&platforms);
+  } catch (const cl::Error&) {
+    return out;  // no ICD loader platform: no OpenCL here
+  }
+  for (size_t p = 0; p < platforms.size(); ++p) {
+    std::vector<cl::Device> devices;
+    try {
+      platforms[p].getDevices(CL_DEVICE_TYPE_ALL, &devices);
+    } catch (const cl::Error&) {
+      continue;
+    }
+    for (size_t d = 0; d < devices.size(); ++d) {
+      const cl::Device& dev = devices[d];
+      ClDeviceInfo i;
+      i.platform = int(p);
+      i.device = int(d);
+      i.platform_name = platforms[p].getInfo<CL_PLATFORM_NAME>();
+      i.name = dev.getInfo<CL_DEVICE_NAME>();
+      i.version = dev.getInfo<CL_DEVICE_VERSION>();
+      i.c_version = dev.getInfo<CL_DEVICE_OPENCL_C_VERSION>();
+      cl_device_type t = dev.getInfo<CL_DEVICE_TYPE>();
+      i.type = (t & CL_DEVICE_TYPE_GPU) ? "GPU" : (t & CL_DEVICE_TYPE_CPU) ? "CPU" : (t & CL_DEVICE_TYPE_ACCELERATOR) ? "accelerator" : "other";
+      i.compute_units = dev.getInfo<CL_DEVICE_MAX_COMPUTE_UNITS>();
+      i.clock_mhz = dev.getInfo<CL_DEVICE_MAX_CLOCK_FREQUENCY>();
+      i.global_mem = dev.getInfo<CL_DEVICE_GLOBAL_MEM_SIZE>();
+      i.max_alloc = dev.getInfo<CL_DEVICE_MAX_MEM_ALLOC_SIZE>();
+      i.local_mem = dev.getInfo<CL_DEVICE_LOCAL_MEM_SIZE>();
+      i.max_work_group = dev.getInfo<CL_DEVICE_MAX_WORK_GROUP_SIZE>();
+      i.fp64 = dev.getInfo<CL_DEVICE_DOUBLE_FP_CONFIG>() != 0;
+      i.correctly_rounded_div = (dev.getInfo<CL_DEVICE_SINGLE_FP_CONFIG>() & CL_FP_CORRECTLY_ROUNDED_DIVIDE_SQRT) != 0;
+      out.push_back(i);
+    }
+  }
+  return out;
+}
+
+std::string kernel_dir() {
+  const char* env = std::getenv("CLRT_KERNEL_DIR");
+  return env && *env ? env : CLRT_KERNEL_DIR;
+}
+
+ClContext::ClContext(const std::string& spec) {
+  std::vector<ClDeviceInfo> devices = list_cl_devices();
+  if (devices.empty()) throw Error(spec, "no OpenCL device found (is an ICD such as pocl-opencl-icd installed?)");
+  const ClDeviceInfo* chosen = nullptr;
+  if (spec == "cl") {
+    for (const ClDeviceInfo& d : devices)
+      if (d.type == "GPU" && !chosen) chosen = &d;
+    if (!chosen) chosen = &devices[0];
+  } else {
+    int p = -1, d = -1;
+    char tail = 0;
+    if (std::sscanf(spec.c_str(), "cl:%d:%d%c", &p, &d, &tail) != 2)
+      throw Error("--device", "'" + spec + "' is not host, cl, cl:P:D or auto");
+    for (const ClDeviceInfo& i : devices)
+      if (i.platform == p && i.device == d) chosen = &i;
+    if (!chosen) throw Error(spec, "no such OpenCL device (see clrt devices)");
+  }
+  info_ = *chosen;
+  std::vector<cl::Platform> platforms;
+  cl::Platform::get(&platforms);
+  std::vector<cl::Device> devs;
+  platforms[size_t(info_.platform)].getDevices(CL_DEVICE_TYPE_ALL, &devs);
+  device_ = devs[size_t(info_.device)];
+  guard("clCreateContext", [&] {
+    context_ = cl::Context(device_);
+    queue_ = cl::CommandQueue(context_, device_, CL_QUEUE_PROFILING_ENABLE);
+    return 0;
+  });
+}
+
+void ClContext::throw_cl(const std::string& what, cl_int code) const {
+  throw Error(info_.spec() + " " + info_.name, what + " failed: " + cl_error_name(code) + " (" + std::to_string(code) + ")");
+}
+
+cl::Program& ClContext::program(const std::string& file, const std::vector<std::string>& defines) {
+  std::string options = "-cl-std=CL1.2 -I " + kernel_dir();
+  if (info_.correctly_rounded_div) options += " -cl-fp32-correctly-rounded-divide-sqrt";
+  for (const std::string& d : defines) options += " -D" + d;
+  std::string key = file + "|" + options;
+  auto it = programs_.find(key);
+  if (it != programs_.end()) return it->second;
+  std::string path = kernel_dir() + "/" + file;
+  std::string source = read_file(path);
+  Timer timer;
+  cl::Program program;
+  try {
+    program = cl::Program(context_, source);
+    program.build({device_}, options.c_str());
+  } catch (const cl::Error& e) {
+    std::string log;
+    try {
+      log = program.getBuildInfo<CL_PROGRAM_BUILD_LOG>(device_);
+    } catch (const cl::Error&) {
+    }
+    for (char& c : log)
+      if (c == '\n') c = ' ';
+    throw Error(path, std::string("clBuildProgram failed on ") + info_.name + ": " + cl_error_name(e.err()) +
+                          (log.empty() ? "" : "; build log: " + log));
+  }
+  last_build_ms_ = timer.ms();
+  return programs_.emplace(key, program).first->second;
+}
+
+cl::Buffer ClContext::buffer(cl_mem_flags flags, size_t bytes, const std::string& what) {
+  if (bytes > info_.max_alloc)
+    throw Error(info_.spec() + " " + info_.name,
+                "buffer '" + what + "' needs " + std::to_string(bytes >> 20) + " MiB, more than CL_DEVICE_MAX_MEM_ALLOC_SIZE (" +
+                    std::to_string(info_.max_alloc >> 20) + " MiB)");
+  return guard("clCreateBuffer", [&] { return cl::Buffer(context_, flags, std::max<size_t>(bytes, 16)); });
+}
+
+}  // namespace clrt

@@ -1,0 +1,74 @@
+#pragma once
+/// OpenCL behind a small class: device discovery and choice, one context and in-order
+/// profiling queue, programs built from kernels/ (once per variant and run), and errors
+/// turned into clrt::Error with the failing call, the error name and any build log.
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <CL/opencl.hpp>
+
+namespace clrt {
+
+/// One device as `clrt devices` lists it.
+struct ClDeviceInfo {
+  int platform = 0, device = 0;
+  std::string platform_name, name, version, c_version, type;
+  cl_uint compute_units = 0, clock_mhz = 0;
+  cl_ulong global_mem = 0, max_alloc = 0, local_mem = 0;
+  size_t max_work_group = 0;
+  bool fp64 = false, correctly_rounded_div = false;
+  std::string spec() const { return "cl:" + std::to_string(platform) + ":" + std::to_string(device); }
+};
+
+/// Every OpenCL device of every platform (empty when there is no ICD or no platform).
+std::vector<ClDeviceInfo> list_cl_devices();
+
+/// Name of an OpenCL error code (CL_OUT_OF_RESOURCES, ...).
+const char* cl_error_name(cl_int code);
+
+class ClContext {
+ public:
+  /// Opens the device named by spec: "cl" (first GPU, else first device) or "cl:P:D".
+  /// Throws Error when there is none.
+  explicit ClContext(const std::string& spec);
+
+  const ClDeviceInfo& info() const { return info_; }
+  cl::Context& context() { return context_; }
+  cl::CommandQueue& queue() { return queue_; }
+  const cl::Device& device() const { return device_; }
+
+  /// Program from a kernels/ file with -D defines (e.g. {"RT_SINGLE"}), built once per
+  /// (file, defines) during this run; records the build time of the first build.
+  cl::Program& program(const std::string& file, const std::vector<std::string>& defines);
+  double last_build_ms() const { return last_build_ms_; }
+
+  /// A device buffer for `bytes` bytes, checked against CL_DEVICE_MAX_MEM_ALLOC_SIZE;
+  /// `what` names it in the error. Zero-byte requests get a 16-byte buffer.
+  cl::Buffer buffer(cl_mem_flags flags, size_t bytes, const std::string& what);
+
+  /// Runs f, converting cl::Error into clrt::Error naming the device and the call.
+  template <typename F>
+  auto guard(const char* what, F&& f) -> decltype(f()) {
+    try {
+      return f();
+    } catch (const cl::Error& e) {
+      throw_cl(what, e.err());
+    }
+  }
+  [[noreturn]] void throw_cl(const std::string& what, cl_int code) const;
+
+ private:
+  ClDeviceInfo info_;
+  cl::Device device_;
+  cl::Context context_;
+  cl::CommandQueue queue_;
+  std::map<std::string, cl::Program> programs_;
+  double last_build_ms_ = 0;
+};
+
+/// Directory the kernel sources are read from: $CLRT_KERNEL_DIR, else the source tree's.
+std::string kernel_dir();
+
+}  // namespace clrt

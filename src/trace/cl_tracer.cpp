@@ -1,0 +1,151 @@
+#include "cl_tracer.h"
+
+#include <cstdlib>
+
+#include "core/error.h"
+#include "core/timer.h"
+
+namespace clrt {
+
+std::vector<std::string> KernelVariant::defines() const {
+  std::vector<std::string> d;
+  if (single) d.push_back("RT_SINGLE");
+  if (occlusion) d.push_back("RT_OCCLUSION");
+  return d;
+}
+
+std::string KernelVariant::describe() const {
+  std::string s = single ? "single" : "tlas";
+  if (occlusion) s += "+occlusion";
+  s += single ? " (one identity instance: no TLAS walk, no transform" : " (two-level walk";
+  s += occlusion ? "; any-hit kernel for shadow/occlusion rays)" : "; no occlusion kernel)";
+  return s;
+}
+
+KernelVariant choose_variant(const SceneBuffers& scene, bool occlusion) {
+  KernelVariant v;
+  v.single = scene.single;
+  v.occlusion = occlusion;
+  return v;
+}
+
+ClTracer::ClTracer(std::shared_ptr<ClContext> context, bool occlusion)
+    : cl_(std::move(context)), want_occlusion_(occlusion) {}
+
+std::string ClTracer::name() const { return cl_->info().spec() + " " + cl_->info().name; }
+
+void ClTracer::ensure_program(bool occlusion) {
+  KernelVariant v = choose_variant(*scene_, occlusion || want_occlusion_);
+  if (program_ && v.single == variant_.single && v.occlusion == variant_.occlusion) return;
+  Timer t;
+  program_ = &cl_->program("trace.cl", v.defines());
+  compile_ms_ = t.ms();
+  variant_ = v;
+  cl_->guard("clCreateKernel", [&] {
+    closest_ = cl::Kernel(*program_, "rt_closest_kernel");
+    if (v.occlusion) occluded_ = cl::Kernel(*program_, "rt_occluded_kernel");
+    return 0;
+  });
+}
+
+void ClTracer::set_scene(const SceneBuffers& scene) {
+  scene_ = &scene;
+  ensure_program(false);
+  Timer t;
+  cl::CommandQueue& q = cl_->queue();
+  auto upload = [&](cl::Buffer& buf, const void* data, size_t bytes, const char* what) {
+    buf = cl_->buffer(CL_MEM_READ_ONLY, bytes, what);
+    if (bytes) cl_->guard("clEnqueueWriteBuffer", [&] { return q.enqueueWriteBuffer(buf, CL_FALSE, 0, bytes, data); });
+  };
+  if (scene.blas_version != blas_version_ || scene.nodes.data() != blas_source_) {
+    upload(nodes_, scene.nodes.data(), scene.nodes.size() * sizeof(RtNode), "BLAS nodes");
+    upload(tris_, scene.tris.data(), scene.tris.size() * sizeof(RtTriangle), "triangles");
+    blas_version_ = scene.blas_version;
+    blas_source_ = scene.nodes.data();
+  }
+  upload(tlas_, scene.tlas.data(), scene.tlas.size() * sizeof(RtNode), "TLAS nodes");
+  upload(instances_, scene.instances.data(), scene.instances.size() * sizeof(RtInstance), "instances");
+  cl_->guard("clFinish", [&] { return q.finish(); });
+  upload_ms_ = t.ms();
+}
+
+void ClTracer::set_scene_args(cl::Kernel& k) {
+  k.setArg(0, nodes_);
+  k.setArg(1, tris_);
+  k.setArg(2, tlas_);
+  k.setArg(3, instances_);
+  k.setArg(4, cl_uint(scene_->tlas_root()));
+}
+
+void ClTracer::upload_rays(const std::vector<RtRay>& rays) {
+  size_t bytes = rays.size() * sizeof(RtRay);
+  if (rays.size() > ray_capacity_) {
+    rays_ = cl_->buffer(CL_MEM_READ_ONLY, bytes, "rays");
+    ray_capacity_ = rays.size();
+  }
+  if (bytes)
+    cl_->guard("clEnqueueWriteBuffer", [&] { return cl_->queue().enqueueWriteBuffer(rays_, CL_FALSE, 0, bytes, rays.data()); });
+}
+
+double ClTracer::run(cl::Kernel& k, size_t n) {
+  const char* env_group = std::getenv("CLRT_CL_GROUP");
+  const size_t group = env_group ? size_t(std::atoi(env_group)) : 64;
+  size_t global = (n + group - 1) / group * group;
+  cl::Event ev;
+  cl_->guard("clEnqueueNDRangeKernel", [&] {
+    return cl_->queue().enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(global), env_group ? cl::NDRange(group) : cl::NullRange, nullptr, &ev);
+  });
+  cl_->guard("clWaitForEvents", [&] { ev.wait(); return 0; });
+  cl_ulong start = ev.getProfilingInfo<CL_PROFILING_COMMAND_START>();
+  cl_ulong end = ev.getProfilingInfo<CL_PROFILING_COMMAND_END>();
+  return double(end - start) * 1e-6;
+}
+
+void ClTracer::closest(const std::vector<RtRay>& rays, std::vector<RtHit>& hits) {
+  if (!scene_) throw Error(name(), "no scene set");
+  hits.resize(rays.size());
+  if (rays.empty()) return;
+  Timer total;
+  upload_rays(rays);
+  size_t bytes = rays.size() * sizeof(RtHit);
+  if (bytes > result_capacity_) {
+    results_ = cl_->buffer(CL_MEM_WRITE_ONLY, bytes, "hits");
+    result_capacity_ = bytes;
+  }
+  double kernel_ms = cl_->guard("kernel arguments", [&] {
+    set_scene_args(closest_);
+    closest_.setArg(5, rays_);
+    closest_.setArg(6, results_);
+    closest_.setArg(7, cl_uint(rays.size()));
+    return run(closest_, rays.size());
+  });
+  cl_->guard("clEnqueueReadBuffer", [&] { return cl_->queue().enqueueReadBuffer(results_, CL_TRUE, 0, bytes, hits.data()); });
+  timings_.kernel_ms = kernel_ms;
+  timings_.transfer_ms = total.ms() - kernel_ms;
+}
+
+void ClTracer::occluded(const std::vector<RtRay>& rays, std::vector<uint8_t>& occ) {
+  if (!scene_) throw Error(name(), "no scene set");
+  occ.resize(rays.size());
+  if (rays.empty()) return;
+  ensure_program(true);
+  Timer total;
+  upload_rays(rays);
+  size_t bytes = rays.size();
+  if (bytes > result_capacity_) {
+    results_ = cl_->buffer(CL_MEM_WRITE_ONLY, bytes, "occlusion flags");
+    result_capacity_ = bytes;
+  }
+  double kernel_ms = cl_->guard("kernel arguments", [&] {
+    set_scene_args(occluded_);
+    occluded_.setArg(5, rays_);
+    occluded_.setArg(6, results_);
+    occluded_.setArg(7, cl_uint(rays.size()));
+    return run(occluded_, rays.size());
+  });
+  cl_->guard("clEnqueueReadBuffer", [&] { return cl_->queue().enqueueReadBuffer(results_, CL_TRUE, 0, bytes, occ.data()); });
+  timings_.kernel_ms = kernel_ms;
+  timings_.transfer_ms = total.ms() - kernel_ms;
+}
+
+}  // namespace clrt

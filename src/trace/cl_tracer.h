@@ -1,0 +1,56 @@
+#pragma once
+/// The OpenCL tracer: the flattened scene uploaded once, rays and hits in batches through the
+/// kernels of kernels/trace.cl, specialised per scene (KernelVariant).
+#include <memory>
+
+#include "cl_context.h"
+#include "tracer.h"
+
+namespace clrt {
+
+/// Which kernel program a scene needs; each switch leaves code out.
+struct KernelVariant {
+  bool single = false;     ///< one identity instance: BLAS walk only, no TLAS, no transform
+  bool occlusion = false;  ///< any-hit kernel built (the scene has lights, or occlusion asked)
+  std::vector<std::string> defines() const;
+  /// e.g. "single+occlusion (one identity instance; lights present)"
+  std::string describe() const;
+};
+
+/// The variant for a scene: single when the buffers are single, occlusion when asked.
+KernelVariant choose_variant(const SceneBuffers& scene, bool occlusion);
+
+class ClTracer : public Tracer {
+ public:
+  /// `occlusion`: build the any-hit kernel up front (it is also built on first use).
+  ClTracer(std::shared_ptr<ClContext> context, bool occlusion);
+  std::string name() const override;
+  void set_scene(const SceneBuffers& scene) override;
+  void closest(const std::vector<RtRay>& rays, std::vector<RtHit>& hits) override;
+  void occluded(const std::vector<RtRay>& rays, std::vector<uint8_t>& occluded) override;
+
+  const KernelVariant& variant() const { return variant_; }
+  double upload_ms() const { return upload_ms_; }      ///< last scene upload
+  double compile_ms() const { return compile_ms_; }    ///< last program build (0 when reused)
+  ClContext& context() { return *cl_; }
+
+ private:
+  void ensure_program(bool occlusion);
+  void upload_rays(const std::vector<RtRay>& rays);
+  void set_scene_args(cl::Kernel& k);
+  double run(cl::Kernel& k, size_t n);
+
+  std::shared_ptr<ClContext> cl_;
+  bool want_occlusion_;
+  KernelVariant variant_;
+  const SceneBuffers* scene_ = nullptr;
+  cl::Program* program_ = nullptr;
+  cl::Kernel closest_, occluded_;
+  cl::Buffer nodes_, tris_, tlas_, instances_, rays_, results_;
+  size_t ray_capacity_ = 0, result_capacity_ = 0;
+  uint64_t blas_version_ = ~0ull;
+  const void* blas_source_ = nullptr;
+  double upload_ms_ = 0, compile_ms_ = 0;
+};
+
+}  // namespace clrt

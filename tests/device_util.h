@@ -1,0 +1,27 @@
+#pragma once
+/// Access to the OpenCL device for the device tests. Where no OpenCL device exists, a test
+/// prints why and exits with 77, which ctest reports as skipped (never as passed); with
+/// CLRT_REQUIRE_OPENCL=1 (set by test.sh, so in CI) the absence is a failure instead.
+#include <doctest/doctest.h>
+
+#include <cstdlib>
+#include <memory>
+
+#include "trace/cl_context.h"
+
+namespace clrt::test {
+
+inline std::shared_ptr<ClContext> cl_context_or_skip() {
+  static std::shared_ptr<ClContext> ctx;
+  if (ctx) return ctx;
+  if (list_cl_devices().empty()) {
+    const char* req = std::getenv("CLRT_REQUIRE_OPENCL");
+    if (req && std::string(req) == "1") FAIL("no OpenCL device, but CLRT_REQUIRE_OPENCL=1");
+    MESSAGE("SKIPPED: no OpenCL device on this machine");
+    std::exit(77);
+  }
+  ctx = std::make_shared<ClContext>("cl");
+  return ctx;
+}
+
+}  // namespace clrt::test

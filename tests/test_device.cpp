@@ -1,0 +1,139 @@
+// The OpenCL kernels on PoCL (or any device) against the host tracer, ray by ray.
+#include <doctest/doctest.h>
+
+#include <cstring>
+
+#include "core/error.h"
+#include "device_util.h"
+#include "oracle.h"
+#include "render/render.h"
+#include "trace/cl_tracer.h"
+#include "trace/host_tracer.h"
+
+using namespace clrt;
+
+namespace {
+
+/// Closest and any-hit of the kernels must equal the host tracer's bit for bit: same
+/// algorithm, same float arithmetic (contraction off on both sides, correctly rounded
+/// division on PoCL). Where the device rounds division differently, ids must still agree.
+void compare_device_host(const World& world, const std::vector<RtRay>& rays, const char* what,
+                         bool expect_single, bool occlusion_variant = true) {
+  auto ctx = test::cl_context_or_skip();
+  ClTracer device(ctx, occlusion_variant);
+  device.set_scene(world.buffers());
+  CHECK(device.variant().single == expect_single);
+  CHECK(device.variant().occlusion == occlusion_variant);
+  HostTracer host;
+  host.set_scene(world.buffers());
+  std::vector<RtHit> dh, hh;
+  device.closest(rays, dh);
+  host.closest(rays, hh);
+  bool exact = ctx->info().correctly_rounded_div;
+  size_t hits = 0, differ = 0, t_differ = 0;
+  std::string first;
+  for (size_t i = 0; i < rays.size(); ++i) {
+    hits += hh[i].instance_id != RT_INVALID;
+    bool ids = dh[i].instance_id == hh[i].instance_id && dh[i].prim_id == hh[i].prim_id;
+    bool t_same = std::memcmp(&dh[i].t, &hh[i].t, 4) == 0 && std::memcmp(&dh[i].u, &hh[i].u, 8) == 0;
+    if (!ids) differ++;
+    if (ids && !t_same) t_differ++;
+    if ((!ids || (exact && !t_same)) && first.empty())
+      first = "ray " + std::to_string(i) + ": device t=" + std::to_string(dh[i].t) + " inst " +
+              std::to_string(dh[i].instance_id) + " prim " + std::to_string(dh[i].prim_id) + ", host t=" +
+              std::to_string(hh[i].t) + " inst " + std::to_string(hh[i].instance_id) + " prim " +
+              std::to_string(hh[i].prim_id);
+  }
+  MESSAGE(std::string(what) << " [" << device.variant().describe() << "]: " << rays.size() << " rays, " << hits
+                << " hits, ids differ " << differ << ", t/u/v bits differ " << t_differ);
+  CHECK_MESSAGE(differ == 0, what << ": " << first);
+  if (exact) CHECK_MESSAGE(t_differ == 0, what << ": " << first);
+  if (!occlusion_variant) return;
+  std::vector<uint8_t> docc, hocc;
+  device.occluded(rays, docc);
+  host.occluded(rays, hocc);
+  size_t occ_differ = 0;
+  for (size_t i = 0; i < rays.size(); ++i) occ_differ += docc[i] != hocc[i];
+  CHECK_MESSAGE(occ_differ == 0, what << ": " << occ_differ << " occlusion answers differ");
+}
+
+std::vector<RtRay> mixed_rays(const World& world, size_t n, uint32_t seed) {
+  std::vector<RtRay> rays = test::test_rays(world.scene().meshes[0], world.scene().world_bounds(), n, seed);
+  std::vector<RtRay> cam = camera_rays(world.scene(), 320, 180);
+  rays.insert(rays.end(), cam.begin(), cam.end());
+  return rays;
+}
+
+}  // namespace
+
+TEST_CASE("layout probe: device sizes and offsets equal the host's") {
+  auto ctx = test::cl_context_or_skip();
+  std::vector<cl_uint> expected;
+#define CLRT_SIZE(T, size) expected.push_back(cl_uint(sizeof(T)));
+#define CLRT_OFFSET(T, f, off) expected.push_back(cl_uint(offsetof(T, f)));
+  RT_LAYOUT(CLRT_OFFSET, CLRT_SIZE)
+#undef CLRT_SIZE
+#undef CLRT_OFFSET
+  std::vector<const char*> names;
+#define CLRT_SIZE(T, size) names.push_back("sizeof(" #T ")");
+#define CLRT_OFFSET(T, f, off) names.push_back(#T "." #f);
+  RT_LAYOUT(CLRT_OFFSET, CLRT_SIZE)
+#undef CLRT_SIZE
+#undef CLRT_OFFSET
+  cl::Program& program = ctx->program("probe.cl", {});
+  cl::Kernel k(program, "rt_probe_layout");
+  cl::Buffer out = ctx->buffer(CL_MEM_WRITE_ONLY, expected.size() * 4, "probe");
+  k.setArg(0, out);
+  ctx->queue().enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(1));
+  std::vector<cl_uint> got(expected.size(), 0xDEADBEEFu);
+  ctx->queue().enqueueReadBuffer(out, CL_TRUE, 0, got.size() * 4, got.data());
+  for (size_t i = 0; i < expected.size(); ++i) {
+    INFO(names[i]);
+    CHECK(got[i] == expected[i]);
+  }
+}
+
+TEST_CASE("kernels vs host: real meshes (single variant)") {
+  for (const char* f : {"bunny.obj", "dragon_871k.obj"}) {
+    World world(load_scene(test::cached_mesh(f)));
+    compare_device_host(world, mixed_rays(world, 100000, 99), f, true);
+  }
+}
+
+TEST_CASE("kernels vs host: anchor scenes (tlas variant)") {
+  for (const char* f : {"armadillos.json", "swarm.json", "mixed.json"}) {
+    World world(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/" + f));
+    compare_device_host(world, mixed_rays(world, 50000, 5), f, false);
+  }
+}
+
+TEST_CASE("kernels vs host: tlas variant without the occlusion kernel") {
+  World world(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/mixed.json"));
+  compare_device_host(world, mixed_rays(world, 20000, 6), "mixed.json", false, false);
+}
+
+TEST_CASE("buffers over CL_DEVICE_MAX_MEM_ALLOC_SIZE fail with a clear message") {
+  auto ctx = test::cl_context_or_skip();
+  size_t too_big = size_t(ctx->info().max_alloc) + 1;
+  try {
+    ctx->buffer(CL_MEM_READ_ONLY, too_big, "test buffer");
+    FAIL("no error for a buffer over the limit");
+  } catch (const Error& e) {
+    std::string msg = e.what();
+    CHECK(msg.find("CL_DEVICE_MAX_MEM_ALLOC_SIZE") != std::string::npos);
+    CHECK(msg.find("test buffer") != std::string::npos);
+  }
+}
+
+TEST_CASE("a kernel that fails to build reports the build log in one line") {
+  auto ctx = test::cl_context_or_skip();
+  try {
+    ctx->program("trace.cl", {"RtRay=struct"});
+    FAIL("no error for a broken build");
+  } catch (const Error& e) {
+    std::string msg = e.what();
+    CHECK(msg.find("clBuildProgram failed") != std::string::npos);
+    CHECK(msg.find("build log") != std::string::npos);
+    CHECK(msg.find('\n') == std::string::npos);
+  }
+}
