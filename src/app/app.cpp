@@ -3,14 +3,16 @@
 #include <cstdio>
 
 #include "core/timer.h"
+#include "bvh/serialize.h"
 #include "core/error.h"
+#include "core/file_util.h"
 #include "trace/cl_tracer.h"
 #include "trace/host_tracer.h"
 
 namespace clrt {
 
 void SceneArgs::add(CLI::App* cmd) {
-  cmd->add_option("scene", scene, "scene file (.json) or mesh (.obj)")->required();
+  cmd->add_option("scene", scene, "scene file (.json), mesh (.obj) or built scene (.clrt)")->required();
   cmd->add_option("--tlas", tlas, "TLAS builder: sah or ploc")->capture_default_str();
   cmd->add_flag("--verbose,-v", verbose, "print build details");
 }
@@ -19,6 +21,11 @@ std::unique_ptr<World> SceneArgs::load() const {
   WorldOptions options;
   options.tlas_builder = parse_tlas_builder(tlas);
   Timer t;
+  if (ends_with(scene, ".clrt")) {
+    auto world = load_world(scene, options);
+    if (verbose) std::printf("loaded prebuilt %s in %.1f ms (no BLAS build)\n", scene.c_str(), t.ms());
+    return world;
+  }
   Scene s = load_scene(scene);
   double load_ms = t.ms();
   auto world = std::make_unique<World>(std::move(s), options);

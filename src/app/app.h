@@ -36,5 +36,6 @@ void add_render(CLI::App& app);
 void add_trace(CLI::App& app);
 void add_devices(CLI::App& app);
 void add_rays(CLI::App& app);
+void add_build(CLI::App& app);
 
 }  // namespace clrt

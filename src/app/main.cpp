@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   clrt::add_trace(app);
   clrt::add_devices(app);
   clrt::add_rays(app);
+  clrt::add_build(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -51,6 +51,31 @@ Blas Blas::build(const Mesh& mesh, const BuildOptions& options) {
   return blas;
 }
 
+Blas Blas::from_arrays(std::vector<RtNode> nodes, std::vector<RtTriangle> tris, size_t mesh_triangles,
+                       const std::string& where) {
+  for (const RtTriangle& t : tris)
+    if (t.prim_id >= mesh_triangles) throw Error(where, "triangle refers to a primitive outside its mesh");
+  std::vector<int> depth(nodes.size(), 0);
+  if (!nodes.empty()) depth[0] = 1;
+  for (size_t i = 0; i < nodes.size(); ++i) {
+    const RtNode& n = nodes[i];
+    if (depth[i] == 0) throw Error(where, "BVH node " + std::to_string(i) + " is not reachable from the root");
+    if (depth[i] > RT_MAX_DEPTH) throw Error(where, "BVH deeper than the traversal stack");
+    if (n.count > 0) {
+      if (size_t(n.left_first) + n.count > tris.size()) throw Error(where, "BVH leaf outside the triangle array");
+    } else {
+      if (n.left_first <= i || size_t(n.left_first) + 1 >= nodes.size())
+        throw Error(where, "BVH inner node " + std::to_string(i) + " has children out of range");
+      depth[n.left_first] = depth[n.left_first + 1] = depth[i] + 1;
+    }
+  }
+  Blas b;
+  b.nodes_ = std::move(nodes);
+  b.tris_ = std::move(tris);
+  b.stats_ = tree_stats(b.nodes_);
+  return b;
+}
+
 void Blas::refit(const Mesh& mesh) {
   Timer timer;
   for (RtTriangle& t : tris_) {

@@ -13,6 +13,12 @@ class Blas {
   /// ray can hit them, and they would only spoil the SAH.
   static Blas build(const Mesh& mesh, const BuildOptions& options = {});
 
+  /// A BLAS from stored arrays (a .clrt file), validated so that traversal cannot leave the
+  /// arrays: child pairs in range and after their parent, leaves inside the triangle array,
+  /// prim ids below mesh_triangles, depth within RT_MAX_DEPTH. Throws Error(where, ...).
+  static Blas from_arrays(std::vector<RtNode> nodes, std::vector<RtTriangle> tris, size_t mesh_triangles,
+                          const std::string& where);
+
   /// Recomputes all boxes and triangle vertices from new positions of the same topology
   /// (series part 4); the tree shape is kept.
   void refit(const Mesh& mesh);

@@ -27,23 +27,32 @@ std::string frame_path(const std::string& pattern, int frame) {
   return buf;
 }
 
-World::World(Scene scene, const WorldOptions& options)
-    : scene_(std::move(scene)), options_(options) {
+World::World(Scene scene, const WorldOptions& options) : scene_(std::move(scene)), options_(options) {
   Timer timer;
+  blas_.reserve(scene_.meshes.size());
+  for (const Mesh& m : scene_.meshes) blas_.push_back(Blas::build(m, options_.blas));
+  blas_build_ms_ = timer.ms();
+  init();
+}
+
+World::World(Scene scene, std::vector<Blas> blases, const WorldOptions& options)
+    : scene_(std::move(scene)), options_(options), blas_(std::move(blases)) {
+  if (blas_.size() != scene_.meshes.size()) throw Error(scene_.path, "one BLAS per mesh expected");
+  init();
+}
+
+void World::init() {
   size_t m = scene_.meshes.size();
-  blas_.reserve(m);
   size_t nodes = 0, tris = 0;
   for (size_t i = 0; i < m; ++i) {
-    blas_.push_back(Blas::build(scene_.meshes[i], options_.blas));
-    rebuild_sah_.push_back(blas_.back().stats().sah_cost);
+    rebuild_sah_.push_back(blas_[i].stats().sah_cost);
     node_offset_.push_back(uint32_t(nodes));
     tri_offset_.push_back(uint32_t(tris));
-    nodes += blas_.back().nodes().size();
-    tris += blas_.back().triangles().size();
+    nodes += blas_[i].nodes().size();
+    tris += blas_[i].triangles().size();
     if (nodes >= size_t(RT_INVALID) - 1 || tris >= size_t(RT_INVALID))
       throw Error(scene_.path, "scene exceeds 32-bit node or triangle indices");
   }
-  blas_build_ms_ = timer.ms();
   mesh_frame_.assign(m, -1);
   buffers_.nodes.resize(nodes);
   buffers_.tris.resize(tris);

@@ -56,6 +56,8 @@ struct WorldOptions {
 class World {
  public:
   explicit World(Scene scene, const WorldOptions& options = {});
+  /// A world over BLASes built before (one per mesh, e.g. from a .clrt file).
+  World(Scene scene, std::vector<Blas> blases, const WorldOptions& options = {});
 
   /// Moves the world to time t seconds: instance motion, deforming meshes (frame
   /// floor(t * fps) of each "frames" sequence: refit, or rebuilt past the threshold),
@@ -72,6 +74,7 @@ class World {
   double blas_build_ms() const { return blas_build_ms_; }
 
  private:
+  void init();
   void flatten_mesh(size_t mesh);
   void update_instances(double t);
 

@@ -1,0 +1,23 @@
+#include <cstdio>
+
+#include "app.h"
+#include "bvh/serialize.h"
+#include "core/timer.h"
+
+namespace clrt {
+
+void add_build(CLI::App& app) {
+  auto* cmd = app.add_subcommand("build", "build a scene's BVHs once and write them to a .clrt file");
+  auto args = std::make_shared<SceneArgs>();
+  auto out = std::make_shared<std::string>();
+  args->add(cmd);
+  cmd->add_option("-o,--output", *out, "output .clrt file")->required();
+  cmd->callback([=] {
+    auto world = args->load();
+    Timer t;
+    save_world(*world, *out);
+    std::printf("wrote %s (BLAS build %.1f ms, write %.1f ms)\n", out->c_str(), world->blas_build_ms(), t.ms());
+  });
+}
+
+}  // namespace clrt

@@ -1,0 +1,26 @@
+#pragma once
+/// .clrt files: a built world (scene description, meshes, every BLAS) in one binary file, so
+/// tracing commands skip loading OBJ files and building. Layout:
+///   header  magic "CLRTSCN\\0", format version, layout version (RT_LAYOUT_VERSION), byte-order
+///           mark 0x01020304, sizeof(RtNode/RtTriangle/RtInstance), section count, payload
+///           bytes, FNV-1a 64 checksum of the payload
+///   payload sections {uint32 tag, uint32 reserved, uint64 bytes, bytes...}: the scene as JSON
+///           (instances with their double matrices, camera, lights, materials), then per mesh
+///           positions, indices, corner normals, corner uvs, BLAS nodes, BLAS triangles.
+/// No pointers; all integers little-endian. The TLAS is rebuilt on load (it is per frame).
+#include <memory>
+#include <string>
+
+#include "world.h"
+
+namespace clrt {
+
+/// Version of the shared struct layouts (kernels/rt_types.h); bump on any change.
+constexpr uint32_t kLayoutVersion = 1;
+
+void save_world(const World& world, const std::string& path);
+/// Loads a .clrt file; truncated, corrupt, foreign-endian or other-version files are
+/// rejected with Error(path, what).
+std::unique_ptr<World> load_world(const std::string& path, const WorldOptions& options = {});
+
+}  // namespace clrt
