@@ -37,5 +37,6 @@ void add_trace(CLI::App& app);
 void add_devices(CLI::App& app);
 void add_rays(CLI::App& app);
 void add_build(CLI::App& app);
+void add_bench(CLI::App& app);
 
 }  // namespace clrt

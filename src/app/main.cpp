@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   clrt::add_devices(app);
   clrt::add_rays(app);
   clrt::add_build(app);
+  clrt::add_bench(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

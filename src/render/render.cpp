@@ -37,15 +37,6 @@ std::vector<RtRay> camera_rays(const Scene& scene, int width, int height) {
   return rays;
 }
 
-namespace {
-
-/// What shading needs to know about a hit, in world space.
-struct SurfacePoint {
-  Vec3 p;        ///< world position, from barycentrics in object space (not o + t d)
-  Vec3d n_geo;   ///< geometric normal, facing the incoming ray
-  Vec3d n_shade; ///< shading normal, facing the incoming ray
-};
-
 SurfacePoint surface_point(const World& world, const RtRay& ray, const RtHit& hit) {
   const Instance& inst = world.scene().instances[hit.instance_id];
   const Mesh& mesh = world.scene().meshes[inst.mesh];
@@ -76,11 +67,26 @@ SurfacePoint surface_point(const World& world, const RtRay& ray, const RtHit& hi
   return sp;
 }
 
-/// Origin for a ray leaving the surface on the side of normal n.
 Vec3 offset_point(const Vec3& p, const Vec3d& n) {
   return {rt_offset_component(p.x, float(n.x)), rt_offset_component(p.y, float(n.y)),
           rt_offset_component(p.z, float(n.z))};
 }
+
+bool shadow_ray(const SurfacePoint& sp, const Light& l, RtRay& sr, double& ndl, double& dist2) {
+  Vec3 o = offset_point(sp.p, sp.n_geo);
+  Vec3d to_l = l.type == Light::Type::point ? l.position - Vec3d{o} : -l.direction;
+  dist2 = l.type == Light::Type::point ? dot(to_l, to_l) : 1.0;
+  ndl = dot(sp.n_shade, normalize(to_l));
+  if (!(ndl > 0) || dot(sp.n_geo, to_l) <= 0) return false;
+  sr = RtRay{};
+  sr.o_x = o.x, sr.o_y = o.y, sr.o_z = o.z;
+  sr.d_x = float(to_l.x), sr.d_y = float(to_l.y), sr.d_z = float(to_l.z);
+  sr.tmin = 0;
+  sr.tmax = l.type == Light::Type::point ? 1.0f - 1e-4f : INFINITY;
+  return true;
+}
+
+namespace {
 
 float srgb_encode(float c) {
   c = std::min(1.0f, std::max(0.0f, c));
@@ -140,15 +146,9 @@ Image render(const World& world, Tracer& tracer, const RenderOptions& opt, Rende
         Vec3d albedo = inst.color * (1 - inst.mirror);
         direct[i] = albedo * 0.08;  // ambient
         for (const Light& l : scene.lights) {
-          Vec3d to_l = l.type == Light::Type::point ? l.position - Vec3d{o} : -l.direction;
-          double dist2 = l.type == Light::Type::point ? dot(to_l, to_l) : 1.0;
-          double ndl = dot(sp.n_shade, normalize(to_l));
-          if (!(ndl > 0) || dot(sp.n_geo, to_l) <= 0) continue;
-          RtRay sr{};
-          sr.o_x = o.x, sr.o_y = o.y, sr.o_z = o.z;
-          sr.d_x = float(to_l.x), sr.d_y = float(to_l.y), sr.d_z = float(to_l.z);
-          sr.tmin = 0;
-          sr.tmax = l.type == Light::Type::point ? 1.0f - 1e-4f : INFINITY;
+          RtRay sr;
+          double ndl, dist2;
+          if (!shadow_ray(sp, l, sr, ndl, dist2)) continue;
           shadow.push_back(sr);
           shadow_contrib.push_back({i, albedo * l.intensity * (ndl / dist2)});
         }

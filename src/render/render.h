@@ -27,6 +27,23 @@ struct RenderStats {
   double trace_ms = 0, shade_ms = 0;
 };
 
+/// What shading needs to know about a hit, in world space.
+struct SurfacePoint {
+  Vec3 p;         ///< world position, from barycentrics in object space (not o + t d)
+  Vec3d n_geo;    ///< geometric normal, facing the incoming ray
+  Vec3d n_shade;  ///< shading normal (interpolated vertex normals when present), same side
+};
+
+/// The surface point of a closest hit (hit.instance_id must be valid).
+SurfacePoint surface_point(const World& world, const RtRay& ray, const RtHit& hit);
+
+/// Origin for a ray leaving the surface at p on the side of normal n (Waechter & Binder).
+Vec3 offset_point(const Vec3& p, const Vec3d& n);
+
+/// Shadow ray from a surface point towards a light (tmax just short of a point light), or
+/// false when the light is behind the surface.
+bool shadow_ray(const SurfacePoint& sp, const Light& light, RtRay& ray, double& n_dot_l, double& dist2);
+
 /// The device camera record for a scene camera and image size.
 RtCamera make_camera(const Camera& c, int width, int height);
 

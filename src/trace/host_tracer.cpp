@@ -73,6 +73,14 @@ RtHit closest_one(const SceneBuffers& s, const View& v, const RtRay& ray) {
 }
 
 template <typename View>
+ExactHit exact_one(const SceneBuffers& s, const View& v, const RtRay& ray) {
+  typename Query<View>::HitR h;
+  ExactHit out;
+  if (Query<View>::run(s, v, ray, h, 0)) out = {double(h.t), double(h.u), double(h.v), h.instance_id, h.prim_id};
+  return out;
+}
+
+template <typename View>
 bool occluded_one(const SceneBuffers& s, const View& v, const RtRay& ray) {
   typename Query<View>::HitR h;
   return Query<View>::run(s, v, ray, h, 1) != 0;
@@ -108,6 +116,18 @@ void HostTracer::closest(const std::vector<RtRay>& rays, std::vector<RtHit>& hit
   hits.resize(rays.size());
   parallel_for(rays.size(), threads_, [&](size_t b, size_t e) {
     for (size_t i = b; i < e; ++i) hits[i] = closest(rays[i]);
+  });
+  timings_ = {timer.ms(), 0};
+}
+
+void HostTracer::closest_exact(const std::vector<RtRay>& rays, std::vector<ExactHit>& hits) {
+  if (!scene_) throw Error("host tracer", "no scene set");
+  Timer timer;
+  hits.resize(rays.size());
+  parallel_for(rays.size(), threads_, [&](size_t b, size_t e) {
+    for (size_t i = b; i < e; ++i)
+      hits[i] = precision_ == Precision::single ? exact_one(*scene_, scene_->view<rt_float::RtSceneView>(), rays[i])
+                                                : exact_one(*scene_, scene_->view<rt_double::RtSceneView>(), rays[i]);
   });
   timings_ = {timer.ms(), 0};
 }

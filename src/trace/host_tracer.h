@@ -1,4 +1,5 @@
 #pragma once
+#include <cmath>
 #include <functional>
 
 #include "tracer.h"
@@ -6,6 +7,12 @@
 namespace clrt {
 
 enum class Precision { single, dual };
+
+/// A closest hit with t in double; a miss has instance_id RT_INVALID and t = +inf.
+struct ExactHit {
+  double t = INFINITY, u = 0, v = 0;
+  uint32_t instance_id = RT_INVALID, prim_id = RT_INVALID;
+};
 
 /// The shared traversal (kernels/rt_trace.h) on host threads. Precision::single is the host
 /// tracer (bit-for-bit the kernels' algorithm); Precision::dual evaluates the same algorithm
@@ -17,6 +24,8 @@ class HostTracer : public Tracer {
   void set_scene(const SceneBuffers& scene) override { scene_ = &scene; }
   void closest(const std::vector<RtRay>& rays, std::vector<RtHit>& hits) override;
   void occluded(const std::vector<RtRay>& rays, std::vector<uint8_t>& occluded) override;
+  /// Closest hits with t kept in double (Precision::dual: the reference of the error reports).
+  void closest_exact(const std::vector<RtRay>& rays, std::vector<ExactHit>& hits);
   /// Single-ray entry points (no threads), for tests and shading.
   RtHit closest(const RtRay& ray) const;
   bool occluded(const RtRay& ray) const;

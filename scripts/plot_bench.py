@@ -1,0 +1,51 @@
+#!/usr/bin/python3
+"""Plots a `clrt bench --json` file: error against run time (one point per tracer and ray
+kind) and Mrays/s per tracer. Uses Debian's python3-matplotlib (hence /usr/bin/python3).
+Usage: scripts/plot_bench.py bench.json out.png"""
+import json
+import sys
+
+import matplotlib
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+
+
+def main():
+    data = json.load(open(sys.argv[1]))
+    out = sys.argv[2]
+    scenes = data["scenes"]
+    fig, axes = plt.subplots(len(scenes), 2, figsize=(13, 4.2 * len(scenes)), squeeze=False)
+    markers = {"camera": "o", "shadow": "s", "diffuse": "^"}
+    for row, scene in enumerate(scenes):
+        ax_err, ax_rate = axes[row]
+        names = []
+        for t in scene["tracers"]:
+            name = t["name"].split(" (")[0][:28]
+            names.append(name)
+            for kind, k in t["kinds"].items():
+                ms = k["kernel_ms_median"]
+                err = max(k["error"]["mean_rel_t_error"], 1e-12)
+                ax_err.scatter(ms, err, marker=markers.get(kind, "x"), label=f"{name} {kind}")
+        ax_err.set_xscale("log")
+        ax_err.set_yscale("log")
+        ax_err.set_xlabel("trace time per batch, ms (median)")
+        ax_err.set_ylabel("mean relative t error vs double reference")
+        ax_err.set_title(scene["scene"].split("/")[-1] + ": error against run time")
+        ax_err.legend(fontsize=6, ncol=2)
+        kinds = ["camera", "shadow", "diffuse"]
+        width = 0.8 / max(1, len(scene["tracers"]))
+        for i, t in enumerate(scene["tracers"]):
+            vals = [t["kinds"].get(k, {}).get("mrays_median", 0) for k in kinds]
+            ax_rate.bar([x + i * width for x in range(len(kinds))], vals, width, label=names[i])
+        ax_rate.set_xticks([x + 0.4 - width / 2 for x in range(len(kinds))])
+        ax_rate.set_xticklabels(kinds)
+        ax_rate.set_ylabel("Mrays/s (median)")
+        ax_rate.set_title("throughput per tracer")
+        ax_rate.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    print("wrote", out)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,393 @@
+/// clrt bench: every available tracer on identical rays, in one process: throughput (median of
+/// timed repetitions after a warm-up), build figures, and error against the double-precision
+/// reference; optionally render convergence and scaling with mesh size and instance count.
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "app.h"
+#include "core/error.h"
+#include "core/file_util.h"
+#include "core/timer.h"
+#include "render/render.h"
+#include "rt_camera.h"
+#include "trace/cl_tracer.h"
+#include "trace/embree_tracer.h"
+#include "trace/host_tracer.h"
+
+namespace clrt {
+
+namespace {
+
+using nlohmann::json;
+
+struct BenchOptions {
+  std::vector<std::string> scenes;
+  std::string device = "all";
+  std::string json_path;
+  int width = 1280, height = 720, reps = 5, threads = 0;
+  bool scaling = false, convergence = false, embree = true;
+  int conv_width = 320, conv_height = 180;
+};
+
+/// The rays of one kind and the reference answers for them.
+struct RaySet {
+  std::string kind;  ///< camera, shadow, diffuse
+  std::vector<RtRay> rays;
+  bool occlusion = false;
+  std::vector<ExactHit> ref;     ///< closest-hit kinds
+  std::vector<uint8_t> ref_occ;  ///< occlusion kinds
+};
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : (v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]));
+}
+
+RtHit to_hit(const ExactHit& e) {
+  RtHit h{};
+  h.t = float(e.t), h.u = float(e.u), h.v = float(e.v), h.instance_id = e.instance_id, h.prim_id = e.prim_id;
+  return h;
+}
+
+/// Shadow rays to every light and one cosine-weighted diffuse bounce from each reference hit.
+void secondary_rays(const World& world, const RaySet& camera, RaySet& shadow, RaySet& diffuse) {
+  shadow.kind = "shadow";
+  shadow.occlusion = true;
+  diffuse.kind = "diffuse";
+  for (size_t i = 0; i < camera.rays.size(); ++i) {
+    const ExactHit& e = camera.ref[i];
+    if (e.instance_id == RT_INVALID) continue;
+    SurfacePoint sp = surface_point(world, camera.rays[i], to_hit(e));
+    for (const Light& l : world.scene().lights) {
+      RtRay r;
+      double ndl, d2;
+      if (shadow_ray(sp, l, r, ndl, d2)) shadow.rays.push_back(r);
+    }
+    uint32_t h = rt_hash(uint32_t(i) * 0x9E3779B9u + 17u);
+    double u1 = rt_unit(h), u2 = rt_unit(rt_hash(h));
+    Vec3d n = sp.n_geo;
+    Vec3d a = std::fabs(n.x) > 0.5 ? Vec3d{0, 1, 0} : Vec3d{1, 0, 0};
+    Vec3d tx = normalize(cross(a, n)), ty = cross(n, tx);
+    double r = std::sqrt(u1), phi = 2 * M_PI * u2;
+    Vec3d d = tx * (r * std::cos(phi)) + ty * (r * std::sin(phi)) + n * std::sqrt(std::max(0.0, 1 - u1));
+    Vec3 o = offset_point(sp.p, n);
+    diffuse.rays.push_back(RtRay{o.x, o.y, o.z, 0.0f, float(d.x), float(d.y), float(d.z), INFINITY});
+  }
+}
+
+/// Error of a tracer's answers against the reference.
+json errors(const RaySet& set, const std::vector<RtHit>& hits, const std::vector<uint8_t>& occ) {
+  size_t n = set.rays.size(), hm = 0, id = 0, flips = 0, both = 0;
+  double max_rel = 0, sum_rel = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (set.occlusion) {
+      flips += occ[i] != set.ref_occ[i];
+      continue;
+    }
+    const ExactHit& r = set.ref[i];
+    const RtHit& h = hits[i];
+    bool a = h.instance_id != RT_INVALID, b = r.instance_id != RT_INVALID;
+    if (a != b) {
+      hm++;
+      continue;
+    }
+    if (!a) continue;
+    // An exact tie: another triangle at the very same float t (a shared edge or vertex).
+    if ((h.instance_id != r.instance_id || h.prim_id != r.prim_id) && h.t != float(r.t)) id++;
+    double rel = std::fabs(double(h.t) - r.t) / std::max(r.t, 1e-30);
+    max_rel = std::max(max_rel, rel);
+    sum_rel += rel;
+    both++;
+  }
+  json e;
+  e["hit_miss_differs"] = n ? double(hm) / n : 0.0;
+  e["id_differs"] = n ? double(id) / n : 0.0;
+  e["max_rel_t_error"] = max_rel;
+  e["mean_rel_t_error"] = both ? sum_rel / both : 0.0;
+  e["occlusion_flips"] = set.occlusion && n ? double(flips) / n : 0.0;
+  return e;
+}
+
+/// Times one tracer on one ray set: a warm-up, then reps timed runs.
+json time_tracer(Tracer& t, const RaySet& set, int reps, std::vector<RtHit>& hits, std::vector<uint8_t>& occ) {
+  std::vector<double> ms, kernel, transfer;
+  for (int r = 0; r <= reps; ++r) {
+    Timer timer;
+    if (set.occlusion)
+      t.occluded(set.rays, occ);
+    else
+      t.closest(set.rays, hits);
+    double total = timer.ms();
+    if (r == 0) continue;
+    ms.push_back(t.timings().kernel_ms);
+    kernel.push_back(t.timings().kernel_ms);
+    transfer.push_back(t.timings().transfer_ms);
+    (void)total;
+  }
+  auto mrays = [&](double m) { return m > 0 ? set.rays.size() / (m * 1e3) : 0.0; };
+  json j;
+  j["rays"] = set.rays.size();
+  j["mrays_median"] = mrays(median(ms));
+  j["mrays_min"] = mrays(*std::max_element(ms.begin(), ms.end()));
+  j["mrays_max"] = mrays(*std::min_element(ms.begin(), ms.end()));
+  j["kernel_ms_median"] = median(kernel);
+  j["transfer_ms_median"] = median(transfer);
+  return j;
+}
+
+/// The tracers to compare: host float, host double (reference), OpenCL devices, Embree.
+std::vector<std::unique_ptr<Tracer>> make_tracers(const BenchOptions& o, const World& world) {
+  std::vector<std::unique_ptr<Tracer>> t;
+  t.push_back(std::make_unique<HostTracer>(Precision::single, o.threads));
+  t.push_back(std::make_unique<HostTracer>(Precision::dual, o.threads));
+  if (o.device == "all" || o.device == "cl" || o.device.rfind("cl:", 0) == 0) {
+    std::vector<std::string> specs;
+    if (o.device == "all")
+      for (const ClDeviceInfo& d : list_cl_devices()) specs.push_back(d.spec());
+    else
+      specs.push_back(o.device);
+    for (const std::string& s : specs) t.push_back(std::make_unique<ClTracer>(std::make_shared<ClContext>(s), true));
+  }
+  if (o.embree && embree_available()) t.push_back(make_embree_tracer(world, o.threads));
+  return t;
+}
+
+json bench_scene(const BenchOptions& o, const std::string& path) {
+  json out;
+  out["scene"] = path;
+  Timer load;
+  Scene scene = load_scene(path);
+  out["load_ms"] = load.ms();
+  World world(std::move(scene));
+  std::vector<double> tlas_ms;
+  for (int r = 0; r < std::max(3, o.reps); ++r) tlas_ms.push_back(world.set_time(0).tlas_ms);
+  const SceneBuffers& sb = world.buffers();
+  double blas_sah = 0;
+  size_t blas_nodes = 0;
+  for (const Blas& b : world.blases()) blas_sah = std::max(blas_sah, b.stats().sah_cost), blas_nodes += b.stats().nodes;
+  out["build"] = {{"blas_ms", world.blas_build_ms()}, {"tlas_ms_median", median(tlas_ms)},
+                  {"blas_sah_max", blas_sah}, {"tlas_sah", world.tlas().stats.sah_cost},
+                  {"blas_nodes", blas_nodes}, {"tlas_nodes", world.tlas().nodes.size()},
+                  {"memory_bytes", sb.memory_bytes()}, {"unique_triangles", world.scene().unique_triangle_count()},
+                  {"instanced_triangles", world.scene().instanced_triangle_count()},
+                  {"instances", world.scene().instances.size()}, {"variant", sb.single ? "single" : "tlas"}};
+
+  HostTracer reference(Precision::dual, o.threads);
+  reference.set_scene(sb);
+  std::vector<RaySet> sets(3);
+  sets[0].kind = "camera";
+  sets[0].rays = camera_rays(world.scene(), o.width, o.height);
+  reference.closest_exact(sets[0].rays, sets[0].ref);
+  secondary_rays(world, sets[0], sets[1], sets[2]);
+  reference.occluded(sets[1].rays, sets[1].ref_occ);
+  reference.closest_exact(sets[2].rays, sets[2].ref);
+
+  std::vector<std::unique_ptr<Tracer>> tracers = make_tracers(o, world);
+  for (auto& t : tracers) {
+    json tj;
+    tj["name"] = t->name();
+    Timer setup;
+    t->set_scene(sb);
+    tj["setup_ms"] = setup.ms();
+    if (auto* cl = dynamic_cast<ClTracer*>(t.get())) {
+      tj["compile_ms"] = cl->compile_ms();
+      tj["upload_ms"] = cl->upload_ms();
+      tj["variant"] = cl->variant().describe();
+    }
+#ifdef CLRT_HAVE_EMBREE
+    if (auto* e = dynamic_cast<EmbreeTracer*>(t.get())) {
+      tj["embree_blas_ms"] = e->blas_build_ms();
+      tj["embree_tlas_ms"] = e->tlas_build_ms();
+    }
+#endif
+    for (const RaySet& set : sets) {
+      if (set.rays.empty()) continue;
+      std::vector<RtHit> hits;
+      std::vector<uint8_t> occ;
+      json k = time_tracer(*t, set, o.reps, hits, occ);
+      k["error"] = errors(set, hits, occ);
+      tj["kinds"][set.kind] = k;
+    }
+    out["tracers"].push_back(tj);
+    std::fflush(stdout);
+  }
+  return out;
+}
+
+void print_scene(const json& s) {
+  const json& b = s["build"];
+  std::printf("\n== %s: %zu instances, %zu unique / %zu instanced triangles, %s variant\n",
+              s["scene"].get<std::string>().c_str(), b["instances"].get<size_t>(), b["unique_triangles"].get<size_t>(),
+              b["instanced_triangles"].get<size_t>(), b["variant"].get<std::string>().c_str());
+  std::printf("build: BLAS %.1f ms (max SAH %.2f, %zu nodes), TLAS %.3f ms median (SAH %.2f, %zu nodes), memory %.2f MiB\n",
+              b["blas_ms"].get<double>(), b["blas_sah_max"].get<double>(), b["blas_nodes"].get<size_t>(),
+              b["tlas_ms_median"].get<double>(), b["tlas_sah"].get<double>(), b["tlas_nodes"].get<size_t>(),
+              b["memory_bytes"].get<double>() / 1048576.0);
+  std::printf("%-44s %-8s %9s %9s %9s %9s %9s %10s %10s %10s %10s %10s\n", "tracer", "rays", "Mrays/s", "min", "max",
+              "kern ms", "xfer ms", "hit/miss", "id diff", "max rel t", "mean rel t", "occ flips");
+  for (const json& t : s["tracers"]) {
+    for (const char* kind : {"camera", "shadow", "diffuse"}) {
+      if (!t["kinds"].contains(kind)) continue;
+      const json& k = t["kinds"][kind];
+      const json& e = k["error"];
+      std::printf("%-44s %-8s %9.2f %9.2f %9.2f %9.1f %9.1f %10.2e %10.2e %10.2e %10.2e %10.2e\n",
+                  t["name"].get<std::string>().substr(0, 44).c_str(), kind, k["mrays_median"].get<double>(),
+                  k["mrays_min"].get<double>(), k["mrays_max"].get<double>(), k["kernel_ms_median"].get<double>(),
+                  k["transfer_ms_median"].get<double>(), e["hit_miss_differs"].get<double>(),
+                  e["id_differs"].get<double>(), e["max_rel_t_error"].get<double>(),
+                  e["mean_rel_t_error"].get<double>(), e["occlusion_flips"].get<double>());
+    }
+    if (t.contains("compile_ms"))
+      std::printf("%-44s kernel build %.1f ms (0 = reused this run), upload %.2f ms, %s\n", "",
+                  t["compile_ms"].get<double>(), t["upload_ms"].get<double>(), t["variant"].get<std::string>().c_str());
+    if (t.contains("embree_blas_ms"))
+      std::printf("%-44s Embree build: BLAS %.1f ms, TLAS %.3f ms\n", "", t["embree_blas_ms"].get<double>(),
+                  t["embree_tlas_ms"].get<double>());
+  }
+}
+
+/// Least-squares slope of log(y) against log(x): the exponent of y ~ x^b.
+double fit_exponent(const std::vector<double>& x, const std::vector<double>& y) {
+  double n = double(x.size()), sx = 0, sy = 0, sxx = 0, sxy = 0;
+  for (size_t i = 0; i < x.size(); ++i) {
+    double lx = std::log(x[i]), ly = std::log(std::max(y[i], 1e-12));
+    sx += lx, sy += ly, sxx += lx * lx, sxy += lx * ly;
+  }
+  double d = n * sxx - sx * sx;
+  return d != 0 ? (n * sxy - sx * sy) / d : 0.0;
+}
+
+/// Camera-ray throughput of the host tracer on a world (median of reps).
+double host_mrays(const World& w, const BenchOptions& o, int width, int height) {
+  HostTracer t(Precision::single, o.threads);
+  t.set_scene(w.buffers());
+  RaySet set;
+  set.rays = camera_rays(w.scene(), width, height);
+  std::vector<RtHit> hits;
+  std::vector<uint8_t> occ;
+  return time_tracer(t, set, o.reps, hits, occ)["mrays_median"].get<double>();
+}
+
+json scaling(const BenchOptions& o) {
+  json out;
+  std::string cache = kernel_dir() + "/../assets/cache/";
+  std::vector<double> tris, build, mrays;
+  std::printf("\n== scaling with mesh size (host float, %dx%d camera rays)\n%-18s %10s %10s %10s\n", o.width, o.height,
+              "mesh", "triangles", "build ms", "Mrays/s");
+  for (const char* f : {"dragon_11k.obj", "dragon_48k.obj", "dragon_202k.obj", "dragon_871k.obj"}) {
+    World w(load_scene(cache + f));
+    double m = host_mrays(w, o, o.width, o.height);
+    tris.push_back(double(w.scene().unique_triangle_count()));
+    build.push_back(w.blas_build_ms());
+    mrays.push_back(m);
+    std::printf("%-18s %10zu %10.1f %10.2f\n", f, w.scene().unique_triangle_count(), w.blas_build_ms(), m);
+    out["meshes"].push_back({{"mesh", f}, {"triangles", tris.back()}, {"build_ms", build.back()}, {"mrays", m}});
+  }
+  out["mesh_build_exponent"] = fit_exponent(tris, build);
+  std::vector<double> inv;
+  for (double m : mrays) inv.push_back(1.0 / m);
+  out["mesh_ray_cost_exponent"] = fit_exponent(tris, inv);
+  std::printf("fit: build ms ~ N^%.2f, time per ray ~ N^%.3f\n", out["mesh_build_exponent"].get<double>(),
+              out["mesh_ray_cost_exponent"].get<double>());
+  Scene swarm = load_scene(kernel_dir() + "/../assets/scenes/swarm.json");
+  std::vector<double> count, tlas, cost;
+  std::printf("\n== scaling with instances (swarm.json prefixes, host float)\n%-10s %12s %10s %10s\n", "instances",
+              "triangles", "TLAS ms", "Mrays/s");
+  for (size_t n : {1u, 10u, 100u, 1000u, 10000u}) {
+    Scene s = swarm;
+    s.instances.resize(std::min(n, s.instances.size()));
+    World w(s);
+    std::vector<double> ms;
+    for (int r = 0; r < std::max(3, o.reps); ++r) ms.push_back(w.set_time(0).tlas_ms);
+    double m = host_mrays(w, o, o.width, o.height);
+    count.push_back(double(n));
+    tlas.push_back(median(ms));
+    cost.push_back(1.0 / m);
+    std::printf("%-10zu %12zu %10.3f %10.2f\n", n, s.instanced_triangle_count(), median(ms), m);
+    out["instances"].push_back({{"instances", n}, {"tlas_ms", median(ms)}, {"mrays", m}});
+  }
+  out["tlas_build_exponent"] = fit_exponent(std::vector<double>(count.begin() + 1, count.end()),
+                                            std::vector<double>(tlas.begin() + 1, tlas.end()));
+  out["instance_ray_cost_exponent"] = fit_exponent(count, cost);
+  std::printf("fit: TLAS ms ~ N^%.2f (10 to 10,000), time per ray ~ N^%.3f\n", out["tlas_build_exponent"].get<double>(),
+              out["instance_ray_cost_exponent"].get<double>());
+  return out;
+}
+
+double rmse(const Image& a, const Image& b) {
+  double s = 0;
+  for (size_t i = 0; i < a.rgb.size(); ++i) s += (a.rgb[i] - b.rgb[i]) * (a.rgb[i] - b.rgb[i]);
+  return std::sqrt(s / double(a.rgb.size()));
+}
+
+json convergence(const BenchOptions& o, Tracer& tracer) {
+  json out;
+  World world(load_scene(kernel_dir() + "/../assets/scenes/default.json"));
+  RenderOptions ro;
+  ro.width = o.conv_width;
+  ro.height = o.conv_height;
+  ro.spp = 256;
+  RenderStats st;
+  Image ref = render(world, tracer, ro, st);
+  std::printf("\n== convergence: default.json at %dx%d on %s, RMSE (linear RGB) against 256 spp\n%6s %10s %12s\n",
+              ro.width, ro.height, tracer.name().c_str(), "spp", "render ms", "RMSE");
+  for (int spp = 1; spp <= 64; spp *= 2) {
+    ro.spp = spp;
+    ro.seed = 7;  // a different seed than the reference's
+    RenderStats s;
+    Timer t;
+    Image img = render(world, tracer, ro, s);
+    double ms = t.ms();
+    double e = rmse(img, ref);
+    std::printf("%6d %10.1f %12.5f\n", spp, ms, e);
+    out.push_back({{"spp", spp}, {"render_ms", ms}, {"rmse", e}});
+  }
+  return out;
+}
+
+}  // namespace
+
+void add_bench(CLI::App& app) {
+  auto* cmd = app.add_subcommand("bench", "compare every tracer on identical rays: speed and error against the reference");
+  auto o = std::make_shared<BenchOptions>();
+  cmd->add_option("scenes", o->scenes, "scene files (.json, .obj, .clrt)")->required();
+  cmd->add_option("--device", o->device, "OpenCL devices to include: all, none, cl or cl:P:D")->capture_default_str();
+  cmd->add_option("--json", o->json_path, "write every figure to this JSON file");
+  cmd->add_option("--width", o->width, "camera width")->capture_default_str()->check(CLI::Range(1, 16384));
+  cmd->add_option("--height", o->height, "camera height")->capture_default_str()->check(CLI::Range(1, 16384));
+  cmd->add_option("--reps", o->reps, "timed repetitions after one warm-up")->capture_default_str()->check(CLI::Range(1, 1000));
+  cmd->add_option("--threads", o->threads, "host and Embree threads (0 = all cores)");
+  cmd->add_flag("--scaling", o->scaling, "also measure scaling over dragon resolutions and instance counts");
+  cmd->add_flag("--convergence", o->convergence, "also render the default scene at 1..64 spp against 256 spp");
+  cmd->add_flag("!--no-embree", o->embree, "leave Embree out");
+  cmd->callback([o] {
+    json all;
+    std::vector<ClDeviceInfo> devs = list_cl_devices();
+    all["embree"] = embree_available();
+    std::printf("clrt bench: %d x %d camera rays, %d timed repetitions after a warm-up, medians; error against the "
+                "double-precision host reference%s\n", o->width, o->height, o->reps,
+                embree_available() ? "" : " (Embree column left out: clrt was built without libembree-dev)");
+    for (const std::string& s : o->scenes) {
+      json r = bench_scene(*o, s);
+      print_scene(r);
+      all["scenes"].push_back(r);
+    }
+    if (o->scaling) all["scaling"] = scaling(*o);
+    if (o->convergence) {
+      DeviceArgs d;
+      d.device = o->device == "all" ? "auto" : (o->device == "none" ? "host" : o->device);
+      d.threads = o->threads;
+      auto tracer = d.make(true, true);
+      all["convergence"] = convergence(*o, *tracer);
+    }
+    if (!o->json_path.empty()) {
+      write_file_atomic(o->json_path, all.dump(1) + "\n");
+      std::printf("\nwrote %s\n", o->json_path.c_str());
+    }
+  });
+}
+
+}  // namespace clrt
