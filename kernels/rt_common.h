@@ -16,6 +16,10 @@
 #define RT_FN static inline
 #define RT_AS_INT(x) as_int(x)
 #define RT_AS_FLOAT(x) as_float(x)
+#define RT_SQRTF(x) sqrt(x)
+#define RT_POWF(x, y) pow(x, y)
+#define RT_FLOORF(x) floor(x)
+typedef uchar uchar_t;
 #else
 #include <cstdint>
 #include <cmath>
@@ -29,6 +33,10 @@ static inline int rt_as_int_(float f) { int i; std::memcpy(&i, &f, 4); return i;
 static inline float rt_as_float_(int i) { float f; std::memcpy(&f, &i, 4); return f; }
 #define RT_AS_INT(x) rt_as_int_(x)
 #define RT_AS_FLOAT(x) rt_as_float_(x)
+#define RT_SQRTF(x) std::sqrt(float(x))
+#define RT_POWF(x, y) std::pow(float(x), float(y))
+#define RT_FLOORF(x) std::floor(float(x))
+typedef unsigned char uchar_t;
 #endif
 
 /// Fixed traversal stack depth; the builders never make a tree deeper than this.

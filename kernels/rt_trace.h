@@ -40,6 +40,7 @@ typedef struct RtHitR {
   RT_REAL t, u, v;
   uint instance_id, prim_id;
   uint steps;
+  uint tri_index, instance_slot; /* slots in the triangle and instance arrays */
 } RtHitR;
 
 /// Global arrays of the flattened scene (see src/bvh/scene_buffers.h).
@@ -127,7 +128,7 @@ RT_FN RT_REAL rt_box_entry(const RtRaySetup* r, RT_GLOBAL const RtNode* n, RT_RE
 /// Watertight ray/triangle test (Woop et al. 2013, without backface culling). On a hit with
 /// tmin < t < hit->t it updates t, u, v and prim_id and returns 1. Zero-area triangles
 /// (det == 0) and rays in the triangle's plane never hit.
-RT_FN int rt_triangle(const RtRaySetup* r, RT_GLOBAL const RtTriangle* tri, RtHitR* hit) {
+RT_FN int rt_triangle(const RtRaySetup* r, RT_GLOBAL const RtTriangle* tri, uint tri_index, RtHitR* hit) {
   RtVec a = rt_sub(rt_vec(tri->v0_x, tri->v0_y, tri->v0_z), r->o);
   RtVec b = rt_sub(rt_vec(tri->v1_x, tri->v1_y, tri->v1_z), r->o);
   RtVec c = rt_sub(rt_vec(tri->v2_x, tri->v2_y, tri->v2_z), r->o);
@@ -151,6 +152,7 @@ RT_FN int rt_triangle(const RtRaySetup* r, RT_GLOBAL const RtTriangle* tri, RtHi
   hit->u = v * inv_det;
   hit->v = w * inv_det;
   hit->prim_id = tri->prim_id;
+  hit->tri_index = tri_index;
   return 1;
 }
 
@@ -219,7 +221,7 @@ RT_FN int rt_blas_query(RtSceneView s, uint root, const RtRaySetup* r, RtHitR* h
   while ((leaf = rt_walk_next(&w, s.nodes, r, hit->t, &hit->steps)) != RT_WALK_DONE) {
     RT_GLOBAL const RtNode* n = s.nodes + leaf;
     for (uint i = 0; i < n->count; ++i) {
-      if (rt_triangle(r, s.tris + n->left_first + i, hit)) {
+      if (rt_triangle(r, s.tris + n->left_first + i, n->left_first + i, hit)) {
         found = 1;
         if (any) return 1;
       }
@@ -251,6 +253,8 @@ RT_FN RtHitR rt_hit_init(RT_REAL tmax) {
   h.instance_id = RT_INVALID;
   h.prim_id = RT_INVALID;
   h.steps = 0;
+  h.tri_index = RT_INVALID;
+  h.instance_slot = RT_INVALID;
   return h;
 }
 
@@ -270,6 +274,7 @@ RT_FN int rt_query_tlas(RtSceneView s, RtVec o, RtVec d, RT_REAL tmin, RtHitR* h
       RtRaySetup orr = rt_instance_ray(in, o, d, tmin);
       if (rt_blas_query(s, in->node_offset, &orr, hit, any)) {
         hit->instance_id = in->instance_id;
+        hit->instance_slot = n->left_first + i;
         found = 1;
         if (any) return 1;
       }
@@ -284,6 +289,7 @@ RT_FN int rt_query_single(RtSceneView s, RtVec o, RtVec d, RT_REAL tmin, RtHitR*
   RtRaySetup r = rt_setup(o, d, tmin);
   if (rt_blas_query(s, 0, &r, hit, any)) {
     hit->instance_id = 0;
+    hit->instance_slot = 0;
     return 1;
   }
   return 0;

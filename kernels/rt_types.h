@@ -55,8 +55,9 @@ typedef struct RtHit {
   float u, v;       /* barycentrics: p = (1-u-v) v0 + u v1 + v v2 */
   uint instance_id; /* scene instance index */
   uint prim_id;     /* triangle index in its mesh as loaded */
-  uint steps;       /* nodes visited (statistics) */
-  uint pad0, pad1;  /* unused, zero */
+  uint steps;         /* nodes visited (statistics) */
+  uint tri_index;     /* the triangle's slot in the triangle array (leaf order) */
+  uint instance_slot; /* the instance's slot in the instance array (TLAS order) */
 } RtHit;
 
 /// Uniform per-launch parameters of the trace kernels. 16 bytes.
@@ -79,6 +80,46 @@ typedef struct RtCamera {
   uint height;               /* image height in pixels */
 } RtCamera;
 
+/// Shading attributes of one triangle, in the triangle array's (leaf) order: corner normals
+/// in object space (zero when the mesh has none) and corner texture coordinates. 64 bytes.
+typedef struct RtTriAttrib {
+  float n0_x, n0_y, n0_z, uv0_u; /* corner 0 normal, u */
+  float n1_x, n1_y, n1_z, uv0_v; /* corner 1 normal; corner 0 v */
+  float n2_x, n2_y, n2_z, uv1_u; /* corner 2 normal; corner 1 u */
+  float uv1_v, uv2_u, uv2_v, pad; /* corner 1 v, corner 2 u, v; unused */
+} RtTriAttrib;
+
+/// Material of one instance, in instance-slot (TLAS) order. 32 bytes.
+typedef struct RtMaterial {
+  float r, g, b;      /* diffuse colour (linear) */
+  float mirror;       /* 0..1 reflected fraction */
+  uint texture;       /* first texel of its diffuse texture, or RT_INVALID */
+  uint tex_width;     /* texture width in texels */
+  uint tex_height;    /* texture height in texels */
+  uint flags;         /* RT_MATERIAL_* bits */
+} RtMaterial;
+
+/// Material flag: the mesh has vertex normals.
+#define RT_MATERIAL_NORMALS 1u
+
+/// Light: point (position) or directional (direction it shines towards). 32 bytes.
+typedef struct RtLight {
+  float x, y, z;        /* position, or unit direction */
+  uint type;            /* 0 point, 1 directional */
+  float r, g, b;        /* intensity (point: at distance 1, falling off with 1/d^2) */
+  float pad;            /* unused */
+} RtLight;
+
+/// Per-render shading constants. 48 bytes.
+typedef struct RtShade {
+  uint light_count;     /* lights in the light array */
+  uint width;           /* image width: ray slot i is pixel i */
+  uint pixel_count;     /* width * height */
+  float ambient;        /* ambient fraction of the diffuse colour */
+  float sky_top_r, sky_top_g, sky_top_b, weight; /* sky towards +y; sample weight (1/spp) */
+  float sky_bottom_r, sky_bottom_g, sky_bottom_b, pad; /* sky towards -y */
+} RtShade;
+
 /* The layout table: X(struct, field, offset) for every field, S(struct, size) per struct. */
 #define RT_LAYOUT(X, S)                                                                        \
   S(RtNode, 32) X(RtNode, min_x, 0) X(RtNode, min_y, 4) X(RtNode, min_z, 8)                    \
@@ -97,14 +138,25 @@ typedef struct RtCamera {
   S(RtRay, 32) X(RtRay, o_x, 0) X(RtRay, o_y, 4) X(RtRay, o_z, 8) X(RtRay, tmin, 12)           \
   X(RtRay, d_x, 16) X(RtRay, d_y, 20) X(RtRay, d_z, 24) X(RtRay, tmax, 28)                     \
   S(RtHit, 32) X(RtHit, t, 0) X(RtHit, u, 4) X(RtHit, v, 8) X(RtHit, instance_id, 12)          \
-  X(RtHit, prim_id, 16) X(RtHit, steps, 20) X(RtHit, pad0, 24) X(RtHit, pad1, 28)              \
+  X(RtHit, prim_id, 16) X(RtHit, steps, 20) X(RtHit, tri_index, 24) X(RtHit, instance_slot, 28)              \
   S(RtLaunch, 16) X(RtLaunch, ray_count, 0) X(RtLaunch, instance_count, 4)                     \
   X(RtLaunch, tlas_root, 8) X(RtLaunch, pad0, 12)                                             \
   S(RtCamera, 64) X(RtCamera, eye_x, 0) X(RtCamera, eye_y, 4) X(RtCamera, eye_z, 8)            \
   X(RtCamera, tan_half_fov, 12) X(RtCamera, right_x, 16) X(RtCamera, right_y, 20)              \
   X(RtCamera, right_z, 24) X(RtCamera, aspect, 28) X(RtCamera, up_x, 32) X(RtCamera, up_y, 36) \
   X(RtCamera, up_z, 40) X(RtCamera, width, 44) X(RtCamera, fwd_x, 48) X(RtCamera, fwd_y, 52)   \
-  X(RtCamera, fwd_z, 56) X(RtCamera, height, 60)
+  X(RtCamera, fwd_z, 56) X(RtCamera, height, 60)                                               \
+  S(RtTriAttrib, 64) X(RtTriAttrib, n0_x, 0) X(RtTriAttrib, uv0_u, 12) X(RtTriAttrib, n1_x, 16)  \
+  X(RtTriAttrib, uv0_v, 28) X(RtTriAttrib, n2_x, 32) X(RtTriAttrib, uv1_u, 44)                 \
+  X(RtTriAttrib, uv1_v, 48) X(RtTriAttrib, uv2_u, 52) X(RtTriAttrib, uv2_v, 56) X(RtTriAttrib, pad, 60) \
+  S(RtMaterial, 32) X(RtMaterial, r, 0) X(RtMaterial, g, 4) X(RtMaterial, b, 8)                \
+  X(RtMaterial, mirror, 12) X(RtMaterial, texture, 16) X(RtMaterial, tex_width, 20)            \
+  X(RtMaterial, tex_height, 24) X(RtMaterial, flags, 28)                                       \
+  S(RtLight, 32) X(RtLight, x, 0) X(RtLight, y, 4) X(RtLight, z, 8) X(RtLight, type, 12)       \
+  X(RtLight, r, 16) X(RtLight, g, 20) X(RtLight, b, 24) X(RtLight, pad, 28)                    \
+  S(RtShade, 48) X(RtShade, light_count, 0) X(RtShade, width, 4) X(RtShade, pixel_count, 8)    \
+  X(RtShade, ambient, 12) X(RtShade, sky_top_r, 16) X(RtShade, weight, 28)                     \
+  X(RtShade, sky_bottom_r, 32) X(RtShade, pad, 44)
 
 #ifndef RT_DEVICE
 #define RT_CHECK_OFFSET(T, f, off) static_assert(offsetof(T, f) == off, #T "." #f " offset");

@@ -59,8 +59,8 @@ __kernel void rt_closest_kernel(__global const RtNode* nodes, __global const RtT
     out.prim_id = RT_INVALID;
   }
   out.steps = h.steps;
-  out.pad0 = 0u;
-  out.pad1 = 0u;
+  out.tri_index = h.tri_index;
+  out.instance_slot = h.instance_slot;
   hits[i] = out;
 }
 

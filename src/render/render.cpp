@@ -10,6 +10,14 @@
 #include "core/timer.h"
 #include "rt_camera.h"
 #include "rt_offset.h"
+// The host renderer compiles every shading feature in; materials select at run time.
+#define RT_NORMALS 1
+#define RT_TEXTURES 1
+#define RT_MIRROR 1
+#include "rt_shade.h"
+#include "shade_buffers.h"
+#include "trace/cl_tracer.h"
+#include "trace/host_tracer.h"
 
 namespace clrt {
 
@@ -95,97 +103,191 @@ float srgb_encode(float c) {
 
 }  // namespace
 
-Image render(const World& world, Tracer& tracer, const RenderOptions& opt, RenderStats& stats) {
-  const Scene& scene = world.scene();
-  RtCamera cam = make_camera(scene.camera, opt.width, opt.height);
-  const size_t pixels = size_t(opt.width) * size_t(opt.height);
+namespace {
+
+RtShade shade_params(const Scene& scene, const ShadeBuffers& sb, size_t pixels, int spp) {
+  RtShade sh{};
+  sh.light_count = uint32_t(sb.lights.size());
+  sh.pixel_count = uint32_t(pixels);
+  sh.ambient = 0.08f;
+  sh.sky_top_r = float(scene.sky_top.x), sh.sky_top_g = float(scene.sky_top.y), sh.sky_top_b = float(scene.sky_top.z);
+  sh.sky_bottom_r = float(scene.sky_bottom.x), sh.sky_bottom_g = float(scene.sky_bottom.y);
+  sh.sky_bottom_b = float(scene.sky_bottom.z);
+  sh.weight = 1.0f / float(spp);
+  return sh;
+}
+
+template <typename T>
+const T* data_or_null(const std::vector<T>& v) { return v.empty() ? nullptr : v.data(); }
+
+/// Counts active slots (for the ray statistics).
+size_t active(const std::vector<float>& w4) {
+  size_t n = 0;
+  for (size_t i = 3; i < w4.size(); i += 4) n += w4[i] != 0.0f;
+  return n;
+}
+
+Image to_image(const std::vector<float>& accum, int width, int height) {
   Image img;
-  img.width = opt.width;
-  img.height = opt.height;
-  img.rgb.assign(pixels * 3, 0.0f);
-  tracer.set_scene(world.buffers());
-  std::vector<RtRay> rays, shadow;
+  img.width = width;
+  img.height = height;
+  img.rgb.resize(size_t(width) * height * 3);
+  for (size_t i = 0; i < size_t(width) * height; ++i)
+    for (int c = 0; c < 3; ++c) img.rgb[3 * i + c] = accum[4 * i + c];
+  return img;
+}
+
+/// Host path: the same stages as the kernels, as loops over slots, tracing with any tracer.
+Image render_host(const World& world, Tracer& tracer, const RenderOptions& opt, RenderStats& st) {
+  const Scene& scene = world.scene();
+  ShadeBuffers sb = make_shade_buffers(world);
+  RtCamera cam = make_camera(scene.camera, opt.width, opt.height);
+  const size_t n = size_t(opt.width) * opt.height, L = sb.lights.size();
+  RtShade sh = shade_params(scene, sb, n, opt.spp);
+  sh.width = uint32_t(opt.width);
+  const SceneBuffers& bufs = world.buffers();
+  RtShadeView v{bufs.tris.data(), bufs.instances.data(), sb.world_from_object.data(), data_or_null(sb.attribs),
+                sb.materials.data(), data_or_null(sb.lights), data_or_null(sb.texels)};
+  std::vector<RtRay> rays(n), shadow(n * L);
   std::vector<RtHit> hits;
+  std::vector<float> weight(4 * n), accum(4 * n, 0.0f), shadow_w(4 * n * L);
   std::vector<uint8_t> occ;
-  std::vector<Vec3d> weight;    // path throughput per ray
-  std::vector<size_t> pixel_of; // target pixel per ray
-  const double inv_spp = 1.0 / opt.spp;
+  Timer t;
+  tracer.set_scene(bufs);
+  st.upload_ms += t.ms();
+  st.variant = "host shading (" + sb.describe() + ")";
   for (int s = 0; s < opt.spp; ++s) {
-    rays.clear();
-    pixel_of.clear();
-    weight.clear();
-    for (int y = 0; y < opt.height; ++y)
-      for (int x = 0; x < opt.width; ++x) {
-        rays.push_back(rt_camera_ray(&cam, uint32_t(x), uint32_t(y), uint32_t(s), uint32_t(opt.spp), opt.seed));
-        pixel_of.push_back(size_t(y) * opt.width + x);
-        weight.push_back({inv_spp, inv_spp, inv_spp});
+    t.reset();
+    parallel_for(n, 0, [&](size_t b, size_t e) {
+      for (size_t i = b; i < e; ++i) {
+        rays[i] = rt_camera_ray(&cam, uint32_t(i % opt.width), uint32_t(i / opt.width), uint32_t(s), uint32_t(opt.spp), opt.seed);
+        weight[4 * i] = weight[4 * i + 1] = weight[4 * i + 2] = sh.weight;
+        weight[4 * i + 3] = 1.0f;
       }
-    for (int depth = 0; depth <= opt.max_depth && !rays.empty(); ++depth) {
-      Timer t;
-      tracer.closest(rays, hits);
-      stats.trace_ms += t.ms();
-      (depth == 0 ? stats.primary_rays : stats.secondary_rays) += rays.size();
+    });
+    st.shade_ms += t.ms();
+    for (int depth = 0; depth <= opt.max_depth; ++depth) {
+      size_t live = active(weight);
+      if (live == 0) break;
+      (depth == 0 ? st.primary_rays : st.secondary_rays) += live;
       t.reset();
-      std::vector<SurfacePoint> sps(rays.size());
-      std::vector<RtRay> next;
-      std::vector<size_t> next_pixel;
-      std::vector<Vec3d> next_weight, direct(rays.size(), Vec3d{0, 0, 0});
-      shadow.clear();
-      std::vector<std::pair<size_t, Vec3d>> shadow_contrib;
-      for (size_t i = 0; i < rays.size(); ++i) {
-        const RtRay& r = rays[i];
-        Vec3d d = normalize(Vec3d{r.d_x, r.d_y, r.d_z});
-        if (hits[i].instance_id == RT_INVALID) {
-          double k = 0.5 * (d.y + 1);
-          direct[i] = scene.sky_bottom * (1 - k) + scene.sky_top * k;
-          continue;
-        }
-        const Instance& inst = scene.instances[hits[i].instance_id];
-        SurfacePoint sp = surface_point(world, r, hits[i]);
-        Vec3 o = offset_point(sp.p, sp.n_geo);
-        Vec3d albedo = inst.color * (1 - inst.mirror);
-        direct[i] = albedo * 0.08;  // ambient
-        for (const Light& l : scene.lights) {
-          RtRay sr;
-          double ndl, dist2;
-          if (!shadow_ray(sp, l, sr, ndl, dist2)) continue;
-          shadow.push_back(sr);
-          shadow_contrib.push_back({i, albedo * l.intensity * (ndl / dist2)});
-        }
-        if (inst.mirror > 0 && depth < opt.max_depth) {
-          Vec3d n = sp.n_shade;
-          Vec3d refl = d - n * (2 * dot(d, n));
-          if (dot(refl, sp.n_geo) <= 0) refl = d - sp.n_geo * (2 * dot(d, sp.n_geo));
-          RtRay rr{};
-          rr.o_x = o.x, rr.o_y = o.y, rr.o_z = o.z;
-          rr.d_x = float(refl.x), rr.d_y = float(refl.y), rr.d_z = float(refl.z);
-          rr.tmin = 0;
-          rr.tmax = INFINITY;
-          next.push_back(rr);
-          next_pixel.push_back(pixel_of[i]);
-          next_weight.push_back(weight[i] * inst.mirror);
-        }
-      }
-      stats.shade_ms += t.ms();
-      if (!shadow.empty()) {
-        t.reset();
-        tracer.occluded(shadow, occ);
-        stats.trace_ms += t.ms();
-        stats.shadow_rays += shadow.size();
-        for (size_t k = 0; k < shadow.size(); ++k)
-          if (!occ[k]) direct[shadow_contrib[k].first] += shadow_contrib[k].second;
-      }
-      for (size_t i = 0; i < rays.size(); ++i) {
-        Vec3d c = direct[i] * weight[i];
-        float* px = &img.rgb[3 * pixel_of[i]];
-        px[0] += float(c.x), px[1] += float(c.y), px[2] += float(c.z);
-      }
-      rays.swap(next);
-      pixel_of.swap(next_pixel);
-      weight.swap(next_weight);
+      tracer.closest(rays, hits);
+      st.trace_ms += t.ms();
+      t.reset();
+      int last = depth == opt.max_depth;
+      parallel_for(n, 0, [&](size_t b, size_t e) {
+        for (size_t i = b; i < e; ++i)
+          rt_shade_slot(uint32_t(i), v, &sh, last, rays.data(), hits.data(), weight.data(), accum.data(), shadow.data(),
+                        shadow_w.data());
+      });
+      st.shade_ms += t.ms();
+      if (L == 0) continue;
+      size_t shadows = 0;
+      for (size_t k = 0; k < n * L; ++k) shadows += shadow_w[4 * k + 3] != 0.0f;
+      st.shadow_rays += shadows;
+      t.reset();
+      tracer.occluded(shadow, occ);
+      st.trace_ms += t.ms();
+      t.reset();
+      parallel_for(n, 0, [&](size_t b, size_t e) {
+        for (size_t i = b; i < e; ++i) rt_accumulate_slot(uint32_t(i), &sh, occ.data(), shadow_w.data(), accum.data());
+      });
+      st.shade_ms += t.ms();
     }
   }
-  return img;
+  return to_image(accum, opt.width, opt.height);
+}
+
+/// Device path: every stage in kernels of render.cl; only the image comes back.
+Image render_device(const World& world, ClTracer& base, const RenderOptions& opt, RenderStats& st) {
+  const Scene& scene = world.scene();
+  ShadeBuffers sb = make_shade_buffers(world);
+  ClTracer tracer(base.context_ptr(), !sb.lights.empty(), "render.cl", sb.defines());
+  ClContext& cl = tracer.context();
+  const size_t n = size_t(opt.width) * opt.height, L = sb.lights.size();
+  RtShade sh = shade_params(scene, sb, n, opt.spp);
+  sh.width = uint32_t(opt.width);
+  RtCamera cam = make_camera(scene.camera, opt.width, opt.height);
+  Timer t;
+  tracer.set_scene(world.buffers());
+  cl::CommandQueue& q = cl.queue();
+  auto upload = [&](const void* data, size_t bytes, const char* what) {
+    cl::Buffer b = cl.buffer(CL_MEM_READ_ONLY, bytes, what);
+    if (bytes) cl.guard("clEnqueueWriteBuffer", [&] { return q.enqueueWriteBuffer(b, CL_FALSE, 0, bytes, data); });
+    return b;
+  };
+  cl::Buffer cam_b = upload(&cam, sizeof cam, "camera"), shade_b = upload(&sh, sizeof sh, "shading constants");
+  cl::Buffer wfo_b = upload(sb.world_from_object.data(), sb.world_from_object.size() * 4, "instance transforms");
+  cl::Buffer attr_b = upload(data_or_null(sb.attribs), sb.attribs.size() * sizeof(RtTriAttrib), "attributes");
+  cl::Buffer mat_b = upload(sb.materials.data(), sb.materials.size() * sizeof(RtMaterial), "materials");
+  cl::Buffer light_b = upload(data_or_null(sb.lights), sb.lights.size() * sizeof(RtLight), "lights");
+  cl::Buffer tex_b = upload(data_or_null(sb.texels), sb.texels.size() * 4, "textures");
+  cl::Buffer rays_b = cl.buffer(CL_MEM_READ_WRITE, n * sizeof(RtRay), "rays");
+  cl::Buffer hits_b = cl.buffer(CL_MEM_READ_WRITE, n * sizeof(RtHit), "hits");
+  cl::Buffer weight_b = cl.buffer(CL_MEM_READ_WRITE, n * 16, "ray weights");
+  cl::Buffer shadow_b = cl.buffer(CL_MEM_READ_WRITE, n * L * sizeof(RtRay), "shadow rays");
+  cl::Buffer shadow_w_b = cl.buffer(CL_MEM_READ_WRITE, n * L * 16, "shadow weights");
+  cl::Buffer occ_b = cl.buffer(CL_MEM_READ_WRITE, n * L, "occlusion flags");
+  std::vector<float> accum(4 * n, 0.0f);
+  cl::Buffer accum_b = upload(accum.data(), accum.size() * 4, "image");
+  cl_uint zero[2] = {0, 0};
+  cl::Buffer count_b = upload(zero, sizeof zero, "ray counters");
+  cl.guard("clFinish", [&] { return q.finish(); });
+  st.upload_ms += t.ms();
+  st.variant = tracer.variant().describe() + "; " + sb.describe();
+  cl::Kernel camera_k, shade_k, accum_k;
+  cl.guard("clCreateKernel", [&] {
+    camera_k = cl::Kernel(tracer.program(), "rt_camera_kernel");
+    shade_k = cl::Kernel(tracer.program(), "rt_shade_kernel");
+    accum_k = cl::Kernel(tracer.program(), "rt_accumulate_kernel");
+    int a = 0;
+    for (const cl::Buffer* b : std::initializer_list<const cl::Buffer*>{&tracer.tris_buffer(), &tracer.instances_buffer(), &wfo_b, &attr_b, &mat_b, &light_b, &tex_b, &shade_b})
+      shade_k.setArg(a++, *b);
+    shade_k.setArg(9, rays_b);
+    shade_k.setArg(10, hits_b);
+    shade_k.setArg(11, weight_b);
+    shade_k.setArg(12, accum_b);
+    shade_k.setArg(13, shadow_b);
+    shade_k.setArg(14, shadow_w_b);
+    shade_k.setArg(15, count_b);
+    accum_k.setArg(0, shade_b);
+    accum_k.setArg(1, occ_b);
+    accum_k.setArg(2, shadow_w_b);
+    accum_k.setArg(3, accum_b);
+    camera_k.setArg(0, cam_b);
+    camera_k.setArg(2, cl_uint(opt.spp));
+    camera_k.setArg(3, cl_uint(opt.seed));
+    camera_k.setArg(4, rays_b);
+    camera_k.setArg(5, weight_b);
+    camera_k.setArg(6, sh.weight);
+    return 0;
+  });
+  for (int s = 0; s < opt.spp; ++s) {
+    camera_k.setArg(1, cl_uint(s));
+    st.shade_ms += tracer.run(camera_k, n);
+    st.primary_rays += n;
+    for (int depth = 0; depth <= opt.max_depth; ++depth) {
+      if (depth > 0 && !sb.mirror) break;
+      st.trace_ms += tracer.closest_on_device(rays_b, hits_b, n);
+      shade_k.setArg(8, cl_int(depth == opt.max_depth));
+      st.shade_ms += tracer.run(shade_k, n);
+      if (L == 0) continue;
+      st.trace_ms += tracer.occluded_on_device(shadow_b, occ_b, n * L);
+      st.shade_ms += tracer.run(accum_k, n);
+    }
+  }
+  cl.guard("clEnqueueReadBuffer", [&] { return q.enqueueReadBuffer(accum_b, CL_TRUE, 0, accum.size() * 4, accum.data()); });
+  cl.guard("clEnqueueReadBuffer", [&] { return q.enqueueReadBuffer(count_b, CL_TRUE, 0, sizeof zero, zero); });
+  st.shadow_rays += zero[0];
+  st.secondary_rays += zero[1];
+  return to_image(accum, opt.width, opt.height);
+}
+
+}  // namespace
+
+Image render(const World& world, Tracer& tracer, const RenderOptions& opt, RenderStats& st) {
+  if (auto* cl = dynamic_cast<ClTracer*>(&tracer)) return render_device(world, *cl, opt, st);
+  return render_host(world, tracer, opt, st);
 }
 
 void write_png(const Image& image, const std::string& path) {

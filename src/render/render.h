@@ -24,7 +24,8 @@ struct Image {
 
 struct RenderStats {
   size_t primary_rays = 0, shadow_rays = 0, secondary_rays = 0;
-  double trace_ms = 0, shade_ms = 0;
+  double upload_ms = 0, trace_ms = 0, shade_ms = 0;
+  std::string variant;  ///< kernel switches used (device) or "host"
 };
 
 /// What shading needs to know about a hit, in world space.
@@ -47,6 +48,9 @@ bool shadow_ray(const SurfacePoint& sp, const Light& light, RtRay& ray, double& 
 /// The device camera record for a scene camera and image size.
 RtCamera make_camera(const Camera& c, int width, int height);
 
+/// Renders on the tracer's device: for an OpenCL tracer every stage (camera rays, tracing,
+/// shading, shadow rays) runs in kernels; otherwise on host threads with the same shading
+/// code (kernels/rt_shade.h) and the given tracer.
 Image render(const World& world, Tracer& tracer, const RenderOptions& options, RenderStats& stats);
 
 /// Writes 8-bit sRGB PNG via stb_image_write, atomically (temporary + rename).

@@ -1,7 +1,5 @@
 #include "cl_tracer.h"
 
-#include <cstdlib>
-
 #include "core/error.h"
 #include "core/timer.h"
 
@@ -29,8 +27,12 @@ KernelVariant choose_variant(const SceneBuffers& scene, bool occlusion) {
   return v;
 }
 
-ClTracer::ClTracer(std::shared_ptr<ClContext> context, bool occlusion)
-    : cl_(std::move(context)), want_occlusion_(occlusion) {}
+ClTracer::ClTracer(std::shared_ptr<ClContext> context, bool occlusion, std::string program,
+                   std::vector<std::string> extra_defines)
+    : cl_(std::move(context)),
+      want_occlusion_(occlusion),
+      program_file_(std::move(program)),
+      extra_defines_(std::move(extra_defines)) {}
 
 std::string ClTracer::name() const { return cl_->info().spec() + " " + cl_->info().name; }
 
@@ -38,7 +40,9 @@ void ClTracer::ensure_program(bool occlusion) {
   KernelVariant v = choose_variant(*scene_, occlusion || want_occlusion_);
   if (program_ && v.single == variant_.single && v.occlusion == variant_.occlusion) return;
   Timer t;
-  program_ = &cl_->program("trace.cl", v.defines());
+  std::vector<std::string> defines = v.defines();
+  defines.insert(defines.end(), extra_defines_.begin(), extra_defines_.end());
+  program_ = &cl_->program(program_file_, defines);
   compile_ms_ = t.ms();
   variant_ = v;
   cl_->guard("clCreateKernel", [&] {
@@ -88,17 +92,37 @@ void ClTracer::upload_rays(const std::vector<RtRay>& rays) {
 }
 
 double ClTracer::run(cl::Kernel& k, size_t n) {
-  const char* env_group = std::getenv("CLRT_CL_GROUP");
-  const size_t group = env_group ? size_t(std::atoi(env_group)) : 64;
+  const size_t group = 64;
   size_t global = (n + group - 1) / group * group;
   cl::Event ev;
   cl_->guard("clEnqueueNDRangeKernel", [&] {
-    return cl_->queue().enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(global), env_group ? cl::NDRange(group) : cl::NullRange, nullptr, &ev);
+    return cl_->queue().enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(global), cl::NullRange, nullptr, &ev);
   });
   cl_->guard("clWaitForEvents", [&] { ev.wait(); return 0; });
   cl_ulong start = ev.getProfilingInfo<CL_PROFILING_COMMAND_START>();
   cl_ulong end = ev.getProfilingInfo<CL_PROFILING_COMMAND_END>();
   return double(end - start) * 1e-6;
+}
+
+double ClTracer::closest_on_device(const cl::Buffer& rays, const cl::Buffer& hits, size_t n) {
+  return cl_->guard("kernel arguments", [&] {
+    set_scene_args(closest_);
+    closest_.setArg(5, rays);
+    closest_.setArg(6, hits);
+    closest_.setArg(7, cl_uint(n));
+    return run(closest_, n);
+  });
+}
+
+double ClTracer::occluded_on_device(const cl::Buffer& rays, const cl::Buffer& flags, size_t n) {
+  ensure_program(true);
+  return cl_->guard("kernel arguments", [&] {
+    set_scene_args(occluded_);
+    occluded_.setArg(5, rays);
+    occluded_.setArg(6, flags);
+    occluded_.setArg(7, cl_uint(n));
+    return run(occluded_, n);
+  });
 }
 
 void ClTracer::closest(const std::vector<RtRay>& rays, std::vector<RtHit>& hits) {

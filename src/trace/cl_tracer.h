@@ -23,25 +23,40 @@ KernelVariant choose_variant(const SceneBuffers& scene, bool occlusion);
 class ClTracer : public Tracer {
  public:
   /// `occlusion`: build the any-hit kernel up front (it is also built on first use).
-  ClTracer(std::shared_ptr<ClContext> context, bool occlusion);
+  /// `program`/`extra_defines`: the renderer's program (render.cl includes trace.cl) and its
+  /// shading switches.
+  ClTracer(std::shared_ptr<ClContext> context, bool occlusion, std::string program = "trace.cl",
+           std::vector<std::string> extra_defines = {});
   std::string name() const override;
   void set_scene(const SceneBuffers& scene) override;
   void closest(const std::vector<RtRay>& rays, std::vector<RtHit>& hits) override;
   void occluded(const std::vector<RtRay>& rays, std::vector<uint8_t>& occluded) override;
 
+  /// Closest hits of n rays already on the device; returns kernel ms.
+  double closest_on_device(const cl::Buffer& rays, const cl::Buffer& hits, size_t n);
+  /// Occlusion flags of n rays already on the device; returns kernel ms.
+  double occluded_on_device(const cl::Buffer& rays, const cl::Buffer& flags, size_t n);
+  /// Enqueues a kernel over n work items (rounded up to the group size) and waits; kernel ms.
+  double run(cl::Kernel& k, size_t n);
+  cl::Program& program() { return *program_; }
+  const cl::Buffer& tris_buffer() const { return tris_; }
+  const cl::Buffer& instances_buffer() const { return instances_; }
+
   const KernelVariant& variant() const { return variant_; }
   double upload_ms() const { return upload_ms_; }      ///< last scene upload
   double compile_ms() const { return compile_ms_; }    ///< last program build (0 when reused)
   ClContext& context() { return *cl_; }
+  std::shared_ptr<ClContext> context_ptr() const { return cl_; }
 
  private:
   void ensure_program(bool occlusion);
   void upload_rays(const std::vector<RtRay>& rays);
   void set_scene_args(cl::Kernel& k);
-  double run(cl::Kernel& k, size_t n);
 
   std::shared_ptr<ClContext> cl_;
   bool want_occlusion_;
+  std::string program_file_;
+  std::vector<std::string> extra_defines_;
   KernelVariant variant_;
   const SceneBuffers* scene_ = nullptr;
   cl::Program* program_ = nullptr;

@@ -69,6 +69,8 @@ RtHit closest_one(const SceneBuffers& s, const View& v, const RtRay& ray) {
     out.instance_id = out.prim_id = RT_INVALID;
   }
   out.steps = h.steps;
+  out.tri_index = h.tri_index;
+  out.instance_slot = h.instance_slot;
   return out;
 }
 

@@ -1,0 +1,33 @@
+#pragma once
+/// The shading arrays of a world at its current time, in the slot orders of SceneBuffers:
+/// attributes per triangle slot, materials and world_from_object per instance slot, lights,
+/// texels; and which shading features (kernel switches) the scene uses.
+#include <array>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "bvh/world.h"
+
+namespace clrt {
+
+struct ShadeBuffers {
+  std::vector<RtTriAttrib> attribs;      ///< empty when no mesh has normals or uvs
+  std::vector<RtMaterial> materials;     ///< per instance slot
+  std::vector<float> world_from_object;  ///< 12 per instance slot
+  std::vector<RtLight> lights;
+  std::vector<uint32_t> texels;          ///< RGBA8 sRGB, all textures back to back
+  bool normals = false, textures = false, mirror = false;
+  std::map<uint32_t, std::array<uint32_t, 3>> texture_records_;  ///< mesh -> {first texel, w, h}
+  /// -D switches for the render kernels beyond the trace variant.
+  std::vector<std::string> defines() const;
+  std::string describe() const;
+};
+
+/// Builds the shading arrays; textures are loaded with stb_image (Error naming the file).
+ShadeBuffers make_shade_buffers(const World& world);
+
+/// Refreshes the per-instance-slot arrays after World::set_time (the TLAS order changes).
+void update_shade_buffers(const World& world, ShadeBuffers& sb);
+
+}  // namespace clrt
