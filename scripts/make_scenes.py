@@ -29,6 +29,38 @@ def ground():
                 "vn 0 1 0\nf 1//1 3//1 2//1\nf 1//1 4//1 3//1\n")
 
 
+def png(path, w, h, pixel):
+    """Writes an 8-bit RGB PNG (no dependencies: zlib + CRCs)."""
+    import struct
+    import zlib
+    raw = b"".join(b"\x00" + bytes(c for x in range(w) for c in pixel(x, y)) for y in range(h))
+    def chunk(tag, data):
+        return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data) & 0xFFFFFFFF)
+    with open(path, "wb") as f:
+        f.write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0)) +
+                chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b""))
+
+
+def textured_box():
+    # A unit cube with per-face texture coordinates and a checker texture with a gradient,
+    # so orientation and filtering are visible.
+    def pixel(x, y):
+        c = ((x // 8) + (y // 8)) % 2
+        return (230, 200 - 2 * y, 60) if c else (40 + 2 * x, 70, 160)
+    png(os.path.join(ASSETS, "checker.png"), 64, 64, pixel)
+    with open(os.path.join(ASSETS, "textured_box.mtl"), "w") as f:
+        f.write("newmtl checker\nKd 1 1 1\nmap_Kd checker.png\n")
+    v = [(-1, -1, -1), (1, -1, -1), (1, 1, -1), (-1, 1, -1), (-1, -1, 1), (1, -1, 1), (1, 1, 1), (-1, 1, 1)]
+    faces = [(4, 5, 6, 7), (1, 0, 3, 2), (5, 1, 2, 6), (0, 4, 7, 3), (7, 6, 2, 3), (0, 1, 5, 4)]
+    with open(os.path.join(ASSETS, "textured_box.obj"), "w") as f:
+        f.write("# unit cube with texture coordinates\nmtllib textured_box.mtl\nusemtl checker\n")
+        for p in v:
+            f.write("v %d %d %d\n" % p)
+        f.write("vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n")
+        for a, b, c, d in faces:
+            f.write("f %d/1 %d/2 %d/3 %d/4\n" % (a + 1, b + 1, c + 1, d + 1))
+
+
 def rand_axis(rng):
     while True:
         v = [rng.gauss(0, 1) for _ in range(3)]
@@ -41,8 +73,10 @@ def default():
     meshes = [{"name": "dragon", "file": "../cache/dragon_48k.obj"},
               {"name": "bunny", "file": "../cache/bunny.obj"},
               {"name": "armadillo", "file": "../cache/armadillo.obj"},
-              {"name": "ground", "file": "../ground.obj"}]
+              {"name": "ground", "file": "../ground.obj"},
+              {"name": "box", "file": "../textured_box.obj"}]
     inst = [{"mesh": "ground", "scale": [14, 1, 14], "color": [0.75, 0.75, 0.72]},
+            {"mesh": "box", "translate": [0, 0.8, 3.6], "rotate": [0, 1, 0, 35], "scale": 0.8, "color": [1, 1, 1]},
             {"mesh": "ground", "translate": [0, 3, -6], "rotate": [1, 0, 0, 90], "scale": [6, 1, 3],
              "mirror": 0.85, "color": [0.9, 0.9, 0.95]}]
     colors = [[0.8, 0.25, 0.2], [0.25, 0.6, 0.3], [0.25, 0.4, 0.8], [0.85, 0.7, 0.25]]
@@ -118,6 +152,7 @@ def mixed():
 if __name__ == "__main__":
     os.makedirs(SCENES, exist_ok=True)
     ground()
+    textured_box()
     default()
     armadillos()
     swarm()

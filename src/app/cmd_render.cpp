@@ -28,28 +28,36 @@ void add_render(CLI::App& app) {
     auto world = args->load();
     double build_ms = total.ms();
     auto tracer = dev->make(!world->scene().lights.empty());
+    bool sequence = *frames > 1 || out->find('%') != std::string::npos;
     for (int f = 0; f < *frames; ++f) {
-      std::string path = *out;
-      if (*frames > 1 || out->find('%') != std::string::npos) path = frame_path(*out, f);
+      std::string path = sequence ? frame_path(*out, f) : *out;
       FrameTimings ft;
       if (f > 0) ft = world->set_time(f / world->scene().fps);
       RenderStats st;
       Timer t;
-      Image img = render(*world, *tracer, *opt, st);
+      RenderOptions o = *opt;
+      o.progress = [&t, f, frames = *frames](int done, int all) {
+        if (t.ms() > 1000 && done < all) {
+          std::printf("\rframe %d/%d: sample %d/%d, %.1f s", f + 1, frames, done, all, t.ms() / 1000);
+          std::fflush(stdout);
+        }
+      };
+      Image img = render(*world, *tracer, o, st);
+      if (t.ms() > 1000) std::printf("\r%60s\r", "");
       double render_ms = t.ms();
       t.reset();
       write_png(img, path);
       double write_ms = t.ms();
       size_t rays = st.primary_rays + st.shadow_rays + st.secondary_rays;
-      if (*frames > 1)
-        std::printf("frame %d: TLAS %.3f ms, refit %zu (%.2f ms), rebuild %zu (%.2f ms), trace %.1f ms, %s\n", f,
-                    ft.tlas_ms, ft.refits, ft.refit_ms, ft.rebuilds, ft.rebuild_ms, st.trace_ms, path.c_str());
-      else
-        std::printf("%dx%d, %d spp: %zu primary, %zu shadow, %zu mirror rays; build %.1f ms, trace %.1f ms, "
-                    "shade %.1f ms, write %.1f ms; %.2f Mrays/s\nwrote %s\n",
-                    opt->width, opt->height, opt->spp, st.primary_rays, st.shadow_rays, st.secondary_rays,
-                    build_ms, st.trace_ms, st.shade_ms, write_ms, rays / (st.trace_ms * 1e3), path.c_str());
-      (void)render_ms;
+      if (sequence)
+        std::printf("frame %d: TLAS %.3f ms, refit %zu (%.2f ms), rebuild %zu (%.2f ms), trace %.1f ms, render %.1f ms, %s\n",
+                    f, ft.tlas_ms, ft.refits, ft.refit_ms, ft.rebuilds, ft.rebuild_ms, st.trace_ms, render_ms, path.c_str());
+      if (!sequence || f + 1 == *frames)
+        std::printf("%s\nvariant: %s\n%dx%d, %d spp: %zu primary + %zu shadow + %zu mirror rays; build %.1f ms, upload %.1f ms, "
+                    "trace %.1f ms, shade %.1f ms, write %.1f ms; %.2f Mrays/s (trace time)\nwrote %s\n",
+                    tracer->name().c_str(), st.variant.c_str(), opt->width, opt->height, opt->spp, st.primary_rays,
+                    st.shadow_rays, st.secondary_rays, build_ms, st.upload_ms, st.trace_ms, st.shade_ms, write_ms,
+                    rays / (st.trace_ms * 1e3), path.c_str());
     }
   });
 }

@@ -194,6 +194,7 @@ Image render_host(const World& world, Tracer& tracer, const RenderOptions& opt, 
       });
       st.shade_ms += t.ms();
     }
+    if (opt.progress) opt.progress(s + 1, opt.spp);
   }
   return to_image(accum, opt.width, opt.height);
 }
@@ -275,6 +276,7 @@ Image render_device(const World& world, ClTracer& base, const RenderOptions& opt
       st.trace_ms += tracer.occluded_on_device(shadow_b, occ_b, n * L);
       st.shade_ms += tracer.run(accum_k, n);
     }
+    if (opt.progress) opt.progress(s + 1, opt.spp);
   }
   cl.guard("clEnqueueReadBuffer", [&] { return q.enqueueReadBuffer(accum_b, CL_TRUE, 0, accum.size() * 4, accum.data()); });
   cl.guard("clEnqueueReadBuffer", [&] { return q.enqueueReadBuffer(count_b, CL_TRUE, 0, sizeof zero, zero); });

@@ -2,6 +2,7 @@
 /// The renderer: camera rays, closest hits, Lambert shading from point and directional lights
 /// with one shadow ray per light, Whitted mirror reflection to a bounded depth, sRGB PNG out.
 /// Rays are traced in batches through any Tracer, so host and device render the same image.
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -14,6 +15,8 @@ struct RenderOptions {
   int spp = 1;
   uint32_t seed = 1;
   int max_depth = 3;  ///< mirror bounces
+  /// Called after each sample pass with (done, total), e.g. for a progress line.
+  std::function<void(int, int)> progress;
 };
 
 /// Linear RGB image, row-major, y down.
