@@ -1,6 +1,8 @@
 #include <cstdio>
 
 #include "app.h"
+#include "render/shade_buffers.h"
+#include "trace/cl_tracer.h"
 
 namespace clrt {
 
@@ -32,8 +34,9 @@ void add_info(CLI::App& app) {
                 s.instanced_triangle_count());
     if (!world->tlas().nodes.empty()) print_stats("TLAS", world->tlas().stats);
     const SceneBuffers& sb = world->buffers();
-    std::printf("variant: %s\n", sb.single ? "single (one identity instance: no TLAS walk, no transform)"
-                                           : "tlas (two-level walk)");
+    KernelVariant v = choose_variant(sb, !s.lights.empty());
+    std::printf("kernel variant: %s; render shading: %s\n", v.describe().c_str(),
+                make_shade_buffers(*world).describe().c_str());
     std::printf("memory: %.2f MiB (BLAS nodes %.2f, triangles %.2f, TLAS %.3f, instances %.3f)\n",
                 sb.memory_bytes() / 1048576.0, sb.nodes.size() * sizeof(RtNode) / 1048576.0,
                 sb.tris.size() * sizeof(RtTriangle) / 1048576.0, sb.tlas.size() * sizeof(RtNode) / 1048576.0,

@@ -4,6 +4,7 @@
 #include "core/error.h"
 #include "core/timer.h"
 #include "render/render.h"
+#include "render/shade_buffers.h"
 
 namespace clrt {
 
@@ -28,6 +29,7 @@ void add_render(CLI::App& app) {
     auto world = args->load();
     double build_ms = total.ms();
     auto tracer = dev->make(!world->scene().lights.empty());
+    if (args->verbose) std::printf("render shading: %s\n", make_shade_buffers(*world).describe().c_str());
     bool sequence = *frames > 1 || out->find('%') != std::string::npos;
     for (int f = 0; f < *frames; ++f) {
       std::string path = sequence ? frame_path(*out, f) : *out;
@@ -43,7 +45,7 @@ void add_render(CLI::App& app) {
         }
       };
       Image img = render(*world, *tracer, o, st);
-      if (t.ms() > 1000) std::printf("\r%60s\r", "");
+      if (t.ms() > 1000) std::printf("\r%60s\r", ""), std::fflush(stdout);
       double render_ms = t.ms();
       t.reset();
       write_png(img, path);
@@ -53,10 +55,10 @@ void add_render(CLI::App& app) {
         std::printf("frame %d: TLAS %.3f ms, refit %zu (%.2f ms), rebuild %zu (%.2f ms), trace %.1f ms, render %.1f ms, %s\n",
                     f, ft.tlas_ms, ft.refits, ft.refit_ms, ft.rebuilds, ft.rebuild_ms, st.trace_ms, render_ms, path.c_str());
       if (!sequence || f + 1 == *frames)
-        std::printf("%s\nvariant: %s\n%dx%d, %d spp: %zu primary + %zu shadow + %zu mirror rays; build %.1f ms, upload %.1f ms, "
+        std::printf("%s\nvariant: %s\n%dx%d, %d spp: %zu primary + %zu shadow + %zu mirror rays; build %.1f ms, kernel compile %.1f ms, upload %.1f ms, "
                     "trace %.1f ms, shade %.1f ms, write %.1f ms; %.2f Mrays/s (trace time)\nwrote %s\n",
                     tracer->name().c_str(), st.variant.c_str(), opt->width, opt->height, opt->spp, st.primary_rays,
-                    st.shadow_rays, st.secondary_rays, build_ms, st.upload_ms, st.trace_ms, st.shade_ms, write_ms,
+                    st.shadow_rays, st.secondary_rays, build_ms, st.compile_ms, st.upload_ms, st.trace_ms, st.shade_ms, write_ms,
                     rays / (st.trace_ms * 1e3), path.c_str());
     }
   });

@@ -234,7 +234,8 @@ Image render_device(const World& world, ClTracer& base, const RenderOptions& opt
   cl_uint zero[2] = {0, 0};
   cl::Buffer count_b = upload(zero, sizeof zero, "ray counters");
   cl.guard("clFinish", [&] { return q.finish(); });
-  st.upload_ms += t.ms();
+  st.compile_ms += tracer.compile_ms();
+  st.upload_ms += t.ms() - tracer.compile_ms();
   st.variant = tracer.variant().describe() + "; " + sb.describe();
   cl::Kernel camera_k, shade_k, accum_k;
   cl.guard("clCreateKernel", [&] {

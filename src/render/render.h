@@ -27,7 +27,7 @@ struct Image {
 
 struct RenderStats {
   size_t primary_rays = 0, shadow_rays = 0, secondary_rays = 0;
-  double upload_ms = 0, trace_ms = 0, shade_ms = 0;
+  double compile_ms = 0, upload_ms = 0, trace_ms = 0, shade_ms = 0;
   std::string variant;  ///< kernel switches used (device) or "host"
 };
 
