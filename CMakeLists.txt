@@ -9,6 +9,7 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 
 option(CLRT_SANITIZE "build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(CLRT_FUZZ "also build the libFuzzer target (clang only)" OFF)
 
 find_package(Threads REQUIRED)
 find_package(OpenCL REQUIRED)
@@ -29,6 +30,9 @@ if(CLRT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
+if(CLRT_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 
 file(GLOB CLRT_LIB_SOURCES CONFIGURE_DEPENDS
   src/core/*.cpp src/scene/*.cpp src/bvh/*.cpp src/trace/*.cpp src/render/*.cpp)
@@ -47,6 +51,11 @@ endif()
 file(GLOB CLRT_APP_SOURCES CONFIGURE_DEPENDS src/app/*.cpp)
 add_executable(clrt ${CLRT_APP_SOURCES})
 target_link_libraries(clrt PRIVATE clrt_lib CLI11::CLI11)
+
+if(CLRT_FUZZ)
+  add_executable(fuzz_inputs tests/fuzz/fuzz_inputs.cpp)
+  target_link_libraries(fuzz_inputs PRIVATE clrt_lib -fsanitize=fuzzer)
+endif()
 
 enable_testing()
 add_subdirectory(tests)

@@ -22,7 +22,8 @@ void check_tree(const std::vector<RtNode>& nodes, const std::vector<Aabb>& prim_
   int depth = 0;
   size_t visited = 0;
   while (!stack.empty()) {
-    auto [i, d] = stack.back();
+    const uint32_t i = stack.back().first;
+    const int d = stack.back().second;
     stack.pop_back();
     REQUIRE(i < nodes.size());
     visited++;

@@ -2,6 +2,7 @@
 
 #include "app.h"
 #include "core/error.h"
+#include "core/file_util.h"
 #include "core/timer.h"
 #include "render/render.h"
 #include "render/shade_buffers.h"
@@ -31,6 +32,7 @@ void add_render(CLI::App& app) {
     auto tracer = dev->make(!world->scene().lights.empty());
     if (args->verbose) std::printf("render shading: %s\n", make_shade_buffers(*world).describe().c_str());
     bool sequence = *frames > 1 || out->find('%') != std::string::npos;
+    if (sequence) check_frame_pattern(*out, "-o " + *out);
     for (int f = 0; f < *frames; ++f) {
       std::string path = sequence ? frame_path(*out, f) : *out;
       FrameTimings ft;

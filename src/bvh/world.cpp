@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "core/error.h"
+#include "core/file_util.h"
 #include "core/timer.h"
 
 namespace clrt {
@@ -21,6 +22,7 @@ RtInstance make_instance(const Mat4& ofw, uint32_t instance_id, uint32_t node_of
 }
 
 std::string frame_path(const std::string& pattern, int frame) {
+  check_frame_pattern(pattern, pattern);
   char buf[4096];
   int n = std::snprintf(buf, sizeof buf, pattern.c_str(), frame);
   if (n < 0 || size_t(n) >= sizeof buf) throw Error(pattern, "bad frame pattern");
@@ -133,7 +135,7 @@ FrameTimings World::set_time(double t) {
     std::vector<Aabb> boxes(n);
     for (size_t i = 0; i < n; ++i) {
       const Blas& b = blas_[scene_.instances[i].mesh];
-      if (!b.empty()) boxes[i] = world_from_object_[i].transform_box(b.bounds());
+      if (!b.empty()) boxes[i] = instance_world_box(world_from_object_[i], b.bounds());
     }
     tlas_ = build_tlas(boxes, options_.tlas_builder);
     buffers_.tlas = tlas_.nodes;

@@ -2,6 +2,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <cctype>
+#include <cfloat>
 #include <cmath>
 #include <map>
 #include <set>
@@ -59,6 +62,13 @@ void check_transform(const Mat4& m, const std::string& where) {
     throw Error(where, std::string("transform is singular or nearly so (condition number ") +
                            (std::isfinite(c) ? buf : "inf") + ", limit 1e7)");
   }
+  auto fits_float = [](const Mat4& a) {
+    for (double v : a.m)
+      if (!(std::fabs(v) <= FLT_MAX)) return false;
+    return true;
+  };
+  if (!fits_float(m) || !fits_float(m.inverse()))
+    throw Error(where, "transform or its inverse has entries too large for single precision");
 }
 
 Camera frame_bounds(const Aabb& b) {
@@ -80,7 +90,7 @@ class Reader {
  public:
   Reader(const json& j, std::string file, std::string where)
       : j_(j), file_(std::move(file)), where_(std::move(where)) {
-    if (!j_.is_object()) fail("must be an object");
+    if (!j_.is_object()) fail(where_.empty() ? "the top level must be an object" : "must be an object");
   }
   [[noreturn]] void fail(const std::string& what) const {
     throw Error(file_, (where_.empty() ? std::string() : where_ + ": ") + what);
@@ -124,6 +134,12 @@ class Reader {
     return {v[0], v[1], v[2]};
   }
   Vec3d vec3(const char* k, Vec3d dflt) const { return has(k) ? vec3(k) : dflt; }
+  /// An RGB triple (colour, intensity): three non-negative numbers.
+  Vec3d rgb(const char* k, Vec3d dflt) const {
+    Vec3d v = vec3(k, dflt);
+    if (v.x < 0 || v.y < 0 || v.z < 0) fail_at(file_, key(k), "must not be negative");
+    return v;
+  }
   const json& array(const char* k) const {
     const json& v = j_.at(k);
     if (!v.is_array()) fail_at(file_, key(k), "must be an array");
@@ -139,7 +155,7 @@ class Reader {
   std::string file_, where_;
 };
 
-Mat4 parse_transform(const Reader& r, const std::string& where) {
+Mat4 parse_transform(const Reader& r) {
   Mat4 m;
   if (r.has("matrix")) {
     if (r.has("translate") || r.has("rotate") || r.has("scale"))
@@ -167,21 +183,133 @@ Mat4 parse_transform(const Reader& r, const std::string& where) {
     }
     m = Mat4::translate(t) * rot * Mat4::scale(s);
   }
-  check_transform(m, r.file() + ": " + where);
+  check_transform(m, r.file() + ": " +
+                         r.key(r.has("matrix")  ? "matrix"
+                               : r.has("scale") ? "scale"
+                                                : "translate"));
   return m;
+}
+
+/// Follows the JSON parser's events to know where in the document it is, and refuses, while
+/// parsing and so before an absurd file has filled memory, arrays longer than kMaxInstances,
+/// nesting deeper than kMaxJsonDepth and duplicate keys (which the DOM would silently collapse
+/// to the last one).
+class ParseGuard {
+ public:
+  explicit ParseGuard(std::string file) : file_(std::move(file)) {}
+  bool on_event(json::parse_event_t event, const json& parsed) {
+    switch (event) {
+      case json::parse_event_t::object_start:
+      case json::parse_event_t::array_start:
+        element();
+        if (depth_ == kMaxJsonDepth) fail("nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+        if (depth_ == levels_.size()) levels_.emplace_back();
+        levels_[depth_].array = event == json::parse_event_t::array_start;
+        levels_[depth_].count = 0;
+        levels_[depth_].key.clear();
+        levels_[depth_].keys.clear();
+        ++depth_;
+        break;
+      case json::parse_event_t::value:
+        element();
+        break;
+      case json::parse_event_t::key: {
+        Level& l = levels_[depth_ - 1];
+        l.key = parsed.get<std::string>();
+        for (const std::string& k : l.keys)
+          if (k == l.key) fail("duplicate key");
+        l.keys.push_back(l.key);
+        break;
+      }
+      case json::parse_event_t::object_end:
+      case json::parse_event_t::array_end:
+        --depth_;
+        break;
+    }
+    return true;
+  }
+  /// Key path of the value being parsed, e.g. instances[3].scale ("" at the top level).
+  std::string path() const {
+    std::string p;
+    for (size_t i = 0; i < depth_; ++i) {
+      const Level& l = levels_[i];
+      if (l.array && i + 1 < depth_)
+        p += "[" + std::to_string(l.count - 1) + "]";
+      else if (!l.array && !l.key.empty())
+        p += (p.empty() ? "" : ".") + l.key;
+    }
+    return p;
+  }
+  [[noreturn]] void fail(const std::string& what) const {
+    std::string p = path();
+    throw Error(file_, (p.empty() ? "" : p + ": ") + what);
+  }
+
+ private:
+  struct Level {
+    bool array = false;
+    size_t count = 0;               ///< elements so far, for an array
+    std::string key;                ///< current key, for an object
+    std::vector<std::string> keys;  ///< keys so far, for an object
+  };
+  void element() {
+    if (depth_ == 0) return;
+    Level& l = levels_[depth_ - 1];
+    if (l.array && ++l.count > kMaxInstances)
+      fail("array has more than " + std::to_string(kMaxInstances) + " elements (the limit)");
+  }
+  std::string file_;
+  std::vector<Level> levels_;
+  size_t depth_ = 0;
+};
+
+/// "line L, column C" of byte offset `at` in text.
+std::string line_column(const std::string& text, size_t at) {
+  size_t line_start = text.rfind('\n', at);
+  size_t column = at - (line_start == std::string::npos ? 0 : line_start + 1) + 1;
+  return "line " + std::to_string(1 + std::count(text.begin(), text.begin() + std::ptrdiff_t(at), '\n')) +
+         ", column " + std::to_string(column);
+}
+
+/// Parses JSON text; errors carry the file and the line and column or the key path.
+json parse_json(const std::string& text, const std::string& path) {
+  size_t start = text_start(text, path);
+  ParseGuard guard(path);
+  try {
+    return json::parse(
+        text.begin() + std::ptrdiff_t(start), text.end(),
+        [&guard](int, json::parse_event_t event, json& parsed) { return guard.on_event(event, parsed); });
+  } catch (const json::parse_error& e) {
+    std::string msg = e.what();
+    size_t p = msg.find("parse error");
+    throw Error(path, p == std::string::npos ? msg : msg.substr(p));
+  } catch (const json::out_of_range& e) {
+    // Number overflow (1e400): JSON has no other way to write a non-finite number.
+    std::string msg = e.what(), token;
+    size_t open = msg.find('\''), close = msg.rfind('\'');
+    if (open != std::string::npos && close > open) token = msg.substr(open + 1, close - open - 1);
+    size_t at = token.empty() ? std::string::npos : text.find(token, start);
+    guard.fail("number " + token + (at == std::string::npos ? "" : " at " + line_column(text, at)) +
+               " is out of range: numbers must be finite");
+  } catch (const json::exception& e) {
+    guard.fail(e.what());
+  }
+}
+
+/// A path with its '%' signs doubled, to stand for itself inside a printf pattern.
+std::string escape_percent(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    out += c;
+    if (c == '%') out += '%';
+  }
+  return out;
 }
 
 }  // namespace
 
 Scene parse_scene(const std::string& text, const std::string& path) {
-  json root;
-  try {
-    root = json::parse(text);
-  } catch (const json::parse_error& e) {
-    std::string msg = e.what();
-    size_t p = msg.find("parse error");
-    throw Error(path, p == std::string::npos ? msg : msg.substr(p));
-  }
+  json root = parse_json(text, path);
   Reader top(root, path, "");
   top.allow({"meshes", "instances", "camera", "lights", "sky", "fps"});
   Scene scene;
@@ -190,7 +318,10 @@ Scene parse_scene(const std::string& text, const std::string& path) {
   std::map<std::string, uint32_t> by_name;
   if (!top.has("meshes")) top.fail("missing key 'meshes'");
   const json& meshes = top.array("meshes");
-  if (meshes.size() > 65536) top.fail("too many meshes (" + std::to_string(meshes.size()) + ", limit 65536)");
+  if (meshes.size() > kMaxMeshes)
+    Reader::fail_at(
+        path, "meshes",
+        "too many meshes (" + std::to_string(meshes.size()) + ", limit " + std::to_string(kMaxMeshes) + ")");
   for (size_t i = 0; i < meshes.size(); ++i) {
     std::string where = "meshes[" + std::to_string(i) + "]";
     Reader m(meshes[i], path, where);
@@ -198,14 +329,28 @@ Scene parse_scene(const std::string& text, const std::string& path) {
     if (!m.has("name") || !m.has("file")) m.fail("needs 'name' and 'file'");
     std::string name = m.string("name");
     if (by_name.count(name)) m.fail("duplicate mesh name '" + name + "'");
-    Mesh mesh = load_obj(join_path(dir, m.string("file")), name);
+    std::string file = m.string("file");
+    if (file.empty()) Reader::fail_at(path, m.key("file"), "must not be empty");
+    Mesh mesh;
+    try {
+      mesh = load_obj(join_path(dir, file), name);
+    } catch (const Error& e) {
+      Reader::fail_at(path, m.key("file"), e.what());
+    }
+    std::string frames;
+    if (m.has("frames")) {
+      frames = m.string("frames");
+      check_frame_pattern(frames, path + ": " + m.key("frames"));
+      frames = join_path(escape_percent(dir), frames);
+    }
     by_name[name] = uint32_t(scene.meshes.size());
     scene.meshes.push_back(std::move(mesh));
-    scene.frame_patterns.push_back(m.has("frames") ? join_path(dir, m.string("frames")) : "");
+    scene.frame_patterns.push_back(frames);
   }
   if (!top.has("instances")) top.fail("missing key 'instances'");
   const json& instances = top.array("instances");
-  if (instances.size() >= 0xFFFFFFF0u) top.fail("too many instances");
+  if (instances.size() > kMaxInstances)
+    Reader::fail_at(path, "instances", "too many instances (limit " + std::to_string(kMaxInstances) + ")");
   scene.instances.reserve(instances.size());
   for (size_t i = 0; i < instances.size(); ++i) {
     std::string where = "instances[" + std::to_string(i) + "]";
@@ -217,8 +362,8 @@ Scene parse_scene(const std::string& text, const std::string& path) {
     if (it == by_name.end()) Reader::fail_at(path, r.key("mesh"), "unknown mesh '" + name + "'");
     Instance inst;
     inst.mesh = it->second;
-    inst.world_from_object = parse_transform(r, where);
-    inst.color = r.vec3("color", inst.color);
+    inst.world_from_object = parse_transform(r);
+    inst.color = r.rgb("color", inst.color);
     inst.mirror = r.number("mirror", 0);
     if (inst.mirror < 0 || inst.mirror > 1) Reader::fail_at(path, r.key("mirror"), "must be in 0..1");
     if (r.has("motion")) {
@@ -253,6 +398,10 @@ Scene parse_scene(const std::string& text, const std::string& path) {
   }
   if (top.has("lights")) {
     const json& lights = top.array("lights");
+    if (lights.size() > kMaxLights)
+      Reader::fail_at(path, "lights",
+                      "too many lights (" + std::to_string(lights.size()) + ", limit " +
+                          std::to_string(kMaxLights) + ")");
     for (size_t i = 0; i < lights.size(); ++i) {
       Reader l(lights[i], path, "lights[" + std::to_string(i) + "]");
       l.allow({"type", "position", "direction", "intensity"});
@@ -271,15 +420,15 @@ Scene parse_scene(const std::string& text, const std::string& path) {
       } else {
         l.fail("type must be 'point' or 'directional'");
       }
-      light.intensity = l.vec3("intensity", light.intensity);
+      light.intensity = l.rgb("intensity", light.intensity);
       scene.lights.push_back(light);
     }
   }
   if (top.has("sky")) {
     Reader s(top.raw("sky"), path, "sky");
     s.allow({"top", "bottom"});
-    scene.sky_top = s.vec3("top", scene.sky_top);
-    scene.sky_bottom = s.vec3("bottom", scene.sky_bottom);
+    scene.sky_top = s.rgb("top", scene.sky_top);
+    scene.sky_bottom = s.rgb("bottom", scene.sky_bottom);
   }
   scene.fps = top.number("fps", 24);
   if (!(scene.fps > 0)) top.fail("fps must be positive");
@@ -287,7 +436,9 @@ Scene parse_scene(const std::string& text, const std::string& path) {
 }
 
 Scene load_scene(const std::string& path) {
-  if (ends_with(path, ".obj") || ends_with(path, ".OBJ")) {
+  std::string lower = path;
+  for (char& c : lower) c = char(std::tolower(static_cast<unsigned char>(c)));
+  if (ends_with(lower, ".obj")) {
     Scene scene;
     scene.path = path;
     scene.meshes.push_back(load_obj(path, "mesh"));

@@ -50,30 +50,48 @@ struct Instance {
 /// object-space rays lose more than about half their significant digits.
 constexpr double kMaxCondition = 1e7;
 
+/// Limits on scene files. Past them a file is refused while it is parsed, before it fills
+/// memory: an instance costs about 750 bytes from JSON to TLAS, so 4M instances take about
+/// 3 GB and half a minute; every JSON array is held to the instance limit. Each light is one
+/// shadow ray per shading point.
+constexpr size_t kMaxMeshes = 65536;
+constexpr size_t kMaxInstances = size_t(1) << 22;
+constexpr size_t kMaxLights = 1024;
+constexpr size_t kMaxJsonDepth = 64;  ///< nesting of JSON arrays and objects
+
+/// A loaded scene: meshes, their placed instances, camera, lights, sky and animation rate.
 struct Scene {
-  std::string path;                 ///< file the scene came from
-  std::vector<Mesh> meshes;         ///< unique meshes, one BLAS each
-  std::vector<std::string> frame_patterns; ///< per mesh: printf pattern of per-frame OBJ files or ""
+  std::string path;                         ///< file the scene came from
+  std::vector<Mesh> meshes;                 ///< unique meshes, one BLAS each
+  std::vector<std::string> frame_patterns;  ///< per mesh: printf pattern of per-frame OBJ files or ""
   std::vector<Instance> instances;
   Camera camera;
   std::vector<Light> lights;
   Vec3d sky_top{0.55, 0.7, 0.95}, sky_bottom{0.95, 0.95, 0.95};
   double fps = 24;
+  /// Triangles over all instances (a mesh counts once per instance).
   size_t instanced_triangle_count() const;
+  /// Triangles over the unique meshes.
   size_t unique_triangle_count() const;
+  /// Whether any instance moves or any mesh has per-frame files.
   bool animated() const;
+  /// World-space box of all instances at time 0.
   Aabb world_bounds() const;
 };
 
-/// Loads a JSON scene or a bare .obj (one identity instance, a framing camera, one light).
-/// Throws Error naming the file and the offending key.
+/// Loads a JSON scene or a bare .obj, by its suffix in any case (one identity instance, a
+/// framing camera, one light). Throws Error naming the file and the offending key.
 Scene load_scene(const std::string& path);
 
-/// Parses scene JSON text; base_dir resolves mesh paths. Exposed for tests and fuzzing.
+/// Parses scene JSON text as if read from `path`, whose directory resolves mesh paths. Throws
+/// Error("path: key: what") on unknown or duplicate keys, wrong types, missing or bad mesh
+/// files, unknown mesh names, non-finite or out-of-range numbers, singular transforms and
+/// sizes past the limits above; JSON syntax errors give line and column. Exposed for tests.
 Scene parse_scene(const std::string& text, const std::string& path);
 
 /// Checks an instance transform: finite, last row 0 0 0 1, condition number below
-/// kMaxCondition. Throws Error(where, ...) otherwise.
+/// kMaxCondition, and it and its inverse representable in float (the tracers' precision).
+/// Throws Error(where, ...) otherwise.
 void check_transform(const Mat4& m, const std::string& where);
 
 /// Camera looking at the bounds from the front, a little above.

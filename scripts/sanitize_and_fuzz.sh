@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Builds clrt and its tests with clang under AddressSanitizer + UndefinedBehaviorSanitizer
+# (build-san/), runs the host-side suites there, then fuzzes the input paths (scene JSON,
+# OBJ, .clrt) with libFuzzer for a seeded minute, starting from the committed corpus.
+# Called by test.sh; skipped with a message where clang or its runtime is missing.
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+CXX_SAN=$(command -v clang++-14 || command -v clang++ || true)
+if [ -z "$CXX_SAN" ] || ! ls /usr/lib/llvm-*/lib/clang/*/lib/linux/libclang_rt.fuzzer-x86_64.a >/dev/null 2>&1; then
+  echo "sanitize_and_fuzz: SKIPPED: clang++ with the libFuzzer runtime (libclang-rt-14-dev) not found"
+  exit 0
+fi
+if [ -f build-san/CMakeCache.txt ] && ! grep -qxF "CMAKE_HOME_DIRECTORY:INTERNAL=$(pwd -P)" build-san/CMakeCache.txt; then
+  rm -rf build-san
+fi
+if [ ! -f build-san/CMakeCache.txt ]; then
+  cmake -S . -B build-san -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER="$CXX_SAN" \
+    -DCLRT_SANITIZE=ON -DCLRT_FUZZ=ON > /dev/null
+fi
+echo "sanitize_and_fuzz: building build-san/ (clang, ASan + UBSan)"
+cmake --build build-san -j2 > build-san/build.log 2>&1 || { tail -40 build-san/build.log; exit 1; }
+# Host-side suites under the sanitizers. The OpenCL suites are left out here: PoCL's LLVM
+# JIT is not built with ASan; they run unsanitized in the main ctest run.
+export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+(cd build-san && ctest --output-on-failure -j2 -E "test_device|test_render|test_serialize|test_bench|test_robustness|opencl_c")
+# Fuzzing: seeds are the corpus files, each prefixed by the byte that selects its parser.
+corpus=build-san/fuzz-corpus
+rm -rf "$corpus" && mkdir -p "$corpus"
+for f in tests/corpus/*.json; do { printf '\x00'; cat "$f"; } > "$corpus/json_$(basename "$f")"; done
+for f in tests/corpus/*.obj; do { printf '\x01'; cat "$f"; } > "$corpus/obj_$(basename "$f")"; done
+for f in tests/fuzz/seeds/*; do [ -f "$f" ] && cp "$f" "$corpus/"; done
+echo "sanitize_and_fuzz: fuzzing scene JSON / OBJ / .clrt loaders for 60 s (seed 1)"
+status=0
+build-san/fuzz_inputs -seed=1 -max_total_time=60 -max_len=65536 -rss_limit_mb=4096 -print_final_stats=1 \
+  "$corpus" > build-san/fuzz.log 2>&1 || status=$?
+grep -E "^#[0-9]+ +DONE|stat::number_of_executed_units|stat::new_units_added|stat::peak_rss|ERROR|SUMMARY" build-san/fuzz.log || true
+if [ "$status" -ne 0 ]; then tail -40 build-san/fuzz.log; echo "sanitize_and_fuzz: the fuzzer found a problem (exit $status)"; exit 1; fi
+echo "sanitize_and_fuzz: clean"

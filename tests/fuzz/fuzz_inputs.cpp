@@ -1,0 +1,50 @@
+// libFuzzer target for clrt's input paths: the scene JSON parser, the OBJ loader and the .clrt
+// loader. The first byte picks the path; the rest is the file. Every input must either load or
+// throw clrt::Error; anything else (a crash, a sanitizer report, another exception) is a bug.
+#include <cstdint>
+#include <cstdio>
+#include <string>
+#include <unistd.h>
+
+#include "bvh/serialize.h"
+#include "core/error.h"
+#include "core/file_util.h"
+#include "scene/scene.h"
+
+namespace {
+
+std::string temp_file(const char* ext) {
+  static std::string dir = [] {
+    char tmpl[] = "/tmp/clrt_fuzz_XXXXXX";
+    return std::string(mkdtemp(tmpl));
+  }();
+  return dir + "/input" + ext;
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  if (size == 0) return 0;
+  std::string body(reinterpret_cast<const char*>(data) + 1, size - 1);
+  try {
+    switch (data[0] % 3) {
+      case 0:
+        clrt::parse_scene(body, "fuzz.json");
+        break;
+      case 1: {
+        std::string path = temp_file(".obj");
+        clrt::write_file_atomic(path, body);
+        clrt::load_obj(path, "fuzz");
+        break;
+      }
+      default: {
+        std::string path = temp_file(".clrt");
+        clrt::write_file_atomic(path, body);
+        clrt::load_world(path);
+        break;
+      }
+    }
+  } catch (const clrt::Error&) {
+  }
+  return 0;
+}
