@@ -106,19 +106,19 @@ RT_FN RT_REAL rt_box_entry(const RtRaySetup* r, RT_GLOBAL const RtNode* n, RT_RE
   RT_REAL a, b, s;
   a = ((RT_REAL)n->min_x - r->o.x) * r->inv_d.x;
   b = ((RT_REAL)n->max_x - r->o.x) * r->inv_d.x;
-  if (a > b) { s = a; a = b; b = s; }
+  if (r->inv_d.x < (RT_REAL)0) { s = a; a = b; b = s; }
   b = b * widen;
   t0 = a > t0 ? a : t0;
   t1 = b < t1 ? b : t1;
   a = ((RT_REAL)n->min_y - r->o.y) * r->inv_d.y;
   b = ((RT_REAL)n->max_y - r->o.y) * r->inv_d.y;
-  if (a > b) { s = a; a = b; b = s; }
+  if (r->inv_d.y < (RT_REAL)0) { s = a; a = b; b = s; }
   b = b * widen;
   t0 = a > t0 ? a : t0;
   t1 = b < t1 ? b : t1;
   a = ((RT_REAL)n->min_z - r->o.z) * r->inv_d.z;
   b = ((RT_REAL)n->max_z - r->o.z) * r->inv_d.z;
-  if (a > b) { s = a; a = b; b = s; }
+  if (r->inv_d.z < (RT_REAL)0) { s = a; a = b; b = s; }
   b = b * widen;
   t0 = a > t0 ? a : t0;
   t1 = b < t1 ? b : t1;
@@ -144,9 +144,8 @@ RT_FN int rt_triangle(const RtRaySetup* r, RT_GLOBAL const RtTriangle* tri, uint
     return 0;
   RT_REAL det = u + v + w;
   if (det == (RT_REAL)0 || !(det == det)) return 0;
-  RT_REAL tt = u * (r->sz * az) + v * (r->sz * bz) + w * (r->sz * cz);
   RT_REAL inv_det = (RT_REAL)1 / det;
-  RT_REAL t = tt * inv_det;
+  RT_REAL t = (u * inv_det) * (r->sz * az) + (v * inv_det) * (r->sz * bz) + (w * inv_det) * (r->sz * cz);
   if (!(t > r->tmin && t < hit->t)) return 0;
   hit->t = t;
   hit->u = v * inv_det;
@@ -261,7 +260,7 @@ RT_FN RtHitR rt_hit_init(RT_REAL tmax) {
 /// Two-level query: TLAS walk, then for each instance leaf the ray in object space and its
 /// BLAS walk. Returns 1 on a hit; hit->t is then the world-space t.
 RT_FN int rt_query_tlas(RtSceneView s, RtVec o, RtVec d, RT_REAL tmin, RtHitR* hit, int any) {
-  if (!rt_ray_valid(o, d, tmin, hit->t)) return 0;
+  if (!rt_ray_valid(o, d, tmin, hit->t) || s.tlas_root == RT_INVALID) return 0;
   RtRaySetup wr = rt_setup(o, d, tmin);
   RtWalk w;
   int found = 0;

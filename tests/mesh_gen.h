@@ -67,3 +67,53 @@ Mesh height_grid(int n, H h, const std::string& name = "grid") {
 }
 
 }  // namespace clrt::test
+
+namespace clrt::test {
+
+/// Triangle fan around the y axis: centre vertex 0 at height `apex`, joined to a ring of
+/// `segments` vertices (radius about 1, irregular but increasing angles) in the plane y = 0.
+/// Triangle i is (centre, ring i, ring i + 1); every spoke from the centre to a ring vertex
+/// is shared by exactly two triangles, the ring edges are the boundary.
+inline Mesh fan(int segments, double apex, const std::string& name = "fan") {
+  Mesh m;
+  m.name = name;
+  m.positions.push_back(Vec3(Vec3d{0, apex, 0}));
+  for (int i = 0; i < segments; ++i) {
+    double th = 2 * M_PI * (i + 0.35 * std::sin(1.7 * i + 0.3)) / segments;
+    double r = 1 + 0.2 * std::sin(2.3 * i);
+    m.positions.push_back(Vec3(Vec3d{r * std::cos(th), 0, r * std::sin(th)}));
+  }
+  for (int i = 0; i < segments; ++i)
+    m.indices.insert(m.indices.end(), {0u, uint32_t(1 + i), uint32_t(1 + (i + 1) % segments)});
+  return m;
+}
+
+/// Closed axis-aligned box [lo, hi], each face an n x n grid of quads (two triangles each).
+/// Vertices on the box's edges are repeated per face with bit-identical coordinates, so the
+/// surface is closed for a watertight triangle test.
+inline Mesh box_mesh(Vec3d lo, Vec3d hi, int n, const std::string& name = "box") {
+  Mesh m;
+  m.name = name;
+  auto coord = [&](int axis, int i) { return lo[axis] + (hi[axis] - lo[axis]) * i / n; };
+  for (int axis = 0; axis < 3; ++axis)
+    for (int side = 0; side < 2; ++side) {
+      int u = (axis + 1) % 3, v = (axis + 2) % 3;
+      uint32_t base = uint32_t(m.positions.size());
+      for (int j = 0; j <= n; ++j)
+        for (int i = 0; i <= n; ++i) {
+          Vec3d p;
+          p[axis] = side ? hi[axis] : lo[axis];
+          p[u] = coord(u, i);
+          p[v] = coord(v, j);
+          m.positions.push_back(Vec3(p));
+        }
+      for (int j = 0; j < n; ++j)
+        for (int i = 0; i < n; ++i) {
+          uint32_t a = base + uint32_t(j * (n + 1) + i), b = a + 1, c = a + uint32_t(n + 1), d = c + 1;
+          m.indices.insert(m.indices.end(), {a, b, d, a, d, c});
+        }
+    }
+  return m;
+}
+
+}  // namespace clrt::test

@@ -20,6 +20,7 @@ Oracle::Oracle(const Scene& scene, const std::vector<Mat4>& wfo) {
   for (size_t i = 0; i < scene.instances.size(); ++i) {
     const Mesh& mesh = scene.meshes[scene.instances[i].mesh];
     first_tri_of_instance_.push_back(tris_.size());
+    shape_of_instance_.push_back(wfo[i].shape_condition() / 3.0);
     mesh_of_instance_.push_back(scene.instances[i].mesh);
     for (size_t p = 0; p < mesh.triangle_count(); ++p) {
       Tri t{wfo[i].point(Vec3d{mesh.vertex(p, 0)}), wfo[i].point(Vec3d{mesh.vertex(p, 1)}),
@@ -148,7 +149,10 @@ double Oracle::position_tolerance(const RtRay& r, double t, uint32_t instance, u
     Vec3d n = cross(tr->b - tr->a, tr->c - tr->a);
     cos_theta = std::fabs(dot(n, d)) / (length(n) * length(d));
   }
-  return 16.0 * std::ldexp(1.0, -24) * mag / std::max(cos_theta, 1e-7);
+  // An instance's object-space ray is off by its transform's shape condition times the float
+  // rounding (see kMaxShapeCondition); rotations and axis scales have 1.
+  double shape = tr ? std::max(1.0, shape_of_instance_[tr->instance]) : 1.0;
+  return 16.0 * std::ldexp(1.0, -24) * mag * shape / std::max(cos_theta, 1e-7);
 }
 
 std::string Comparison::summary() const {

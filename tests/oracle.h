@@ -30,7 +30,8 @@ class Oracle {
   /// How precisely a float tracer can place this ray's hit on triangle (instance, prim): 16
   /// float ulps of the largest coordinate involved (origin, hit point, scene extent), divided
   /// by the cosine between ray and triangle normal (the problem's condition: a grazing ray
-  /// moves its hit far along the surface for a tiny change in the data). World units.
+  /// moves its hit far along the surface for a tiny change in the data) and multiplied by the
+  /// instance transform's shape condition (its condition for moving the ray). World units.
   double position_tolerance(const RtRay& ray, double t, uint32_t instance, uint32_t prim) const;
   const Aabb& bounds() const { return bounds_; }
 
@@ -46,7 +47,8 @@ class Oracle {
   std::vector<Tri> tris_;
   std::vector<Chunk> chunks_, groups_;  // runs of 64 triangles, runs of 64 chunks
   std::vector<size_t> first_tri_of_instance_;
-  std::vector<size_t> index_of_;  ///< position in tris_ of (first_tri_of_instance + prim)
+  std::vector<size_t> index_of_;
+  std::vector<double> shape_of_instance_;  ///< shape condition / 3 (its bound for rotations)  ///< position in tris_ of (first_tri_of_instance + prim)
   std::vector<uint32_t> mesh_of_instance_;
   Aabb bounds_;
   double extent_ = 0;

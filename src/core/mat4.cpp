@@ -96,6 +96,16 @@ double Mat4::condition() const {
   return norm(*this) * norm(inverse());
 }
 
+double Mat4::shape_condition() const {
+  Mat4 n = *this;
+  for (int c = 0; c < 3; ++c) {
+    double len = std::sqrt(n(0, c) * n(0, c) + n(1, c) * n(1, c) + n(2, c) * n(2, c));
+    if (!(len > 0)) return INFINITY;
+    for (int r = 0; r < 3; ++r) n(r, c) /= len;
+  }
+  return n.condition();
+}
+
 Aabb Mat4::transform_box(const Aabb& b) const {
   Aabb r;
   if (b.empty()) return r;

@@ -27,6 +27,10 @@ struct Mat4 {
   Mat4 inverse() const;
   /// Condition number of the upper 3x3 in the infinity norm: ||A|| * ||A^-1||.
   double condition() const;
+  /// Condition number of the upper 3x3 with its columns scaled to unit length: 1 (up to the
+  /// norm's factor of at most 3) for any rotation times any axis scale, large when the
+  /// transform squashes a direction that mixes the object axes (shear-like).
+  double shape_condition() const;
   /// Box around the 8 transformed corners of b.
   Aabb transform_box(const Aabb& b) const;
 };

@@ -62,6 +62,13 @@ void check_transform(const Mat4& m, const std::string& where) {
     throw Error(where, std::string("transform is singular or nearly so (condition number ") +
                            (std::isfinite(c) ? buf : "inf") + ", limit 1e7)");
   }
+  double sc = m.shape_condition();
+  if (!(sc <= kMaxShapeCondition)) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.3g", sc);
+    throw Error(where, std::string("transform squashes a direction across the object axes too far (shape condition ") +
+                           buf + ", limit 1e4)");
+  }
   auto fits_float = [](const Mat4& a) {
     for (double v : a.m)
       if (!(std::fabs(v) <= FLT_MAX)) return false;

@@ -49,6 +49,11 @@ struct Instance {
 /// Largest accepted condition number of an instance's 3x3 part: past it, float
 /// object-space rays lose more than about half their significant digits.
 constexpr double kMaxCondition = 1e7;
+/// Largest accepted shape condition (Mat4::shape_condition): the float object-space ray of
+/// such an instance is off by about shape condition x float epsilon in world space (measured
+/// by the robustness suite), so 1e4 keeps hits to about 1e-3 relative in the worst direction.
+/// Axis-aligned scales of any ratio up to kMaxCondition have shape condition 1.
+constexpr double kMaxShapeCondition = 1e4;
 
 /// Limits on scene files. Past them a file is refused while it is parsed, before it fills
 /// memory: an instance costs about 750 bytes from JSON to TLAS, so 4M instances take about
