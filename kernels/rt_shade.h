@@ -121,11 +121,11 @@ RT_FN void rt_shade_slot(uint i, RtShadeView v, const RtShade* sh, int last_boun
   RtV3 ng = rt_normal_to_world(in, rt_v3(e1.y * e2.z - e1.z * e2.y, e1.z * e2.x - e1.x * e2.z, e1.x * e2.y - e1.y * e2.x));
   if (rt_dot3(ng, dn) > 0.0f) ng = rt_scale3(ng, -1.0f);
   RtV3 ns = ng;
-#if defined(RT_NORMALS) || defined(RT_TEXTURES)
-  RT_GLOBAL const RtTriAttrib* at = v.attribs + hit.tri_index;
-#endif
+  /* The attribute array exists only when some mesh has normals or texture coordinates, so it
+     is indexed only under a material that has them. */
 #ifdef RT_NORMALS
   if (mat->flags & RT_MATERIAL_NORMALS) {
+    RT_GLOBAL const RtTriAttrib* at = v.attribs + hit.tri_index;
     RtV3 n = rt_v3(b0 * at->n0_x + hit.u * at->n1_x + hit.v * at->n2_x, b0 * at->n0_y + hit.u * at->n1_y + hit.v * at->n2_y,
                    b0 * at->n0_z + hit.u * at->n1_z + hit.v * at->n2_z);
     if (rt_dot3(n, n) > 0.0f) {
@@ -138,6 +138,7 @@ RT_FN void rt_shade_slot(uint i, RtShadeView v, const RtShade* sh, int last_boun
   RtV3 albedo = rt_v3(mat->r * keep, mat->g * keep, mat->b * keep);
 #ifdef RT_TEXTURES
   if (mat->texture != RT_INVALID) {
+    RT_GLOBAL const RtTriAttrib* at = v.attribs + hit.tri_index;
     float tu = b0 * at->uv0_u + hit.u * at->uv1_u + hit.v * at->uv2_u;
     float tv = b0 * at->uv0_v + hit.u * at->uv1_v + hit.v * at->uv2_v;
     RtV3 t = rt_sample_texture(v.texels, mat, tu, tv);
