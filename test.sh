@@ -1,9 +1,13 @@
 #!/usr/bin/env bash
-# test.sh - set up (packages, meshes, build) and run the test suite.
-# Extra arguments go to ctest, e.g. ./test.sh -R bvh -V
+# test.sh - set up (packages, meshes, build) and run the test suite: every ctest suite of
+# build/, then the sanitizer build with its host-side suites and a minute of fuzzing
+# (scripts/sanitize_and_fuzz.sh). Extra arguments go to ctest, e.g. ./test.sh -R bvh -V
+# (with arguments the sanitizer stage is skipped).
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")"
 scripts/setup.sh
-cd build
 export CLRT_REQUIRE_OPENCL=1
-exec ctest --output-on-failure -j2 "$@"
+(cd build && ctest --output-on-failure -j2 "$@")
+if [ "$#" -eq 0 ]; then
+  scripts/sanitize_and_fuzz.sh
+fi
