@@ -135,7 +135,7 @@ FrameTimings World::set_time(double t) {
     std::vector<Aabb> boxes(n);
     for (size_t i = 0; i < n; ++i) {
       const Blas& b = blas_[scene_.instances[i].mesh];
-      if (!b.empty()) boxes[i] = instance_world_box(world_from_object_[i], b.bounds());
+      if (!b.empty()) boxes[i] = world_from_object_[i].transform_box(b.bounds());
     }
     tlas_ = build_tlas(boxes, options_.tlas_builder);
     buffers_.tlas = tlas_.nodes;
