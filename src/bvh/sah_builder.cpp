@@ -94,7 +94,20 @@ BuiltTree build_binned_sah(const std::vector<Aabb>& boxes, const BuildOptions& o
         if (cost < best_cost) best_cost = cost, best_axis = a, best_split = k + 1;
       }
     }
-    if (best_axis < 0) continue;  // all centroids coincide: keep the leaf
+    if (best_axis < 0) {
+      // All centroids coincide: no SAH split exists. Above max_leaf, split at the middle of
+      // the range (object median) so leaves stay small while the depth bound allows.
+      if (count <= uint32_t(options.max_leaf)) continue;
+      uint32_t mid = task.begin + count / 2;
+      uint32_t left = uint32_t(tree.nodes.size());
+      tree.nodes[task.node].left_first = left;
+      tree.nodes[task.node].count = 0;
+      tree.nodes.push_back(RtNode{});
+      tree.nodes.push_back(RtNode{});
+      stack.push_back({left + 1, mid, task.end, task.depth + 1});
+      stack.push_back({left, task.begin, mid, task.depth + 1});
+      continue;
+    }
     float area = box.half_area();
     float leaf_cost = kIntersectCost * float(count) * area;
     float split_cost = kTraversalCost * area + kIntersectCost * best_cost;
