@@ -19,11 +19,16 @@ RT_FN float rt_unit(uint h) { return (float)(h >> 8) * (1.0f / 16777216.0f); }
 RT_FN RtRay rt_camera_ray(const RtCamera* cam, uint x, uint y, uint s, uint spp, uint seed) {
   float jx = 0.5f, jy = 0.5f;
   if (spp > 1) {
+    /* k x k strata; sample s takes cell (offset + s (k + 1)) mod k^2 with a per-pixel offset:
+       k + 1 is coprime to k^2, so a square spp covers every cell once, and any other spp
+       picks cells spread over the pixel without favouring any (unbiased). */
     uint k = 1;
     while (k * k < spp) k++;
-    uint h = rt_hash(rt_hash(rt_hash(x + cam->width * y) ^ (s * 0x9E3779B9u)) ^ seed);
-    jx = ((float)(s % k) + rt_unit(h)) / (float)k;
-    jy = ((float)((s / k) % k) + rt_unit(rt_hash(h))) / (float)k;
+    uint h = rt_hash(rt_hash(x + cam->width * y) ^ seed);
+    uint c = (h + s * (k + 1)) % (k * k);
+    uint hj = rt_hash(h ^ (s * 0x9E3779B9u));
+    jx = ((float)(c % k) + rt_unit(hj)) / (float)k;
+    jy = ((float)(c / k) + rt_unit(rt_hash(hj))) / (float)k;
   }
   float sx = (2.0f * ((float)x + jx) / (float)cam->width - 1.0f) * cam->tan_half_fov * cam->aspect;
   float sy = (1.0f - 2.0f * ((float)y + jy) / (float)cam->height) * cam->tan_half_fov;

@@ -1,6 +1,7 @@
 #include <cstdio>
 
 #include "app.h"
+#include "trace/cl_tracer.h"
 #include "trace/ray_io.h"
 
 namespace clrt {
@@ -31,6 +32,9 @@ void add_trace(CLI::App& app) {
       tracer->closest(rays, hits);
       write_hits(*hits_path, hits);
     }
+    if (auto* cl = dynamic_cast<ClTracer*>(tracer.get()))
+      std::printf("kernel variant %s: build %.1f ms, scene upload %.1f ms\n", cl->variant().describe().c_str(),
+                  cl->compile_ms(), cl->upload_ms());
     const TraceTimings& t = tracer->timings();
     std::printf("%zu rays, trace %.2f ms (transfers %.2f ms), %.2f Mrays/s\n", rays.size(), t.kernel_ms,
                 t.transfer_ms, rays.size() / (t.kernel_ms * 1e3));
