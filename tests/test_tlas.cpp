@@ -174,7 +174,7 @@ TEST_CASE("animation: deforming mesh frames are refit (or rebuilt) and trace lik
   rmdir(dir.c_str());
 }
 
-TEST_CASE("singular and nearly singular transforms are rejected; mirrors are not") {
+TEST_CASE("singular and nearly singular transforms are rejected, mirrors are not") {
   CHECK_THROWS_WITH_AS(check_transform(Mat4::scale({1, 0, 1}), "s.json: instances[0]"),
                        doctest::Contains("singular"), Error);
   CHECK_THROWS_WITH_AS(check_transform(Mat4::scale({1, 1e-8, 1}), "s.json: instances[0]"),
