@@ -139,6 +139,37 @@ TEST_CASE("no shadow acne: a lit plane 1e5 units from the origin never shadows i
   }
 }
 
+TEST_CASE("no shadow acne on the device either: its far-plane images equal the host's") {
+  // The device shades with rt_shade.h in float (surface point, offset, shadow ray); the host
+  // path runs the same code. With the host's lit points acne-free (case above), equal images
+  // mean the device's are too.
+  auto ctx = test::cl_context_or_skip();
+  for (double offset : {1e5, 1e6}) {
+    Scene s;
+    s.path = "far plane";
+    s.meshes.push_back(test::height_grid(8, [](double, double) { return 0.0; }, "plane"));
+    s.frame_patterns.push_back("");
+    Instance inst;
+    inst.world_from_object = Mat4::translate({offset, offset * 0.01, -offset}) * Mat4::scale({50, 1, 50});
+    s.instances.push_back(inst);
+    Light l;
+    l.position = inst.world_from_object.point({0.5, 30, 0.5});
+    l.intensity = {3000, 3000, 3000};  // lit pixels saturate; a self-shadowed one keeps only the ambient (~72)
+    s.lights.push_back(l);
+    s.camera.eye = inst.world_from_object.point({0.5, 20, -0.3});
+    s.camera.target = inst.world_from_object.point({0.5, 0, 0.5});
+    World world(s);
+    HostTracer host;
+    ClTracer device(ctx, true);
+    std::vector<int> a = srgb8(render_with(host, world, 160, 90, 1)), b = srgb8(render_with(device, world, 160, 90, 1));
+    size_t differ = 0, dark = 0;
+    for (size_t i = 0; i < a.size(); ++i) differ += a[i] != b[i], dark += b[i] < 150;
+    MESSAGE("plane at offset " << offset << ": " << differ << " channel values differ host/device, " << dark << " dark");
+    CHECK(differ == 0);
+    CHECK(dark == 0);
+  }
+}
+
 TEST_CASE("normals of a non-uniformly scaled, sheared and mirrored instance") {
   // rt_normal_to_world (the shading code of host and device) against the double-precision
   // normal of the triangle transformed to world space.
