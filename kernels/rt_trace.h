@@ -9,7 +9,8 @@
 /// Methods: slab test of Ize, "Robust BVH Ray Traversal" (JCGT 2013): NaN-ignoring comparisons
 /// and the far distance widened by 1 + 2 gamma(3); watertight ray/triangle test of Woop, Benthin
 /// and Wald (JCGT 2013). The direction is never normalised, so t of an instance hit is the
-/// world-space t.
+/// world-space t. RT_PLAIN_METHODS swaps in the plain slab test and Moeller-Trumbore: only
+/// `clrt bench --methods` uses it, to measure what the robust methods cost.
 
 /// Three reals; plain struct, no operators, so the same code compiles on both sides.
 typedef struct RtVec {
@@ -100,8 +101,12 @@ RT_FN RtRaySetup rt_setup(RtVec o, RtVec d, RT_REAL tmin) {
 /// NaNs from 0 * inf (origin on a slab plane, zero direction component) are ignored by the
 /// comparisons, which keeps such a ray inside that slab.
 RT_FN RT_REAL rt_box_entry(const RtRaySetup* r, RT_GLOBAL const RtNode* n, RT_REAL tmax) {
+#ifdef RT_PLAIN_METHODS
+  const RT_REAL widen = (RT_REAL)1; /* the plain slab test: no widening */
+#else
   const RT_REAL widen = (RT_REAL)1 + (RT_REAL)2 * ((RT_REAL)3 * RT_REAL_EPS) /
                                          ((RT_REAL)1 - (RT_REAL)3 * RT_REAL_EPS);
+#endif
   RT_REAL t0 = r->tmin, t1 = tmax;
   RT_REAL a, b, s;
   a = ((RT_REAL)n->min_x - r->o.x) * r->inv_d.x;
@@ -129,6 +134,30 @@ RT_FN RT_REAL rt_box_entry(const RtRaySetup* r, RT_GLOBAL const RtNode* n, RT_RE
 /// tmin < t < hit->t it updates t, u, v and prim_id and returns 1. Zero-area triangles
 /// (det == 0) and rays in the triangle's plane never hit.
 RT_FN int rt_triangle(const RtRaySetup* r, RT_GLOBAL const RtTriangle* tri, uint tri_index, RtHitR* hit) {
+#ifdef RT_PLAIN_METHODS
+  /* The plain Moeller-Trumbore test (not watertight), only to measure what robustness costs. */
+  RtVec v0 = rt_vec(tri->v0_x, tri->v0_y, tri->v0_z);
+  RtVec e1 = rt_sub(rt_vec(tri->v1_x, tri->v1_y, tri->v1_z), v0);
+  RtVec e2 = rt_sub(rt_vec(tri->v2_x, tri->v2_y, tri->v2_z), v0);
+  RtVec p = rt_vec(r->d.y * e2.z - r->d.z * e2.y, r->d.z * e2.x - r->d.x * e2.z, r->d.x * e2.y - r->d.y * e2.x);
+  RT_REAL det = e1.x * p.x + e1.y * p.y + e1.z * p.z;
+  if (det == (RT_REAL)0) return 0;
+  RT_REAL inv = (RT_REAL)1 / det;
+  RtVec sv = rt_sub(r->o, v0);
+  RT_REAL bu = (sv.x * p.x + sv.y * p.y + sv.z * p.z) * inv;
+  if (bu < (RT_REAL)0 || bu > (RT_REAL)1) return 0;
+  RtVec q = rt_vec(sv.y * e1.z - sv.z * e1.y, sv.z * e1.x - sv.x * e1.z, sv.x * e1.y - sv.y * e1.x);
+  RT_REAL bv = (r->d.x * q.x + r->d.y * q.y + r->d.z * q.z) * inv;
+  if (bv < (RT_REAL)0 || bu + bv > (RT_REAL)1) return 0;
+  RT_REAL tp = (e2.x * q.x + e2.y * q.y + e2.z * q.z) * inv;
+  if (!(tp > r->tmin && tp < hit->t)) return 0;
+  hit->t = tp;
+  hit->u = bu;
+  hit->v = bv;
+  hit->prim_id = tri->prim_id;
+  hit->tri_index = tri_index;
+  return 1;
+#else
   RtVec a = rt_sub(rt_vec(tri->v0_x, tri->v0_y, tri->v0_z), r->o);
   RtVec b = rt_sub(rt_vec(tri->v1_x, tri->v1_y, tri->v1_z), r->o);
   RtVec c = rt_sub(rt_vec(tri->v2_x, tri->v2_y, tri->v2_z), r->o);
@@ -153,6 +182,7 @@ RT_FN int rt_triangle(const RtRaySetup* r, RT_GLOBAL const RtTriangle* tri, uint
   hit->prim_id = tri->prim_id;
   hit->tri_index = tri_index;
   return 1;
+#endif
 }
 
 /// Starts an ordered walk at root; the root box is tested first.

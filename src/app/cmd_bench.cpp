@@ -28,7 +28,7 @@ struct BenchOptions {
   std::string device = "all";
   std::string json_path;
   int width = 1280, height = 720, reps = 5, threads = 0;
-  bool scaling = false, convergence = false, embree = true;
+  bool scaling = false, convergence = false, embree = true, methods = false;
   int conv_width = 320, conv_height = 180;
 };
 
@@ -143,6 +143,7 @@ std::vector<std::unique_ptr<Tracer>> make_tracers(const BenchOptions& o, const W
   std::vector<std::unique_ptr<Tracer>> t;
   t.push_back(std::make_unique<HostTracer>(Precision::single, o.threads));
   t.push_back(std::make_unique<HostTracer>(Precision::dual, o.threads));
+  if (o.methods) t.push_back(std::make_unique<HostTracer>(Precision::plain, o.threads));
   if (o.device == "all" || o.device == "cl" || o.device.rfind("cl:", 0) == 0) {
     std::vector<std::string> specs;
     if (o.device == "all")
@@ -363,6 +364,7 @@ void add_bench(CLI::App& app) {
   cmd->add_flag("--scaling", o->scaling, "also measure scaling over dragon resolutions and instance counts");
   cmd->add_flag("--convergence", o->convergence, "also render the default scene at 1..64 spp against 256 spp");
   cmd->add_flag("!--no-embree", o->embree, "leave Embree out");
+  cmd->add_flag("--methods", o->methods, "also run the host tracer with the plain slab and triangle tests (robustness cost)");
   cmd->callback([o] {
     json all;
     std::vector<ClDeviceInfo> devs = list_cl_devices();

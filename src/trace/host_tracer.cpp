@@ -52,6 +52,7 @@ struct Query;
   };
 CLRT_QUERY(rt_float, float)
 CLRT_QUERY(rt_double, double)
+CLRT_QUERY(rt_plain, float)
 #undef CLRT_QUERY
 
 template <typename View>
@@ -95,7 +96,8 @@ HostTracer::HostTracer(Precision precision, int threads)
       threads_(threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()))) {}
 
 std::string HostTracer::name() const {
-  return std::string(precision_ == Precision::single ? "host float" : "host double") + " (" +
+  const char* kind = precision_ == Precision::single ? "host float" : precision_ == Precision::dual ? "host double" : "host float, plain tests";
+  return std::string(kind) + " (" +
          std::to_string(threads_) + (threads_ == 1 ? " thread)" : " threads)");
 }
 
@@ -103,6 +105,7 @@ RtHit HostTracer::closest(const RtRay& ray) const {
   if (!scene_) throw Error("host tracer", "no scene set");
   if (precision_ == Precision::single)
     return closest_one(*scene_, scene_->view<rt_float::RtSceneView>(), ray);
+  if (precision_ == Precision::plain) return closest_one(*scene_, scene_->view<rt_plain::RtSceneView>(), ray);
   return closest_one(*scene_, scene_->view<rt_double::RtSceneView>(), ray);
 }
 
@@ -110,6 +113,7 @@ bool HostTracer::occluded(const RtRay& ray) const {
   if (!scene_) throw Error("host tracer", "no scene set");
   if (precision_ == Precision::single)
     return occluded_one(*scene_, scene_->view<rt_float::RtSceneView>(), ray);
+  if (precision_ == Precision::plain) return occluded_one(*scene_, scene_->view<rt_plain::RtSceneView>(), ray);
   return occluded_one(*scene_, scene_->view<rt_double::RtSceneView>(), ray);
 }
 

@@ -6,7 +6,9 @@
 
 namespace clrt {
 
-enum class Precision { single, dual };
+/// single: the host tracer; dual: the double reference; plain: float with the plain slab and
+/// Moeller-Trumbore tests (benchmark only).
+enum class Precision { single, dual, plain };
 
 /// A closest hit with t in double; a miss has instance_id RT_INVALID and t = +inf.
 struct ExactHit {

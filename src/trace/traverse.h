@@ -29,8 +29,21 @@ namespace rt_double {
 #undef RT_REAL
 #undef RT_REAL_INF
 #undef RT_REAL_EPS
+}  // namespace rt_double
+
+/// The same traversal with the plain slab and triangle tests (benchmark only).
+namespace rt_plain {
+#define RT_REAL float
+#define RT_REAL_INF std::numeric_limits<float>::infinity()
+#define RT_REAL_EPS (std::numeric_limits<float>::epsilon() * 0.5f)
+#define RT_PLAIN_METHODS 1
+#include "rt_trace.h"
+#undef RT_PLAIN_METHODS
+#undef RT_REAL
+#undef RT_REAL_INF
+#undef RT_REAL_EPS
 #undef RT_ABS
 #undef RT_ISFINITE
 #undef RT_ISNAN
-}  // namespace rt_double
+}  // namespace rt_plain
 }  // namespace clrt
