@@ -26,9 +26,9 @@ Aabb triangle_box(const RtTriangle& t) {
 }
 
 /// True when the triangle has non-zero area (cross product evaluated in double).
-bool has_area(const Mesh& mesh, size_t prim) {
-  Vec3d a{mesh.vertex(prim, 0)}, b{mesh.vertex(prim, 1)}, c{mesh.vertex(prim, 2)};
-  Vec3d n = cross(b - a, c - a);
+bool has_area(const Vec3& a, const Vec3& b, const Vec3& c) {
+  Vec3d ad{a};
+  Vec3d n = cross(Vec3d{b} - ad, Vec3d{c} - ad);
   return finite(n) && (n.x != 0 || n.y != 0 || n.z != 0);
 }
 
@@ -38,14 +38,23 @@ Blas Blas::build(const Mesh& mesh, const BuildOptions& options) {
   Timer timer;
   size_t n = mesh.triangle_count();
   if (n >= size_t(RT_INVALID) / 2) throw Error(mesh.file, "too many triangles for 32-bit indices");
-  std::vector<Aabb> boxes(n);
-  for (size_t i = 0; i < n; ++i)
-    if (has_area(mesh, i)) boxes[i] = triangle_box(make_triangle(mesh, uint32_t(i)));
-  BuiltTree tree = build_binned_sah(boxes, options);
+  // The builder asks for each box once, from its threads; nothing is stored per triangle.
+  BuiltTree tree = build_binned_sah(
+      n,
+      [&](size_t i) {
+        Vec3 a = mesh.vertex(i, 0), b = mesh.vertex(i, 1), c = mesh.vertex(i, 2);
+        Aabb box;
+        if (has_area(a, b, c)) box.grow(a), box.grow(b), box.grow(c);
+        return box;
+      },
+      options);
   Blas blas;
   blas.nodes_ = std::move(tree.nodes);
-  blas.tris_.reserve(tree.order.size());
-  for (uint32_t prim : tree.order) blas.tris_.push_back(make_triangle(mesh, prim));
+  reserve_huge(blas.tris_, tree.order.size());
+  blas.tris_.resize(tree.order.size());
+  parallel_ranges(tree.order.size(), options.threads, [&](size_t begin, size_t end) {
+    for (size_t k = begin; k < end; ++k) blas.tris_[k] = make_triangle(mesh, tree.order[k]);
+  });
   blas.stats_ = tree_stats(blas.nodes_);
   blas.stats_.build_ms = timer.ms();
   return blas;

@@ -2,9 +2,11 @@
 /// The shared top-down binned SAH builder (Wald, "On fast construction of SAH-based bounding
 /// volume hierarchies", 2007; series part 3), used for BLASes over triangles and for the
 /// binned TLAS over instances. It produces the canonical flat tree: RtNode records, root at 0,
-/// children of an inner node in a pair (left_first, left_first + 1), leaves referring to a
-/// range of the returned primitive order.
+/// children of an inner node in a pair (left_first, left_first + 1) at larger indices than
+/// their parent, leaves referring to a range of the returned primitive order.
+#include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "core/aabb.h"
@@ -17,9 +19,12 @@ constexpr float kTraversalCost = 1.0f;
 constexpr float kIntersectCost = 1.0f;
 
 struct BuildOptions {
-  int bins = 16;      ///< bins per axis
-  int max_leaf = 8;   ///< split even when SAH prefers a leaf above this many primitives
+  int bins = 16;                 ///< bins per axis (2 to 64)
+  int max_leaf = 8;              ///< split even when SAH prefers a leaf above this many primitives
   int max_depth = RT_MAX_DEPTH;  ///< root is depth 1; never deeper than the traversal stack
+  /// Threads to build with: 0 for all cores; builds of fewer than 8192 primitives use one. The
+  /// tree does not depend on it.
+  int threads = 0;
 };
 
 /// Statistics of a built tree (tree_stats computes them from the nodes).
@@ -36,10 +41,40 @@ struct BuiltTree {
 };
 
 /// Builds over primitive boxes; centroids are the boxes' centres. Primitives with empty or
-/// non-finite boxes are left out (they are not in order).
+/// non-finite boxes are left out (they are not in order). Nodes are split by binned SAH
+/// (Wald 2007: one pass bins the centroids along all three axes; 8 bins below 32
+/// primitives), nodes of at most 8 primitives by the exact SAH sweep over their sorted
+/// centroids (every partition for 3 or fewer), and a node whose centroids all coincide at its
+/// middle when it holds more than max_leaf primitives. The top levels are binned and
+/// partitioned in chunks shared by the threads; the subtrees below are built in parallel into
+/// separate arrays and appended in primitive order, so the tree is the same for every thread
+/// count and run.
 BuiltTree build_binned_sah(const std::vector<Aabb>& boxes, const BuildOptions& options = {});
 
-/// Nodes, leaves, depth and SAH cost of a tree rooted at node 0 of a flat array.
+/// The same over count primitives whose boxes box_of(i) gives; it is called once per
+/// primitive, from several threads at once, so callers need not store the boxes.
+BuiltTree build_binned_sah(size_t count, const std::function<Aabb(size_t)>& box_of,
+                           const BuildOptions& options = {});
+
+/// Runs body(begin, end) over consecutive pieces of [0, count) on the threads the builder
+/// would use for count primitives (options.threads; one thread for small counts).
+void parallel_ranges(size_t count, int threads, const std::function<void(size_t, size_t)>& body);
+
+/// Asks the kernel to back [p, p + bytes) with transparent huge pages (Linux; a no-op
+/// elsewhere and for small ranges). Call it before the memory is first touched: where a
+/// 4 KiB page fault is expensive (virtual machines), first touch dominates large builds.
+void advise_huge_pages(const void* p, size_t bytes);
+
+/// Reserves capacity for n elements and advises huge pages for it; for large output arrays.
+template <typename T>
+void reserve_huge(std::vector<T>& v, size_t n) {
+  if (v.capacity() >= n) return;
+  v.reserve(n);
+  advise_huge_pages(v.data() + v.size(), (v.capacity() - v.size()) * sizeof(T));
+}
+
+/// Nodes, leaves, depth and SAH cost of a tree rooted at node 0 of a flat array (one pass in
+/// index order when children follow their parents, else a traversal).
 BuildStats tree_stats(const std::vector<RtNode>& nodes);
 
 /// Box of a node as an Aabb.

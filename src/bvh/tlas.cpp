@@ -2,7 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <limits>
 #include <numeric>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "core/error.h"
 #include "core/timer.h"
@@ -32,108 +38,234 @@ uint32_t morton(Vec3 p) {
   return (spread(q(p.x)) << 2) | (spread(q(p.y)) << 1) | spread(q(p.z));
 }
 
-struct Cluster {
-  Aabb box;
-  int32_t node;  ///< index into the temporary tree
-};
-
+/// A node of the clustering before relabelling: a leaf (left < 0) holds primitive prim.
 struct TmpNode {
   Aabb box;
   int32_t left = -1, right = -1;
   uint32_t prim = 0;
 };
 
+/// Clusters in structure-of-arrays form, so that distances are computed four at a time. The
+/// arrays run `pad` entries past the clusters with boxes from -inf to +inf, whose unions
+/// with anything have infinite area and so are never nearest.
+struct Clusters {
+  std::vector<float> lx, ly, lz, hx, hy, hz;
+  std::vector<int32_t> node;  ///< index into the temporary tree
+  size_t size = 0, pad = 0;
+  Clusters(size_t capacity, size_t pad_) : pad(pad_) {
+    for (auto* v : {&lx, &ly, &lz}) v->assign(capacity + pad, -INFINITY);
+    for (auto* v : {&hx, &hy, &hz}) v->assign(capacity + pad, INFINITY);
+    node.assign(capacity, -1);
+  }
+  void clear() { size = 0; }
+  void push(const Aabb& b, int32_t n) {
+    lx[size] = b.min.x, ly[size] = b.min.y, lz[size] = b.min.z;
+    hx[size] = b.max.x, hy[size] = b.max.y, hz[size] = b.max.z;
+    node[size++] = n;
+  }
+  /// Restores the padding after the last cluster.
+  void seal() {
+    for (size_t k = size; k < size + pad; ++k) {
+      lx[k] = ly[k] = lz[k] = -INFINITY;
+      hx[k] = hy[k] = hz[k] = INFINITY;
+    }
+  }
+  Aabb box(size_t i) const {
+    Aabb b;
+    b.min = {lx[i], ly[i], lz[i]};
+    b.max = {hx[i], hy[i], hz[i]};
+    return b;
+  }
+};
+
+/// Distances (areas of unions) from cluster i to clusters j0 = i + 1 .. i + count, offered to
+/// those clusters (best, nearest) and returned as i's best among them (index -1 if none is
+/// finite). Candidates reach every cluster in increasing index order, so strict < keeps the
+/// lowest index among equals.
+std::pair<float, int32_t> ploc_row(const Clusters& c, int32_t i, int32_t count, float* best,
+                                   int32_t* nearest) {
+  const int32_t j0 = i + 1;
+  float row_best = INFINITY;
+  int32_t row_index = -1;
+#if defined(__SSE2__)
+  const __m128 lx = _mm_set1_ps(c.lx[size_t(i)]), ly = _mm_set1_ps(c.ly[size_t(i)]),
+               lz = _mm_set1_ps(c.lz[size_t(i)]), hx = _mm_set1_ps(c.hx[size_t(i)]),
+               hy = _mm_set1_ps(c.hy[size_t(i)]), hz = _mm_set1_ps(c.hz[size_t(i)]);
+  const __m128 inf = _mm_set1_ps(INFINITY);
+  const __m128i lane = _mm_setr_epi32(0, 1, 2, 3), me = _mm_set1_epi32(i), limit = _mm_set1_epi32(j0 + count);
+  __m128 rb = inf;
+  __m128i ri = _mm_set1_epi32(-1);
+  for (int32_t k = 0; k < count; k += 4) {
+    const size_t j = size_t(j0 + k);
+    __m128 ex = _mm_sub_ps(_mm_max_ps(hx, _mm_loadu_ps(&c.hx[j])), _mm_min_ps(lx, _mm_loadu_ps(&c.lx[j])));
+    __m128 ey = _mm_sub_ps(_mm_max_ps(hy, _mm_loadu_ps(&c.hy[j])), _mm_min_ps(ly, _mm_loadu_ps(&c.ly[j])));
+    __m128 ez = _mm_sub_ps(_mm_max_ps(hz, _mm_loadu_ps(&c.hz[j])), _mm_min_ps(lz, _mm_loadu_ps(&c.lz[j])));
+    __m128 d = _mm_add_ps(_mm_add_ps(_mm_mul_ps(ex, ey), _mm_mul_ps(ey, ez)), _mm_mul_ps(ez, ex));
+    __m128i idx = _mm_add_epi32(lane, _mm_set1_epi32(j0 + k));
+    if (k + 4 > count) {
+      __m128 valid = _mm_castsi128_ps(_mm_cmplt_epi32(idx, limit));
+      d = _mm_or_ps(_mm_and_ps(valid, d), _mm_andnot_ps(valid, inf));
+    }
+    __m128 bj = _mm_loadu_ps(best + j);
+    __m128i nj = _mm_loadu_si128(reinterpret_cast<const __m128i*>(nearest + j));
+    __m128 closer = _mm_cmplt_ps(d, bj);
+    __m128i closer_i = _mm_castps_si128(closer);
+    _mm_storeu_ps(best + j, _mm_or_ps(_mm_and_ps(closer, d), _mm_andnot_ps(closer, bj)));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(nearest + j),
+                     _mm_or_si128(_mm_and_si128(closer_i, me), _mm_andnot_si128(closer_i, nj)));
+    __m128 better = _mm_cmplt_ps(d, rb);
+    __m128i better_i = _mm_castps_si128(better);
+    rb = _mm_or_ps(_mm_and_ps(better, d), _mm_andnot_ps(better, rb));
+    ri = _mm_or_si128(_mm_and_si128(better_i, idx), _mm_andnot_si128(better_i, ri));
+  }
+  float lane_best[4];
+  int32_t lane_index[4];
+  _mm_storeu_ps(lane_best, rb);
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(lane_index), ri);
+  // A lane that never improved holds (inf, -1), which neither test below accepts.
+  for (int l = 0; l < 4; ++l)
+    if (lane_best[l] < row_best || (lane_best[l] == row_best && lane_index[l] < row_index))
+      row_best = lane_best[l], row_index = lane_index[l];
+#else
+  for (int32_t k = 0; k < count; ++k) {
+    const size_t j = size_t(j0 + k);
+    float ex = std::max(c.hx[size_t(i)], c.hx[j]) - std::min(c.lx[size_t(i)], c.lx[j]);
+    float ey = std::max(c.hy[size_t(i)], c.hy[j]) - std::min(c.ly[size_t(i)], c.ly[j]);
+    float ez = std::max(c.hz[size_t(i)], c.hz[j]) - std::min(c.lz[size_t(i)], c.lz[j]);
+    float d = ex * ey + ey * ez + ez * ex;
+    if (d < best[j]) best[j] = d, nearest[j] = i;
+    if (d < row_best) row_best = d, row_index = j0 + k;
+  }
+#endif
+  return {row_best, row_index};
+}
+
+bool box_ok(const Aabb& b) { return !b.empty() && finite(b.min) && finite(b.max); }
+
+/// Sorts (30-bit code, index) pairs made in index order by code, equal codes staying in index
+/// order (so as std::sort on the pairs would): three stable counting passes of 10 bits.
+void sort_by_code(std::vector<std::pair<uint32_t, uint32_t>>& keyed) {
+  std::vector<std::pair<uint32_t, uint32_t>> other(keyed.size());
+  for (int shift = 0; shift < 30; shift += 10) {
+    uint32_t start[1025] = {};
+    for (const auto& k : keyed) start[((k.first >> shift) & 1023) + 1]++;
+    for (int b = 0; b < 1024; ++b) start[b + 1] += start[b];
+    for (const auto& k : keyed) other[start[(k.first >> shift) & 1023]++] = k;
+    keyed.swap(other);
+  }
+}
+
+/// One step outward from f, as std::nextafter(f, -inf) and std::nextafter(f, +inf).
+float step_down(float f) {
+  if (!(f > -INFINITY)) return f;  // -inf, NaN
+  if (f == 0) return -std::numeric_limits<float>::denorm_min();
+  uint32_t u;
+  std::memcpy(&u, &f, 4);
+  u = f > 0 ? u - 1 : u + 1;
+  std::memcpy(&f, &u, 4);
+  return f;
+}
+float step_up(float f) { return -step_down(-f); }
+
 }  // namespace
 
 BuiltTree build_ploc(const std::vector<Aabb>& boxes, int radius) {
   BuiltTree out;
-  std::vector<TmpNode> tmp;
-  std::vector<Cluster> clusters;
+  const int32_t r = std::max(1, radius);
   Aabb centers;
-  for (size_t i = 0; i < boxes.size(); ++i) {
-    const Aabb& b = boxes[i];
-    if (b.empty() || !finite(b.min) || !finite(b.max)) continue;
-    centers.grow(b.center());
-  }
+  for (const Aabb& b : boxes)
+    if (box_ok(b)) centers.grow(b.center());
   std::vector<std::pair<uint32_t, uint32_t>> keyed;
+  keyed.reserve(boxes.size());
   Vec3 ext = centers.extent();
   for (size_t i = 0; i < boxes.size(); ++i) {
     const Aabb& b = boxes[i];
-    if (b.empty() || !finite(b.min) || !finite(b.max)) continue;
+    if (!box_ok(b)) continue;
     Vec3 c = b.center() - centers.min;
     Vec3 p{ext.x > 0 ? c.x / ext.x : 0, ext.y > 0 ? c.y / ext.y : 0, ext.z > 0 ? c.z / ext.z : 0};
     keyed.push_back({morton(p), uint32_t(i)});
   }
   if (keyed.empty()) return out;
-  std::sort(keyed.begin(), keyed.end());
-  tmp.reserve(keyed.size() * 2);
+  sort_by_code(keyed);
+  const size_t n = keyed.size();
+  std::vector<TmpNode> tmp;
+  tmp.reserve(n * 2);
+  const size_t pad = size_t(r) + 4;
+  Clusters cur(n, pad), next(n, pad);
   for (auto& [code, prim] : keyed) {
     TmpNode t;
     t.box = boxes[prim];
     t.prim = prim;
-    clusters.push_back({t.box, int32_t(tmp.size())});
+    cur.push(t.box, int32_t(tmp.size()));
     tmp.push_back(t);
   }
-  std::vector<int32_t> nearest;
-  std::vector<Cluster> next;
-  while (clusters.size() > 1) {
-    const int32_t n = int32_t(clusters.size());
-    nearest.assign(size_t(n), -1);
-    for (int32_t i = 0; i < n; ++i) {
-      float best = INFINITY;
-      int32_t lo = std::max(0, i - radius), hi = std::min(n - 1, i + radius);
-      for (int32_t j = lo; j <= hi; ++j) {
-        if (j == i) continue;
-        Aabb u = clusters[size_t(i)].box;
-        u.grow(clusters[size_t(j)].box);
-        float a = u.half_area();
-        if (a < best || (a == best && j < nearest[size_t(i)])) best = a, nearest[size_t(i)] = j;
-      }
+  cur.seal();
+  std::vector<int32_t> nearest(n + pad);
+  std::vector<float> best(n + pad);
+  while (cur.size > 1) {
+    const int32_t m = int32_t(cur.size);
+    std::fill(best.begin(), best.begin() + m + r + 4, INFINITY);
+    std::fill(nearest.begin(), nearest.begin() + m + r + 4, -1);
+    for (int32_t i = 0; i < m; ++i) {
+      // Distances from i to the clusters after it; those before it offered theirs already.
+      auto [d, j] = ploc_row(cur, i, std::min(r, m - 1 - i), best.data(), nearest.data());
+      if (d < best[size_t(i)]) best[size_t(i)] = d, nearest[size_t(i)] = j;
+      // Unions too large for a float area: pair with a neighbour anyway.
+      if (nearest[size_t(i)] < 0) nearest[size_t(i)] = i + 1 < m ? i + 1 : i - 1;
     }
     next.clear();
-    for (int32_t i = 0; i < n; ++i) {
+    for (int32_t i = 0; i < m; ++i) {
       int32_t j = nearest[size_t(i)];
       bool mutual = nearest[size_t(j)] == i;
       if (mutual && j < i) continue;  // merged when its partner came by
       if (mutual) {
         TmpNode t;
-        t.box = clusters[size_t(i)].box;
-        t.box.grow(clusters[size_t(j)].box);
-        t.left = clusters[size_t(i)].node;
-        t.right = clusters[size_t(j)].node;
-        next.push_back({t.box, int32_t(tmp.size())});
+        t.box = cur.box(size_t(i));
+        t.box.grow(cur.box(size_t(j)));
+        t.left = cur.node[size_t(i)];
+        t.right = cur.node[size_t(j)];
+        next.push(t.box, int32_t(tmp.size()));
         tmp.push_back(t);
       } else {
-        next.push_back(clusters[size_t(i)]);
+        next.push(cur.box(size_t(i)), cur.node[size_t(i)]);
       }
     }
-    if (next.size() == clusters.size()) {
+    if (next.size == cur.size) {
       // Exact ties can leave no mutual pair; merge the first two so the loop always shrinks.
       TmpNode t;
-      t.box = next[0].box;
-      t.box.grow(next[1].box);
-      t.left = next[0].node;
-      t.right = next[1].node;
-      next[0] = {t.box, int32_t(tmp.size())};
+      t.box = next.box(0);
+      t.box.grow(next.box(1));
+      t.left = next.node[0];
+      t.right = next.node[1];
+      Aabb first = t.box;
+      int32_t first_node = int32_t(tmp.size());
       tmp.push_back(t);
-      next.erase(next.begin() + 1);
+      cur.clear();
+      cur.push(first, first_node);
+      for (size_t k = 2; k < next.size; ++k) cur.push(next.box(k), next.node[k]);
+    } else {
+      std::swap(cur, next);
     }
-    clusters.swap(next);
+    cur.seal();
   }
   // Breadth-first relabelling into the flat layout: children of each inner node in a pair.
-  std::vector<int32_t> queue{clusters[0].node};
+  out.nodes.reserve(tmp.size());
+  out.order.reserve(n);
+  std::vector<int32_t> queue;
+  queue.reserve(tmp.size());
+  queue.push_back(cur.node[0]);
   out.nodes.push_back(RtNode{});
   for (size_t k = 0; k < queue.size(); ++k) {
     const TmpNode& t = tmp[size_t(queue[k])];
-    RtNode& n = out.nodes[k];
-    set_node_box(n, t.box);
+    RtNode& node = out.nodes[k];
+    set_node_box(node, t.box);
     if (t.left < 0) {
-      n.left_first = uint32_t(out.order.size());
-      n.count = 1;
+      node.left_first = uint32_t(out.order.size());
+      node.count = 1;
       out.order.push_back(t.prim);
     } else {
-      n.left_first = uint32_t(out.nodes.size());
-      n.count = 0;
+      node.left_first = uint32_t(out.nodes.size());
+      node.count = 0;
       queue.push_back(t.left);
       queue.push_back(t.right);
       out.nodes.push_back(RtNode{});
@@ -146,19 +278,46 @@ BuiltTree build_ploc(const std::vector<Aabb>& boxes, int radius) {
 Tlas build_tlas(const std::vector<Aabb>& boxes, TlasBuilder builder) {
   Timer timer;
   BuiltTree tree;
-  if (builder == TlasBuilder::ploc) tree = build_ploc(boxes);
-  if (builder != TlasBuilder::ploc || tree_stats(tree.nodes).depth > RT_MAX_DEPTH) {
+  BuildStats stats;
+  if (builder == TlasBuilder::ploc) {
+    tree = build_ploc(boxes);
+    stats = tree_stats(tree.nodes);
+  }
+  if (builder != TlasBuilder::ploc || stats.depth > RT_MAX_DEPTH) {
     // The binned builder is depth-limited; clustering is not, so it falls back here.
     BuildOptions options;
     options.max_leaf = 2;
     tree = build_binned_sah(boxes, options);
+    stats = tree_stats(tree.nodes);
   }
   Tlas tlas;
   tlas.nodes = std::move(tree.nodes);
   tlas.order = std::move(tree.order);
-  tlas.stats = tree_stats(tlas.nodes);
+  tlas.stats = stats;
   tlas.stats.build_ms = timer.ms();
   return tlas;
+}
+
+Aabb instance_world_box(const Mat4& m, const Aabb& b) {
+  Aabb r;
+  if (b.empty()) return r;
+  const double lo[3] = {b.min.x, b.min.y, b.min.z}, hi[3] = {b.max.x, b.max.y, b.max.z};
+  float out_lo[3], out_hi[3];
+  for (int i = 0; i < 3; ++i) {
+    // Mat4::point sums ((m0 x + m1 y) + m2 z) + m3; the same order over the extreme terms.
+    double s_lo = 0, s_hi = 0;
+    for (int j = 0; j < 3; ++j) {
+      double p = m(i, j) * lo[j], q = m(i, j) * hi[j];
+      double t_lo = std::min(p, q), t_hi = std::max(p, q);
+      s_lo = j == 0 ? t_lo : s_lo + t_lo;
+      s_hi = j == 0 ? t_hi : s_hi + t_hi;
+    }
+    out_lo[i] = step_down(float(s_lo + m(i, 3)));
+    out_hi[i] = step_up(float(s_hi + m(i, 3)));
+  }
+  r.min = {out_lo[0], out_lo[1], out_lo[2]};
+  r.max = {out_hi[0], out_hi[1], out_hi[2]};
+  return r;
 }
 
 }  // namespace clrt

@@ -3,6 +3,7 @@
 #include <string>
 #include <vector>
 
+#include "core/mat4.h"
 #include "sah_builder.h"
 
 namespace clrt {
@@ -24,11 +25,23 @@ struct Tlas {
   BuildStats stats;
 };
 
-/// Builds a TLAS over instance world boxes (empty boxes are left out).
+/// Builds a TLAS over instance world boxes (empty boxes are left out). The binned builder
+/// makes leaves of up to 2 instances; PLOC makes leaves of one and falls back to the binned
+/// builder when its tree is deeper than RT_MAX_DEPTH.
 Tlas build_tlas(const std::vector<Aabb>& boxes, TlasBuilder builder);
 
-/// PLOC clustering; search radius is the number of neighbours examined on each side in
-/// Morton order.
+/// PLOC (Meister & Bittner, "Parallel locally-ordered clustering for bounding volume
+/// hierarchy construction", 2018): clusters start as the primitives in Morton order; each
+/// round every cluster finds the neighbour within `radius` places on either side whose union
+/// with it has the smallest surface area (ties: the lower index), mutual nearest neighbours
+/// merge, and the survivors keep their order. Each pair's distance is computed once, for
+/// both of its clusters. Leaves hold one primitive.
 BuiltTree build_ploc(const std::vector<Aabb>& boxes, int radius = 16);
+
+/// World box of an instance: bit for bit Mat4::transform_box (the 8 transformed corners,
+/// each rounded outward by one float step) at a fraction of its cost. Per output axis the
+/// corner sum is smallest (largest) where each term is, because rounded multiplication and
+/// addition are monotonic, so only the two extreme sums are formed and rounded.
+Aabb instance_world_box(const Mat4& world_from_object, const Aabb& object_box);
 
 }  // namespace clrt

@@ -132,19 +132,28 @@ FrameTimings World::set_time(double t) {
     buffers_.tlas.clear();
     buffers_.instances.push_back(make_instance(identity, 0, 0, 0));
   } else {
-    std::vector<Aabb> boxes(n);
+    // Boxes and instance records in scene order (sequential reads), then the records
+    // gathered in TLAS leaf order.
+    std::vector<Aabb> boxes;
+    std::vector<RtInstance> records;
+    boxes.reserve(n);
+    records.reserve(n);
     for (size_t i = 0; i < n; ++i) {
-      const Blas& b = blas_[scene_.instances[i].mesh];
-      if (!b.empty()) boxes[i] = world_from_object_[i].transform_box(b.bounds());
+      const uint32_t mesh = scene_.instances[i].mesh;
+      const Blas& b = blas_[mesh];
+      if (b.empty()) {
+        boxes.emplace_back();
+        records.emplace_back();
+        continue;
+      }
+      boxes.push_back(instance_world_box(world_from_object_[i], b.bounds()));
+      records.push_back(
+          make_instance(object_from_world_[i], uint32_t(i), node_offset_[mesh], tri_offset_[mesh]));
     }
     tlas_ = build_tlas(boxes, options_.tlas_builder);
     buffers_.tlas = tlas_.nodes;
     buffers_.instances.reserve(tlas_.order.size());
-    for (uint32_t i : tlas_.order) {
-      uint32_t mesh = scene_.instances[i].mesh;
-      buffers_.instances.push_back(
-          make_instance(object_from_world_[i], i, node_offset_[mesh], tri_offset_[mesh]));
-    }
+    for (uint32_t i : tlas_.order) buffers_.instances.push_back(records[i]);
   }
   ft.tlas_ms = timer.ms();
   return ft;
