@@ -9,8 +9,9 @@
 /// Methods: slab test of Ize, "Robust BVH Ray Traversal" (JCGT 2013): NaN-ignoring comparisons
 /// and the far distance widened by 1 + 2 gamma(3); watertight ray/triangle test of Woop, Benthin
 /// and Wald (JCGT 2013). The direction is never normalised, so t of an instance hit is the
-/// world-space t. RT_PLAIN_METHODS swaps in the plain slab test and Moeller-Trumbore: only
-/// `clrt bench --methods` uses it, to measure what the robust methods cost.
+/// world-space t. RT_PLAIN_SLAB swaps in the plain slab test (no widening of the far distance)
+/// and RT_PLAIN_TRIANGLE the plain Moeller-Trumbore test: only `clrt bench --methods` sets
+/// them, one at a time or both, to measure what each robust method costs.
 
 /// Three reals; plain struct, no operators, so the same code compiles on both sides.
 typedef struct RtVec {
@@ -101,7 +102,7 @@ RT_FN RtRaySetup rt_setup(RtVec o, RtVec d, RT_REAL tmin) {
 /// NaNs from 0 * inf (origin on a slab plane, zero direction component) are ignored by the
 /// comparisons, which keeps such a ray inside that slab.
 RT_FN RT_REAL rt_box_entry(const RtRaySetup* r, RT_GLOBAL const RtNode* n, RT_REAL tmax) {
-#ifdef RT_PLAIN_METHODS
+#ifdef RT_PLAIN_SLAB
   const RT_REAL widen = (RT_REAL)1; /* the plain slab test: no widening */
 #else
   const RT_REAL widen = (RT_REAL)1 + (RT_REAL)2 * ((RT_REAL)3 * RT_REAL_EPS) /
@@ -134,7 +135,7 @@ RT_FN RT_REAL rt_box_entry(const RtRaySetup* r, RT_GLOBAL const RtNode* n, RT_RE
 /// tmin < t < hit->t it updates t, u, v and prim_id and returns 1. Zero-area triangles
 /// (det == 0) and rays in the triangle's plane never hit.
 RT_FN int rt_triangle(const RtRaySetup* r, RT_GLOBAL const RtTriangle* tri, uint tri_index, RtHitR* hit) {
-#ifdef RT_PLAIN_METHODS
+#ifdef RT_PLAIN_TRIANGLE
   /* The plain Moeller-Trumbore test (not watertight), only to measure what robustness costs. */
   RtVec v0 = rt_vec(tri->v0_x, tri->v0_y, tri->v0_z);
   RtVec e1 = rt_sub(rt_vec(tri->v1_x, tri->v1_y, tri->v1_z), v0);

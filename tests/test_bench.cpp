@@ -55,3 +55,35 @@ TEST_CASE("clrt bench: every figure present and finite for every tracer and ray 
   check_finite(j, "bench", numbers);
   MESSAGE(numbers << " figures, all finite");
 }
+
+TEST_CASE("clrt bench --methods: plain-method tracers and the rays without the origin offset") {
+  std::string out = "/tmp/clrt_bench_methods_" + std::to_string(getpid()) + ".json";
+  std::string scene = std::string(CLRT_ASSET_DIR) + "/scenes/mixed.json";
+  std::string cmd = std::string(CLRT_BINARY) + " bench " + scene +
+                    " --width 64 --height 36 --reps 1 --methods --no-embree --json " + out + " > /dev/null";
+  REQUIRE(std::system(cmd.c_str()) == 0);
+  nlohmann::json j = nlohmann::json::parse(clrt::read_file(out));
+  std::remove(out.c_str());
+  const nlohmann::json& s = j["scenes"][0];
+  CHECK(s["offset_ns_per_origin"].get<double>() > 0);
+  size_t plain = 0, device_plain = 0;
+  for (const nlohmann::json& t : s["tracers"]) {
+    std::string name = t["name"].get<std::string>();
+    INFO(name);
+    if (name.find("plain") != std::string::npos) (name.rfind("cl:", 0) == 0 ? device_plain : plain)++;
+    for (const char* kind : {"camera", "shadow", "diffuse", "shadow0", "diffuse0"}) {
+      INFO(kind);
+      REQUIRE(t["kinds"].contains(kind));
+      CHECK(t["kinds"][kind]["rays"].get<size_t>() > 0);
+    }
+    // The bare rays are the offset rays with another origin: one for one.
+    CHECK(t["kinds"]["shadow0"]["rays"] == t["kinds"]["shadow"]["rays"]);
+    CHECK(t["kinds"]["diffuse0"]["rays"] == t["kinds"]["diffuse"]["rays"]);
+    // Offset origins never hit the triangle they leave, whatever the slab and triangle tests.
+    CHECK(t["kinds"]["diffuse"]["error"]["self_hits"].get<double>() == 0);
+  }
+  CHECK(plain == 3);
+  size_t devices = 0;
+  for (const nlohmann::json& t : s["tracers"]) devices += t["name"].get<std::string>().rfind("cl:", 0) == 0;
+  CHECK(device_plain == devices / 4 * 3);
+}

@@ -34,11 +34,13 @@ struct BenchOptions {
 
 /// The rays of one kind and the reference answers for them.
 struct RaySet {
-  std::string kind;  ///< camera, shadow, diffuse
+  std::string kind;  ///< camera, shadow, diffuse; shadow0 and diffuse0 without the offset
   std::vector<RtRay> rays;
   bool occlusion = false;
   std::vector<ExactHit> ref;     ///< closest-hit kinds
   std::vector<uint8_t> ref_occ;  ///< occlusion kinds
+  /// Closest-hit secondary kinds: the (instance, primitive) each ray leaves, for self-hits.
+  std::vector<std::pair<uint32_t, uint32_t>> origin;
 };
 
 double median(std::vector<double> v) {
@@ -52,19 +54,32 @@ RtHit to_hit(const ExactHit& e) {
   return h;
 }
 
-/// Shadow rays to every light and one cosine-weighted diffuse bounce from each reference hit.
-void secondary_rays(const World& world, const RaySet& camera, RaySet& shadow, RaySet& diffuse) {
-  shadow.kind = "shadow";
-  shadow.occlusion = true;
-  diffuse.kind = "diffuse";
+/// Secondary rays from the camera set's reference hits: shadow rays to every light and one
+/// cosine-weighted diffuse bounce, leaving from the Waechter-Binder offset origin. With
+/// `bare`, also the same rays from the surface point itself (shadow0, diffuse0), whose right
+/// answers are those of the offset rays; their reference is filled in by the caller.
+struct Secondary {
+  RaySet shadow, diffuse, shadow0, diffuse0;
+  std::vector<SurfacePoint> points;  ///< where each diffuse ray leaves
+};
+
+Secondary secondary_rays(const World& world, const RaySet& camera, bool bare) {
+  Secondary s;
+  s.shadow.kind = "shadow", s.shadow0.kind = "shadow0";
+  s.shadow.occlusion = s.shadow0.occlusion = true;
+  s.diffuse.kind = "diffuse", s.diffuse0.kind = "diffuse0";
   for (size_t i = 0; i < camera.rays.size(); ++i) {
     const ExactHit& e = camera.ref[i];
     if (e.instance_id == RT_INVALID) continue;
     SurfacePoint sp = surface_point(world, camera.rays[i], to_hit(e));
     for (const Light& l : world.scene().lights) {
-      RtRay r;
+      RtRay r, r0;
       double ndl, d2;
-      if (shadow_ray(sp, l, r, ndl, d2)) shadow.rays.push_back(r);
+      if (!shadow_ray(sp, l, r, ndl, d2)) continue;
+      s.shadow.rays.push_back(r);
+      if (!bare) continue;
+      if (!shadow_ray(sp, l, r0, ndl, d2, false)) r0 = r, r0.o_x = sp.p.x, r0.o_y = sp.p.y, r0.o_z = sp.p.z;
+      s.shadow0.rays.push_back(r0);
     }
     uint32_t h = rt_hash(uint32_t(i) * 0x9E3779B9u + 17u);
     double u1 = rt_unit(h), u2 = rt_unit(rt_hash(h));
@@ -74,13 +89,36 @@ void secondary_rays(const World& world, const RaySet& camera, RaySet& shadow, Ra
     double r = std::sqrt(u1), phi = 2 * M_PI * u2;
     Vec3d d = tx * (r * std::cos(phi)) + ty * (r * std::sin(phi)) + n * std::sqrt(std::max(0.0, 1 - u1));
     Vec3 o = offset_point(sp.p, n);
-    diffuse.rays.push_back(RtRay{o.x, o.y, o.z, 0.0f, float(d.x), float(d.y), float(d.z), INFINITY});
+    s.diffuse.rays.push_back(RtRay{o.x, o.y, o.z, 0.0f, float(d.x), float(d.y), float(d.z), INFINITY});
+    s.diffuse.origin.emplace_back(e.instance_id, e.prim_id);
+    s.points.push_back(sp);
+    if (!bare) continue;
+    s.diffuse0.rays.push_back(RtRay{sp.p.x, sp.p.y, sp.p.z, 0.0f, float(d.x), float(d.y), float(d.z), INFINITY});
+    s.diffuse0.origin.emplace_back(e.instance_id, e.prim_id);
   }
+  return s;
+}
+
+/// Nanoseconds per origin that offset_point takes (median of reps over all points).
+double offset_ns(const std::vector<SurfacePoint>& points, int reps) {
+  std::vector<double> ns;
+  volatile float sink = 0;
+  for (int r = 0; r <= reps && !points.empty(); ++r) {
+    Timer t;
+    float acc = 0;
+    for (const SurfacePoint& sp : points) {
+      Vec3 o = offset_point(sp.p, sp.n_geo);
+      acc += o.x + o.y + o.z;
+    }
+    sink = sink + acc;
+    if (r > 0) ns.push_back(t.ms() * 1e6 / double(points.size()));
+  }
+  return median(ns);
 }
 
 /// Error of a tracer's answers against the reference.
 json errors(const RaySet& set, const std::vector<RtHit>& hits, const std::vector<uint8_t>& occ) {
-  size_t n = set.rays.size(), hm = 0, id = 0, flips = 0, both = 0;
+  size_t n = set.rays.size(), hm = 0, id = 0, flips = 0, both = 0, self = 0;
   double max_rel = 0, sum_rel = 0;
   for (size_t i = 0; i < n; ++i) {
     if (set.occlusion) {
@@ -95,6 +133,7 @@ json errors(const RaySet& set, const std::vector<RtHit>& hits, const std::vector
       continue;
     }
     if (!a) continue;
+    if (!set.origin.empty() && set.origin[i] == std::make_pair(h.instance_id, h.prim_id)) self++;
     // An exact tie: another triangle at the very same float t (a shared edge or vertex).
     if ((h.instance_id != r.instance_id || h.prim_id != r.prim_id) && h.t != float(r.t)) id++;
     double rel = std::fabs(double(h.t) - r.t) / std::max(r.t, 1e-30);
@@ -108,24 +147,21 @@ json errors(const RaySet& set, const std::vector<RtHit>& hits, const std::vector
   e["max_rel_t_error"] = max_rel;
   e["mean_rel_t_error"] = both ? sum_rel / both : 0.0;
   e["occlusion_flips"] = set.occlusion && n ? double(flips) / n : 0.0;
+  e["self_hits"] = n ? double(self) / n : 0.0;
   return e;
 }
 
 /// Times one tracer on one ray set: a warm-up, then reps timed runs.
 json time_tracer(Tracer& t, const RaySet& set, int reps, std::vector<RtHit>& hits, std::vector<uint8_t>& occ) {
-  std::vector<double> ms, kernel, transfer;
+  std::vector<double> ms, transfer;
   for (int r = 0; r <= reps; ++r) {
-    Timer timer;
     if (set.occlusion)
       t.occluded(set.rays, occ);
     else
       t.closest(set.rays, hits);
-    double total = timer.ms();
     if (r == 0) continue;
     ms.push_back(t.timings().kernel_ms);
-    kernel.push_back(t.timings().kernel_ms);
     transfer.push_back(t.timings().transfer_ms);
-    (void)total;
   }
   auto mrays = [&](double m) { return m > 0 ? set.rays.size() / (m * 1e3) : 0.0; };
   json j;
@@ -133,7 +169,7 @@ json time_tracer(Tracer& t, const RaySet& set, int reps, std::vector<RtHit>& hit
   j["mrays_median"] = mrays(median(ms));
   j["mrays_min"] = mrays(*std::max_element(ms.begin(), ms.end()));
   j["mrays_max"] = mrays(*std::min_element(ms.begin(), ms.end()));
-  j["kernel_ms_median"] = median(kernel);
+  j["kernel_ms_median"] = median(ms);
   j["transfer_ms_median"] = median(transfer);
   return j;
 }
@@ -143,14 +179,23 @@ std::vector<std::unique_ptr<Tracer>> make_tracers(const BenchOptions& o, const W
   std::vector<std::unique_ptr<Tracer>> t;
   t.push_back(std::make_unique<HostTracer>(Precision::single, o.threads));
   t.push_back(std::make_unique<HostTracer>(Precision::dual, o.threads));
-  if (o.methods) t.push_back(std::make_unique<HostTracer>(Precision::plain, o.threads));
+  if (o.methods)
+    for (Precision p : {Precision::plain_slab, Precision::plain_triangle, Precision::plain})
+      t.push_back(std::make_unique<HostTracer>(p, o.threads));
   if (o.device == "all" || o.device == "cl" || o.device.rfind("cl:", 0) == 0) {
     std::vector<std::string> specs;
     if (o.device == "all")
       for (const ClDeviceInfo& d : list_cl_devices()) specs.push_back(d.spec());
     else
       specs.push_back(o.device);
-    for (const std::string& s : specs) t.push_back(std::make_unique<ClTracer>(std::make_shared<ClContext>(s), true));
+    for (const std::string& s : specs) {
+      auto context = std::make_shared<ClContext>(s);
+      t.push_back(std::make_unique<ClTracer>(context, true));
+      if (!o.methods) continue;
+      for (std::vector<std::string> d : {std::vector<std::string>{"RT_PLAIN_SLAB"}, {"RT_PLAIN_TRIANGLE"},
+                                         {"RT_PLAIN_SLAB", "RT_PLAIN_TRIANGLE"}})
+        t.push_back(std::make_unique<ClTracer>(context, true, "trace.cl", d));
+    }
   }
   if (o.embree && embree_available()) t.push_back(make_embree_tracer(world, o.threads));
   return t;
@@ -178,13 +223,22 @@ json bench_scene(const BenchOptions& o, const std::string& path) {
 
   HostTracer reference(Precision::dual, o.threads);
   reference.set_scene(sb);
-  std::vector<RaySet> sets(3);
+  std::vector<RaySet> sets(1);
   sets[0].kind = "camera";
   sets[0].rays = camera_rays(world.scene(), o.width, o.height);
   reference.closest_exact(sets[0].rays, sets[0].ref);
-  secondary_rays(world, sets[0], sets[1], sets[2]);
-  reference.occluded(sets[1].rays, sets[1].ref_occ);
-  reference.closest_exact(sets[2].rays, sets[2].ref);
+  Secondary sec = secondary_rays(world, sets[0], o.methods);
+  reference.occluded(sec.shadow.rays, sec.shadow.ref_occ);
+  reference.closest_exact(sec.diffuse.rays, sec.diffuse.ref);
+  sets.push_back(std::move(sec.shadow));
+  sets.push_back(std::move(sec.diffuse));
+  if (o.methods) {
+    sec.shadow0.ref_occ = sets[1].ref_occ;
+    sec.diffuse0.ref = sets[2].ref;
+    sets.push_back(std::move(sec.shadow0));
+    sets.push_back(std::move(sec.diffuse0));
+    out["offset_ns_per_origin"] = offset_ns(sec.points, o.reps);
+  }
 
   std::vector<std::unique_ptr<Tracer>> tracers = make_tracers(o, world);
   for (auto& t : tracers) {
@@ -227,25 +281,29 @@ void print_scene(const json& s) {
               b["blas_ms"].get<double>(), b["blas_sah_max"].get<double>(), b["blas_nodes"].get<size_t>(),
               b["tlas_ms_median"].get<double>(), b["tlas_sah"].get<double>(), b["tlas_nodes"].get<size_t>(),
               b["memory_bytes"].get<double>() / 1048576.0);
-  std::printf("%-44s %-8s %9s %9s %9s %9s %9s %10s %10s %10s %10s %10s\n", "tracer", "rays", "Mrays/s", "min", "max",
-              "kern ms", "xfer ms", "hit/miss", "id diff", "max rel t", "mean rel t", "occ flips");
+  if (s.contains("offset_ns_per_origin"))
+    std::printf("offset origin (Waechter-Binder): %.2f ns each; shadow0/diffuse0 are the shadow/diffuse rays leaving "
+                "the hit point itself, checked against the answers for the offset rays\n",
+                s["offset_ns_per_origin"].get<double>());
+  std::printf("%-52s %-8s %9s %9s %9s %9s %9s %10s %10s %10s %10s %10s %10s\n", "tracer", "rays", "Mrays/s", "min", "max",
+              "kern ms", "xfer ms", "hit/miss", "id diff", "max rel t", "mean rel t", "occ flips", "self hits");
   for (const json& t : s["tracers"]) {
-    for (const char* kind : {"camera", "shadow", "diffuse"}) {
+    for (const char* kind : {"camera", "shadow", "diffuse", "shadow0", "diffuse0"}) {
       if (!t["kinds"].contains(kind)) continue;
       const json& k = t["kinds"][kind];
       const json& e = k["error"];
-      std::printf("%-44s %-8s %9.2f %9.2f %9.2f %9.1f %9.1f %10.2e %10.2e %10.2e %10.2e %10.2e\n",
-                  t["name"].get<std::string>().substr(0, 44).c_str(), kind, k["mrays_median"].get<double>(),
+      std::printf("%-52s %-8s %9.2f %9.2f %9.2f %9.1f %9.1f %10.2e %10.2e %10.2e %10.2e %10.2e %10.2e\n",
+                  t["name"].get<std::string>().substr(0, 52).c_str(), kind, k["mrays_median"].get<double>(),
                   k["mrays_min"].get<double>(), k["mrays_max"].get<double>(), k["kernel_ms_median"].get<double>(),
                   k["transfer_ms_median"].get<double>(), e["hit_miss_differs"].get<double>(),
                   e["id_differs"].get<double>(), e["max_rel_t_error"].get<double>(),
-                  e["mean_rel_t_error"].get<double>(), e["occlusion_flips"].get<double>());
+                  e["mean_rel_t_error"].get<double>(), e["occlusion_flips"].get<double>(), e["self_hits"].get<double>());
     }
     if (t.contains("compile_ms"))
-      std::printf("%-44s kernel build %.1f ms (0 = reused this run), upload %.2f ms, %s\n", "",
+      std::printf("%-52s kernel build %.1f ms (0 = reused this run), upload %.2f ms, %s\n", "",
                   t["compile_ms"].get<double>(), t["upload_ms"].get<double>(), t["variant"].get<std::string>().c_str());
     if (t.contains("embree_blas_ms"))
-      std::printf("%-44s Embree build: BLAS %.1f ms, TLAS %.3f ms\n", "", t["embree_blas_ms"].get<double>(),
+      std::printf("%-52s Embree build: BLAS %.1f ms, TLAS %.3f ms\n", "", t["embree_blas_ms"].get<double>(),
                   t["embree_tlas_ms"].get<double>());
   }
 }
@@ -364,7 +422,9 @@ void add_bench(CLI::App& app) {
   cmd->add_flag("--scaling", o->scaling, "also measure scaling over dragon resolutions and instance counts");
   cmd->add_flag("--convergence", o->convergence, "also render the default scene at 1..64 spp against 256 spp");
   cmd->add_flag("!--no-embree", o->embree, "leave Embree out");
-  cmd->add_flag("--methods", o->methods, "also run the host tracer with the plain slab and triangle tests (robustness cost)");
+  cmd->add_flag("--methods", o->methods,
+                "robustness cost: also trace with the plain slab test, Moeller-Trumbore, and both (host and "
+                "OpenCL), and the secondary rays without the origin offset");
   cmd->callback([o] {
     json all;
     std::vector<ClDeviceInfo> devs = list_cl_devices();

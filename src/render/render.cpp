@@ -80,8 +80,8 @@ Vec3 offset_point(const Vec3& p, const Vec3d& n) {
           rt_offset_component(p.z, float(n.z))};
 }
 
-bool shadow_ray(const SurfacePoint& sp, const Light& l, RtRay& sr, double& ndl, double& dist2) {
-  Vec3 o = offset_point(sp.p, sp.n_geo);
+bool shadow_ray(const SurfacePoint& sp, const Light& l, RtRay& sr, double& ndl, double& dist2, bool offset) {
+  Vec3 o = offset ? offset_point(sp.p, sp.n_geo) : sp.p;
   Vec3d to_l = l.type == Light::Type::point ? l.position - Vec3d{o} : -l.direction;
   dist2 = l.type == Light::Type::point ? dot(to_l, to_l) : 1.0;
   ndl = dot(sp.n_shade, normalize(to_l));

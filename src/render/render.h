@@ -45,8 +45,10 @@ SurfacePoint surface_point(const World& world, const RtRay& ray, const RtHit& hi
 Vec3 offset_point(const Vec3& p, const Vec3d& n);
 
 /// Shadow ray from a surface point towards a light (tmax just short of a point light), or
-/// false when the light is behind the surface.
-bool shadow_ray(const SurfacePoint& sp, const Light& light, RtRay& ray, double& n_dot_l, double& dist2);
+/// false when the light is behind the surface. The origin is offset_point(sp.p, sp.n_geo),
+/// or sp.p itself when `offset` is false (only to measure what offsetting buys).
+bool shadow_ray(const SurfacePoint& sp, const Light& light, RtRay& ray, double& n_dot_l, double& dist2,
+                bool offset = true);
 
 /// The device camera record for a scene camera and image size.
 RtCamera make_camera(const Camera& c, int width, int height);

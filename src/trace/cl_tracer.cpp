@@ -1,5 +1,7 @@
 #include "cl_tracer.h"
 
+#include <algorithm>
+
 #include "core/error.h"
 #include "core/timer.h"
 
@@ -34,7 +36,12 @@ ClTracer::ClTracer(std::shared_ptr<ClContext> context, bool occlusion, std::stri
       program_file_(std::move(program)),
       extra_defines_(std::move(extra_defines)) {}
 
-std::string ClTracer::name() const { return cl_->info().spec() + " " + cl_->info().name; }
+std::string ClTracer::name() const {
+  auto has = [&](const char* d) { return std::find(extra_defines_.begin(), extra_defines_.end(), d) != extra_defines_.end(); };
+  bool slab = has("RT_PLAIN_SLAB"), tri = has("RT_PLAIN_TRIANGLE");
+  std::string methods = slab && tri ? " plain slab+triangle," : slab ? " plain slab," : tri ? " plain triangle," : "";
+  return cl_->info().spec() + methods + " " + cl_->info().name;
+}
 
 void ClTracer::ensure_program(bool occlusion) {
   KernelVariant v = choose_variant(*scene_, occlusion || want_occlusion_);

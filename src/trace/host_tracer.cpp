@@ -52,8 +52,23 @@ struct Query;
   };
 CLRT_QUERY(rt_float, float)
 CLRT_QUERY(rt_double, double)
+CLRT_QUERY(rt_plain_slab, float)
+CLRT_QUERY(rt_plain_triangle, float)
 CLRT_QUERY(rt_plain, float)
 #undef CLRT_QUERY
+
+/// Calls f with the scene view of the traversal a precision selects.
+template <typename F>
+auto with_view(Precision p, const SceneBuffers& s, F&& f) {
+  switch (p) {
+    case Precision::single: return f(s.view<rt_float::RtSceneView>());
+    case Precision::dual: return f(s.view<rt_double::RtSceneView>());
+    case Precision::plain_slab: return f(s.view<rt_plain_slab::RtSceneView>());
+    case Precision::plain_triangle: return f(s.view<rt_plain_triangle::RtSceneView>());
+    case Precision::plain: break;
+  }
+  return f(s.view<rt_plain::RtSceneView>());
+}
 
 template <typename View>
 RtHit closest_one(const SceneBuffers& s, const View& v, const RtRay& ray) {
@@ -96,25 +111,25 @@ HostTracer::HostTracer(Precision precision, int threads)
       threads_(threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()))) {}
 
 std::string HostTracer::name() const {
-  const char* kind = precision_ == Precision::single ? "host float" : precision_ == Precision::dual ? "host double" : "host float, plain tests";
-  return std::string(kind) + " (" +
-         std::to_string(threads_) + (threads_ == 1 ? " thread)" : " threads)");
+  const char* kind = "host float";
+  switch (precision_) {
+    case Precision::single: break;
+    case Precision::dual: kind = "host double"; break;
+    case Precision::plain_slab: kind = "host float, plain slab"; break;
+    case Precision::plain_triangle: kind = "host float, plain triangle"; break;
+    case Precision::plain: kind = "host float, plain slab+triangle"; break;
+  }
+  return std::string(kind) + " (" + std::to_string(threads_) + (threads_ == 1 ? " thread)" : " threads)");
 }
 
 RtHit HostTracer::closest(const RtRay& ray) const {
   if (!scene_) throw Error("host tracer", "no scene set");
-  if (precision_ == Precision::single)
-    return closest_one(*scene_, scene_->view<rt_float::RtSceneView>(), ray);
-  if (precision_ == Precision::plain) return closest_one(*scene_, scene_->view<rt_plain::RtSceneView>(), ray);
-  return closest_one(*scene_, scene_->view<rt_double::RtSceneView>(), ray);
+  return with_view(precision_, *scene_, [&](const auto& v) { return closest_one(*scene_, v, ray); });
 }
 
 bool HostTracer::occluded(const RtRay& ray) const {
   if (!scene_) throw Error("host tracer", "no scene set");
-  if (precision_ == Precision::single)
-    return occluded_one(*scene_, scene_->view<rt_float::RtSceneView>(), ray);
-  if (precision_ == Precision::plain) return occluded_one(*scene_, scene_->view<rt_plain::RtSceneView>(), ray);
-  return occluded_one(*scene_, scene_->view<rt_double::RtSceneView>(), ray);
+  return with_view(precision_, *scene_, [&](const auto& v) { return occluded_one(*scene_, v, ray); });
 }
 
 void HostTracer::closest(const std::vector<RtRay>& rays, std::vector<RtHit>& hits) {
@@ -131,9 +146,10 @@ void HostTracer::closest_exact(const std::vector<RtRay>& rays, std::vector<Exact
   Timer timer;
   hits.resize(rays.size());
   parallel_for(rays.size(), threads_, [&](size_t b, size_t e) {
-    for (size_t i = b; i < e; ++i)
-      hits[i] = precision_ == Precision::single ? exact_one(*scene_, scene_->view<rt_float::RtSceneView>(), rays[i])
-                                                : exact_one(*scene_, scene_->view<rt_double::RtSceneView>(), rays[i]);
+    with_view(precision_, *scene_, [&](const auto& v) {
+      for (size_t i = b; i < e; ++i) hits[i] = exact_one(*scene_, v, rays[i]);
+      return 0;
+    });
   });
   timings_ = {timer.ms(), 0};
 }

@@ -6,9 +6,10 @@
 
 namespace clrt {
 
-/// single: the host tracer; dual: the double reference; plain: float with the plain slab and
-/// Moeller-Trumbore tests (benchmark only).
-enum class Precision { single, dual, plain };
+/// single: the host tracer; dual: the double reference; the plain kinds (benchmark only) are
+/// float with the plain slab test, with Moeller-Trumbore, or with both, in place of the robust
+/// slab and watertight triangle tests.
+enum class Precision { single, dual, plain_slab, plain_triangle, plain };
 
 /// A closest hit with t in double; a miss has instance_id RT_INVALID and t = +inf.
 struct ExactHit {

@@ -31,19 +31,34 @@ namespace rt_double {
 #undef RT_REAL_EPS
 }  // namespace rt_double
 
-/// The same traversal with the plain slab and triangle tests (benchmark only).
-namespace rt_plain {
+/// The same float traversal with plain methods in place of robust ones (benchmark only):
+/// rt_plain_slab has the plain slab test, rt_plain_triangle Moeller-Trumbore, rt_plain both.
 #define RT_REAL float
 #define RT_REAL_INF std::numeric_limits<float>::infinity()
 #define RT_REAL_EPS (std::numeric_limits<float>::epsilon() * 0.5f)
-#define RT_PLAIN_METHODS 1
+namespace rt_plain_slab {
+#define RT_PLAIN_SLAB 1
 #include "rt_trace.h"
-#undef RT_PLAIN_METHODS
+#undef RT_PLAIN_SLAB
+}  // namespace rt_plain_slab
+
+namespace rt_plain_triangle {
+#define RT_PLAIN_TRIANGLE 1
+#include "rt_trace.h"
+#undef RT_PLAIN_TRIANGLE
+}  // namespace rt_plain_triangle
+
+namespace rt_plain {
+#define RT_PLAIN_SLAB 1
+#define RT_PLAIN_TRIANGLE 1
+#include "rt_trace.h"
+#undef RT_PLAIN_SLAB
+#undef RT_PLAIN_TRIANGLE
+}  // namespace rt_plain
 #undef RT_REAL
 #undef RT_REAL_INF
 #undef RT_REAL_EPS
 #undef RT_ABS
 #undef RT_ISFINITE
 #undef RT_ISNAN
-}  // namespace rt_plain
 }  // namespace clrt
