@@ -19,13 +19,19 @@ endforeach()
 # The kernels as a strict OpenCL C 1.2 compiler sees them (syntax only, warnings are errors),
 # one run per kernel variant, so NVIDIA, AMD and Intel drivers will take them.
 find_program(CLRT_CLANG NAMES clang-15 clang-14 clang)
-foreach(variant "" "-DRT_SINGLE" "-DRT_OCCLUSION" "-DRT_SINGLE -DRT_OCCLUSION")
+# Each entry is file:defines; render.cl includes trace.cl and the shading headers.
+foreach(entry "trace:" "trace:-DRT_SINGLE" "trace:-DRT_OCCLUSION" "trace:-DRT_SINGLE -DRT_OCCLUSION"
+              "trace:-DRT_PLAIN_SLAB -DRT_PLAIN_TRIANGLE -DRT_OCCLUSION" "render:-DRT_OCCLUSION"
+              "render:-DRT_SINGLE -DRT_NORMALS -DRT_TEXTURES -DRT_MIRROR -DRT_OCCLUSION")
+  string(REPLACE ":" ";" parts "${entry}:")
+  list(GET parts 0 file)
+  list(GET parts 1 variant)
   string(REPLACE " " ";" variant_args "${variant}")
-  string(MAKE_C_IDENTIFIER "trace${variant}" test_name)
+  string(MAKE_C_IDENTIFIER "${file}${variant}" test_name)
   if(CLRT_CLANG)
     add_test(NAME "opencl_c_1.2_syntax:${test_name}" COMMAND ${CLRT_CLANG} -x cl -cl-std=CL1.2 -fsyntax-only
       -Werror -Xclang -finclude-default-header -I ${CMAKE_SOURCE_DIR}/kernels ${variant_args}
-      ${CMAKE_SOURCE_DIR}/kernels/trace.cl)
+      ${CMAKE_SOURCE_DIR}/kernels/${file}.cl)
   else()
     add_test(NAME "opencl_c_1.2_syntax:${test_name}" COMMAND ${CMAKE_COMMAND} -E echo "SKIPPED: no clang found")
     set_tests_properties("opencl_c_1.2_syntax:${test_name}" PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED")

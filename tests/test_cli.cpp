@@ -1,107 +1,19 @@
 // The clrt command line on bad input: every bad scene, mesh, ray file or output path ends in
 // exit status 1 and exactly one line on stderr naming the file, and leaves no output behind.
 #include <doctest/doctest.h>
-#include <stdlib.h>
-#include <sys/wait.h>
 
-#include <algorithm>
-#include <filesystem>
-#include <fstream>
 #include <random>
-#include <sstream>
 #include <string>
 #include <vector>
 
+#include "cli_util.h"
+
 using namespace std::string_literals;
+using namespace clrt::test;
 
 namespace {
 
 const std::string kCorpus = std::string(CLRT_SOURCE_DIR) + "/tests/corpus/";
-
-/// A fresh directory under $TMPDIR (or /tmp), removed with everything in it at scope exit.
-class TempDir {
- public:
-  TempDir() {
-    const char* base = std::getenv("TMPDIR");
-    std::string pattern = std::string(base && *base ? base : "/tmp") + "/clrt_test_cli_XXXXXX";
-    std::vector<char> buf(pattern.begin(), pattern.end());
-    buf.push_back('\0');
-    REQUIRE_MESSAGE(mkdtemp(buf.data()) != nullptr, "cannot create a temporary directory from " << pattern);
-    path_ = buf.data();
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  const std::string& path() const { return path_; }
-  std::string write(const std::string& name, const std::string& data) const {
-    std::string p = path_ + "/" + name;
-    std::ofstream out(p, std::ios::binary);
-    out << data;
-    REQUIRE_MESSAGE(out.good(), "cannot write " << p);
-    return p;
-  }
-  /// Names of the entries in the directory, sorted.
-  std::vector<std::string> list(const std::string& sub = "") const {
-    std::vector<std::string> names;
-    for (const auto& e : std::filesystem::directory_iterator(path_ + sub))
-      names.push_back(e.path().filename());
-    std::sort(names.begin(), names.end());
-    return names;
-  }
-
- private:
-  std::string path_;
-};
-
-std::string quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? "'\\''" : std::string(1, c);
-  return q + "'";
-}
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-struct Result {
-  int status = -1;  ///< exit status, or -1 when killed by a signal
-  std::string out, err;
-  std::string command;
-};
-
-/// Runs clrt with the arguments (each quoted) and captures its exit status, stdout and stderr
-/// in files of `dir`, which are removed again.
-Result run(const TempDir& dir, const std::vector<std::string>& args) {
-  Result r;
-  r.command = CLRT_BINARY;
-  for (const std::string& a : args) r.command += " " + quote(a);
-  std::string out = dir.path() + "/.stdout", err = dir.path() + "/.stderr";
-  int raw = std::system((r.command + " >" + quote(out) + " 2>" + quote(err) + " </dev/null").c_str());
-  r.status = raw != -1 && WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-  r.out = slurp(out);
-  r.err = slurp(err);
-  std::filesystem::remove(out);
-  std::filesystem::remove(err);
-  return r;
-}
-
-/// Checks the contract for a refused input: status exactly 1, stderr exactly one line that
-/// contains `names` (the file at fault) and every part of `also`.
-void check_refused(const Result& r, const std::string& names, const std::vector<std::string>& also = {}) {
-  INFO("command: " << r.command);
-  CHECK_MESSAGE(r.status == 1, "exit status " << r.status << ", expected 1; stderr: " << r.err);
-  size_t lines = size_t(std::count(r.err.begin(), r.err.end(), '\n'));
-  CHECK_MESSAGE((lines == 1 && !r.err.empty() && r.err.back() == '\n'),
-                "stderr is " << lines << " lines, expected exactly one: \"" << r.err << "\"");
-  CHECK_MESSAGE(r.err.find(names) != std::string::npos, "stderr \"" << r.err << "\" does not name " << names);
-  for (const std::string& a : also)
-    CHECK_MESSAGE(r.err.find(a) != std::string::npos,
-                  "stderr \"" << r.err << "\" does not contain '" << a << "'");
-}
 
 /// Two valid rays (32-byte records: origin, tmin, direction, tmax) towards the z = 0 plane.
 std::string two_rays() {
@@ -113,7 +25,7 @@ std::string two_rays() {
 /// the run the output directory holds only what it held before (the rays file).
 void check_all_commands_refuse(const std::string& input, const std::string& names,
                                const std::vector<std::string>& also = {}) {
-  TempDir dir;
+  TempDir dir("clrt_test_cli");
   std::string rays = dir.write("rays.bin", two_rays());
   std::string png = dir.path() + "/out.png", hits = dir.path() + "/hits.bin";
   check_refused(run(dir, {"info", input}), names, also);
@@ -179,7 +91,7 @@ TEST_CASE("cli: the bad meshes of tests/corpus are refused with one line naming 
 }
 
 TEST_CASE("cli: generated bad meshes (binary, UTF-16, a megabyte line) are refused") {
-  TempDir gen;
+  TempDir gen("clrt_test_cli");
   std::mt19937 rng(2024);
   std::string garbage(8192, '\0');
   for (char& c : garbage) c = char(rng() & 0xFF);
@@ -200,7 +112,7 @@ TEST_CASE("cli: generated bad meshes (binary, UTF-16, a megabyte line) are refus
 }
 
 TEST_CASE("cli: the accepted oddities of tests/corpus load") {
-  TempDir dir;
+  TempDir dir("clrt_test_cli");
   for (const char* file : {"ok_relative_indices.obj", "ok_missing_mtl.obj"}) {
     Result r = run(dir, {"info", kCorpus + file});
     INFO("command: " << r.command);
@@ -210,7 +122,7 @@ TEST_CASE("cli: the accepted oddities of tests/corpus load") {
 }
 
 TEST_CASE("cli: unwritable output paths are refused with one line and leave nothing") {
-  TempDir dir;
+  TempDir dir("clrt_test_cli");
   std::string mesh = kCorpus + "ok_relative_indices.obj";
   std::string rays = dir.write("rays.bin", two_rays());
   std::filesystem::create_directories(dir.path() + "/a_dir");
@@ -240,7 +152,7 @@ TEST_CASE("cli: unwritable output paths are refused with one line and leave noth
 }
 
 TEST_CASE("cli: corrupt and missing ray files are refused with one line") {
-  TempDir dir;
+  TempDir dir("clrt_test_cli");
   std::string mesh = kCorpus + "ok_relative_indices.obj";
   std::string hits = dir.path() + "/hits.bin";
   std::string odd = dir.write("odd.bin", two_rays() + "x");
@@ -256,7 +168,7 @@ TEST_CASE("cli: corrupt and missing ray files are refused with one line") {
 }
 
 TEST_CASE("cli: --help on each subcommand exits 0") {
-  TempDir dir;
+  TempDir dir("clrt_test_cli");
   Result top = run(dir, {"--help"});
   CHECK_MESSAGE(top.status == 0, "clrt --help: exit status " << top.status << ", stderr: " << top.err);
   // The subcommands are the first words of the lines after "Subcommands:".

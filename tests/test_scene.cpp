@@ -15,43 +15,15 @@
 #include <vector>
 
 #include "core/error.h"
+#include "cli_util.h"
 #include "oracle.h"
 #include "scene/scene.h"
 
 using namespace clrt;
+using clrt::test::TempDir;
 using namespace std::string_literals;
 
 namespace {
-
-/// A fresh directory under $TMPDIR (or /tmp), removed with everything in it at scope exit.
-class TempDir {
- public:
-  TempDir() {
-    const char* base = std::getenv("TMPDIR");
-    std::string pattern = std::string(base && *base ? base : "/tmp") + "/clrt_test_scene_XXXXXX";
-    std::vector<char> buf(pattern.begin(), pattern.end());
-    buf.push_back('\0');
-    REQUIRE_MESSAGE(mkdtemp(buf.data()) != nullptr, "cannot create a temporary directory from " << pattern);
-    path_ = buf.data();
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  const std::string& path() const { return path_; }
-  /// Writes `text` to name (relative to the directory, parents created) and returns its path.
-  std::string write(const std::string& name, const std::string& text) const {
-    std::string p = path_ + "/" + name;
-    std::filesystem::create_directories(std::filesystem::path(p).parent_path());
-    std::ofstream out(p, std::ios::binary);
-    out << text;
-    REQUIRE_MESSAGE(out.good(), "cannot write " << p);
-    return p;
-  }
-
- private:
-  std::string path_;
-};
 
 /// Four vertices of the unit square in z = 0; the OBJ snippets below add faces to them.
 const std::string kSquare = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\n";
@@ -104,7 +76,7 @@ void check_vec(const std::string& label, const Vec3d& got, const Vec3d& want, do
 }  // namespace
 
 TEST_CASE("scene: instance transforms are T*R*S, or the matrix as given") {
-  TempDir dir;
+  TempDir dir("clrt_test_scene");
   dir.write("tri.obj", kTriangle);
   std::string scene_path = dir.path() + "/scene.json";
   Scene s = parse_scene(with_tri(R"("instances": [
@@ -129,7 +101,7 @@ TEST_CASE("scene: instance transforms are T*R*S, or the matrix as given") {
 }
 
 TEST_CASE("scene: mesh paths are relative to the scene file and absolute ones are kept") {
-  TempDir dir;
+  TempDir dir("clrt_test_scene");
   std::string mesh = dir.write("meshes/tri.obj", kTriangle);
   dir.write("other/abs.obj", kSquare + "f 1 2 3 4\n");
   std::string abs = dir.path() + "/other/abs.obj";
@@ -153,7 +125,7 @@ TEST_CASE("scene: mesh paths are relative to the scene file and absolute ones ar
 }
 
 TEST_CASE("scene: frame patterns resolve like mesh paths, with '%' in the directory kept literal") {
-  TempDir dir;
+  TempDir dir("clrt_test_scene");
   dir.write("100%/tri.obj", kTriangle);
   std::string scene_path = dir.path() + "/100%/s.json";
   Scene s = parse_scene(R"({"meshes": [{"name": "tri", "file": "tri.obj", "frames": "f_%03d.obj"}],
@@ -167,7 +139,7 @@ TEST_CASE("scene: frame patterns resolve like mesh paths, with '%' in the direct
 }
 
 TEST_CASE("scene: defaults") {
-  TempDir dir;
+  TempDir dir("clrt_test_scene");
   dir.write("tri.obj", kTriangle);
   Scene s = parse_scene(with_tri(R"("instances": [{"mesh": "tri", "translate": [0, 0, -3]}])"),
                         dir.path() + "/s.json");
@@ -190,7 +162,7 @@ TEST_CASE("scene: defaults") {
 }
 
 TEST_CASE("scene: camera, lights, sky, colours and fps as given") {
-  TempDir dir;
+  TempDir dir("clrt_test_scene");
   dir.write("tri.obj", kTriangle);
   Scene s = parse_scene(with_tri(R"("instances": [{"mesh": "tri", "color": [0.1, 0.2, 0.3], "mirror": 0.5}],
       "camera": {"eye": [0, 1, 9], "target": [0, 1, 0], "up": [0, 1, 0], "fov_y": 30},
@@ -218,7 +190,7 @@ TEST_CASE("scene: camera, lights, sky, colours and fps as given") {
 }
 
 TEST_CASE("scene: motion spins about the object origin, then bounces") {
-  TempDir dir;
+  TempDir dir("clrt_test_scene");
   dir.write("tri.obj", kTriangle);
   Scene s = parse_scene(with_tri(R"("instances": [{"mesh": "tri", "translate": [5, 0, 0],
       "motion": {"spin": [0, 1, 0, 90], "bounce": [0, 2, 0], "period": 2, "phase": 0.5}}])"),
@@ -235,7 +207,7 @@ TEST_CASE("scene: motion spins about the object origin, then bounces") {
 }
 
 TEST_CASE("scene: a bare .obj is one identity instance with a framing camera and one light") {
-  TempDir dir;
+  TempDir dir("clrt_test_scene");
   for (const char* name : {"mesh.obj", "MESH.OBJ"}) {
     std::string path = dir.write(name, kSquare + "f 1 2 4 3\n");
     Scene s = load_scene(path);
@@ -252,7 +224,7 @@ TEST_CASE("scene: a bare .obj is one identity instance with a framing camera and
 }
 
 TEST_CASE("scene: bad scene JSON is refused naming the file and the key") {
-  TempDir dir;
+  TempDir dir("clrt_test_scene");
   dir.write("tri.obj", kTriangle);
   dir.write("bad.obj", kSquare + "f 1 2 9\n");
   std::filesystem::create_directories(dir.path() + "/a_directory.obj");
@@ -452,7 +424,7 @@ TEST_CASE("scene: absurd array sizes are refused while parsing, quickly") {
 TEST_CASE("obj: bad files are refused with one line naming the file, the line and the problem") {
   // What tinyobjloader 2.0.0rc10 does with each on its own is noted; load_obj's validating pass
   // catches them before it.
-  TempDir dir;
+  TempDir dir("clrt_test_scene");
   struct Case {
     const char* what;
     std::string text;
@@ -550,7 +522,7 @@ TEST_CASE("obj: bad files are refused with one line naming the file, the line an
 }
 
 TEST_CASE("obj: missing files, directories and textures are refused naming the file") {
-  TempDir dir;
+  TempDir dir("clrt_test_scene");
   std::string missing = dir.path() + "/missing.obj";
   expect_error("missing OBJ", [&] { load_obj(missing, "m"); }, {missing, "No such file"});
   std::filesystem::create_directories(dir.path() + "/d.obj");
@@ -566,7 +538,7 @@ TEST_CASE("obj: missing files, directories and textures are refused naming the f
 }
 
 TEST_CASE("obj: legal oddities are accepted and read right") {
-  TempDir dir;
+  TempDir dir("clrt_test_scene");
   auto load = [&](const std::string& text) { return load_obj(dir.write("ok.obj", text), "ok"); };
   {
     // Negative indices count back from the last vertex defined so far.
