@@ -3,6 +3,7 @@
 
 #include <cstring>
 
+#include "cli_util.h"
 #include "core/error.h"
 #include "device_util.h"
 #include "oracle.h"
@@ -136,4 +137,65 @@ TEST_CASE("a kernel that fails to build reports the build log in one line") {
     CHECK(msg.find("build log") != std::string::npos);
     CHECK(msg.find('\n') == std::string::npos);
   }
+}
+
+TEST_CASE("the context counts the bytes of its live buffers and refuses past CL_DEVICE_GLOBAL_MEM_SIZE") {
+  auto ctx = test::cl_context_or_skip();
+  size_t before = ctx->live_bytes();
+  {
+    cl::Buffer a = ctx->buffer(CL_MEM_READ_WRITE, 1 << 20, "a");
+    cl::Buffer b = ctx->buffer(CL_MEM_READ_WRITE, 3 << 20, "b");
+    CHECK(ctx->live_bytes() == before + (4u << 20));
+  }
+  ctx->queue().finish();
+  CHECK_MESSAGE(ctx->live_bytes() == before, "released buffers are not given back: " << ctx->live_bytes() - before);
+  // Room for one more buffer of max_alloc is only there while the total stays under the
+  // global memory: fill the rest with buffers the driver need not back (never written).
+  size_t global = size_t(ctx->info().global_mem), chunk = size_t(ctx->info().max_alloc);
+  std::vector<cl::Buffer> held;
+  std::string msg;
+  try {
+    for (size_t i = 0; i <= global / chunk + 1; ++i) held.push_back(ctx->buffer(CL_MEM_READ_WRITE, chunk, "filler " + std::to_string(i)));
+  } catch (const Error& e) {
+    msg = e.what();
+  }
+  INFO(held.size() << " buffers of " << (chunk >> 20) << " MiB held, global memory " << (global >> 20) << " MiB");
+  CHECK(held.size() == (global - before) / chunk);
+  CHECK(msg.find("out of device memory") != std::string::npos);
+  CHECK(msg.find("CL_DEVICE_GLOBAL_MEM_SIZE") != std::string::npos);
+  CHECK(msg.find("filler " + std::to_string(held.size())) != std::string::npos);
+  held.clear();
+  ctx->queue().finish();
+  CHECK(ctx->live_bytes() == before);
+}
+
+TEST_CASE("clrt render on a device too small for the image: one line, exit 1, no PNG") {
+  auto ctx = test::cl_context_or_skip();
+  test::TempDir dir("clrt_test_device");
+  // PoCL's POCL_MEMORY_LIMIT=1 makes its CPU device report 1 GiB of global memory and 256 MiB
+  // per buffer; other drivers do not know the variable.
+  test::Result devices = test::run(dir, {"devices"}, "POCL_MEMORY_LIMIT=1");
+  if (devices.out.find("global memory 1024 MiB, max allocation 256 MiB") == std::string::npos) {
+    MESSAGE("SKIPPED: the first OpenCL device does not take POCL_MEMORY_LIMIT: " << devices.out);
+    std::exit(77);
+  }
+  dir.write("quad.obj", "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nf 1 2 3 4\n");
+  std::string scene = dir.write("s.json", R"({"meshes": [{"name": "q", "file": "quad.obj"}],
+    "instances": [{"mesh": "q"}], "camera": {"eye": [0, 0, 3], "target": [0, 0, 0]},
+    "lights": [{"type": "point", "position": [0, 1, 2], "intensity": [5, 5, 5]}]})");
+  std::string png = dir.path() + "/out.png";
+  auto render = [&](int w, int h) {
+    return test::run(dir, {"render", scene, "-o", png, "--width", std::to_string(w), "--height", std::to_string(h),
+                           "--device", "cl:0:0"}, "POCL_MEMORY_LIMIT=1");
+  };
+  // 2800 x 2800 needs 245 MiB for the rays, under the per-buffer limit, and 145 bytes a pixel
+  // in all (rays, hits, weights, one shadow ray each, its weight and flag, the image): 1.1 GiB.
+  test::check_refused(render(2800, 2800), "cl:0:0", {"out of device memory", "CL_DEVICE_GLOBAL_MEM_SIZE"});
+  // 4000 x 4000: 488 MiB of rays in one buffer.
+  test::check_refused(render(4000, 4000), "cl:0:0", {"out of device memory", "CL_DEVICE_MAX_MEM_ALLOC_SIZE", "'rays'"});
+  CHECK(dir.list() == std::vector<std::string>{"quad.obj", "s.json"});
+  // The same device and scene render a smaller image.
+  test::Result ok = render(320, 320);
+  CHECK_MESSAGE(ok.status == 0, ok.err);
+  CHECK(dir.list() == std::vector<std::string>{"out.png", "quad.obj", "s.json"});
 }

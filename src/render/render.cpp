@@ -212,17 +212,7 @@ Image render_device(const World& world, ClTracer& base, const RenderOptions& opt
   Timer t;
   tracer.set_scene(world.buffers());
   cl::CommandQueue& q = cl.queue();
-  auto upload = [&](const void* data, size_t bytes, const char* what) {
-    cl::Buffer b = cl.buffer(CL_MEM_READ_ONLY, bytes, what);
-    if (bytes) cl.guard("clEnqueueWriteBuffer", [&] { return q.enqueueWriteBuffer(b, CL_FALSE, 0, bytes, data); });
-    return b;
-  };
-  cl::Buffer cam_b = upload(&cam, sizeof cam, "camera"), shade_b = upload(&sh, sizeof sh, "shading constants");
-  cl::Buffer wfo_b = upload(sb.world_from_object.data(), sb.world_from_object.size() * 4, "instance transforms");
-  cl::Buffer attr_b = upload(data_or_null(sb.attribs), sb.attribs.size() * sizeof(RtTriAttrib), "attributes");
-  cl::Buffer mat_b = upload(sb.materials.data(), sb.materials.size() * sizeof(RtMaterial), "materials");
-  cl::Buffer light_b = upload(data_or_null(sb.lights), sb.lights.size() * sizeof(RtLight), "lights");
-  cl::Buffer tex_b = upload(data_or_null(sb.texels), sb.texels.size() * 4, "textures");
+  // The per-pixel buffers first: the largest, so a device too small fails before the uploads.
   cl::Buffer rays_b = cl.buffer(CL_MEM_READ_WRITE, n * sizeof(RtRay), "rays");
   cl::Buffer hits_b = cl.buffer(CL_MEM_READ_WRITE, n * sizeof(RtHit), "hits");
   cl::Buffer weight_b = cl.buffer(CL_MEM_READ_WRITE, n * 16, "ray weights");
@@ -230,10 +220,16 @@ Image render_device(const World& world, ClTracer& base, const RenderOptions& opt
   cl::Buffer shadow_w_b = cl.buffer(CL_MEM_READ_WRITE, n * L * 16, "shadow weights");
   cl::Buffer occ_b = cl.buffer(CL_MEM_READ_WRITE, n * L, "occlusion flags");
   std::vector<float> accum(4 * n, 0.0f);
-  cl::Buffer accum_b = upload(accum.data(), accum.size() * 4, "image");
+  cl::Buffer accum_b = cl.upload(CL_MEM_READ_WRITE, accum.data(), accum.size() * 4, "image");
+  auto upload = [&](const void* data, size_t bytes, const char* what) { return cl.upload(CL_MEM_READ_ONLY, data, bytes, what); };
+  cl::Buffer cam_b = upload(&cam, sizeof cam, "camera"), shade_b = upload(&sh, sizeof sh, "shading constants");
+  cl::Buffer wfo_b = upload(sb.world_from_object.data(), sb.world_from_object.size() * 4, "instance transforms");
+  cl::Buffer attr_b = upload(data_or_null(sb.attribs), sb.attribs.size() * sizeof(RtTriAttrib), "attributes");
+  cl::Buffer mat_b = upload(sb.materials.data(), sb.materials.size() * sizeof(RtMaterial), "materials");
+  cl::Buffer light_b = upload(data_or_null(sb.lights), sb.lights.size() * sizeof(RtLight), "lights");
+  cl::Buffer tex_b = upload(data_or_null(sb.texels), sb.texels.size() * 4, "textures");
   cl_uint zero[2] = {0, 0};
-  cl::Buffer count_b = upload(zero, sizeof zero, "ray counters");
-  cl.guard("clFinish", [&] { return q.finish(); });
+  cl::Buffer count_b = cl.upload(CL_MEM_READ_WRITE, zero, sizeof zero, "ray counters");
   st.compile_ms += tracer.compile_ms();
   st.upload_ms += t.ms() - tracer.compile_ms();
   st.variant = tracer.variant().describe() + "; " + sb.describe();

@@ -1,5 +1,6 @@
 #include "cl_context.h"
 
+#include <algorithm>
 #include <cstdlib>
 
 #include "core/error.h"
@@ -108,7 +109,9 @@ ClContext::ClContext(const std::string& spec) {
 }
 
 void ClContext::throw_cl(const std::string& what, cl_int code) const {
-  throw Error(info_.spec() + " " + info_.name, what + " failed: " + cl_error_name(code) + " (" + std::to_string(code) + ")");
+  bool memory = code == CL_MEM_OBJECT_ALLOCATION_FAILURE || code == CL_OUT_OF_RESOURCES || code == CL_OUT_OF_HOST_MEMORY;
+  throw Error(info_.spec() + " " + info_.name, (memory ? "out of device memory: " : "") + what + " failed: " +
+                                                   cl_error_name(code) + " (" + std::to_string(code) + ")");
 }
 
 cl::Program& ClContext::program(const std::string& file, const std::vector<std::string>& defines) {
@@ -140,12 +143,52 @@ cl::Program& ClContext::program(const std::string& file, const std::vector<std::
   return programs_.emplace(key, program).first->second;
 }
 
+namespace {
+
+/// What a buffer's destructor callback gives back to its context's count.
+struct Release {
+  std::shared_ptr<std::atomic<size_t>> live;
+  size_t bytes;
+};
+
+void CL_CALLBACK release_buffer(cl_mem, void* user) {
+  std::unique_ptr<Release> r(static_cast<Release*>(user));
+  r->live->fetch_sub(r->bytes);
+}
+
+std::string mib(size_t bytes) { return std::to_string((bytes + (1u << 20) - 1) >> 20) + " MiB"; }
+
+}  // namespace
+
 cl::Buffer ClContext::buffer(cl_mem_flags flags, size_t bytes, const std::string& what) {
-  if (bytes > info_.max_alloc)
+  size_t size = std::max<size_t>(bytes, 16);
+  if (size > info_.max_alloc)
+    throw Error(info_.spec() + " " + info_.name, "out of device memory: buffer '" + what + "' needs " + mib(size) +
+                                                     ", more than CL_DEVICE_MAX_MEM_ALLOC_SIZE (" + mib(info_.max_alloc) + ")");
+  size_t live = *live_bytes_;
+  if (size > info_.global_mem || live > info_.global_mem - size)
     throw Error(info_.spec() + " " + info_.name,
-                "buffer '" + what + "' needs " + std::to_string(bytes >> 20) + " MiB, more than CL_DEVICE_MAX_MEM_ALLOC_SIZE (" +
-                    std::to_string(info_.max_alloc >> 20) + " MiB)");
-  return guard("clCreateBuffer", [&] { return cl::Buffer(context_, flags, std::max<size_t>(bytes, 16)); });
+                "out of device memory: buffer '" + what + "' needs " + mib(size) + " with " + mib(live) +
+                    " already in use, more than CL_DEVICE_GLOBAL_MEM_SIZE (" + mib(info_.global_mem) + ")");
+  cl::Buffer b = guard("clCreateBuffer", [&] { return cl::Buffer(context_, flags, size); });
+  auto* r = new Release{live_bytes_, size};
+  cl_int err = clSetMemObjectDestructorCallback(b(), release_buffer, r);
+  if (err != CL_SUCCESS) {
+    delete r;
+    throw_cl("clSetMemObjectDestructorCallback", err);
+  }
+  *live_bytes_ += size;
+  return b;
+}
+
+void ClContext::write(const cl::Buffer& buffer, const void* data, size_t bytes) {
+  if (bytes) guard("clEnqueueWriteBuffer", [&] { return queue_.enqueueWriteBuffer(buffer, CL_TRUE, 0, bytes, data); });
+}
+
+cl::Buffer ClContext::upload(cl_mem_flags flags, const void* data, size_t bytes, const std::string& what) {
+  cl::Buffer b = buffer(flags, bytes, what);
+  write(b, data, bytes);
+  return b;
 }
 
 }  // namespace clrt

@@ -2,6 +2,7 @@
 /// OpenCL behind a small class: device discovery and choice, one context and in-order
 /// profiling queue, programs built from kernels/ (once per variant and run), and errors
 /// turned into clrt::Error with the failing call, the error name and any build log.
+#include <atomic>
 #include <map>
 #include <memory>
 #include <string>
@@ -44,9 +45,20 @@ class ClContext {
   cl::Program& program(const std::string& file, const std::vector<std::string>& defines);
   double last_build_ms() const { return last_build_ms_; }
 
-  /// A device buffer for `bytes` bytes, checked against CL_DEVICE_MAX_MEM_ALLOC_SIZE;
-  /// `what` names it in the error. Zero-byte requests get a 16-byte buffer.
+  /// A device buffer for `bytes` bytes, checked against CL_DEVICE_MAX_MEM_ALLOC_SIZE and,
+  /// with every buffer of this context still alive, against CL_DEVICE_GLOBAL_MEM_SIZE: past
+  /// either it throws Error naming the buffer (`what`) and the sizes, before the driver is
+  /// asked (drivers differ in how they fail: an error code, a later CL_OUT_OF_RESOURCES, or,
+  /// PoCL, an abort). Zero-byte requests get a 16-byte buffer.
   cl::Buffer buffer(cl_mem_flags flags, size_t bytes, const std::string& what);
+  /// Writes bytes from host memory into a buffer and waits (blocking, so the host memory may
+  /// go away at once, also when an error unwinds the caller).
+  void write(const cl::Buffer& buffer, const void* data, size_t bytes);
+  /// A buffer() holding a copy of host data.
+  cl::Buffer upload(cl_mem_flags flags, const void* data, size_t bytes, const std::string& what);
+  /// Bytes in this context's live buffers (released buffers are subtracted by the driver's
+  /// destructor callback).
+  size_t live_bytes() const { return *live_bytes_; }
 
   /// Runs f, converting cl::Error into clrt::Error naming the device and the call.
   template <typename F>
@@ -66,6 +78,8 @@ class ClContext {
   cl::CommandQueue queue_;
   std::map<std::string, cl::Program> programs_;
   double last_build_ms_ = 0;
+  /// Shared with the destructor callbacks, which may run after this object is gone.
+  std::shared_ptr<std::atomic<size_t>> live_bytes_ = std::make_shared<std::atomic<size_t>>(0);
 };
 
 /// Directory the kernel sources are read from: $CLRT_KERNEL_DIR, else the source tree's.

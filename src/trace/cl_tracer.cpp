@@ -63,20 +63,16 @@ void ClTracer::set_scene(const SceneBuffers& scene) {
   scene_ = &scene;
   ensure_program(false);
   Timer t;
-  cl::CommandQueue& q = cl_->queue();
-  auto upload = [&](cl::Buffer& buf, const void* data, size_t bytes, const char* what) {
-    buf = cl_->buffer(CL_MEM_READ_ONLY, bytes, what);
-    if (bytes) cl_->guard("clEnqueueWriteBuffer", [&] { return q.enqueueWriteBuffer(buf, CL_FALSE, 0, bytes, data); });
-  };
   if (scene.blas_version != blas_version_ || scene.nodes.data() != blas_source_) {
-    upload(nodes_, scene.nodes.data(), scene.nodes.size() * sizeof(RtNode), "BLAS nodes");
-    upload(tris_, scene.tris.data(), scene.tris.size() * sizeof(RtTriangle), "triangles");
+    blas_version_ = ~0ull;  // nothing valid on the device until both arrays are there
+    nodes_ = cl_->upload(CL_MEM_READ_ONLY, scene.nodes.data(), scene.nodes.size() * sizeof(RtNode), "BLAS nodes");
+    tris_ = cl_->upload(CL_MEM_READ_ONLY, scene.tris.data(), scene.tris.size() * sizeof(RtTriangle), "triangles");
     blas_version_ = scene.blas_version;
     blas_source_ = scene.nodes.data();
   }
-  upload(tlas_, scene.tlas.data(), scene.tlas.size() * sizeof(RtNode), "TLAS nodes");
-  upload(instances_, scene.instances.data(), scene.instances.size() * sizeof(RtInstance), "instances");
-  cl_->guard("clFinish", [&] { return q.finish(); });
+  tlas_ = cl_->upload(CL_MEM_READ_ONLY, scene.tlas.data(), scene.tlas.size() * sizeof(RtNode), "TLAS nodes");
+  instances_ = cl_->upload(CL_MEM_READ_ONLY, scene.instances.data(), scene.instances.size() * sizeof(RtInstance),
+                           "instances");
   upload_ms_ = t.ms();
 }
 
@@ -94,8 +90,7 @@ void ClTracer::upload_rays(const std::vector<RtRay>& rays) {
     rays_ = cl_->buffer(CL_MEM_READ_ONLY, bytes, "rays");
     ray_capacity_ = rays.size();
   }
-  if (bytes)
-    cl_->guard("clEnqueueWriteBuffer", [&] { return cl_->queue().enqueueWriteBuffer(rays_, CL_FALSE, 0, bytes, rays.data()); });
+  cl_->write(rays_, rays.data(), bytes);
 }
 
 double ClTracer::run(cl::Kernel& k, size_t n) {
