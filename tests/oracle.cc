@@ -159,7 +159,7 @@ std::string Comparison::summary() const {
   std::ostringstream s;
   s << rays << " rays, " << hits << " hits; hit/miss differs " << hit_miss_differs << ", triangle differs "
     << prim_differs << ", ties " << ties << ", t outside tolerance " << t_outside << ", max rel t error "
-    << max_rel_t_error;
+    << max_rel_t_error << ", max t error / tolerance " << max_tolerance_used;
   if (!first_failure.empty()) s << "; first failure: " << first_failure;
   return s.str();
 }
@@ -223,6 +223,7 @@ Comparison compare_with_oracle(const Oracle& oracle, const std::vector<RtRay>& r
     }
     double err = std::fabs(h.t - ref.t);
     c.max_rel_t_error = std::max(c.max_rel_t_error, err / std::max(ref.t, 1e-300));
+    if (tol > 0) c.max_tolerance_used = std::max(c.max_tolerance_used, err / tol);
     if (err > tol) {
       c.t_outside++;
       fail(i, "t outside tolerance " + std::to_string(tol), ref);

@@ -59,6 +59,9 @@ class Oracle {
 struct Comparison {
   size_t rays = 0, hits = 0, hit_miss_differs = 0, prim_differs = 0, ties = 0, t_outside = 0;
   double max_rel_t_error = 0;
+  /// Largest |t - t_oracle| as a fraction of the tolerance it was held to (same triangle):
+  /// how much of the tolerance the tracer uses.
+  double max_tolerance_used = 0;
   std::string first_failure;
   bool ok() const { return hit_miss_differs == 0 && prim_differs == 0 && t_outside == 0; }
   std::string summary() const;
