@@ -7,7 +7,9 @@
 #include <cmath>
 #include <cstdlib>
 
+#include "cli_util.h"
 #include "core/error.h"
+#include "core/file_util.h"
 #include "device_util.h"
 #include "mesh_gen.h"
 #include "oracle.h"
@@ -195,5 +197,57 @@ TEST_CASE("normals of a non-uniformly scaled, sheared and mirrored instance") {
     }
     MESSAGE("max |n - n_ref| = " << worst);
     CHECK(worst < 1e-5);
+  }
+}
+
+TEST_CASE("a Renderer kept across frames renders each frame as a fresh render does (host and device)") {
+  // Frames change the TLAS order (motion), the BLAS (mesh frames: refit, attribute arrays
+  // rebuilt) and the image size (per-pixel buffers remade); nothing cached may go stale.
+  test::TempDir dir("clrt_test_render");
+  for (int f = 0; f < 3; ++f) {
+    Mesh m = test::height_grid(24, [&](double x, double z) { return 0.2 * std::sin(5 * x + f) * std::cos(4 * z - f); });
+    char name[64];
+    std::snprintf(name, sizeof name, "/wave_%03d.obj", f);
+    save_obj(m, dir.path() + name);
+  }
+  // With mesh frames every frame has a new BLAS version; without, only the instances move.
+  for (const char* frames : {"", R"(, "frames": "wave_%03d.obj")"})
+    write_file_atomic(dir.path() + (*frames ? "/frames.json" : "/motion.json"),
+                      R"({"meshes": [{"name": "wave", "file": "wave_000.obj")" + std::string(frames) + R"(}],
+    "instances": [{"mesh": "wave", "scale": 4, "motion": {"spin": [0, 1, 0, 40]}},
+                  {"mesh": "wave", "translate": [5, 0, 0], "scale": [4, 2, 4], "mirror": 0.5, "motion": {"bounce": [0, 1, 0]}}],
+    "camera": {"eye": [2, 6, 9], "target": [2, 0, 0]}, "fps": 1,
+    "lights": [{"type": "point", "position": [0, 8, 4], "intensity": [60, 60, 60]}]})");
+  std::vector<std::unique_ptr<Tracer>> tracers;
+  tracers.push_back(std::make_unique<HostTracer>());
+  if (!list_cl_devices().empty() || std::getenv("CLRT_REQUIRE_OPENCL"))
+    tracers.push_back(std::make_unique<ClTracer>(test::cl_context_or_skip(), true));
+  for (const char* scene : {"/motion.json", "/frames.json"}) {
+    for (auto& tracer : tracers) {
+      World world(load_scene(dir.path() + scene));
+      Renderer kept(*tracer);
+      const int sizes[3][2] = {{64, 40}, {64, 40}, {48, 30}};
+      std::vector<float> previous;
+      for (int f = 0; f < 3; ++f) {
+        if (f > 0) world.set_time(f);
+        RenderOptions o;
+        o.width = sizes[f][0], o.height = sizes[f][1], o.spp = 2;
+        RenderStats a, b;
+        Image x = kept.render(world, o, a);
+        Image y = render(world, *tracer, o, b);
+        size_t differ = 0;
+        for (size_t i = 0; i < x.rgb.size(); ++i) differ += x.rgb[i] != y.rgb[i];
+        INFO(scene << ", " << tracer->name() << ", frame " << f);
+        CHECK(x.rgb.size() == y.rgb.size());
+        CHECK_MESSAGE(differ == 0, differ << " of " << x.rgb.size() << " values differ");
+        CHECK(a.primary_rays == b.primary_rays);
+        CHECK(a.shadow_rays == b.shadow_rays);
+        CHECK(a.secondary_rays == b.secondary_rays);
+        CHECK(a.shadow_rays > 0);
+        // The frames really differ (else the test would not see stale buffers).
+        if (f == 1) CHECK(x.rgb != previous);
+        previous = x.rgb;
+      }
+    }
   }
 }

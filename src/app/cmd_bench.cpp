@@ -134,8 +134,12 @@ json errors(const RaySet& set, const std::vector<RtHit>& hits, const std::vector
     }
     if (!a) continue;
     if (!set.origin.empty() && set.origin[i] == std::make_pair(h.instance_id, h.prim_id)) self++;
-    // An exact tie: another triangle at the very same float t (a shared edge or vertex).
-    if ((h.instance_id != r.instance_id || h.prim_id != r.prim_id) && h.t != float(r.t)) id++;
+    // Another triangle: a different answer, unless at the very same float t (an exact tie on
+    // a shared edge or vertex). The t error is that of the hits on the reference's triangle.
+    if (h.instance_id != r.instance_id || h.prim_id != r.prim_id) {
+      id += h.t != float(r.t);
+      continue;
+    }
     double rel = std::fabs(double(h.t) - r.t) / std::max(r.t, 1e-30);
     max_rel = std::max(max_rel, rel);
     sum_rel += rel;
@@ -432,6 +436,10 @@ void add_bench(CLI::App& app) {
     std::printf("clrt bench: %d x %d camera rays, %d timed repetitions after a warm-up, medians; error against the "
                 "double-precision host reference%s\n", o->width, o->height, o->reps,
                 embree_available() ? "" : " (Embree column left out: clrt was built without libembree-dev)");
+    std::printf("columns: hit/miss and id diff = fraction of rays whose hit/miss or triangle differs from the "
+                "reference; max/mean rel t = relative t error of the hits on the reference's triangle; occ flips = "
+                "fraction of occlusion answers that differ; self hits = fraction of closest hits on the triangle the "
+                "ray leaves\n");
     for (const std::string& s : o->scenes) {
       json r = bench_scene(*o, s);
       print_scene(r);

@@ -33,6 +33,7 @@ void add_render(CLI::App& app) {
     if (args->verbose) std::printf("render shading: %s\n", make_shade_buffers(*world).describe().c_str());
     bool sequence = *frames > 1 || out->find('%') != std::string::npos;
     if (sequence) check_frame_pattern(*out, "-o " + *out);
+    Renderer renderer(*tracer);
     for (int f = 0; f < *frames; ++f) {
       std::string path = sequence ? frame_path(*out, f) : *out;
       FrameTimings ft;
@@ -46,7 +47,7 @@ void add_render(CLI::App& app) {
           std::fflush(stdout);
         }
       };
-      Image img = render(*world, *tracer, o, st);
+      Image img = renderer.render(*world, o, st);
       if (t.ms() > 1000) std::printf("\r%60s\r", ""), std::fflush(stdout);
       double render_ms = t.ms();
       t.reset();
@@ -54,8 +55,9 @@ void add_render(CLI::App& app) {
       double write_ms = t.ms();
       size_t rays = st.primary_rays + st.shadow_rays + st.secondary_rays;
       if (sequence)
-        std::printf("frame %d: TLAS %.3f ms, refit %zu (%.2f ms), rebuild %zu (%.2f ms), trace %.1f ms, render %.1f ms, %s\n",
-                    f, ft.tlas_ms, ft.refits, ft.refit_ms, ft.rebuilds, ft.rebuild_ms, st.trace_ms, render_ms, path.c_str());
+        std::printf("frame %d: TLAS %.3f ms, refit %zu (%.2f ms), rebuild %zu (%.2f ms), upload %.1f ms, trace %.1f ms, "
+                    "render %.1f ms, %s\n", f, ft.tlas_ms, ft.refits, ft.refit_ms, ft.rebuilds, ft.rebuild_ms, st.upload_ms,
+                    st.trace_ms, render_ms, path.c_str());
       if (!sequence || f + 1 == *frames)
         std::printf("%s\nvariant: %s\n%dx%d, %d spp: %zu primary + %zu shadow + %zu mirror rays; build %.1f ms, kernel compile %.1f ms, upload %.1f ms, "
                     "trace %.1f ms, shade %.1f ms, write %.1f ms; %.2f Mrays/s (trace time)\nwrote %s\n",

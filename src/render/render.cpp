@@ -137,10 +137,23 @@ Image to_image(const std::vector<float>& accum, int width, int height) {
   return img;
 }
 
+}  // namespace
+
+const ShadeBuffers& Renderer::shade_buffers(const World& world) {
+  if (sb_world_ == &world && sb_version_ == world.buffers().blas_version) {
+    update_shade_buffers(world, sb_);
+  } else {
+    sb_ = make_shade_buffers(world);
+    sb_world_ = &world;
+    sb_version_ = world.buffers().blas_version;
+  }
+  return sb_;
+}
+
 /// Host path: the same stages as the kernels, as loops over slots, tracing with any tracer.
-Image render_host(const World& world, Tracer& tracer, const RenderOptions& opt, RenderStats& st) {
+Image Renderer::render_host(const World& world, const ShadeBuffers& sb, const RenderOptions& opt, RenderStats& st) {
+  Tracer& tracer = tracer_;
   const Scene& scene = world.scene();
-  ShadeBuffers sb = make_shade_buffers(world);
   RtCamera cam = make_camera(scene.camera, opt.width, opt.height);
   const size_t n = size_t(opt.width) * opt.height, L = sb.lights.size();
   RtShade sh = shade_params(scene, sb, n, opt.spp);
@@ -199,94 +212,136 @@ Image render_host(const World& world, Tracer& tracer, const RenderOptions& opt, 
   return to_image(accum, opt.width, opt.height);
 }
 
-/// Device path: every stage in kernels of render.cl; only the image comes back.
-Image render_device(const World& world, ClTracer& base, const RenderOptions& opt, RenderStats& st) {
+/// Device path: every stage in kernels of render.cl; only the image comes back. Buffers are
+/// kept from frame to frame while what they hold stays valid.
+struct Renderer::Device {
+  std::unique_ptr<ClTracer> tracer;  ///< the render program (render.cl, shading switches)
+  std::vector<std::string> defines;
+  const World* world = nullptr;
+  uint64_t version = 0;                 ///< BLAS version the attribute buffer was made for
+  cl::Buffer attr, tex, lights;         ///< per triangle slot, per texel, per light
+  size_t pixels = 0, light_count = 0;   ///< what the per-pixel buffers were made for
+  cl::Buffer rays, hits, weight, shadow, shadow_w, occ, accum, counters;
+  cl::Kernel camera_k, shade_k, accum_k;
+
+  Image render(const World& world, const ShadeBuffers& sb, ClTracer& base, const RenderOptions& opt, RenderStats& st);
+};
+
+Image Renderer::Device::render(const World& world, const ShadeBuffers& sb, ClTracer& base, const RenderOptions& opt,
+                               RenderStats& st) {
   const Scene& scene = world.scene();
-  ShadeBuffers sb = make_shade_buffers(world);
-  ClTracer tracer(base.context_ptr(), !sb.lights.empty(), "render.cl", sb.defines());
-  ClContext& cl = tracer.context();
+  if (!tracer || defines != sb.defines()) {
+    defines = sb.defines();
+    tracer = std::make_unique<ClTracer>(base.context_ptr(), !sb.lights.empty(), "render.cl", defines);
+    this->world = nullptr;
+  }
+  ClContext& cl = tracer->context();
   const size_t n = size_t(opt.width) * opt.height, L = sb.lights.size();
   RtShade sh = shade_params(scene, sb, n, opt.spp);
   sh.width = uint32_t(opt.width);
   RtCamera cam = make_camera(scene.camera, opt.width, opt.height);
   Timer t;
-  tracer.set_scene(world.buffers());
+  tracer->set_scene(world.buffers());
   cl::CommandQueue& q = cl.queue();
   // The per-pixel buffers first: the largest, so a device too small fails before the uploads.
-  cl::Buffer rays_b = cl.buffer(CL_MEM_READ_WRITE, n * sizeof(RtRay), "rays");
-  cl::Buffer hits_b = cl.buffer(CL_MEM_READ_WRITE, n * sizeof(RtHit), "hits");
-  cl::Buffer weight_b = cl.buffer(CL_MEM_READ_WRITE, n * 16, "ray weights");
-  cl::Buffer shadow_b = cl.buffer(CL_MEM_READ_WRITE, n * L * sizeof(RtRay), "shadow rays");
-  cl::Buffer shadow_w_b = cl.buffer(CL_MEM_READ_WRITE, n * L * 16, "shadow weights");
-  cl::Buffer occ_b = cl.buffer(CL_MEM_READ_WRITE, n * L, "occlusion flags");
-  std::vector<float> accum(4 * n, 0.0f);
-  cl::Buffer accum_b = cl.upload(CL_MEM_READ_WRITE, accum.data(), accum.size() * 4, "image");
+  if (pixels != n || light_count != L || accum() == nullptr) {
+    pixels = 0;
+    rays = hits = weight = shadow = shadow_w = occ = accum = cl::Buffer();  // give the memory back first
+    rays = cl.buffer(CL_MEM_READ_WRITE, n * sizeof(RtRay), "rays");
+    hits = cl.buffer(CL_MEM_READ_WRITE, n * sizeof(RtHit), "hits");
+    weight = cl.buffer(CL_MEM_READ_WRITE, n * 16, "ray weights");
+    shadow = cl.buffer(CL_MEM_READ_WRITE, n * L * sizeof(RtRay), "shadow rays");
+    shadow_w = cl.buffer(CL_MEM_READ_WRITE, n * L * 16, "shadow weights");
+    occ = cl.buffer(CL_MEM_READ_WRITE, n * L, "occlusion flags");
+    accum = cl.buffer(CL_MEM_READ_WRITE, n * 16, "image");
+    counters = cl.buffer(CL_MEM_READ_WRITE, 2 * sizeof(cl_uint), "ray counters");
+    pixels = n, light_count = L;
+  }
   auto upload = [&](const void* data, size_t bytes, const char* what) { return cl.upload(CL_MEM_READ_ONLY, data, bytes, what); };
+  if (this->world != &world || version != world.buffers().blas_version) {
+    this->world = nullptr;
+    attr = upload(data_or_null(sb.attribs), sb.attribs.size() * sizeof(RtTriAttrib), "attributes");
+    tex = upload(data_or_null(sb.texels), sb.texels.size() * 4, "textures");
+    lights = upload(data_or_null(sb.lights), sb.lights.size() * sizeof(RtLight), "lights");
+    this->world = &world, version = world.buffers().blas_version;
+  }
   cl::Buffer cam_b = upload(&cam, sizeof cam, "camera"), shade_b = upload(&sh, sizeof sh, "shading constants");
   cl::Buffer wfo_b = upload(sb.world_from_object.data(), sb.world_from_object.size() * 4, "instance transforms");
-  cl::Buffer attr_b = upload(data_or_null(sb.attribs), sb.attribs.size() * sizeof(RtTriAttrib), "attributes");
   cl::Buffer mat_b = upload(sb.materials.data(), sb.materials.size() * sizeof(RtMaterial), "materials");
-  cl::Buffer light_b = upload(data_or_null(sb.lights), sb.lights.size() * sizeof(RtLight), "lights");
-  cl::Buffer tex_b = upload(data_or_null(sb.texels), sb.texels.size() * 4, "textures");
-  cl_uint zero[2] = {0, 0};
-  cl::Buffer count_b = cl.upload(CL_MEM_READ_WRITE, zero, sizeof zero, "ray counters");
-  st.compile_ms += tracer.compile_ms();
-  st.upload_ms += t.ms() - tracer.compile_ms();
-  st.variant = tracer.variant().describe() + "; " + sb.describe();
-  cl::Kernel camera_k, shade_k, accum_k;
+  const cl_uint zero = 0;
+  cl.guard("clEnqueueFillBuffer", [&] {
+    q.enqueueFillBuffer(accum, 0.0f, 0, n * 16);
+    q.enqueueFillBuffer(counters, zero, 0, 2 * sizeof(cl_uint));
+    return q.finish();
+  });
+  st.compile_ms += tracer->compile_ms();
+  st.upload_ms += t.ms() - tracer->compile_ms();
+  st.variant = tracer->variant().describe() + "; " + sb.describe();
   cl.guard("clCreateKernel", [&] {
-    camera_k = cl::Kernel(tracer.program(), "rt_camera_kernel");
-    shade_k = cl::Kernel(tracer.program(), "rt_shade_kernel");
-    accum_k = cl::Kernel(tracer.program(), "rt_accumulate_kernel");
+    camera_k = cl::Kernel(tracer->program(), "rt_camera_kernel");
+    shade_k = cl::Kernel(tracer->program(), "rt_shade_kernel");
+    accum_k = cl::Kernel(tracer->program(), "rt_accumulate_kernel");
     int a = 0;
-    for (const cl::Buffer* b : std::initializer_list<const cl::Buffer*>{&tracer.tris_buffer(), &tracer.instances_buffer(), &wfo_b, &attr_b, &mat_b, &light_b, &tex_b, &shade_b})
+    for (const cl::Buffer* b : std::initializer_list<const cl::Buffer*>{&tracer->tris_buffer(), &tracer->instances_buffer(), &wfo_b, &attr, &mat_b, &lights, &tex, &shade_b})
       shade_k.setArg(a++, *b);
-    shade_k.setArg(9, rays_b);
-    shade_k.setArg(10, hits_b);
-    shade_k.setArg(11, weight_b);
-    shade_k.setArg(12, accum_b);
-    shade_k.setArg(13, shadow_b);
-    shade_k.setArg(14, shadow_w_b);
-    shade_k.setArg(15, count_b);
+    shade_k.setArg(9, rays);
+    shade_k.setArg(10, hits);
+    shade_k.setArg(11, weight);
+    shade_k.setArg(12, accum);
+    shade_k.setArg(13, shadow);
+    shade_k.setArg(14, shadow_w);
+    shade_k.setArg(15, counters);
     accum_k.setArg(0, shade_b);
-    accum_k.setArg(1, occ_b);
-    accum_k.setArg(2, shadow_w_b);
-    accum_k.setArg(3, accum_b);
+    accum_k.setArg(1, occ);
+    accum_k.setArg(2, shadow_w);
+    accum_k.setArg(3, accum);
     camera_k.setArg(0, cam_b);
     camera_k.setArg(2, cl_uint(opt.spp));
     camera_k.setArg(3, cl_uint(opt.seed));
-    camera_k.setArg(4, rays_b);
-    camera_k.setArg(5, weight_b);
+    camera_k.setArg(4, rays);
+    camera_k.setArg(5, weight);
     camera_k.setArg(6, sh.weight);
     return 0;
   });
   for (int s = 0; s < opt.spp; ++s) {
     camera_k.setArg(1, cl_uint(s));
-    st.shade_ms += tracer.run(camera_k, n);
+    st.shade_ms += tracer->run(camera_k, n);
     st.primary_rays += n;
     for (int depth = 0; depth <= opt.max_depth; ++depth) {
       if (depth > 0 && !sb.mirror) break;
-      st.trace_ms += tracer.closest_on_device(rays_b, hits_b, n);
+      st.trace_ms += tracer->closest_on_device(rays, hits, n);
       shade_k.setArg(8, cl_int(depth == opt.max_depth));
-      st.shade_ms += tracer.run(shade_k, n);
+      st.shade_ms += tracer->run(shade_k, n);
       if (L == 0) continue;
-      st.trace_ms += tracer.occluded_on_device(shadow_b, occ_b, n * L);
-      st.shade_ms += tracer.run(accum_k, n);
+      st.trace_ms += tracer->occluded_on_device(shadow, occ, n * L);
+      st.shade_ms += tracer->run(accum_k, n);
     }
     if (opt.progress) opt.progress(s + 1, opt.spp);
   }
-  cl.guard("clEnqueueReadBuffer", [&] { return q.enqueueReadBuffer(accum_b, CL_TRUE, 0, accum.size() * 4, accum.data()); });
-  cl.guard("clEnqueueReadBuffer", [&] { return q.enqueueReadBuffer(count_b, CL_TRUE, 0, sizeof zero, zero); });
-  st.shadow_rays += zero[0];
-  st.secondary_rays += zero[1];
-  return to_image(accum, opt.width, opt.height);
+  std::vector<float> image(4 * n);
+  cl_uint counts[2] = {0, 0};
+  cl.guard("clEnqueueReadBuffer", [&] { return q.enqueueReadBuffer(accum, CL_TRUE, 0, image.size() * 4, image.data()); });
+  cl.guard("clEnqueueReadBuffer", [&] { return q.enqueueReadBuffer(counters, CL_TRUE, 0, sizeof counts, counts); });
+  st.shadow_rays += counts[0];
+  st.secondary_rays += counts[1];
+  return to_image(image, opt.width, opt.height);
 }
 
-}  // namespace
+Renderer::Renderer(Tracer& tracer) : tracer_(tracer) {}
+Renderer::~Renderer() = default;
+
+Image Renderer::render(const World& world, const RenderOptions& opt, RenderStats& st) {
+  const ShadeBuffers& sb = shade_buffers(world);
+  if (auto* cl = dynamic_cast<ClTracer*>(&tracer_)) {
+    if (!device_) device_ = std::make_unique<Device>();
+    return device_->render(world, sb, *cl, opt, st);
+  }
+  return render_host(world, sb, opt, st);
+}
 
 Image render(const World& world, Tracer& tracer, const RenderOptions& opt, RenderStats& st) {
-  if (auto* cl = dynamic_cast<ClTracer*>(&tracer)) return render_device(world, *cl, opt, st);
-  return render_host(world, tracer, opt, st);
+  Renderer r(tracer);
+  return r.render(world, opt, st);
 }
 
 void write_png(const Image& image, const std::string& path) {

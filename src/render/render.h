@@ -3,9 +3,11 @@
 /// with one shadow ray per light, Whitted mirror reflection to a bounded depth, sRGB PNG out.
 /// Rays are traced in batches through any Tracer, so host and device render the same image.
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "shade_buffers.h"
 #include "trace/tracer.h"
 
 namespace clrt {
@@ -56,6 +58,30 @@ RtCamera make_camera(const Camera& c, int width, int height);
 /// Renders on the tracer's device: for an OpenCL tracer every stage (camera rays, tracing,
 /// shading, shadow rays) runs in kernels; otherwise on host threads with the same shading
 /// code (kernels/rt_shade.h) and the given tracer.
+///
+/// A Renderer keeps what does not change from one frame of a world to the next: the shading
+/// arrays (rebuilt only when the BLAS version changes, otherwise refreshed per instance
+/// slot) and, on a device, the render program, the BLAS, attribute, texture and light
+/// buffers and the per-pixel buffers (kept while the image size and light count stay).
+class Renderer {
+ public:
+  explicit Renderer(Tracer& tracer);
+  ~Renderer();
+  Image render(const World& world, const RenderOptions& options, RenderStats& stats);
+
+ private:
+  struct Device;
+  /// The shading arrays of the world at its current time.
+  const ShadeBuffers& shade_buffers(const World& world);
+  Image render_host(const World& world, const ShadeBuffers& sb, const RenderOptions& options, RenderStats& stats);
+  Tracer& tracer_;
+  ShadeBuffers sb_;
+  const World* sb_world_ = nullptr;
+  uint64_t sb_version_ = 0;
+  std::unique_ptr<Device> device_;
+};
+
+/// One image with a fresh Renderer.
 Image render(const World& world, Tracer& tracer, const RenderOptions& options, RenderStats& stats);
 
 /// Writes 8-bit sRGB PNG via stb_image_write, atomically (temporary + rename).

@@ -45,7 +45,10 @@ std::string ClTracer::name() const {
 
 void ClTracer::ensure_program(bool occlusion) {
   KernelVariant v = choose_variant(*scene_, occlusion || want_occlusion_);
-  if (program_ && v.single == variant_.single && v.occlusion == variant_.occlusion) return;
+  if (program_ && v.single == variant_.single && v.occlusion == variant_.occlusion) {
+    compile_ms_ = 0;
+    return;
+  }
   Timer t;
   std::vector<std::string> defines = v.defines();
   defines.insert(defines.end(), extra_defines_.begin(), extra_defines_.end());
