@@ -155,27 +155,40 @@ json errors(const RaySet& set, const std::vector<RtHit>& hits, const std::vector
   return e;
 }
 
-/// Times one tracer on one ray set: a warm-up, then reps timed runs.
-json time_tracer(Tracer& t, const RaySet& set, int reps, std::vector<RtHit>& hits, std::vector<uint8_t>& occ) {
-  std::vector<double> ms, transfer;
-  for (int r = 0; r <= reps; ++r) {
-    if (set.occlusion)
-      t.occluded(set.rays, occ);
-    else
-      t.closest(set.rays, hits);
-    if (r == 0) continue;
-    ms.push_back(t.timings().kernel_ms);
-    transfer.push_back(t.timings().transfer_ms);
-  }
+/// Times the tracers on one ray set, interleaved: a warm-up round, whose answers are checked
+/// against the reference, then reps rounds of each tracer once, so that a load drifting on a
+/// shared machine falls on every tracer alike.
+std::vector<json> time_tracers(const std::vector<std::unique_ptr<Tracer>>& tracers, const RaySet& set, int reps) {
+  size_t n = tracers.size();
+  std::vector<std::vector<double>> ms(n), transfer(n);
+  std::vector<json> out(n);
+  std::vector<RtHit> hits;
+  std::vector<uint8_t> occ;
+  for (int r = 0; r <= reps; ++r)
+    for (size_t i = 0; i < n; ++i) {
+      Tracer& t = *tracers[i];
+      if (set.occlusion)
+        t.occluded(set.rays, occ);
+      else
+        t.closest(set.rays, hits);
+      if (r == 0) {
+        if (!(set.occlusion ? set.ref_occ.empty() : set.ref.empty())) out[i]["error"] = errors(set, hits, occ);
+        continue;
+      }
+      ms[i].push_back(t.timings().kernel_ms);
+      transfer[i].push_back(t.timings().transfer_ms);
+    }
   auto mrays = [&](double m) { return m > 0 ? set.rays.size() / (m * 1e3) : 0.0; };
-  json j;
-  j["rays"] = set.rays.size();
-  j["mrays_median"] = mrays(median(ms));
-  j["mrays_min"] = mrays(*std::max_element(ms.begin(), ms.end()));
-  j["mrays_max"] = mrays(*std::min_element(ms.begin(), ms.end()));
-  j["kernel_ms_median"] = median(ms);
-  j["transfer_ms_median"] = median(transfer);
-  return j;
+  for (size_t i = 0; i < n; ++i) {
+    json& j = out[i];
+    j["rays"] = set.rays.size();
+    j["mrays_median"] = mrays(median(ms[i]));
+    j["mrays_min"] = mrays(*std::max_element(ms[i].begin(), ms[i].end()));
+    j["mrays_max"] = mrays(*std::min_element(ms[i].begin(), ms[i].end()));
+    j["kernel_ms_median"] = median(ms[i]);
+    j["transfer_ms_median"] = median(transfer[i]);
+  }
+  return out;
 }
 
 /// The tracers to compare: host float, host double (reference), OpenCL devices, Embree.
@@ -245,34 +258,31 @@ json bench_scene(const BenchOptions& o, const std::string& path) {
   }
 
   std::vector<std::unique_ptr<Tracer>> tracers = make_tracers(o, world);
-  for (auto& t : tracers) {
-    json tj;
-    tj["name"] = t->name();
+  std::vector<json> tj(tracers.size());
+  for (size_t i = 0; i < tracers.size(); ++i) {
+    Tracer* t = tracers[i].get();
+    tj[i]["name"] = t->name();
     Timer setup;
     t->set_scene(sb);
-    tj["setup_ms"] = setup.ms();
-    if (auto* cl = dynamic_cast<ClTracer*>(t.get())) {
-      tj["compile_ms"] = cl->compile_ms();
-      tj["upload_ms"] = cl->upload_ms();
-      tj["variant"] = cl->variant().describe();
+    tj[i]["setup_ms"] = setup.ms();
+    if (auto* cl = dynamic_cast<ClTracer*>(t)) {
+      tj[i]["compile_ms"] = cl->compile_ms();
+      tj[i]["upload_ms"] = cl->upload_ms();
+      tj[i]["variant"] = cl->variant().describe();
     }
 #ifdef CLRT_HAVE_EMBREE
-    if (auto* e = dynamic_cast<EmbreeTracer*>(t.get())) {
-      tj["embree_blas_ms"] = e->blas_build_ms();
-      tj["embree_tlas_ms"] = e->tlas_build_ms();
+    if (auto* e = dynamic_cast<EmbreeTracer*>(t)) {
+      tj[i]["embree_blas_ms"] = e->blas_build_ms();
+      tj[i]["embree_tlas_ms"] = e->tlas_build_ms();
     }
 #endif
-    for (const RaySet& set : sets) {
-      if (set.rays.empty()) continue;
-      std::vector<RtHit> hits;
-      std::vector<uint8_t> occ;
-      json k = time_tracer(*t, set, o.reps, hits, occ);
-      k["error"] = errors(set, hits, occ);
-      tj["kinds"][set.kind] = k;
-    }
-    out["tracers"].push_back(tj);
-    std::fflush(stdout);
   }
+  for (const RaySet& set : sets) {
+    if (set.rays.empty()) continue;
+    std::vector<json> k = time_tracers(tracers, set, o.reps);
+    for (size_t i = 0; i < tracers.size(); ++i) tj[i]["kinds"][set.kind] = std::move(k[i]);
+  }
+  for (json& t : tj) out["tracers"].push_back(std::move(t));
   return out;
 }
 
@@ -325,13 +335,12 @@ double fit_exponent(const std::vector<double>& x, const std::vector<double>& y) 
 
 /// Camera-ray throughput of the host tracer on a world (median of reps).
 double host_mrays(const World& w, const BenchOptions& o, int width, int height) {
-  HostTracer t(Precision::single, o.threads);
-  t.set_scene(w.buffers());
+  std::vector<std::unique_ptr<Tracer>> t;
+  t.push_back(std::make_unique<HostTracer>(Precision::single, o.threads));
+  t[0]->set_scene(w.buffers());
   RaySet set;
   set.rays = camera_rays(w.scene(), width, height);
-  std::vector<RtHit> hits;
-  std::vector<uint8_t> occ;
-  return time_tracer(t, set, o.reps, hits, occ)["mrays_median"].get<double>();
+  return time_tracers(t, set, o.reps)[0]["mrays_median"].get<double>();
 }
 
 json scaling(const BenchOptions& o) {

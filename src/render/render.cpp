@@ -212,6 +212,11 @@ Image Renderer::render_host(const World& world, const ShadeBuffers& sb, const Re
   return to_image(accum, opt.width, opt.height);
 }
 
+/// Sets kernel arguments first, first + 1, ... to the buffers.
+static void set_buffers(cl::Kernel& k, cl_uint first, std::initializer_list<const cl::Buffer*> buffers) {
+  for (const cl::Buffer* b : buffers) k.setArg(first++, *b);
+}
+
 /// Device path: every stage in kernels of render.cl; only the image comes back. Buffers are
 /// kept from frame to frame while what they hold stays valid.
 struct Renderer::Device {
@@ -281,20 +286,9 @@ Image Renderer::Device::render(const World& world, const ShadeBuffers& sb, ClTra
     camera_k = cl::Kernel(tracer->program(), "rt_camera_kernel");
     shade_k = cl::Kernel(tracer->program(), "rt_shade_kernel");
     accum_k = cl::Kernel(tracer->program(), "rt_accumulate_kernel");
-    int a = 0;
-    for (const cl::Buffer* b : std::initializer_list<const cl::Buffer*>{&tracer->tris_buffer(), &tracer->instances_buffer(), &wfo_b, &attr, &mat_b, &lights, &tex, &shade_b})
-      shade_k.setArg(a++, *b);
-    shade_k.setArg(9, rays);
-    shade_k.setArg(10, hits);
-    shade_k.setArg(11, weight);
-    shade_k.setArg(12, accum);
-    shade_k.setArg(13, shadow);
-    shade_k.setArg(14, shadow_w);
-    shade_k.setArg(15, counters);
-    accum_k.setArg(0, shade_b);
-    accum_k.setArg(1, occ);
-    accum_k.setArg(2, shadow_w);
-    accum_k.setArg(3, accum);
+    set_buffers(shade_k, 0, {&tracer->tris_buffer(), &tracer->instances_buffer(), &wfo_b, &attr, &mat_b, &lights, &tex, &shade_b});
+    set_buffers(shade_k, 9, {&rays, &hits, &weight, &accum, &shadow, &shadow_w, &counters});
+    set_buffers(accum_k, 0, {&shade_b, &occ, &shadow_w, &accum});
     camera_k.setArg(0, cam_b);
     camera_k.setArg(2, cl_uint(opt.spp));
     camera_k.setArg(3, cl_uint(opt.seed));

@@ -89,7 +89,7 @@ void update_shade_buffers(const World& world, ShadeBuffers& sb) {
       }
       texture_of_mesh[mi] = it->second;
     }
-    sb.texture_records_ = texture_of_mesh;
+    sb.texture_of_mesh = std::move(texture_of_mesh);
   }
   size_t slots = bufs.instances.size();
   sb.materials.assign(slots, RtMaterial{});
@@ -101,8 +101,8 @@ void update_shade_buffers(const World& world, ShadeBuffers& sb) {
     m.r = float(inst.color.x), m.g = float(inst.color.y), m.b = float(inst.color.z);
     m.mirror = float(inst.mirror);
     m.texture = RT_INVALID;
-    auto t = sb.texture_records_.find(inst.mesh);
-    if (t != sb.texture_records_.end()) m.texture = t->second[0], m.tex_width = t->second[1], m.tex_height = t->second[2];
+    auto t = sb.texture_of_mesh.find(inst.mesh);
+    if (t != sb.texture_of_mesh.end()) m.texture = t->second[0], m.tex_width = t->second[1], m.tex_height = t->second[2];
     m.flags = scene.meshes[inst.mesh].corner_normals.empty() ? 0u : RT_MATERIAL_NORMALS;
     const Mat4& w = world.world_from_object(id);
     for (int r = 0; r < 3; ++r)

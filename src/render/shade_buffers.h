@@ -18,7 +18,7 @@ struct ShadeBuffers {
   std::vector<RtLight> lights;
   std::vector<uint32_t> texels;          ///< RGBA8 sRGB, all textures back to back
   bool normals = false, textures = false, mirror = false;
-  std::map<uint32_t, std::array<uint32_t, 3>> texture_records_;  ///< mesh -> {first texel, w, h}
+  std::map<uint32_t, std::array<uint32_t, 3>> texture_of_mesh;  ///< mesh -> {first texel, w, h}
   /// -D switches for the render kernels beyond the trace variant.
   std::vector<std::string> defines() const;
   std::string describe() const;

@@ -109,72 +109,51 @@ double ClTracer::run(cl::Kernel& k, size_t n) {
   return double(end - start) * 1e-6;
 }
 
-double ClTracer::closest_on_device(const cl::Buffer& rays, const cl::Buffer& hits, size_t n) {
+double ClTracer::launch(cl::Kernel& k, const cl::Buffer& rays, const cl::Buffer& results, size_t n) {
   return cl_->guard("kernel arguments", [&] {
-    set_scene_args(closest_);
-    closest_.setArg(5, rays);
-    closest_.setArg(6, hits);
-    closest_.setArg(7, cl_uint(n));
-    return run(closest_, n);
+    set_scene_args(k);
+    k.setArg(5, rays);
+    k.setArg(6, results);
+    k.setArg(7, cl_uint(n));
+    return run(k, n);
   });
+}
+
+double ClTracer::closest_on_device(const cl::Buffer& rays, const cl::Buffer& hits, size_t n) {
+  return launch(closest_, rays, hits, n);
 }
 
 double ClTracer::occluded_on_device(const cl::Buffer& rays, const cl::Buffer& flags, size_t n) {
   ensure_program(true);
-  return cl_->guard("kernel arguments", [&] {
-    set_scene_args(occluded_);
-    occluded_.setArg(5, rays);
-    occluded_.setArg(6, flags);
-    occluded_.setArg(7, cl_uint(n));
-    return run(occluded_, n);
-  });
+  return launch(occluded_, rays, flags, n);
+}
+
+template <typename T>
+void ClTracer::query(cl::Kernel& k, const std::vector<RtRay>& rays, std::vector<T>& out, const char* what) {
+  out.resize(rays.size());
+  if (rays.empty()) return;
+  Timer total;
+  upload_rays(rays);
+  size_t bytes = rays.size() * sizeof(T);
+  if (bytes > result_capacity_) {
+    results_ = cl_->buffer(CL_MEM_WRITE_ONLY, bytes, what);
+    result_capacity_ = bytes;
+  }
+  double kernel_ms = launch(k, rays_, results_, rays.size());
+  cl_->guard("clEnqueueReadBuffer", [&] { return cl_->queue().enqueueReadBuffer(results_, CL_TRUE, 0, bytes, out.data()); });
+  timings_.kernel_ms = kernel_ms;
+  timings_.transfer_ms = total.ms() - kernel_ms;
 }
 
 void ClTracer::closest(const std::vector<RtRay>& rays, std::vector<RtHit>& hits) {
   if (!scene_) throw Error(name(), "no scene set");
-  hits.resize(rays.size());
-  if (rays.empty()) return;
-  Timer total;
-  upload_rays(rays);
-  size_t bytes = rays.size() * sizeof(RtHit);
-  if (bytes > result_capacity_) {
-    results_ = cl_->buffer(CL_MEM_WRITE_ONLY, bytes, "hits");
-    result_capacity_ = bytes;
-  }
-  double kernel_ms = cl_->guard("kernel arguments", [&] {
-    set_scene_args(closest_);
-    closest_.setArg(5, rays_);
-    closest_.setArg(6, results_);
-    closest_.setArg(7, cl_uint(rays.size()));
-    return run(closest_, rays.size());
-  });
-  cl_->guard("clEnqueueReadBuffer", [&] { return cl_->queue().enqueueReadBuffer(results_, CL_TRUE, 0, bytes, hits.data()); });
-  timings_.kernel_ms = kernel_ms;
-  timings_.transfer_ms = total.ms() - kernel_ms;
+  query(closest_, rays, hits, "hits");
 }
 
 void ClTracer::occluded(const std::vector<RtRay>& rays, std::vector<uint8_t>& occ) {
   if (!scene_) throw Error(name(), "no scene set");
-  occ.resize(rays.size());
-  if (rays.empty()) return;
   ensure_program(true);
-  Timer total;
-  upload_rays(rays);
-  size_t bytes = rays.size();
-  if (bytes > result_capacity_) {
-    results_ = cl_->buffer(CL_MEM_WRITE_ONLY, bytes, "occlusion flags");
-    result_capacity_ = bytes;
-  }
-  double kernel_ms = cl_->guard("kernel arguments", [&] {
-    set_scene_args(occluded_);
-    occluded_.setArg(5, rays_);
-    occluded_.setArg(6, results_);
-    occluded_.setArg(7, cl_uint(rays.size()));
-    return run(occluded_, rays.size());
-  });
-  cl_->guard("clEnqueueReadBuffer", [&] { return cl_->queue().enqueueReadBuffer(results_, CL_TRUE, 0, bytes, occ.data()); });
-  timings_.kernel_ms = kernel_ms;
-  timings_.transfer_ms = total.ms() - kernel_ms;
+  query(occluded_, rays, occ, "occlusion flags");
 }
 
 }  // namespace clrt

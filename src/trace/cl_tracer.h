@@ -52,6 +52,11 @@ class ClTracer : public Tracer {
   void ensure_program(bool occlusion);
   void upload_rays(const std::vector<RtRay>& rays);
   void set_scene_args(cl::Kernel& k);
+  /// A trace kernel over n rays on the device into results; kernel ms.
+  double launch(cl::Kernel& k, const cl::Buffer& rays, const cl::Buffer& results, size_t n);
+  /// Rays up, the kernel, results (T per ray) back; `what` names the result buffer.
+  template <typename T>
+  void query(cl::Kernel& k, const std::vector<RtRay>& rays, std::vector<T>& out, const char* what);
 
   std::shared_ptr<ClContext> cl_;
   bool want_occlusion_;
