@@ -96,12 +96,11 @@ RT_FN void rt_shade_slot(uint i, RtShadeView v, const RtShade* sh, int last_boun
   RtHit hit = hits[i];
   RtV3 w = rt_v3(weight[4 * i], weight[4 * i + 1], weight[4 * i + 2]);
   RtV3 dn = rt_norm3(rt_v3(ray.d_x, ray.d_y, ray.d_z));
-  uint px = i % sh->pixel_count;
   if (hit.instance_id == RT_INVALID) {
     float k = 0.5f * (dn.y + 1.0f);
-    accum[4 * px] += w.x * (sh->sky_bottom_r * (1.0f - k) + sh->sky_top_r * k);
-    accum[4 * px + 1] += w.y * (sh->sky_bottom_g * (1.0f - k) + sh->sky_top_g * k);
-    accum[4 * px + 2] += w.z * (sh->sky_bottom_b * (1.0f - k) + sh->sky_top_b * k);
+    accum[4 * i] += w.x * (sh->sky_bottom_r * (1.0f - k) + sh->sky_top_r * k);
+    accum[4 * i + 1] += w.y * (sh->sky_bottom_g * (1.0f - k) + sh->sky_top_g * k);
+    accum[4 * i + 2] += w.z * (sh->sky_bottom_b * (1.0f - k) + sh->sky_top_b * k);
     weight[4 * i + 3] = 0.0f;
     rays[i].tmin = INFINITY;
     return;
@@ -145,9 +144,9 @@ RT_FN void rt_shade_slot(uint i, RtShadeView v, const RtShade* sh, int last_boun
     albedo = rt_v3(albedo.x * t.x, albedo.y * t.y, albedo.z * t.z);
   }
 #endif
-  accum[4 * px] += w.x * albedo.x * sh->ambient;
-  accum[4 * px + 1] += w.y * albedo.y * sh->ambient;
-  accum[4 * px + 2] += w.z * albedo.z * sh->ambient;
+  accum[4 * i] += w.x * albedo.x * sh->ambient;
+  accum[4 * i + 1] += w.y * albedo.y * sh->ambient;
+  accum[4 * i + 2] += w.z * albedo.z * sh->ambient;
   RtV3 o = rt_v3(rt_offset_component(p.x, ng.x), rt_offset_component(p.y, ng.y), rt_offset_component(p.z, ng.z));
   for (uint l = 0; l < L; ++l) {
     RT_GLOBAL const RtLight* lt = v.lights + l;
@@ -205,13 +204,12 @@ RT_FN void rt_shade_slot(uint i, RtShadeView v, const RtShade* sh, int last_boun
 /// Adds the contributions of the unoccluded shadow rays of slot i to its pixel.
 RT_FN void rt_accumulate_slot(uint i, const RtShade* sh, RT_GLOBAL const uchar_t* occluded,
                               RT_GLOBAL const float* shadow_w, RT_GLOBAL float* accum) {
-  uint px = i % sh->pixel_count;
   for (uint l = 0; l < sh->light_count; ++l) {
     uint k = i * sh->light_count + l;
     if (shadow_w[4 * k + 3] == 0.0f || occluded[k]) continue;
-    accum[4 * px] += shadow_w[4 * k];
-    accum[4 * px + 1] += shadow_w[4 * k + 1];
-    accum[4 * px + 2] += shadow_w[4 * k + 2];
+    accum[4 * i] += shadow_w[4 * k];
+    accum[4 * i + 1] += shadow_w[4 * k + 1];
+    accum[4 * i + 2] += shadow_w[4 * k + 2];
   }
 }
 
