@@ -831,9 +831,18 @@ TEST_CASE(
       std::string per_kind;
       for (size_t s = 0; s < kSpoilerCount; ++s)
         if (bad[s]) per_kind += std::string(" ") + kSpoilers[s].what + ": " + std::to_string(bad[s]) + ";";
+      // Constant cost: an invalid ray is refused before the walk, so it visits no node at all.
+      size_t walked = 0;
+      for (const RtHit& h : hits) walked += h.steps != 0;
+      CHECK_MESSAGE(walked == 0, what << ", " << Runners::label(k) << ": " << walked << " invalid rays entered the walk");
+      std::vector<RtHit> valid_hits;
+      runners[k].closest(valid, valid_hits);
+      CHECK_MESSAGE(std::any_of(valid_hits.begin(), valid_hits.end(), [](const RtHit& h) { return h.steps > 0; }),
+                    "the runner reports no walk steps even for valid rays");
       double t_valid = ms_per_ray(runners[k], valid), t_spoiled = ms_per_ray(runners[k], spoiled);
       MESSAGE(what << ", " << Runners::label(k) << ": " << spoiled.size() << " invalid rays ("
-                   << kSpoilerCount << " kinds), " << bad_total << " not a miss;" << per_kind
+                   << kSpoilerCount << " kinds), " << bad_total << " not a miss, " << walked
+                   << " entered the walk;" << per_kind
                    << " time per ray invalid/valid " << t_spoiled * 1e6 << "/" << t_valid * 1e6
                    << " ns = " << t_spoiled / t_valid);
       CHECK_MESSAGE(bad_total == 0, what << ", " << Runners::label(k) << ": " << bad_total
