@@ -1,7 +1,11 @@
 // The OpenCL kernels on PoCL (or any device) against the host tracer, ray by ray.
 #include <doctest/doctest.h>
 
+#include <array>
+#include <cmath>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 
 #include "cli_util.h"
 #include "core/error.h"
@@ -169,6 +173,18 @@ TEST_CASE("the context counts the bytes of its live buffers and refuses past CL_
   CHECK(ctx->live_bytes() == before);
 }
 
+namespace {
+
+/// A lit quad facing the camera: quad.obj and s.json in dir; returns the scene's path.
+std::string write_quad_scene(const test::TempDir& dir) {
+  dir.write("quad.obj", "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nf 1 2 3 4\n");
+  return dir.write("s.json", R"({"meshes": [{"name": "q", "file": "quad.obj"}],
+    "instances": [{"mesh": "q"}], "camera": {"eye": [0, 0, 3], "target": [0, 0, 0]},
+    "lights": [{"type": "point", "position": [0, 1, 2], "intensity": [5, 5, 5]}]})");
+}
+
+}  // namespace
+
 TEST_CASE("clrt render on a device too small for the image: one line, exit 1, no PNG") {
   auto ctx = test::cl_context_or_skip();
   test::TempDir dir("clrt_test_device");
@@ -179,10 +195,7 @@ TEST_CASE("clrt render on a device too small for the image: one line, exit 1, no
     MESSAGE("SKIPPED: the first OpenCL device does not take POCL_MEMORY_LIMIT: " << devices.out);
     std::exit(77);
   }
-  dir.write("quad.obj", "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nf 1 2 3 4\n");
-  std::string scene = dir.write("s.json", R"({"meshes": [{"name": "q", "file": "quad.obj"}],
-    "instances": [{"mesh": "q"}], "camera": {"eye": [0, 0, 3], "target": [0, 0, 0]},
-    "lights": [{"type": "point", "position": [0, 1, 2], "intensity": [5, 5, 5]}]})");
+  std::string scene = write_quad_scene(dir);
   std::string png = dir.path() + "/out.png";
   auto render = [&](int w, int h) {
     return test::run(dir, {"render", scene, "-o", png, "--width", std::to_string(w), "--height", std::to_string(h),
@@ -198,4 +211,28 @@ TEST_CASE("clrt render on a device too small for the image: one line, exit 1, no
   test::Result ok = render(320, 320);
   CHECK_MESSAGE(ok.status == 0, ok.err);
   CHECK(dir.list() == std::vector<std::string>{"out.png", "quad.obj", "s.json"});
+}
+
+TEST_CASE("kernels that fail to build or cannot be read: one line naming the file, exit 1, no output") {
+  auto ctx = test::cl_context_or_skip();
+  test::TempDir dir("clrt_test_device");
+  std::string scene = write_quad_scene(dir);
+  std::filesystem::create_directory(dir.path() + "/out");
+  // A copy of the kernels with trace.cl broken, and an empty kernel directory.
+  std::string broken = dir.path() + "/broken", empty = dir.path() + "/empty";
+  std::filesystem::copy(kernel_dir(), broken);
+  std::filesystem::create_directory(empty);
+  std::ofstream(broken + "/trace.cl", std::ios::app) << "\nthis is not OpenCL C;\n";
+  std::string rays = dir.write("out/rays.bin", std::string(reinterpret_cast<const char*>(std::array<float, 8>{0, 0, 3, 0, 0, 0, -1, INFINITY}.data()), 32));
+  for (const auto& [kernels, expect] : {std::pair<std::string, std::string>{broken, "clBuildProgram failed"},
+                                        {empty, "No such file"}}) {
+    std::string env = "CLRT_KERNEL_DIR=" + kernels;
+    test::check_refused(test::run(dir, {"render", scene, "-o", dir.path() + "/out/x.png", "--width", "16", "--height",
+                                        "16", "--device", "cl:0:0"}, env),
+                        kernels + "/", {expect});
+    test::check_refused(test::run(dir, {"trace", scene, "--rays", rays, "--hits", dir.path() + "/out/h.bin", "--device",
+                                        "cl:0:0"}, env),
+                        kernels + "/", {expect});
+    CHECK(dir.list("/out") == std::vector<std::string>{"rays.bin"});
+  }
 }

@@ -1,6 +1,9 @@
 #include "cl_context.h"
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 
 #include "core/error.h"
@@ -114,6 +117,55 @@ void ClContext::throw_cl(const std::string& what, cl_int code) const {
                                                    cl_error_name(code) + " (" + std::to_string(code) + ")");
 }
 
+namespace {
+
+/// Holds stderr in a temporary file for its lifetime: a driver's compiler may print its own
+/// diagnostics there ("2 errors generated."), which belong in the one error line instead.
+class StderrCapture {
+ public:
+  StderrCapture() {
+    std::fflush(stderr);
+    file_ = std::tmpfile();
+    saved_ = file_ ? dup(2) : -1;
+    if (saved_ >= 0) dup2(fileno(file_), 2);
+  }
+  ~StderrCapture() { release(); }
+  /// Restores stderr and returns what was written meanwhile.
+  std::string release() {
+    std::string text;
+    if (saved_ >= 0) {
+      std::fflush(stderr);
+      dup2(saved_, 2);
+      close(saved_);
+      saved_ = -1;
+      std::rewind(file_);
+      char buf[4096];
+      size_t n;
+      while ((n = std::fread(buf, 1, sizeof buf, file_)) > 0) text.append(buf, n);
+    }
+    if (file_) std::fclose(file_), file_ = nullptr;
+    return text;
+  }
+
+ private:
+  std::FILE* file_ = nullptr;
+  int saved_ = -1;
+};
+
+/// The text on one line: newlines and runs of blanks become single spaces.
+std::string one_line(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    if (c == '\n' || c == '\r' || c == '\t') c = ' ';
+    if (c == ' ' && (out.empty() || out.back() == ' ')) continue;
+    out += c;
+  }
+  while (!out.empty() && out.back() == ' ') out.pop_back();
+  return out;
+}
+
+}  // namespace
+
 cl::Program& ClContext::program(const std::string& file, const std::vector<std::string>& defines) {
   std::string options = "-cl-std=CL1.2 -I " + kernel_dir();
   if (info_.correctly_rounded_div) options += " -cl-fp32-correctly-rounded-divide-sqrt";
@@ -125,6 +177,7 @@ cl::Program& ClContext::program(const std::string& file, const std::vector<std::
   std::string source = read_file(path);
   Timer timer;
   cl::Program program;
+  StderrCapture capture;
   try {
     program = cl::Program(context_, source);
     program.build({device_}, options.c_str());
@@ -134,11 +187,14 @@ cl::Program& ClContext::program(const std::string& file, const std::vector<std::
       log = program.getBuildInfo<CL_PROGRAM_BUILD_LOG>(device_);
     } catch (const cl::Error&) {
     }
-    for (char& c : log)
-      if (c == '\n') c = ' ';
+    std::string printed = capture.release();
+    if (log.empty()) log = printed;
+    log = one_line(log);
     throw Error(path, std::string("clBuildProgram failed on ") + info_.name + ": " + cl_error_name(e.err()) +
                           (log.empty() ? "" : "; build log: " + log));
   }
+  std::string printed = capture.release();
+  if (!printed.empty()) std::fputs(printed.c_str(), stderr);  // warnings of a build that worked
   last_build_ms_ = timer.ms();
   return programs_.emplace(key, program).first->second;
 }
