@@ -1468,7 +1468,7 @@ TEST_CASE("degenerate geometry: worlds with no instances or only instances of em
 TEST_CASE("huge coordinates: triangles of size and distance 1e10 to 1e18 are hit") {
   std::mt19937 rng(91);
   std::uniform_real_distribution<double> uni(0.1, 0.8);
-  std::string table;
+  std::string table[Runners::count];
   size_t total_misses[Runners::count] = {};
   for (int e = 10; e <= 18; ++e) {
     double s = std::pow(10.0, e);
@@ -1491,14 +1491,12 @@ TEST_CASE("huge coordinates: triangles of size and distance 1e10 to 1e18 are hit
       size_t misses = 0;
       for (const RtHit& h : hits) misses += h.instance_id == RT_INVALID;
       total_misses[k] += misses;
-      if (k == 0)
-        table +=
-            std::string(table.empty() ? "" : ", ") + "1e" + std::to_string(e) + ": " + std::to_string(misses);
+      table[k] += std::string(table[k].empty() ? "" : ", ") + "1e" + std::to_string(e) + ": " + std::to_string(misses);
     }
   }
   for (size_t k = 0; k < Runners::count; ++k) {
     MESSAGE("huge triangles, " << Runners::label(k) << ": 9 x 200 rays aimed inside them, " << total_misses[k]
-                               << " misses; per size (host): " << table);
+                               << " misses; per size: " << table[k]);
     CHECK_MESSAGE(total_misses[k] == 0, Runners::label(k)
                                             << ": " << total_misses[k]
                                             << " rays aimed inside huge triangles miss (" << table << ")");
