@@ -5,6 +5,8 @@
 
 #include "bvh/blas.h"
 #include "bvh/tlas.h"
+#include "core/error.h"
+#include "mesh_gen.h"
 #include "oracle.h"
 #include "scene/mesh.h"
 
@@ -170,5 +172,23 @@ TEST_CASE("TLAS builders: invariants over random instance boxes") {
       Tlas t = build_tlas(boxes, builder);
       check_tree(t.nodes, boxes, t.order, n);
     }
+  }
+}
+
+TEST_CASE("BLAS from stored arrays: a node with two parents (a graph, not a tree) is refused") {
+  // One real build round-trips; then node i -> (i+1, i+2) chains make every node below the
+  // root the child of two inner nodes: a 60-node graph with 2^30 root-to-leaf paths.
+  Mesh m = test::height_grid(8, [](double x, double z) { return 0.1 * x * z; });
+  Blas b = Blas::build(m);
+  CHECK_NOTHROW(Blas::from_arrays(b.nodes(), b.triangles(), m.triangle_count(), "ok.clrt"));
+  std::vector<RtNode> chain(60, b.nodes()[0]);
+  for (uint32_t i = 0; i + 2 < chain.size(); ++i) chain[i].left_first = i + 1, chain[i].count = 0;
+  for (size_t i = chain.size() - 2; i < chain.size(); ++i) chain[i].left_first = 0, chain[i].count = 1;
+  try {
+    Blas::from_arrays(chain, b.triangles(), m.triangle_count(), "forged.clrt");
+    FAIL("a BVH graph was accepted");
+  } catch (const Error& e) {
+    CHECK(std::string(e.what()).find("forged.clrt") != std::string::npos);
+    CHECK(std::string(e.what()).find("more than one parent") != std::string::npos);
   }
 }

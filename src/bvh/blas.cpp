@@ -75,6 +75,11 @@ Blas Blas::from_arrays(std::vector<RtNode> nodes, std::vector<RtTriangle> tris, 
     } else {
       if (n.left_first <= i || size_t(n.left_first) + 1 >= nodes.size())
         throw Error(where, "BVH inner node " + std::to_string(i) + " has children out of range");
+      // Each node has one parent: a child met twice would make the tree a graph whose walk
+      // grows exponentially with its depth (a forged file could stall any command).
+      if (depth[n.left_first] || depth[n.left_first + 1])
+        throw Error(where, "BVH node " + std::to_string(depth[n.left_first] ? n.left_first : n.left_first + 1) +
+                               " has more than one parent");
       depth[n.left_first] = depth[n.left_first + 1] = depth[i] + 1;
     }
   }
