@@ -251,3 +251,19 @@ TEST_CASE("a Renderer kept across frames renders each frame as a fresh render do
     }
   }
 }
+
+TEST_CASE("a render larger than the host memory is refused up front: one line, exit 1, no PNG") {
+  size_t need = render_host_bytes(size_t(16384) * 16384, 1, false), have = available_host_memory();
+  MESSAGE("16384x16384 with one light on the host needs " << (need >> 20) << " MiB; MemAvailable " << (have >> 20)
+                                                         << " MiB");
+  if (have == 0 || need <= have) {
+    MESSAGE("SKIPPED: this machine has the memory for the largest image (or no /proc/meminfo)");
+    std::exit(77);
+  }
+  test::TempDir dir("clrt_test_render");
+  std::string png = dir.path() + "/big.png";
+  test::Result r = test::run(dir, {"render", std::string(CLRT_ASSET_DIR) + "/ground.obj", "-o", png, "--width",
+                                   "16384", "--height", "16384", "--device", "host"});
+  test::check_refused(r, "render 16384x16384", {"GiB of host memory", "MemAvailable"});
+  CHECK(dir.list().empty());
+}

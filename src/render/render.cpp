@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
+#include <sstream>
 
 #include "core/error.h"
 #include "core/file_util.h"
@@ -324,8 +326,38 @@ Image Renderer::Device::render(const World& world, const ShadeBuffers& sb, ClTra
 Renderer::Renderer(Tracer& tracer) : tracer_(tracer) {}
 Renderer::~Renderer() = default;
 
+size_t available_host_memory() {
+  std::ifstream in("/proc/meminfo");
+  std::string key;
+  size_t kib = 0;
+  while (in >> key) {
+    if (key == "MemAvailable:" && in >> kib) return kib * 1024;
+    in.ignore(1 << 10, '\n');
+  }
+  return 0;
+}
+
+size_t render_host_bytes(size_t pixels, size_t lights, bool device) {
+  // Host path: rays, hits, weights, image accumulator, shadow rays, their weights and flags;
+  // both paths: the accumulator read back, linear RGB and the 8-bit PNG rows.
+  size_t per_pixel = 16 + 12 + 3;
+  if (!device) per_pixel += sizeof(RtRay) + sizeof(RtHit) + 16 + lights * (sizeof(RtRay) + 16 + 1);
+  return pixels * per_pixel;
+}
+
 Image Renderer::render(const World& world, const RenderOptions& opt, RenderStats& st) {
   const ShadeBuffers& sb = shade_buffers(world);
+  bool device = dynamic_cast<ClTracer*>(&tracer_) != nullptr;
+  size_t need = render_host_bytes(size_t(opt.width) * size_t(opt.height), sb.lights.size(), device);
+  size_t have = available_host_memory();
+  if (have && need > have) {
+    std::ostringstream m;
+    m.precision(3);
+    m << "needs about " << double(need) / double(1ull << 30) << " GiB of host memory"
+      << (device ? "" : " (host shading)") << ", more than the " << double(have) / double(1ull << 30)
+      << " GiB available (MemAvailable)";
+    throw Error("render " + std::to_string(opt.width) + "x" + std::to_string(opt.height), m.str());
+  }
   if (auto* cl = dynamic_cast<ClTracer*>(&tracer_)) {
     if (!device_) device_ = std::make_unique<Device>();
     return device_->render(world, sb, *cl, opt, st);

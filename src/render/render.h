@@ -81,6 +81,13 @@ class Renderer {
   std::unique_ptr<Device> device_;
 };
 
+/// Bytes of host memory a render of `pixels` pixels with `lights` lights allocates (the host
+/// path holds every ray buffer; the device path only the image). Renderer::render refuses a
+/// render that needs more than available_host_memory() with one line, before allocating.
+size_t render_host_bytes(size_t pixels, size_t lights, bool device);
+/// MemAvailable of /proc/meminfo in bytes, or 0 where it cannot be read.
+size_t available_host_memory();
+
 /// One image with a fresh Renderer.
 Image render(const World& world, Tracer& tracer, const RenderOptions& options, RenderStats& stats);
 
