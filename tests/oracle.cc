@@ -139,6 +139,14 @@ double Oracle::hit_with_slack(const RtRay& r, uint32_t instance, uint32_t prim, 
   return t;
 }
 
+bool Oracle::in_plane(const RtRay& r, uint32_t instance, uint32_t prim) const {
+  const Tri* tr = find(instance, prim);
+  if (!tr) return false;
+  Vec3d o{r.o_x, r.o_y, r.o_z}, d{r.d_x, r.d_y, r.d_z}, n = cross(tr->b - tr->a, tr->c - tr->a), oa = o - tr->a;
+  double ln = length(n);
+  return ln > 0 && std::fabs(dot(n, d)) <= 1e-12 * ln * length(d) && std::fabs(dot(n, oa)) <= 1e-12 * ln * length(oa);
+}
+
 double Oracle::position_tolerance(const RtRay& r, double t, uint32_t instance, uint32_t prim) const {
   const Tri* tr = find(instance, prim);
   Vec3d o{r.o_x, r.o_y, r.o_z}, d{r.d_x, r.d_y, r.d_z};
@@ -158,7 +166,7 @@ double Oracle::position_tolerance(const RtRay& r, double t, uint32_t instance, u
 std::string Comparison::summary() const {
   std::ostringstream s;
   s << rays << " rays, " << hits << " hits; hit/miss differs " << hit_miss_differs << ", triangle differs "
-    << prim_differs << ", ties " << ties << ", t outside tolerance " << t_outside << ", max rel t error "
+    << prim_differs << ", ties " << ties << ", t outside tolerance " << t_outside << ", in-plane hits " << in_plane_hits << ", max rel t error "
     << max_rel_t_error << ", max t error / tolerance " << max_tolerance_used;
   if (!first_failure.empty()) s << "; first failure: " << first_failure;
   return s.str();
@@ -185,6 +193,11 @@ Comparison compare_with_oracle(const Oracle& oracle, const std::vector<RtRay>& r
     const RtHit& h = hits[i];
     bool tracer_hit = h.instance_id != RT_INVALID;
     if (ref.hit) c.hits++;
+    if (tracer_hit && oracle.in_plane(r, h.instance_id, h.prim_id)) {
+      c.in_plane_hits++;
+      fail(i, "hit on a triangle whose plane the ray lies in", ref);
+      continue;
+    }
     if (tracer_hit != ref.hit) {
       // A tie: the triangle one side hit is met within the tolerance of its edge.
       uint32_t inst = tracer_hit ? h.instance_id : ref.instance, prim = tracer_hit ? h.prim_id : ref.prim;

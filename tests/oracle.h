@@ -27,6 +27,10 @@ class Oracle {
   /// triangle's plane lies within `slack` world units outside the triangle (slack < 0: that
   /// far inside), else NaN.
   double hit_with_slack(const RtRay& ray, uint32_t instance, uint32_t prim, double slack) const;
+  /// True when the ray lies in the plane of the triangle (its direction and its origin's
+  /// offset from a vertex both orthogonal to the normal, to 1e-12 relative, in double): the
+  /// documented answer for such a ray is that it never hits that triangle.
+  bool in_plane(const RtRay& r, uint32_t instance, uint32_t prim) const;
   /// How precisely a float tracer can place this ray's hit on triangle (instance, prim): 16
   /// float ulps of the largest coordinate involved (origin, hit point, scene extent), divided
   /// by the cosine between ray and triangle normal (the problem's condition: a grazing ray
@@ -58,12 +62,13 @@ class Oracle {
 /// Result of comparing a tracer's closest hits with the oracle.
 struct Comparison {
   size_t rays = 0, hits = 0, hit_miss_differs = 0, prim_differs = 0, ties = 0, t_outside = 0;
+  size_t in_plane_hits = 0;  ///< tracer hits on a triangle whose plane the ray lies in
   double max_rel_t_error = 0;
   /// Largest |t - t_oracle| as a fraction of the tolerance it was held to (same triangle):
   /// how much of the tolerance the tracer uses.
   double max_tolerance_used = 0;
   std::string first_failure;
-  bool ok() const { return hit_miss_differs == 0 && prim_differs == 0 && t_outside == 0; }
+  bool ok() const { return hit_miss_differs == 0 && prim_differs == 0 && t_outside == 0 && in_plane_hits == 0; }
   std::string summary() const;
 };
 
