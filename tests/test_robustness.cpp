@@ -852,6 +852,46 @@ TEST_CASE(
   }
 }
 
+TEST_CASE("self-intersection: small triangles 10^4 times their size from the origin (to 1e7), baked and instanced") {
+  // Far from the origin a float step is large against the triangle: the case the offset's
+  // growth with magnitude is for. Triangles of size s at distance 1e4 s are still ~1,700
+  // float steps across, so they are real triangles, not rounding noise.
+  for (bool instanced : {false, true}) {
+    SelfHits total[Runners::count];
+    for (int k = -4; k <= 3; ++k) {
+      double scale = std::pow(10.0, k);
+      std::mt19937 rng(uint32_t(3000 + k + (instanced ? 100 : 0)));
+      Vec3d where = random_unit(rng) * (1e4 * scale);
+      Mesh m = random_triangles(scale, true, rng);
+      Scene scene = instanced ? make_scene({m}, {{0, Mat4::translate(where)}}, "far triangles")
+                              : single_scene(baked(m, Mat4::translate(where)), "far triangles");
+      World world(scene);
+      std::vector<RtRay> primary = primary_rays(world, scale, rng);
+      Runners runners(world);
+      for (size_t t = 0; t < Runners::count; ++t) {
+        SelfHits h = self_hits(world, runners[t], primary, scale, uint32_t(91 + k));
+        CHECK_MESSAGE(h.hits > h.primary / 2, "scale 1e" << k << ": only " << h.hits << " of " << h.primary << " hit");
+        CHECK_MESSAGE(h.offset_leaving + h.offset_shadow == 0,
+                      std::string(instanced ? "instanced" : "baked") << " scale 1e" << k << " at " << length(where) << ", "
+                                                         << Runners::label(t) << ": " << h.first_offset_failure);
+        SelfHits& a = total[t];
+        a.primary += h.primary, a.hits += h.hits, a.leaving += h.leaving, a.shadow += h.shadow;
+        a.offset_leaving += h.offset_leaving, a.offset_shadow += h.offset_shadow;
+        a.bare_leaving += h.bare_leaving, a.bare_shadow += h.bare_shadow;
+      }
+    }
+    for (size_t t = 0; t < Runners::count; ++t) {
+      const SelfHits& a = total[t];
+      MESSAGE(std::string(instanced ? "far instanced triangles" : "far baked triangles")
+              << ", " << Runners::label(t) << ", size 1e-4..1e3 at 1e4 x size: " << a.hits << " hits, "
+              << a.leaving << " leaving and " << a.shadow << " shadow rays; offset origin: " << a.offset_leaving
+              << " + " << a.offset_shadow << " false hits; no offset: " << a.bare_leaving << " ("
+              << 100.0 * a.bare_leaving / std::max<size_t>(1, a.leaving) << "%) + " << a.bare_shadow << " ("
+              << 100.0 * a.bare_shadow / std::max<size_t>(1, a.shadow) << "%)");
+    }
+  }
+}
+
 namespace {
 
 /// Appends triangle (a, b, c) with its own three vertices; returns its prim id.
