@@ -43,5 +43,8 @@ typedef unsigned char uchar_t;
 #define RT_MAX_DEPTH 64
 /// Index meaning "none": a miss's instance and primitive ids.
 #define RT_INVALID 0xFFFFFFFFu
+/* Markers of the ordered walk (rt_trace.h): no node indices (see src/bvh/index_limits.h). */
+#define RT_WALK_DONE 0xFFFFFFFFu
+#define RT_WALK_POP 0xFFFFFFFEu
 
 #endif

@@ -62,8 +62,6 @@ typedef struct RtWalk {
   RT_REAL stack_t[RT_MAX_DEPTH];
 } RtWalk;
 
-#define RT_WALK_DONE 0xFFFFFFFFu
-#define RT_WALK_POP 0xFFFFFFFEu
 
 /// True when a ray can be traced: finite origin and direction, non-zero direction and an
 /// ordered, non-NaN interval. Other rays are misses (and never occluded), at constant cost.

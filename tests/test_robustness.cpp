@@ -15,6 +15,7 @@
 #include <random>
 #include <sstream>
 
+#include "bvh/index_limits.h"
 #include "core/error.h"
 #include "device_util.h"
 #include "mesh_gen.h"
@@ -1543,18 +1544,11 @@ TEST_CASE("huge coordinates: triangles of size and distance 1e10 to 1e18 are hit
   }
 }
 
-TEST_CASE("limits: the 32-bit index guards leave room for the RT_INVALID and walk sentinels") {
-  // The guards cannot be reached without allocating 2^31 triangles or 2^32 nodes: Blas::build
-  // refuses meshes of RT_INVALID / 2 triangles or more, World::init scenes whose node total
-  // reaches RT_INVALID - 1 or whose triangle total reaches RT_INVALID, and parse_scene more
-  // than kMaxInstances instances while it parses (test_scene.cpp). What they must ensure:
-  const uint64_t max_tris = uint64_t(RT_INVALID) / 2 - 1, max_nodes = 2 * max_tris - 1;
-  CHECK(max_nodes - 1 < uint64_t(RT_WALK_POP));  // every node index differs from both walk sentinels
-  CHECK(max_tris - 1 < uint64_t(RT_INVALID));    // prim ids differ from the miss value
-  CHECK(uint64_t(RT_INVALID) - 2 <
-        uint64_t(RT_WALK_POP));               // World's node bound: indices below RT_INVALID - 2
-  CHECK(kMaxInstances < size_t(RT_INVALID));  // instance ids differ from the miss value
-  MESSAGE("32-bit limits: " << max_tris << " triangles per BLAS, scene totals below " << RT_INVALID - 1
-                            << " nodes and " << RT_INVALID << " triangles, " << kMaxInstances
+TEST_CASE("limits: the 32-bit index limits, as the builders and World check them") {
+  // The relations between the limits and the sentinels are static_asserts in
+  // src/bvh/index_limits.h; reaching the guards would take 2^31 triangles. Printed for the record.
+  MESSAGE("32-bit limits: " << kMaxBlasTriangles << " triangles per BLAS, scene totals up to " << kMaxSceneNodes
+                            << " nodes and " << kMaxSceneTriangles << " triangles, " << kMaxInstances
                             << " instances per scene file");
+  CHECK(kMaxInstances < size_t(RT_INVALID));
 }

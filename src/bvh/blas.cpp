@@ -1,4 +1,5 @@
 #include "blas.h"
+#include "index_limits.h"
 
 #include "core/error.h"
 #include "core/timer.h"
@@ -37,7 +38,7 @@ bool has_area(const Vec3& a, const Vec3& b, const Vec3& c) {
 Blas Blas::build(const Mesh& mesh, const BuildOptions& options) {
   Timer timer;
   size_t n = mesh.triangle_count();
-  if (n >= size_t(RT_INVALID) / 2) throw Error(mesh.file, "too many triangles for 32-bit indices");
+  if (n > kMaxBlasTriangles) throw Error(mesh.file, "too many triangles for 32-bit indices");
   // The builder asks for each box once, from its threads; nothing is stored per triangle.
   BuiltTree tree = build_binned_sah(
       n,

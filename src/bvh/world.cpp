@@ -1,4 +1,5 @@
 #include "world.h"
+#include "index_limits.h"
 
 #include <cstdio>
 
@@ -52,7 +53,7 @@ void World::init() {
     tri_offset_.push_back(uint32_t(tris));
     nodes += blas_[i].nodes().size();
     tris += blas_[i].triangles().size();
-    if (nodes >= size_t(RT_INVALID) - 1 || tris >= size_t(RT_INVALID))
+    if (nodes > kMaxSceneNodes || tris > kMaxSceneTriangles)
       throw Error(scene_.path, "scene exceeds 32-bit node or triangle indices");
   }
   mesh_frame_.assign(m, -1);
