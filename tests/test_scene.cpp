@@ -421,6 +421,41 @@ TEST_CASE("scene: absurd array sizes are refused while parsing, quickly") {
   MESSAGE("refusing 10^7 instances took " << s << " s (reported, not asserted: speed is for benchmarks)");
 }
 
+TEST_CASE("scene: parsing is linear: 300,000 instance objects parse, and a 100,000-key object is checked") {
+  // The callback parser of nlohmann 3.11.2 rescanned the parent array at every object end and
+  // the duplicate-key check scanned the keys so far: both quadratic (400k instances took 35 s).
+  // Only the results are checked here; the time is reported, not asserted.
+  TempDir dir("clrt_test_scene");
+  dir.write("tri.obj", kTriangle);
+  std::string scene_path = dir.path() + "/scene.json";
+  const size_t n = 300000;
+  std::string text = R"({"meshes": [{"name": "tri", "file": "tri.obj"}], "instances": [)";
+  text.reserve(text.size() + n * 16);
+  for (size_t i = 0; i < n; ++i) text += i ? R"(,{"mesh":"tri"})" : R"({"mesh":"tri"})";
+  text += "]}";
+  auto start = std::chrono::steady_clock::now();
+  Scene s = parse_scene(text, scene_path);
+  double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  MESSAGE("parsing 300,000 instances took " << secs << " s (reported, not asserted)");
+  CHECK(s.instances.size() == n);
+  CHECK(s.instances.back().mesh == 0);
+
+  // One instance object with 100,000 distinct keys, then a repeat of one of them: refused at
+  // the repeat, which the message names with its place.
+  std::string keys = R"({"meshes": [{"name": "tri", "file": "tri.obj"}], "instances": [{"mesh": "tri")";
+  for (int i = 0; i < 100000; ++i) keys += ",\"k" + std::to_string(i) + "\": 0";
+  std::string dup = keys + R"(, "k31337": 1}]})";
+  start = std::chrono::steady_clock::now();
+  expect_error("100,000 keys and a duplicate", [&] { parse_scene(dup, scene_path); },
+               {scene_path, "instances[0].k31337", "duplicate key"});
+  secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  MESSAGE("refusing a duplicate after 100,000 keys took " << secs << " s (reported, not asserted)");
+  // Without the repeat the same object gets past parsing, to the unknown-key check (so the
+  // error above is the duplicate, not the size).
+  expect_error("100,000 distinct keys", [&] { parse_scene(keys + "}]}", scene_path); },
+               {scene_path, "instances[0]", "unknown key 'k0'"});
+}
+
 TEST_CASE("obj: bad files are refused with one line naming the file, the line and the problem") {
   // What tinyobjloader 2.0.0rc10 does with each on its own is noted; load_obj's validating pass
   // catches them before it.

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <map>
 #include <set>
+#include <unordered_set>
 
 #include "core/error.h"
 #include "core/file_util.h"
@@ -197,44 +198,46 @@ Mat4 parse_transform(const Reader& r) {
   return m;
 }
 
-/// Follows the JSON parser's events to know where in the document it is, and refuses, while
-/// parsing and so before an absurd file has filled memory, arrays longer than kMaxInstances,
-/// nesting deeper than kMaxJsonDepth and duplicate keys (which the DOM would silently collapse
-/// to the last one).
-class ParseGuard {
+/// The SAX handler parse_json hands to nlohmann's parser: it builds the DOM with the library's
+/// own builder (json_sax_dom_parser, what json::parse uses) and, following the events to know
+/// where in the document it is, refuses while parsing, and so before an absurd file has filled
+/// memory, arrays longer than kMaxInstances, nesting deeper than kMaxJsonDepth and duplicate
+/// keys (which the DOM would silently collapse to the last one). Every event costs O(1)
+/// (a hash set of keys per open object), so parsing stays linear in the text; the callback
+/// parser it replaces rescanned the parent array at every object end.
+class GuardedDomBuilder {
  public:
-  explicit ParseGuard(std::string file) : file_(std::move(file)) {}
-  bool on_event(json::parse_event_t event, const json& parsed) {
-    switch (event) {
-      case json::parse_event_t::object_start:
-      case json::parse_event_t::array_start:
-        element();
-        if (depth_ == kMaxJsonDepth) fail("nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
-        if (depth_ == levels_.size()) levels_.emplace_back();
-        levels_[depth_].array = event == json::parse_event_t::array_start;
-        levels_[depth_].count = 0;
-        levels_[depth_].key.clear();
-        levels_[depth_].keys.clear();
-        ++depth_;
-        break;
-      case json::parse_event_t::value:
-        element();
-        break;
-      case json::parse_event_t::key: {
-        Level& l = levels_[depth_ - 1];
-        l.key = parsed.get<std::string>();
-        for (const std::string& k : l.keys)
-          if (k == l.key) fail("duplicate key");
-        l.keys.push_back(l.key);
-        break;
-      }
-      case json::parse_event_t::object_end:
-      case json::parse_event_t::array_end:
-        --depth_;
-        break;
-    }
-    return true;
+  using number_integer_t = json::number_integer_t;
+  using number_unsigned_t = json::number_unsigned_t;
+  using number_float_t = json::number_float_t;
+  using string_t = json::string_t;
+  using binary_t = json::binary_t;
+
+  GuardedDomBuilder(json& root, std::string file) : dom_(root, true), file_(std::move(file)) {}
+
+  bool null() { return element(), dom_.null(); }
+  bool boolean(bool v) { return element(), dom_.boolean(v); }
+  bool number_integer(number_integer_t v) { return element(), dom_.number_integer(v); }
+  bool number_unsigned(number_unsigned_t v) { return element(), dom_.number_unsigned(v); }
+  bool number_float(number_float_t v, const string_t& s) { return element(), dom_.number_float(v, s); }
+  bool string(string_t& v) { return element(), dom_.string(v); }
+  bool binary(binary_t& v) { return element(), dom_.binary(v); }
+  bool start_object(std::size_t n) { return open(false), dom_.start_object(n); }
+  bool start_array(std::size_t n) { return open(true), dom_.start_array(n); }
+  bool end_object() { return --depth_, dom_.end_object(); }
+  bool end_array() { return --depth_, dom_.end_array(); }
+  bool key(string_t& k) {
+    Level& l = levels_[depth_ - 1];
+    l.key = k;
+    if (!l.keys.insert(k).second) fail("duplicate key");
+    return dom_.key(k);
   }
+  /// Syntax errors and number overflow: thrown as json::parse_error / json::out_of_range.
+  template <class Exception>
+  bool parse_error(std::size_t position, const std::string& token, const Exception& ex) {
+    return dom_.parse_error(position, token, ex);
+  }
+
   /// Key path of the value being parsed, e.g. instances[3].scale ("" at the top level).
   std::string path() const {
     std::string p;
@@ -255,9 +258,9 @@ class ParseGuard {
  private:
   struct Level {
     bool array = false;
-    size_t count = 0;               ///< elements so far, for an array
-    std::string key;                ///< current key, for an object
-    std::vector<std::string> keys;  ///< keys so far, for an object
+    size_t count = 0;                     ///< elements so far, for an array
+    std::string key;                      ///< current key, for an object
+    std::unordered_set<std::string> keys;  ///< keys so far, for an object
   };
   void element() {
     if (depth_ == 0) return;
@@ -265,6 +268,23 @@ class ParseGuard {
     if (l.array && ++l.count > kMaxInstances)
       fail("array has more than " + std::to_string(kMaxInstances) + " elements (the limit)");
   }
+  void open(bool array) {
+    element();
+    if (depth_ == kMaxJsonDepth) fail("nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+    if (depth_ == levels_.size()) levels_.emplace_back();
+    Level& l = levels_[depth_];
+    l.array = array;
+    l.count = 0;
+    l.key.clear();
+    // clear() costs the bucket count: after one huge object, start afresh so that its many
+    // small siblings do not each pay for its buckets.
+    if (l.keys.bucket_count() > 64)
+      l.keys = std::unordered_set<std::string>();
+    else
+      l.keys.clear();
+    ++depth_;
+  }
+  nlohmann::detail::json_sax_dom_parser<json> dom_;
   std::string file_;
   std::vector<Level> levels_;
   size_t depth_ = 0;
@@ -281,11 +301,11 @@ std::string line_column(const std::string& text, size_t at) {
 /// Parses JSON text; errors carry the file and the line and column or the key path.
 json parse_json(const std::string& text, const std::string& path) {
   size_t start = text_start(text, path);
-  ParseGuard guard(path);
+  json root;
+  GuardedDomBuilder guard(root, path);
   try {
-    return json::parse(
-        text.begin() + std::ptrdiff_t(start), text.end(),
-        [&guard](int, json::parse_event_t event, json& parsed) { return guard.on_event(event, parsed); });
+    json::sax_parse(text.begin() + std::ptrdiff_t(start), text.end(), &guard);
+    return root;
   } catch (const json::parse_error& e) {
     std::string msg = e.what();
     size_t p = msg.find("parse error");
