@@ -79,6 +79,51 @@ void check_transform(const Mat4& m, const std::string& where) {
     throw Error(where, "transform or its inverse has entries too large for single precision");
 }
 
+namespace {
+[[noreturn]] void fail_key(const std::string& file, const std::string& key, const std::string& what) {
+  throw Error(file, key + ": " + what);
+}
+bool finite3(const Vec3d& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
+}  // namespace
+
+void check_rgb(const Vec3d& v, const std::string& file, const std::string& key) {
+  if (!finite3(v)) fail_key(file, key, "must contain only finite numbers");
+  if (v.x < 0 || v.y < 0 || v.z < 0) fail_key(file, key, "must not be negative");
+}
+
+void check_mirror(double mirror, const std::string& file, const std::string& key) {
+  if (!(mirror >= 0 && mirror <= 1)) fail_key(file, key, "must be in 0..1");
+}
+
+void check_camera(const Camera& c, const std::string& file) {
+  if (!finite3(c.eye) || !finite3(c.target) || !finite3(c.up) || !std::isfinite(c.fov_y))
+    fail_key(file, "camera", "must contain only finite numbers");
+  if (!(c.fov_y > 0 && c.fov_y < 180)) fail_key(file, "camera", "fov_y must be in (0, 180)");
+  Vec3d fwd = c.target - c.eye;
+  if (!(length(fwd) > 0) || !(length(cross(fwd, c.up)) > 0))
+    fail_key(file, "camera", "eye, target and up must span a view (eye != target, up not along the view)");
+}
+
+void check_light(const Light& l, const std::string& file, const std::string& key) {
+  if (!finite3(l.position) || !finite3(l.direction)) fail_key(file, key, "must contain only finite numbers");
+  if (l.type == Light::Type::directional && !(length(l.direction) > 0))
+    fail_key(file, key, "direction must be non-zero");
+  check_rgb(l.intensity, file, key + ".intensity");
+}
+
+void check_motion(const Motion& m, const std::string& file, const std::string& key) {
+  if (!finite3(m.spin_axis) || !std::isfinite(m.spin_deg_per_s) || !finite3(m.bounce) ||
+      !std::isfinite(m.period) || !std::isfinite(m.phase))
+    fail_key(file, key, "must contain only finite numbers");
+  if (!(length(m.spin_axis) > 0)) fail_key(file, key, "spin axis must be non-zero");
+  if (!(m.period > 0)) fail_key(file, key, "period must be positive");
+}
+
+void check_fps(double fps, const std::string& file) {
+  if (!std::isfinite(fps)) fail_key(file, "fps", "must be finite");
+  if (!(fps > 0)) throw Error(file, "fps must be positive");
+}
+
 Camera frame_bounds(const Aabb& b) {
   Camera c;
   Vec3d center{b.center()}, ext{b.extent()};
@@ -145,7 +190,7 @@ class Reader {
   /// An RGB triple (colour, intensity): three non-negative numbers.
   Vec3d rgb(const char* k, Vec3d dflt) const {
     Vec3d v = vec3(k, dflt);
-    if (v.x < 0 || v.y < 0 || v.z < 0) fail_at(file_, key(k), "must not be negative");
+    check_rgb(v, file_, key(k));
     return v;
   }
   const json& array(const char* k) const {
@@ -392,20 +437,19 @@ Scene parse_scene(const std::string& text, const std::string& path) {
     inst.world_from_object = parse_transform(r);
     inst.color = r.rgb("color", inst.color);
     inst.mirror = r.number("mirror", 0);
-    if (inst.mirror < 0 || inst.mirror > 1) Reader::fail_at(path, r.key("mirror"), "must be in 0..1");
+    check_mirror(inst.mirror, path, r.key("mirror"));
     if (r.has("motion")) {
       Reader mo(r.raw("motion"), path, where + ".motion");
       mo.allow({"spin", "bounce", "period", "phase"});
       if (mo.has("spin")) {
         auto v = mo.numbers("spin", 4);
         inst.motion.spin_axis = {v[0], v[1], v[2]};
-        if (!(length(inst.motion.spin_axis) > 0)) mo.fail("spin axis must be non-zero");
         inst.motion.spin_deg_per_s = v[3];
       }
       inst.motion.bounce = mo.vec3("bounce", {0, 0, 0});
       inst.motion.period = mo.number("period", 1);
-      if (!(inst.motion.period > 0)) mo.fail("period must be positive");
       inst.motion.phase = mo.number("phase", 0);
+      check_motion(inst.motion, path, where + ".motion");
     }
     scene.instances.push_back(inst);
   }
@@ -416,10 +460,7 @@ Scene parse_scene(const std::string& text, const std::string& path) {
     scene.camera.target = c.vec3("target", scene.camera.target);
     scene.camera.up = c.vec3("up", scene.camera.up);
     scene.camera.fov_y = c.number("fov_y", 45);
-    if (!(scene.camera.fov_y > 0 && scene.camera.fov_y < 180)) c.fail("fov_y must be in (0, 180)");
-    Vec3d fwd = scene.camera.target - scene.camera.eye;
-    if (!(length(fwd) > 0) || !(length(cross(fwd, scene.camera.up)) > 0))
-      c.fail("eye, target and up must span a view (eye != target, up not along the view)");
+    check_camera(scene.camera, path);
   } else {
     scene.camera = frame_bounds(scene.world_bounds());
   }
@@ -430,7 +471,8 @@ Scene parse_scene(const std::string& text, const std::string& path) {
                       "too many lights (" + std::to_string(lights.size()) + ", limit " +
                           std::to_string(kMaxLights) + ")");
     for (size_t i = 0; i < lights.size(); ++i) {
-      Reader l(lights[i], path, "lights[" + std::to_string(i) + "]");
+      std::string where = "lights[" + std::to_string(i) + "]";
+      Reader l(lights[i], path, where);
       l.allow({"type", "position", "direction", "intensity"});
       Light light;
       std::string type = l.has("type") ? l.string("type") : "point";
@@ -442,12 +484,12 @@ Scene parse_scene(const std::string& text, const std::string& path) {
         light.type = Light::Type::directional;
         if (!l.has("direction")) l.fail("a directional light needs 'direction'");
         light.direction = l.vec3("direction");
-        if (!(length(light.direction) > 0)) l.fail("direction must be non-zero");
-        light.direction = normalize(light.direction);
       } else {
         l.fail("type must be 'point' or 'directional'");
       }
       light.intensity = l.rgb("intensity", light.intensity);
+      check_light(light, path, where);
+      if (light.type == Light::Type::directional) light.direction = normalize(light.direction);
       scene.lights.push_back(light);
     }
   }
@@ -458,7 +500,7 @@ Scene parse_scene(const std::string& text, const std::string& path) {
     scene.sky_bottom = s.rgb("bottom", scene.sky_bottom);
   }
   scene.fps = top.number("fps", 24);
-  if (!(scene.fps > 0)) top.fail("fps must be positive");
+  check_fps(scene.fps, path);
   return scene;
 }
 

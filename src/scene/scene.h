@@ -99,6 +99,23 @@ Scene parse_scene(const std::string& text, const std::string& path);
 /// Throws Error(where, ...) otherwise.
 void check_transform(const Mat4& m, const std::string& where);
 
+/// The value checks parse_scene makes once it has read a value, shared with the .clrt loader
+/// (whose scene section is JSON that may have been edited). Each throws
+/// Error(file, key + ": " + what), key being the value's place in the scene ("camera",
+/// "lights[2]", "instances[0].mirror"), so both name their own file.
+/// An RGB triple (colour, intensity, sky): finite and not negative.
+void check_rgb(const Vec3d& v, const std::string& file, const std::string& key);
+/// An instance's mirror weight: in 0..1.
+void check_mirror(double mirror, const std::string& file, const std::string& key);
+/// Camera (key "camera"): finite, fov_y in (0, 180), eye != target, up not along the view.
+void check_camera(const Camera& c, const std::string& file);
+/// A light: finite; a directional light's direction non-zero; intensity as check_rgb.
+void check_light(const Light& l, const std::string& file, const std::string& key);
+/// An instance's motion: finite, spin axis non-zero, period positive.
+void check_motion(const Motion& m, const std::string& file, const std::string& key);
+/// Frames per second (key "fps"): finite and positive.
+void check_fps(double fps, const std::string& file);
+
 /// Camera looking at the bounds from the front, a little above.
 Camera frame_bounds(const Aabb& b);
 
