@@ -2,7 +2,10 @@
 // truncated, corrupt and other-version files.
 #include <doctest/doctest.h>
 
+#include <nlohmann/json.hpp>
+
 #include <cstdio>
+#include <functional>
 #include <cstring>
 #include <unistd.h>
 
@@ -33,6 +36,26 @@ bool same_hits(const std::vector<RtHit>& a, const std::vector<RtHit>& b) {
   for (size_t i = 0; i < a.size(); ++i)
     if (std::memcmp(&a[i], &b[i], 20) != 0) return false;
   return true;
+}
+
+/// .clrt bytes with the scene JSON section (the first section, right after the 56-byte header)
+/// replaced by edit(section), then resealed (payload size and checksum recomputed).
+std::string forge(const std::string& good, const std::function<void(nlohmann::json&)>& edit) {
+  const size_t header = 56, head = 16;
+  REQUIRE(good.size() >= header + head);
+  uint64_t n;
+  std::memcpy(&n, good.data() + header + 8, 8);
+  REQUIRE(header + head + n <= good.size());
+  nlohmann::json j = nlohmann::json::parse(good.substr(header + head, size_t(n)));
+  edit(j);
+  std::string text = j.dump();
+  uint64_t m = text.size();
+  std::string out = good.substr(0, header + 8);
+  out.append(reinterpret_cast<const char*>(&m), 8);
+  out += text;
+  out += good.substr(header + head + size_t(n));
+  reseal_clrt(out);
+  return out;
 }
 
 }  // namespace
@@ -90,5 +113,115 @@ TEST_CASE("truncated, corrupt and other-version .clrt files are rejected with a 
   std::swap(endian[16], endian[19]);
   expect_error(endian, "byte order", "the other byte order");
   expect_error("", "too short", "an empty file");
+  std::remove(path.c_str());
+}
+
+TEST_CASE("reseal_clrt: an edited payload loads again once resealed") {
+  World built(load_scene(std::string(CLRT_ASSET_DIR) + "/ground.obj"));
+  std::string path = temp_path("reseal.clrt");
+  save_world(built, path);
+  std::string good = read_file(path);
+  std::string edited = forge(good, [](nlohmann::json& j) { j["fps"] = 30; });
+  std::string unsealed = edited;
+  // Undo the reseal by putting the original header back: the checksum no longer matches.
+  unsealed.replace(0, 56, good.substr(0, 56));
+  write_file_atomic(path, unsealed);
+  CHECK_THROWS_AS(load_world(path), Error);
+  write_file_atomic(path, edited);
+  auto loaded = load_world(path);
+  CHECK(loaded->scene().fps == 30);
+  CHECK(loaded->scene().instances.size() == built.scene().instances.size());
+  std::string shorter = "CLRT";
+  reseal_clrt(shorter);
+  CHECK(shorter == "CLRT");
+  std::remove(path.c_str());
+}
+
+TEST_CASE(".clrt scene sections are checked as scene files are, and errors name the .clrt file") {
+  // Built from a bare .obj, so the recorded scene path is ground.obj: no error may name it.
+  std::string obj = std::string(CLRT_ASSET_DIR) + "/ground.obj";
+  World built(load_scene(obj));
+  std::string path = temp_path("forged.clrt");
+  save_world(built, path);
+  std::string good = read_file(path);
+  using json = nlohmann::json;
+  struct Case {
+    const char* what;
+    std::function<void(json&)> edit;
+    std::vector<std::string> expect;
+  };
+  auto instance = [](json& j) -> json& { return j["instances"][0]; };
+  const std::vector<Case> cases = {
+      {"eye at target", [](json& j) { j["camera"]["eye"] = j["camera"]["target"]; }, {"camera", "eye != target"}},
+      {"up along the view",
+       [](json& j) {
+         j["camera"]["eye"] = {0, 5, 0};
+         j["camera"]["target"] = {0, 0, 0};
+         j["camera"]["up"] = {0, 1, 0};
+       },
+       {"camera", "up"}},
+      {"fov_y 0", [](json& j) { j["camera"]["fov_y"] = 0; }, {"camera", "fov_y"}},
+      {"fov_y 180", [](json& j) { j["camera"]["fov_y"] = 180; }, {"camera", "fov_y"}},
+      {"mirror 1e30", [&](json& j) { instance(j)["mirror"] = 1e30; }, {"instances[0].mirror", "0..1"}},
+      {"mirror -0.5", [&](json& j) { instance(j)["mirror"] = -0.5; }, {"instances[0].mirror", "0..1"}},
+      {"negative colour", [&](json& j) { instance(j)["color"] = {1, -0.1, 1}; }, {"instances[0].color", "negative"}},
+      {"singular matrix",
+       [&](json& j) { instance(j)["matrix"] = {1, 0, 0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 0, 0, 0, 1}; },
+       {"instances[0].matrix", "singular"}},
+      {"ill-conditioned matrix",
+       [&](json& j) { instance(j)["matrix"] = {1, 0, 0, 0, 0, 1e-9, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1}; },
+       {"instances[0].matrix", "condition number"}},
+      {"strong shear",
+       [&](json& j) { instance(j)["matrix"] = {1, 1e5, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1}; },
+       {"instances[0].matrix", "transform"}},
+      {"matrix last row",
+       [&](json& j) { instance(j)["matrix"] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 1, 1}; },
+       {"instances[0].matrix", "last row"}},
+      {"zero period", [&](json& j) { instance(j)["motion"]["period"] = 0; }, {"instances[0].motion", "period"}},
+      {"spin about 0",
+       [&](json& j) {
+         instance(j)["motion"]["spin_axis"] = {0, 0, 0};
+         instance(j)["motion"]["spin"] = 10;
+       },
+       {"instances[0].motion", "spin axis"}},
+      {"bounce past float at t=0",
+       [&](json& j) {
+         instance(j)["motion"]["bounce"] = {1e300, 0, 0};
+         instance(j)["motion"]["phase"] = 0.5;
+       },
+       {"instances[0]", "single precision"}},
+      {"instance of mesh 7", [&](json& j) { instance(j)["mesh"] = 7; }, {"instances[0]", "unknown mesh"}},
+      {"directional light towards 0",
+       [](json& j) { j["lights"] = {{{"directional", true}, {"position", {0, 0, 0}}, {"direction", {0, 0, 0}},
+                                     {"intensity", {1, 1, 1}}}}; },
+       {"lights[0]", "direction"}},
+      {"negative intensity", [](json& j) { j["lights"][0]["intensity"] = {-1, 1, 1}; },
+       {"lights[0].intensity", "negative"}},
+      {"negative sky", [](json& j) { j["sky"][0] = {0, -1, 0}; }, {"sky.top", "negative"}},
+      {"fps 0", [](json& j) { j["fps"] = 0; }, {"fps"}},
+      {"bad frame pattern", [](json& j) { j["meshes"][0]["frames"] = "f%s.obj"; }, {"meshes[0].frames"}},
+  };
+  for (const Case& c : cases) {
+    INFO(c.what);
+    write_file_atomic(path, forge(good, c.edit));
+    std::string msg;
+    try {
+      load_world(path);
+    } catch (const Error& e) {
+      msg = e.what();
+    }
+    if (msg.empty()) {
+      FAIL_CHECK(c.what << ": accepted");
+      continue;
+    }
+    CHECK_MESSAGE(msg.rfind(path + ": ", 0) == 0, c.what << ": \"" << msg << "\" does not start with " << path);
+    CHECK_MESSAGE(msg.find("ground.obj") == std::string::npos, c.what << ": \"" << msg << "\" names the mesh");
+    CHECK_MESSAGE(msg.find('\n') == std::string::npos, c.what << ": not one line");
+    for (const std::string& p : c.expect)
+      CHECK_MESSAGE(msg.find(p) != std::string::npos, c.what << ": \"" << msg << "\" does not contain '" << p << "'");
+  }
+  // The unedited section, resealed, loads: the refusals above are about the edits.
+  write_file_atomic(path, forge(good, [](json&) {}));
+  CHECK_NOTHROW(load_world(path));
   std::remove(path.c_str());
 }

@@ -101,6 +101,36 @@ Scene scene_from_json(const json& j) {
   return s;
 }
 
+/// The checks parse_scene makes on the values it reads (scene.h), here on the scene section of
+/// a .clrt file, which may have been edited or crafted: every error names the .clrt file.
+void check_scene(Scene& s, const std::string& path) {
+  if (s.meshes.size() > kMaxMeshes) throw Error(path, "meshes: too many meshes (limit " + std::to_string(kMaxMeshes) + ")");
+  if (s.instances.size() > kMaxInstances)
+    throw Error(path, "instances: too many instances (limit " + std::to_string(kMaxInstances) + ")");
+  if (s.lights.size() > kMaxLights) throw Error(path, "lights: too many lights (limit " + std::to_string(kMaxLights) + ")");
+  for (size_t m = 0; m < s.meshes.size(); ++m)
+    if (!s.frame_patterns[m].empty())
+      check_frame_pattern(s.frame_patterns[m], path + ": meshes[" + std::to_string(m) + "].frames");
+  for (size_t i = 0; i < s.instances.size(); ++i) {
+    const Instance& inst = s.instances[i];
+    std::string where = "instances[" + std::to_string(i) + "]";
+    if (inst.mesh >= s.meshes.size()) throw Error(path, "corrupt file: " + where + " of an unknown mesh");
+    check_transform(inst.world_from_object, path + ": " + where + ".matrix");
+    check_rgb(inst.color, path, where + ".color");
+    check_mirror(inst.mirror, path, where + ".mirror");
+    check_motion(inst.motion, path, where + ".motion");
+  }
+  check_camera(s.camera, path);
+  for (size_t i = 0; i < s.lights.size(); ++i) {
+    Light& l = s.lights[i];
+    check_light(l, path, "lights[" + std::to_string(i) + "]");
+    if (l.type == Light::Type::directional) l.direction = normalize(l.direction);
+  }
+  check_rgb(s.sky_top, path, "sky.top");
+  check_rgb(s.sky_bottom, path, "sky.bottom");
+  check_fps(s.fps, path);
+}
+
 class Writer {
  public:
   template <typename T>
@@ -151,6 +181,15 @@ class Reader {
 };
 
 }  // namespace
+
+void reseal_clrt(std::string& bytes) {
+  if (bytes.size() < sizeof(Header)) return;
+  Header h;
+  std::memcpy(&h, bytes.data(), sizeof h);
+  h.payload_bytes = bytes.size() - sizeof h;
+  h.checksum = fnv1a(bytes.data() + sizeof h, bytes.size() - sizeof h);
+  std::memcpy(&bytes[0], &h, sizeof h);
+}
 
 void save_world(const World& world, const std::string& path) {
   const Scene& s = world.scene();
@@ -207,6 +246,10 @@ std::unique_ptr<World> load_world(const std::string& path, const WorldOptions& o
   } catch (const json::exception& e) {
     throw Error(path, std::string("corrupt scene section: ") + e.what());
   }
+  // From here on the scene is this file's: errors at load and later (per-frame transforms)
+  // name it, not the scene or mesh file it was built from.
+  scene.path = path;
+  check_scene(scene, path);
   std::vector<Blas> blases;
   for (size_t m = 0; m < scene.meshes.size(); ++m) {
     Mesh& mesh = scene.meshes[m];
@@ -222,10 +265,6 @@ std::unique_ptr<World> load_world(const std::string& path, const WorldOptions& o
     auto n = r.section<RtNode>(nodes, "BLAS nodes");
     auto t = r.section<RtTriangle>(triangles, "BLAS triangles");
     blases.push_back(Blas::from_arrays(std::move(n), std::move(t), mesh.triangle_count(), path));
-  }
-  for (size_t i = 0; i < scene.instances.size(); ++i) {
-    if (scene.instances[i].mesh >= scene.meshes.size()) throw Error(path, "corrupt file: instance of an unknown mesh");
-    check_transform(scene.instances[i].world_from_object, path + ": instances[" + std::to_string(i) + "]");
   }
   return std::make_unique<World>(std::move(scene), std::move(blases), options);
 }

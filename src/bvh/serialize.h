@@ -21,6 +21,15 @@ constexpr uint32_t kLayoutVersion = 1;
 void save_world(const World& world, const std::string& path);
 /// Loads a .clrt file; truncated, corrupt, foreign-endian or other-version files are
 /// rejected with Error(path, what).
+/// The scene section is checked as parse_scene checks a scene file (camera, lights, colours,
+/// mirror, motion, transforms, limits); those errors name the .clrt file too, and so do later
+/// ones about the loaded scene (its Scene::path becomes `path`).
 std::unique_ptr<World> load_world(const std::string& path, const WorldOptions& options = {});
+
+/// Rewrites the header of .clrt file bytes so that its payload size and checksum match the
+/// payload that follows it (bytes shorter than the header are left alone). For tests and the
+/// fuzz harness: after editing a section (say the scene JSON), reseal so the loader gets past
+/// the size and checksum checks to the checks behind them.
+void reseal_clrt(std::string& bytes);
 
 }  // namespace clrt
