@@ -4,9 +4,11 @@
 
 #include <random>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "cli_util.h"
+#include "core/file_util.h"
 
 using namespace std::string_literals;
 using namespace clrt::test;
@@ -108,6 +110,29 @@ TEST_CASE("cli: generated bad meshes (binary, UTF-16, a megabyte line) are refus
   for (const auto& [name, data] : cases) {
     std::string path = gen.write(name, data);
     check_all_commands_refuse(path, path);
+  }
+}
+
+TEST_CASE("cli: truncated and corrupt .clrt files are refused with one line naming the file") {
+  TempDir gen("clrt_test_cli");
+  std::string good_path = gen.path() + "/good.clrt";
+  Result built = run(gen, {"build", kCorpus + "ok_relative_indices.obj", "-o", good_path});
+  REQUIRE_MESSAGE(built.status == 0, built.command << ": exit status " << built.status << ", stderr: " << built.err);
+  std::string good = clrt::read_file(good_path);
+  REQUIRE(good.size() > 100);
+  // The intact file is accepted, so the refusals below are about the damage.
+  Result ok = run(gen, {"info", good_path});
+  CHECK_MESSAGE(ok.status == 0, ok.command << ": exit status " << ok.status << ", stderr: " << ok.err);
+  std::string flipped = good;
+  flipped[good.size() - 5] ^= 0x40;
+  const std::vector<std::tuple<std::string, std::string, std::vector<std::string>>> cases = {
+      {"truncated.clrt", good.substr(0, good.size() - 7), {"truncated"}},
+      {"cut_header.clrt", good.substr(0, 30), {"too short"}},
+      {"bad_checksum.clrt", flipped, {"checksum"}},
+  };
+  for (const auto& [name, data, also] : cases) {
+    std::string path = gen.write(name, data);
+    check_all_commands_refuse(path, path, also);
   }
 }
 
