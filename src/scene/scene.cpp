@@ -8,6 +8,7 @@
 #include <cmath>
 #include <map>
 #include <set>
+#include <unordered_set>
 
 #include "core/error.h"
 #include "core/file_util.h"
@@ -78,6 +79,51 @@ void check_transform(const Mat4& m, const std::string& where) {
     throw Error(where, "transform or its inverse has entries too large for single precision");
 }
 
+namespace {
+[[noreturn]] void fail_key(const std::string& file, const std::string& key, const std::string& what) {
+  throw Error(file, key + ": " + what);
+}
+bool finite3(const Vec3d& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
+}  // namespace
+
+void check_rgb(const Vec3d& v, const std::string& file, const std::string& key) {
+  if (!finite3(v)) fail_key(file, key, "must contain only finite numbers");
+  if (v.x < 0 || v.y < 0 || v.z < 0) fail_key(file, key, "must not be negative");
+}
+
+void check_mirror(double mirror, const std::string& file, const std::string& key) {
+  if (!(mirror >= 0 && mirror <= 1)) fail_key(file, key, "must be in 0..1");
+}
+
+void check_camera(const Camera& c, const std::string& file) {
+  if (!finite3(c.eye) || !finite3(c.target) || !finite3(c.up) || !std::isfinite(c.fov_y))
+    fail_key(file, "camera", "must contain only finite numbers");
+  if (!(c.fov_y > 0 && c.fov_y < 180)) fail_key(file, "camera", "fov_y must be in (0, 180)");
+  Vec3d fwd = c.target - c.eye;
+  if (!(length(fwd) > 0) || !(length(cross(fwd, c.up)) > 0))
+    fail_key(file, "camera", "eye, target and up must span a view (eye != target, up not along the view)");
+}
+
+void check_light(const Light& l, const std::string& file, const std::string& key) {
+  if (!finite3(l.position) || !finite3(l.direction)) fail_key(file, key, "must contain only finite numbers");
+  if (l.type == Light::Type::directional && !(length(l.direction) > 0))
+    fail_key(file, key, "direction must be non-zero");
+  check_rgb(l.intensity, file, key + ".intensity");
+}
+
+void check_motion(const Motion& m, const std::string& file, const std::string& key) {
+  if (!finite3(m.spin_axis) || !std::isfinite(m.spin_deg_per_s) || !finite3(m.bounce) ||
+      !std::isfinite(m.period) || !std::isfinite(m.phase))
+    fail_key(file, key, "must contain only finite numbers");
+  if (!(length(m.spin_axis) > 0)) fail_key(file, key, "spin axis must be non-zero");
+  if (!(m.period > 0)) fail_key(file, key, "period must be positive");
+}
+
+void check_fps(double fps, const std::string& file) {
+  if (!std::isfinite(fps)) fail_key(file, "fps", "must be finite");
+  if (!(fps > 0)) throw Error(file, "fps must be positive");
+}
+
 Camera frame_bounds(const Aabb& b) {
   Camera c;
   Vec3d center{b.center()}, ext{b.extent()};
@@ -144,7 +190,7 @@ class Reader {
   /// An RGB triple (colour, intensity): three non-negative numbers.
   Vec3d rgb(const char* k, Vec3d dflt) const {
     Vec3d v = vec3(k, dflt);
-    if (v.x < 0 || v.y < 0 || v.z < 0) fail_at(file_, key(k), "must not be negative");
+    check_rgb(v, file_, key(k));
     return v;
   }
   const json& array(const char* k) const {
@@ -197,44 +243,46 @@ Mat4 parse_transform(const Reader& r) {
   return m;
 }
 
-/// Follows the JSON parser's events to know where in the document it is, and refuses, while
-/// parsing and so before an absurd file has filled memory, arrays longer than kMaxInstances,
-/// nesting deeper than kMaxJsonDepth and duplicate keys (which the DOM would silently collapse
-/// to the last one).
-class ParseGuard {
+/// The SAX handler parse_json hands to nlohmann's parser: it builds the DOM with the library's
+/// own builder (json_sax_dom_parser, what json::parse uses) and, following the events to know
+/// where in the document it is, refuses while parsing, and so before an absurd file has filled
+/// memory, arrays longer than kMaxInstances, nesting deeper than kMaxJsonDepth and duplicate
+/// keys (which the DOM would silently collapse to the last one). Every event costs O(1)
+/// (a hash set of keys per open object), so parsing stays linear in the text; the callback
+/// parser it replaces rescanned the parent array at every object end.
+class GuardedDomBuilder {
  public:
-  explicit ParseGuard(std::string file) : file_(std::move(file)) {}
-  bool on_event(json::parse_event_t event, const json& parsed) {
-    switch (event) {
-      case json::parse_event_t::object_start:
-      case json::parse_event_t::array_start:
-        element();
-        if (depth_ == kMaxJsonDepth) fail("nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
-        if (depth_ == levels_.size()) levels_.emplace_back();
-        levels_[depth_].array = event == json::parse_event_t::array_start;
-        levels_[depth_].count = 0;
-        levels_[depth_].key.clear();
-        levels_[depth_].keys.clear();
-        ++depth_;
-        break;
-      case json::parse_event_t::value:
-        element();
-        break;
-      case json::parse_event_t::key: {
-        Level& l = levels_[depth_ - 1];
-        l.key = parsed.get<std::string>();
-        for (const std::string& k : l.keys)
-          if (k == l.key) fail("duplicate key");
-        l.keys.push_back(l.key);
-        break;
-      }
-      case json::parse_event_t::object_end:
-      case json::parse_event_t::array_end:
-        --depth_;
-        break;
-    }
-    return true;
+  using number_integer_t = json::number_integer_t;
+  using number_unsigned_t = json::number_unsigned_t;
+  using number_float_t = json::number_float_t;
+  using string_t = json::string_t;
+  using binary_t = json::binary_t;
+
+  GuardedDomBuilder(json& root, std::string file) : dom_(root, true), file_(std::move(file)) {}
+
+  bool null() { return element(), dom_.null(); }
+  bool boolean(bool v) { return element(), dom_.boolean(v); }
+  bool number_integer(number_integer_t v) { return element(), dom_.number_integer(v); }
+  bool number_unsigned(number_unsigned_t v) { return element(), dom_.number_unsigned(v); }
+  bool number_float(number_float_t v, const string_t& s) { return element(), dom_.number_float(v, s); }
+  bool string(string_t& v) { return element(), dom_.string(v); }
+  bool binary(binary_t& v) { return element(), dom_.binary(v); }
+  bool start_object(std::size_t n) { return open(false), dom_.start_object(n); }
+  bool start_array(std::size_t n) { return open(true), dom_.start_array(n); }
+  bool end_object() { return --depth_, dom_.end_object(); }
+  bool end_array() { return --depth_, dom_.end_array(); }
+  bool key(string_t& k) {
+    Level& l = levels_[depth_ - 1];
+    l.key = k;
+    if (!l.keys.insert(k).second) fail("duplicate key");
+    return dom_.key(k);
   }
+  /// Syntax errors and number overflow: thrown as json::parse_error / json::out_of_range.
+  template <class Exception>
+  bool parse_error(std::size_t position, const std::string& token, const Exception& ex) {
+    return dom_.parse_error(position, token, ex);
+  }
+
   /// Key path of the value being parsed, e.g. instances[3].scale ("" at the top level).
   std::string path() const {
     std::string p;
@@ -255,9 +303,9 @@ class ParseGuard {
  private:
   struct Level {
     bool array = false;
-    size_t count = 0;               ///< elements so far, for an array
-    std::string key;                ///< current key, for an object
-    std::vector<std::string> keys;  ///< keys so far, for an object
+    size_t count = 0;                     ///< elements so far, for an array
+    std::string key;                      ///< current key, for an object
+    std::unordered_set<std::string> keys;  ///< keys so far, for an object
   };
   void element() {
     if (depth_ == 0) return;
@@ -265,6 +313,23 @@ class ParseGuard {
     if (l.array && ++l.count > kMaxInstances)
       fail("array has more than " + std::to_string(kMaxInstances) + " elements (the limit)");
   }
+  void open(bool array) {
+    element();
+    if (depth_ == kMaxJsonDepth) fail("nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+    if (depth_ == levels_.size()) levels_.emplace_back();
+    Level& l = levels_[depth_];
+    l.array = array;
+    l.count = 0;
+    l.key.clear();
+    // clear() costs the bucket count: after one huge object, start afresh so that its many
+    // small siblings do not each pay for its buckets.
+    if (l.keys.bucket_count() > 64)
+      l.keys = std::unordered_set<std::string>();
+    else
+      l.keys.clear();
+    ++depth_;
+  }
+  nlohmann::detail::json_sax_dom_parser<json> dom_;
   std::string file_;
   std::vector<Level> levels_;
   size_t depth_ = 0;
@@ -281,11 +346,11 @@ std::string line_column(const std::string& text, size_t at) {
 /// Parses JSON text; errors carry the file and the line and column or the key path.
 json parse_json(const std::string& text, const std::string& path) {
   size_t start = text_start(text, path);
-  ParseGuard guard(path);
+  json root;
+  GuardedDomBuilder guard(root, path);
   try {
-    return json::parse(
-        text.begin() + std::ptrdiff_t(start), text.end(),
-        [&guard](int, json::parse_event_t event, json& parsed) { return guard.on_event(event, parsed); });
+    json::sax_parse(text.begin() + std::ptrdiff_t(start), text.end(), &guard);
+    return root;
   } catch (const json::parse_error& e) {
     std::string msg = e.what();
     size_t p = msg.find("parse error");
@@ -372,20 +437,19 @@ Scene parse_scene(const std::string& text, const std::string& path) {
     inst.world_from_object = parse_transform(r);
     inst.color = r.rgb("color", inst.color);
     inst.mirror = r.number("mirror", 0);
-    if (inst.mirror < 0 || inst.mirror > 1) Reader::fail_at(path, r.key("mirror"), "must be in 0..1");
+    check_mirror(inst.mirror, path, r.key("mirror"));
     if (r.has("motion")) {
       Reader mo(r.raw("motion"), path, where + ".motion");
       mo.allow({"spin", "bounce", "period", "phase"});
       if (mo.has("spin")) {
         auto v = mo.numbers("spin", 4);
         inst.motion.spin_axis = {v[0], v[1], v[2]};
-        if (!(length(inst.motion.spin_axis) > 0)) mo.fail("spin axis must be non-zero");
         inst.motion.spin_deg_per_s = v[3];
       }
       inst.motion.bounce = mo.vec3("bounce", {0, 0, 0});
       inst.motion.period = mo.number("period", 1);
-      if (!(inst.motion.period > 0)) mo.fail("period must be positive");
       inst.motion.phase = mo.number("phase", 0);
+      check_motion(inst.motion, path, where + ".motion");
     }
     scene.instances.push_back(inst);
   }
@@ -396,10 +460,7 @@ Scene parse_scene(const std::string& text, const std::string& path) {
     scene.camera.target = c.vec3("target", scene.camera.target);
     scene.camera.up = c.vec3("up", scene.camera.up);
     scene.camera.fov_y = c.number("fov_y", 45);
-    if (!(scene.camera.fov_y > 0 && scene.camera.fov_y < 180)) c.fail("fov_y must be in (0, 180)");
-    Vec3d fwd = scene.camera.target - scene.camera.eye;
-    if (!(length(fwd) > 0) || !(length(cross(fwd, scene.camera.up)) > 0))
-      c.fail("eye, target and up must span a view (eye != target, up not along the view)");
+    check_camera(scene.camera, path);
   } else {
     scene.camera = frame_bounds(scene.world_bounds());
   }
@@ -410,7 +471,8 @@ Scene parse_scene(const std::string& text, const std::string& path) {
                       "too many lights (" + std::to_string(lights.size()) + ", limit " +
                           std::to_string(kMaxLights) + ")");
     for (size_t i = 0; i < lights.size(); ++i) {
-      Reader l(lights[i], path, "lights[" + std::to_string(i) + "]");
+      std::string where = "lights[" + std::to_string(i) + "]";
+      Reader l(lights[i], path, where);
       l.allow({"type", "position", "direction", "intensity"});
       Light light;
       std::string type = l.has("type") ? l.string("type") : "point";
@@ -422,12 +484,12 @@ Scene parse_scene(const std::string& text, const std::string& path) {
         light.type = Light::Type::directional;
         if (!l.has("direction")) l.fail("a directional light needs 'direction'");
         light.direction = l.vec3("direction");
-        if (!(length(light.direction) > 0)) l.fail("direction must be non-zero");
-        light.direction = normalize(light.direction);
       } else {
         l.fail("type must be 'point' or 'directional'");
       }
       light.intensity = l.rgb("intensity", light.intensity);
+      check_light(light, path, where);
+      if (light.type == Light::Type::directional) light.direction = normalize(light.direction);
       scene.lights.push_back(light);
     }
   }
@@ -438,7 +500,7 @@ Scene parse_scene(const std::string& text, const std::string& path) {
     scene.sky_bottom = s.rgb("bottom", scene.sky_bottom);
   }
   scene.fps = top.number("fps", 24);
-  if (!(scene.fps > 0)) top.fail("fps must be positive");
+  check_fps(scene.fps, path);
   return scene;
 }
 
