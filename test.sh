@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # test.sh - set up (packages, meshes, build) and run the test suite: every ctest suite of
-# build/, then the sanitizer build with its host-side suites and a minute of fuzzing
+# build/, then the sanitizer build with every suite again and a minute of fuzzing
 # (scripts/sanitize_and_fuzz.sh). Extra arguments go to ctest, e.g. ./test.sh -R bvh -V
 # (with arguments the sanitizer stage is skipped).
 set -euo pipefail

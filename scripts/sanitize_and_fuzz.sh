@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Builds clrt and its tests with clang under AddressSanitizer + UndefinedBehaviorSanitizer
-# (build-san/), runs the host-side suites there, then fuzzes the input paths (scene JSON,
+# (build-san/), runs the test suites there, then fuzzes the input paths (scene JSON,
 # OBJ, .clrt) with libFuzzer for a seeded minute, starting from the committed corpus.
 # Called by test.sh; skipped with a message where clang or its runtime is missing.
 set -euo pipefail
@@ -19,10 +19,11 @@ if [ ! -f build-san/CMakeCache.txt ]; then
 fi
 echo "sanitize_and_fuzz: building build-san/ (clang, ASan + UBSan)"
 cmake --build build-san -j2 > build-san/build.log 2>&1 || { tail -40 build-san/build.log; exit 1; }
-# Host-side suites under the sanitizers. The OpenCL suites are left out here: PoCL's LLVM
-# JIT is not built with ASan; they run unsanitized in the main ctest run.
+# Every suite under the sanitizers, the OpenCL ones included (PoCL runs inside the sanitized
+# process; its own code is not instrumented, ours is). Only the clang syntax checks of the
+# kernels are left out: they do not run clrt code.
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-(cd build-san && ctest --output-on-failure -j2 -E "test_device|test_render|test_serialize|test_bench|test_robustness|opencl_c")
+(cd build-san && ctest --output-on-failure -j2 -E "opencl_c")
 # Fuzzing: seeds are the corpus files, each prefixed by the byte that selects its parser.
 corpus=build-san/fuzz-corpus
 rm -rf "$corpus" && mkdir -p "$corpus"

@@ -1,6 +1,8 @@
 // libFuzzer target for clrt's input paths: the scene JSON parser, the OBJ loader and the .clrt
 // loader. The first byte picks the path; the rest is the file. Every input must either load or
 // throw clrt::Error; anything else (a crash, a sanitizer report, another exception) is a bug.
+// A .clrt file is tried as it is (header and checksum checks) and resealed (payload size and
+// checksum recomputed), so that mutations reach the sections behind the checksum.
 #include <cstdint>
 #include <cstdio>
 #include <string>
@@ -27,7 +29,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size == 0) return 0;
   std::string body(reinterpret_cast<const char*>(data) + 1, size - 1);
   try {
-    switch (data[0] % 3) {
+    switch (data[0] % 4) {
       case 0:
         clrt::parse_scene(body, "fuzz.json");
         break;
@@ -38,6 +40,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         break;
       }
       default: {
+        if (data[0] % 4 == 3) clrt::reseal_clrt(body);
         std::string path = temp_file(".clrt");
         clrt::write_file_atomic(path, body);
         clrt::load_world(path);
