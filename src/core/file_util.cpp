@@ -1,5 +1,6 @@
 #include "file_util.h"
 
+#include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -8,6 +9,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 
 #include "error.h"
 
@@ -29,32 +31,69 @@ bool ends_with(const std::string& s, const std::string& suffix) {
   return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
-void check_readable(const std::string& path) {
+namespace {
+
+/// What a file of this type is, for messages: "a directory", "a character device", ...
+std::string kind_of(mode_t mode) {
+  if (S_ISDIR(mode)) return "a directory";
+  if (S_ISCHR(mode)) return "a character device";
+  if (S_ISBLK(mode)) return "a block device";
+  if (S_ISFIFO(mode)) return "a FIFO (named pipe)";
+  if (S_ISSOCK(mode)) return "a socket";
+  if (S_ISLNK(mode)) return "a symbolic link";
+  return "not a regular file";
+}
+
+std::string not_regular(mode_t mode) { return "is " + kind_of(mode) + ", not a regular file"; }
+
+bool acceptable(mode_t mode, Pipes pipes) {
+  return S_ISREG(mode) || (pipes == Pipes::accepted && S_ISFIFO(mode));
+}
+
+std::string mib(size_t bytes) { return std::to_string(bytes >> 20) + " MiB"; }
+
+}  // namespace
+
+void check_readable(const std::string& path, Pipes pipes) {
   if (path.empty()) throw Error("(empty path)", "no file name given");
   struct stat st;
   if (stat(path.c_str(), &st) != 0) throw Error(path, std::strerror(errno));
-  if (S_ISDIR(st.st_mode)) throw Error(path, "is a directory, not a file");
-  if (!S_ISREG(st.st_mode) && !S_ISFIFO(st.st_mode)) throw Error(path, "is not a regular file");
+  if (!acceptable(st.st_mode, pipes)) throw Error(path, not_regular(st.st_mode));
   if (access(path.c_str(), R_OK) != 0) throw Error(path, std::strerror(errno));
 }
 
-std::string read_file(const std::string& path) {
-  check_readable(path);
-  FILE* f = std::fopen(path.c_str(), "rb");
-  if (!f) throw Error(path, std::string("cannot open for reading: ") + std::strerror(errno));
-  std::string data;
+std::string read_file(const std::string& path, size_t max_bytes, Pipes pipes, const std::string& what) {
+  check_readable(path, pipes);
   struct stat st;
-  if (fstat(fileno(f), &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0) {
-    data.resize(size_t(st.st_size));
-    data.resize(std::fread(&data[0], 1, data.size(), f));
+  // A FIFO accepted as input is opened blocking, to wait for its writer as a shell user
+  // expects; anything else without blocking, so a path swapped for a FIFO since the stat
+  // cannot hang the open. fstat then checks what was actually opened.
+  bool fifo = stat(path.c_str(), &st) == 0 && S_ISFIFO(st.st_mode) && pipes == Pipes::accepted;
+  int fd = open(path.c_str(), O_RDONLY | O_NOCTTY | O_CLOEXEC | (fifo ? 0 : O_NONBLOCK));
+  if (fd < 0) throw Error(path, std::string("cannot open for reading: ") + std::strerror(errno));
+  auto fail = [&](const std::string& why) {
+    close(fd);
+    throw Error(path, why);
+  };
+  if (fstat(fd, &st) != 0) fail(std::string("cannot stat: ") + std::strerror(errno));
+  if (!acceptable(st.st_mode, pipes)) fail(not_regular(st.st_mode));
+  if (!fifo) fcntl(fd, F_SETFL, fcntl(fd, F_GETFL) & ~O_NONBLOCK);
+  const std::string too_large = "is larger than the " + mib(max_bytes) + " limit for " + what;
+  std::string data;
+  if (S_ISREG(st.st_mode) && st.st_size > 0) {
+    if (uintmax_t(st.st_size) > max_bytes) fail(too_large + " (" + std::to_string(st.st_size) + " bytes)");
+    data.reserve(size_t(st.st_size));
   }
   char buf[1 << 16];
-  size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) data.append(buf, n);
-  int e = errno;
-  bool failed = std::ferror(f) != 0;
-  std::fclose(f);
-  if (failed) throw Error(path, std::string("read error: ") + std::strerror(e));
+  for (;;) {
+    ssize_t n = ::read(fd, buf, sizeof buf);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) fail(std::string("read error: ") + std::strerror(errno));
+    if (n == 0) break;
+    if (size_t(n) > max_bytes - data.size()) fail(too_large);
+    data.append(buf, size_t(n));
+  }
+  close(fd);
   return data;
 }
 
@@ -95,17 +134,66 @@ void check_frame_pattern(const std::string& pattern, const std::string& where) {
   if (conversions != 1) throw Error(where, rule);
 }
 
+namespace {
+
+/// The file a write to `path` must replace: path itself, or for a symbolic link the file it
+/// names (links followed one by one, each relative to its own directory, so a dangling link
+/// still gives its target), with the directories on the way made canonical.
+std::string write_target(const std::string& path) {
+  namespace fs = std::filesystem;
+  fs::path p(path);
+  struct stat st;
+  bool linked = false;
+  for (int hops = 0; lstat(p.c_str(), &st) == 0 && S_ISLNK(st.st_mode); ++hops) {
+    if (hops == 40) throw Error(path, "cannot write: too many levels of symbolic links");
+    std::error_code ec;
+    fs::path next = fs::read_symlink(p, ec);
+    if (ec) throw Error(path, "cannot write: cannot read the symbolic link: " + ec.message());
+    p = next.is_absolute() ? next : p.parent_path() / next;
+    linked = true;
+  }
+  if (!linked) return path;
+  std::error_code ec;
+  fs::path resolved = fs::weakly_canonical(p, ec);
+  return (ec ? p : resolved).string();
+}
+
+}  // namespace
+
 void write_file_atomic(const std::string& path, const void* data, size_t size) {
   if (path.empty()) throw Error("(empty path)", "no output file name given");
   if (path.back() == '/') throw Error(path, "cannot write: is a directory");
+  // Decision: only regular files are written, /dev/null included among the refused (see the
+  // header). Checked with stat only: opening a FIFO would block.
+  std::string target = write_target(path);
+  std::string via = target == path ? "" : "links to " + target + ", which ";
+  struct stat st;
+  if (stat(target.c_str(), &st) == 0 && !S_ISREG(st.st_mode))
+    throw Error(path, "cannot write: " + via + not_regular(st.st_mode) +
+                          " (clrt writes its outputs to regular files only)");
+  if (!via.empty()) {
+    struct stat dir;
+    std::string d = parent_dir(target);
+    if (stat(d.c_str(), &dir) != 0 || !S_ISDIR(dir.st_mode))
+      throw Error(path, "cannot write: " + via + "is in a directory that does not exist");
+  }
   static std::atomic<unsigned> serial{0};
-  std::string tmp = path + ".tmp" + std::to_string(getpid()) + "." + std::to_string(serial++);
-  FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) throw Error(path, std::string("cannot write: ") + std::strerror(errno));
+  std::string tmp = target + ".tmp" + std::to_string(getpid()) + "." + std::to_string(serial++);
+  // O_EXCL: the temporary is a new file, never something already there (a link planted under
+  // its name, say).
+  int fd = open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+  if (fd < 0) throw Error(path, std::string("cannot write: ") + std::strerror(errno));
+  FILE* f = fdopen(fd, "wb");
+  if (!f) {
+    int e = errno;
+    close(fd);
+    std::remove(tmp.c_str());
+    throw Error(path, std::string("cannot write: ") + std::strerror(e));
+  }
   bool ok = std::fwrite(data, 1, size, f) == size;
   int e = errno;
   if (std::fclose(f) != 0 && ok) ok = false, e = errno;
-  if (ok && std::rename(tmp.c_str(), path.c_str()) != 0) ok = false, e = errno;
+  if (ok && std::rename(tmp.c_str(), target.c_str()) != 0) ok = false, e = errno;
   if (!ok) {
     std::remove(tmp.c_str());
     throw Error(path, std::string("cannot write: ") + std::strerror(e));
