@@ -2,9 +2,12 @@
 
 #include <stb/stb_image.h>
 
+#include <climits>
 #include <map>
+#include <string>
 
 #include "core/error.h"
+#include "core/file_util.h"
 
 namespace clrt {
 
@@ -78,7 +81,12 @@ void update_shade_buffers(const World& world, ShadeBuffers& sb) {
       auto it = loaded.find(m.diffuse_texture);
       if (it == loaded.end()) {
         int w, h, n;
-        unsigned char* px = stbi_load(m.diffuse_texture.c_str(), &w, &h, &n, 4);
+        // Read through read_file (regular files only, size-capped) rather than stbi_load's own
+        // fopen, so a texture swapped for a device or FIFO since load_obj checked it is refused.
+        std::string file = read_file(m.diffuse_texture, kMaxTextureBytes, Pipes::refused, "a texture");
+        if (file.size() > size_t(INT_MAX)) throw Error(m.diffuse_texture, "is too large for a texture");
+        unsigned char* px = stbi_load_from_memory(reinterpret_cast<const unsigned char*>(file.data()),
+                                                  int(file.size()), &w, &h, &n, 4);
         if (!px) throw Error(m.diffuse_texture, std::string("cannot load texture: ") + stbi_failure_reason());
         std::array<uint32_t, 3> rec{uint32_t(sb.texels.size()), uint32_t(w), uint32_t(h)};
         for (int i = 0; i < w * h; ++i)

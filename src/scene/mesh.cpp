@@ -1,7 +1,10 @@
 #include "mesh.h"
 
+#include <sys/stat.h>
+
 #include <tiny_obj_loader.h>
 
+#include <cerrno>
 #include <cfloat>
 #include <climits>
 #include <cmath>
@@ -220,20 +223,40 @@ class MemoryBuffer : public std::streambuf {
 };
 
 /// Reads mtllib files relative to the OBJ's directory. (tinyobjloader's own reader treats ':'
-/// in the directory as a search-path separator.) A missing file leaves the default material.
+/// in the directory as a search-path separator.) A missing file leaves the default material;
+/// anything else that is not a readable regular file of at most kMaxMtlBytes (a device such
+/// as /dev/zero, a directory, a FIFO, a huge file) is an error naming the OBJ and the MTL file,
+/// thrown from load_obj once tinyobjloader returns.
 class MtlReader : public tinyobj::MaterialReader {
  public:
-  explicit MtlReader(std::string dir) : dir_(std::move(dir)) {}
+  MtlReader(std::string obj, std::string dir) : obj_(std::move(obj)), dir_(std::move(dir)) {}
   bool operator()(const std::string& mtl, std::vector<tinyobj::material_t>* materials,
                   std::map<std::string, int>* by_name, std::string* warn, std::string* err) override {
-    std::ifstream in(join_path(dir_, mtl));
-    if (!in) return false;
+    if (!error_.empty()) return false;
+    std::string path = join_path(dir_, mtl);
+    struct stat st;
+    if (lstat(path.c_str(), &st) != 0 && errno == ENOENT) return false;  // missing: accepted
+    if (stat(path.c_str(), &st) != 0 && errno == ENOENT) return false;   // dangling link: missing too
+    std::string text;
+    try {
+      text = read_file(path, kMaxMtlBytes, Pipes::refused, "an MTL file");
+      text.erase(0, text_start(text, path));
+    } catch (const Error& e) {
+      error_ = std::string("mtllib ") + e.what();
+      return false;
+    }
+    MemoryBuffer buffer(text.data(), text.data() + text.size());
+    std::istream in(&buffer);
     tinyobj::LoadMtl(by_name, materials, &in, warn, err);
     return true;
   }
+  /// Throws the error the reader met, if any.
+  void rethrow() const {
+    if (!error_.empty()) throw Error(obj_, error_);
+  }
 
  private:
-  std::string dir_;
+  std::string obj_, dir_, error_;
 };
 
 std::string one_line(std::string s) {
@@ -261,13 +284,14 @@ Mesh load_obj(const std::string& path, const std::string& name) {
   }
   MemoryBuffer buffer(begin, end);
   std::istream in(&buffer);
-  MtlReader mtl_reader(parent_dir(path));
+  MtlReader mtl_reader(path, parent_dir(path));
   tinyobj::attrib_t attrib;
   std::vector<tinyobj::shape_t> shapes;
   std::vector<tinyobj::material_t> materials;
   std::string warn, err;
-  if (!tinyobj::LoadObj(&attrib, &shapes, &materials, &warn, &err, &in, &mtl_reader, true, false))
-    throw Error(path, err.empty() ? "cannot parse OBJ" : one_line(err));
+  bool loaded = tinyobj::LoadObj(&attrib, &shapes, &materials, &warn, &err, &in, &mtl_reader, true, false);
+  mtl_reader.rethrow();
+  if (!loaded) throw Error(path, err.empty() ? "cannot parse OBJ" : one_line(err));
   std::string().swap(text);  // free the file's text before the mesh arrays are built
   Mesh mesh;
   mesh.name = name;
@@ -319,7 +343,7 @@ Mesh load_obj(const std::string& path, const std::string& name) {
     if (!mat.diffuse_texname.empty()) {
       mesh.diffuse_texture = join_path(parent_dir(path), mat.diffuse_texname);
       try {
-        check_readable(mesh.diffuse_texture);
+        check_readable(mesh.diffuse_texture, Pipes::refused);
       } catch (const Error& e) {
         throw Error(path, "material '" + mat.name + "' names texture " + e.what());
       }

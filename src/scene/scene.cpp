@@ -460,7 +460,7 @@ Scene load_scene(const std::string& path) {
     scene.lights.push_back(light);
     return scene;
   }
-  return parse_scene(read_file(path), path);
+  return parse_scene(read_file(path, kMaxSceneBytes, Pipes::accepted, "a scene file"), path);
 }
 
 }  // namespace clrt
