@@ -1,9 +1,13 @@
 // The clrt command line on bad input: every bad scene, mesh, ray file or output path ends in
 // exit status 1 and exactly one line on stderr naming the file, and leaves no output behind.
 #include <doctest/doctest.h>
+#include <sys/stat.h>
+#include <sys/sysmacros.h>
+#include <unistd.h>
 
 #include <random>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "cli_util.h"
@@ -21,17 +25,29 @@ std::string two_rays() {
   return std::string(reinterpret_cast<const char*>(rays), sizeof rays);
 }
 
+/// A run() prefix (through env(1)) that kills clrt after 20 s: for inputs that used to hang
+/// (a FIFO, /dev/zero), so a regression fails the test (status 124) instead of hanging ctest.
+const std::string kTimeLimit = "timeout 20";
+
+/// The mode of path as lstat sees it (0 when it does not exist): never opens it.
+mode_t lmode(const std::string& path) {
+  struct stat st;
+  return lstat(path.c_str(), &st) == 0 ? st.st_mode : 0;
+}
+
 /// Runs info, render and trace on `input` and checks each refuses it and writes nothing: after
 /// the run the output directory holds only what it held before (the rays file).
 void check_all_commands_refuse(const std::string& input, const std::string& names,
-                               const std::vector<std::string>& also = {}) {
+                               const std::vector<std::string>& also = {}, const std::string& env = "") {
   TempDir dir("clrt_test_cli");
   std::string rays = dir.write("rays.bin", two_rays());
   std::string png = dir.path() + "/out.png", hits = dir.path() + "/hits.bin";
-  check_refused(run(dir, {"info", input}), names, also);
-  check_refused(run(dir, {"render", input, "-o", png, "--width", "8", "--height", "8", "--device", "host"}),
-                names, also);
-  check_refused(run(dir, {"trace", input, "--rays", rays, "--hits", hits, "--device", "host"}), names, also);
+  check_refused(run(dir, {"info", input}, env), names, also);
+  check_refused(
+      run(dir, {"render", input, "-o", png, "--width", "8", "--height", "8", "--device", "host"}, env), names,
+      also);
+  check_refused(run(dir, {"trace", input, "--rays", rays, "--hits", hits, "--device", "host"}, env), names,
+                also);
   CHECK_MESSAGE(
       dir.list() == std::vector<std::string>{"rays.bin"},
       input << ": the output directory holds more than the rays afterwards: " << [&] {
@@ -149,6 +165,133 @@ TEST_CASE("cli: unwritable output paths are refused with one line and leave noth
   ok = run(dir, {"trace", mesh, "--rays", rays, "--hits", dir.path() + "/h.bin", "--device", "host"});
   CHECK_MESSAGE(ok.status == 0, ok.command << ": exit status " << ok.status << ", stderr: " << ok.err);
   CHECK_MESSAGE(std::filesystem::file_size(dir.path() + "/h.bin") == 40, "two hits are 40 bytes");
+}
+
+TEST_CASE("cli: an output that is a symbolic link writes the link's target and keeps the link") {
+  TempDir dir("clrt_test_cli");
+  std::string mesh = kCorpus + "ok_relative_indices.obj";
+  std::filesystem::create_directories(dir.path() + "/links");
+  std::filesystem::create_directories(dir.path() + "/out");
+  std::string target = dir.write("out/image.png", "old contents");
+  // Relative link targets are relative to the link's directory, not to clrt's working directory.
+  std::string link = dir.path() + "/links/image.png";
+  std::filesystem::create_symlink("../out/image.png", link);
+  // A link to a link, and a dangling link whose target's directory exists: created through.
+  std::string chain = dir.path() + "/links/chain.png";
+  std::filesystem::create_symlink("image.png", chain);
+  std::string dangling = dir.path() + "/links/new.png";
+  std::filesystem::create_symlink(dir.path() + "/out/new.png", dangling);
+  auto render_to = [&](const std::string& out) {
+    return run(dir, {"render", mesh, "-o", out, "--width", "8", "--height", "8", "--device", "host"});
+  };
+  for (const std::string& out : {link, chain, dangling}) {
+    Result r = render_to(out);
+    INFO("command: " << r.command);
+    CHECK_MESSAGE(r.status == 0, "exit status " << r.status << ", stderr: " << r.err);
+    CHECK_MESSAGE(S_ISLNK(lmode(out)), out << " is no longer a symbolic link");
+  }
+  CHECK_MESSAGE(slurp(target).rfind("\x89PNG", 0) == 0, "the link's target was not written as a PNG");
+  CHECK_MESSAGE(slurp(dir.path() + "/out/new.png").rfind("\x89PNG", 0) == 0,
+                "the dangling link's target was not created as a PNG");
+  CHECK_MESSAGE(S_ISREG(lmode(target)), target << " is not a regular file");
+  CHECK_MESSAGE(dir.list("/links") == (std::vector<std::string>{"chain.png", "image.png", "new.png"}),
+                "files were left next to the links");
+  CHECK_MESSAGE(dir.list("/out") == (std::vector<std::string>{"image.png", "new.png"}),
+                "files were left next to the targets");
+  // The same through the hits writer.
+  std::string rays = dir.write("rays.bin", two_rays());
+  std::string hits = dir.write("out/hits.bin", "old");
+  std::filesystem::create_symlink(hits, dir.path() + "/links/hits.bin");
+  Result r = run(dir, {"trace", mesh, "--rays", rays, "--hits", dir.path() + "/links/hits.bin", "--device", "host"});
+  CHECK_MESSAGE(r.status == 0, r.command << ": exit status " << r.status << ", stderr: " << r.err);
+  CHECK(S_ISLNK(lmode(dir.path() + "/links/hits.bin")));
+  CHECK_MESSAGE(std::filesystem::file_size(hits) == 40, "two hits are 40 bytes");
+  // A link into a directory that does not exist is refused naming the link.
+  std::string nowhere = dir.path() + "/links/nowhere.png";
+  std::filesystem::create_symlink(dir.path() + "/missing_dir/x.png", nowhere);
+  check_refused(render_to(nowhere), nowhere, {"missing_dir"});
+}
+
+TEST_CASE("cli: outputs that are FIFOs, directories or devices are refused by every writer, without blocking") {
+  // Nothing here opens the FIFO: a writer that did would block (hence kTimeLimit), and one that
+  // renamed over it would replace it, which the lmode checks catch.
+  TempDir dir("clrt_test_cli");
+  std::string mesh = kCorpus + "ok_relative_indices.obj";
+  std::string rays = dir.write("rays.bin", two_rays());
+  std::string fifo = dir.path() + "/fifo";
+  REQUIRE(mkfifo(fifo.c_str(), 0600) == 0);
+  std::filesystem::create_directories(dir.path() + "/a_dir");
+  std::string dir_link = dir.path() + "/dir_link";
+  std::filesystem::create_symlink(dir.path() + "/a_dir", dir_link);
+  std::string fifo_link = dir.path() + "/fifo_link";
+  std::filesystem::create_symlink("fifo", fifo_link);
+  std::vector<std::pair<std::string, std::string>> outputs = {
+      {fifo, "FIFO"}, {fifo_link, "FIFO"}, {dir.path() + "/a_dir", "directory"}, {dir_link, "directory"}};
+  // A character device like /dev/full, made here (as root) so that no real device is at risk.
+  std::string device = dir.path() + "/full";
+  if (mknod(device.c_str(), S_IFCHR | 0600, makedev(1, 7)) == 0)
+    outputs.push_back({device, "character device, not a regular file"});
+  else
+    MESSAGE("mknod failed (not root?): the character-device output is not checked");
+  auto writers = [&](const std::string& out) -> std::vector<std::vector<std::string>> {
+    return {{"render", mesh, "-o", out, "--width", "8", "--height", "8", "--device", "host"},
+            {"trace", mesh, "--rays", rays, "--hits", out, "--device", "host"},
+            {"trace", mesh, "--rays", rays, "--hits", out, "--occlusion", "--device", "host"},
+            {"rays", mesh, "-o", out, "--width", "4", "--height", "4"},
+            {"build", mesh, "-o", out},
+            {"bench", mesh, "--device", "none", "--no-embree", "--width", "8", "--height", "8", "--reps", "1",
+             "--json", out}};
+  };
+  for (const auto& [out, what] : outputs) {
+    mode_t before = lmode(out);
+    for (const std::vector<std::string>& args : writers(out)) {
+      check_refused(run(dir, args, kTimeLimit), out, {what});
+      CHECK_MESSAGE(lmode(out) == before, out << " was replaced by clrt " << args[0]);
+    }
+  }
+  CHECK_MESSAGE(S_ISFIFO(lmode(fifo)), "the FIFO was replaced");
+  CHECK_MESSAGE(dir.list("/a_dir").empty(), "files were left in the directory");
+  std::vector<std::string> expected = {"a_dir", "dir_link", "fifo", "fifo_link", "rays.bin"};
+  if (S_ISCHR(lmode(device))) expected.insert(expected.begin() + 4, "full");
+  CHECK_MESSAGE(dir.list() == expected, "files were left in " << dir.path());
+}
+
+TEST_CASE("cli: an mtllib or texture that is a device, directory, FIFO or huge file is refused in one line") {
+  TempDir dir("clrt_test_cli");
+  const std::string square = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n";
+  const std::string faces = "usemtl m\nf 1/1 2/2 3/3\nf 1/1 3/3 4/4\n";
+  std::filesystem::create_directories(dir.path() + "/a_dir.mtl");
+  std::string fifo = dir.path() + "/fifo.mtl";
+  REQUIRE(mkfifo(fifo.c_str(), 0600) == 0);
+  // Sparse: 65 MiB by its size, nothing on disk.
+  std::string huge = dir.write("huge.mtl", "newmtl m\n");
+  std::filesystem::resize_file(huge, (size_t(65) << 20));
+  dir.write("zero_texture.mtl", "newmtl m\nmap_Kd /dev/zero\n");
+  dir.write("dir_texture.mtl", "newmtl m\nmap_Kd a_dir.mtl\n");
+  dir.write("fifo_texture.mtl", "newmtl m\nmap_Kd fifo.mtl\n");
+  // OBJ name, its mtllib, and what the line must also say.
+  const std::vector<std::tuple<std::string, std::string, std::vector<std::string>>> cases = {
+      {"zero.obj", "/dev/zero", {"/dev/zero", "character device"}},
+      {"dir.obj", "a_dir.mtl", {dir.path() + "/a_dir.mtl", "directory"}},
+      {"fifo.obj", "fifo.mtl", {fifo, "FIFO"}},
+      {"huge.obj", "huge.mtl", {huge, "64 MiB", "MTL"}},
+      {"zero_texture.obj", "zero_texture.mtl", {"texture /dev/zero", "character device"}},
+      {"dir_texture.obj", "dir_texture.mtl", {"texture " + dir.path() + "/a_dir.mtl", "directory"}},
+      {"fifo_texture.obj", "fifo_texture.mtl", {"texture " + fifo, "FIFO"}},
+  };
+  for (const auto& [name, mtl, also] : cases) {
+    std::string obj = dir.write(name, "mtllib " + mtl + "\n" + square + faces);
+    check_all_commands_refuse(obj, obj, also, kTimeLimit);
+  }
+  CHECK_MESSAGE(S_ISFIFO(lmode(fifo)), "the FIFO was replaced");
+  // The same OBJ with a real MTL file and texture loads, so the refusals are about the files.
+  dir.write("ok.mtl", "newmtl m\nmap_Kd ok.ppm\n");
+  dir.write("ok.ppm", "P6\n1 1\n255\n\xC8\x64\x32");
+  std::string ok = dir.write("ok.obj", "mtllib ok.mtl\n" + square + faces);
+  std::string png = dir.path() + "/ok.png";
+  Result r = run(dir, {"render", ok, "-o", png, "--width", "8", "--height", "8", "--device", "host"}, kTimeLimit);
+  CHECK_MESSAGE(r.status == 0, r.command << ": exit status " << r.status << ", stderr: " << r.err);
+  CHECK(slurp(png).rfind("\x89PNG", 0) == 0);
 }
 
 TEST_CASE("cli: corrupt and missing ray files are refused with one line") {
