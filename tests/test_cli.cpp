@@ -245,8 +245,11 @@ TEST_CASE("cli: outputs that are FIFOs, directories or devices are refused by ev
   for (const auto& [out, what] : outputs) {
     mode_t before = lmode(out);
     for (const std::vector<std::string>& args : writers(out)) {
-      check_refused(run(dir, args, kTimeLimit), out, {what});
+      Result r = run(dir, args, kTimeLimit);
+      check_refused(r, out, {what});
       CHECK_MESSAGE(lmode(out) == before, out << " was replaced by clrt " << args[0]);
+      // Refused before the work: nothing on stdout (no device line, no bench table).
+      CHECK_MESSAGE(r.out.empty(), "clrt " << args[0] << " worked before refusing " << out << ": " << r.out);
     }
   }
   CHECK_MESSAGE(S_ISFIFO(lmode(fifo)), "the FIFO was replaced");

@@ -439,6 +439,7 @@ void add_bench(CLI::App& app) {
                 "robustness cost: also trace with the plain slab test, Moeller-Trumbore, and both (host and "
                 "OpenCL), and the secondary rays without the origin offset");
   cmd->callback([o] {
+    if (!o->json_path.empty()) check_writable(o->json_path);  // before the benchmark, not after it
     json all;
     std::vector<ClDeviceInfo> devs = list_cl_devices();
     all["embree"] = embree_available();

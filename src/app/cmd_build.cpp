@@ -1,6 +1,7 @@
 #include <cstdio>
 
 #include "app.h"
+#include "core/file_util.h"
 #include "bvh/serialize.h"
 #include "core/timer.h"
 
@@ -13,6 +14,7 @@ void add_build(CLI::App& app) {
   args->add(cmd);
   cmd->add_option("-o,--output", *out, "output .clrt file")->required();
   cmd->callback([=] {
+    check_writable(*out);  // before the work; write_file_atomic checks again
     auto world = args->load();
     Timer t;
     save_world(*world, *out);

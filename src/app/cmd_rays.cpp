@@ -1,6 +1,7 @@
 #include <cstdio>
 
 #include "app.h"
+#include "core/file_util.h"
 #include "render/render.h"
 #include "trace/ray_io.h"
 
@@ -16,6 +17,7 @@ void add_rays(CLI::App& app) {
   cmd->add_option("--width", *width, "image width")->capture_default_str()->check(CLI::Range(1, 16384));
   cmd->add_option("--height", *height, "image height")->capture_default_str()->check(CLI::Range(1, 16384));
   cmd->callback([=] {
+    check_writable(*out);  // before the work; write_file_atomic checks again
     Scene scene = load_scene(args->scene);
     std::vector<RtRay> rays = camera_rays(scene, *width, *height);
     write_rays(*out, rays);

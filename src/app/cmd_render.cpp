@@ -26,13 +26,15 @@ void add_render(CLI::App& app) {
   cmd->add_option("--depth", opt->max_depth, "mirror bounces")->capture_default_str()->check(CLI::Range(0, 16));
   cmd->add_option("--frames", *frames, "frames to render (animated scenes)")->check(CLI::Range(1, 100000));
   cmd->callback([=] {
+    // Output paths are checked before the work (write_png checks again when writing).
+    bool sequence = *frames > 1 || out->find('%') != std::string::npos;
+    if (sequence) check_frame_pattern(*out, "-o " + *out);
+    for (int f = 0; f < (sequence ? *frames : 1); ++f) check_writable(sequence ? frame_path(*out, f) : *out);
     Timer total;
     auto world = args->load();
     double build_ms = total.ms();
     auto tracer = dev->make(!world->scene().lights.empty());
     if (args->verbose) std::printf("render shading: %s\n", make_shade_buffers(*world).describe().c_str());
-    bool sequence = *frames > 1 || out->find('%') != std::string::npos;
-    if (sequence) check_frame_pattern(*out, "-o " + *out);
     Renderer renderer(*tracer);
     for (int f = 0; f < *frames; ++f) {
       std::string path = sequence ? frame_path(*out, f) : *out;

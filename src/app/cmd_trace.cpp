@@ -1,6 +1,7 @@
 #include <cstdio>
 
 #include "app.h"
+#include "core/file_util.h"
 #include "trace/cl_tracer.h"
 #include "trace/ray_io.h"
 
@@ -19,6 +20,7 @@ void add_trace(CLI::App& app) {
   cmd->add_option("--hits", *hits_path, "output hits (20-byte records) or occlusion bytes")->required();
   cmd->add_flag("--occlusion", *occlusion, "any-hit queries: one byte per ray, 1 = occluded");
   cmd->callback([=] {
+    check_writable(*hits_path);  // before the work; write_file_atomic checks again
     auto world = args->load();
     std::vector<RtRay> rays = read_rays(*rays_path);
     auto tracer = dev->make(*occlusion);

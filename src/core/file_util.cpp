@@ -160,7 +160,7 @@ std::string write_target(const std::string& path) {
 
 }  // namespace
 
-void write_file_atomic(const std::string& path, const void* data, size_t size) {
+std::string check_writable(const std::string& path) {
   if (path.empty()) throw Error("(empty path)", "no output file name given");
   if (path.back() == '/') throw Error(path, "cannot write: is a directory");
   // Decision: only regular files are written, /dev/null included among the refused (see the
@@ -171,12 +171,15 @@ void write_file_atomic(const std::string& path, const void* data, size_t size) {
   if (stat(target.c_str(), &st) == 0 && !S_ISREG(st.st_mode))
     throw Error(path, "cannot write: " + via + not_regular(st.st_mode) +
                           " (clrt writes its outputs to regular files only)");
-  if (!via.empty()) {
-    struct stat dir;
-    std::string d = parent_dir(target);
-    if (stat(d.c_str(), &dir) != 0 || !S_ISDIR(dir.st_mode))
-      throw Error(path, "cannot write: " + via + "is in a directory that does not exist");
-  }
+  std::string dir = parent_dir(target);
+  if (stat(dir.c_str(), &st) != 0)
+    throw Error(path, "cannot write: " + via + "is in " + dir + ": " + std::strerror(errno));
+  if (!S_ISDIR(st.st_mode)) throw Error(path, "cannot write: " + via + "is in " + dir + ", which is not a directory");
+  return target;
+}
+
+void write_file_atomic(const std::string& path, const void* data, size_t size) {
+  std::string target = check_writable(path);
   static std::atomic<unsigned> serial{0};
   std::string tmp = target + ".tmp" + std::to_string(getpid()) + "." + std::to_string(serial++);
   // O_EXCL: the temporary is a new file, never something already there (a link planted under

@@ -53,6 +53,11 @@ void check_frame_pattern(const std::string& pattern, const std::string& where);
 /// for writing (a FIFO would block; a rename would replace the device node when run as root),
 /// so outputs are regular files only and discarding one means writing it to a scratch file.
 void write_file_atomic(const std::string& path, const std::string& data);
+/// The checks write_file_atomic makes before writing, for commands to run before their work so
+/// a bad output path fails fast: throws Error(path, "cannot write: ...") for what
+/// write_file_atomic refuses, or when the directory to write in does not exist. Returns the
+/// file that would be replaced (path, or a symbolic link's resolved target). Uses stat only.
+std::string check_writable(const std::string& path);
 /// The same for size bytes at data.
 void write_file_atomic(const std::string& path, const void* data, size_t size);
 
