@@ -2,6 +2,7 @@
 // kind of bad input is refused with one line naming the file, the key or line, and the problem.
 #include <doctest/doctest.h>
 #include <stdlib.h>
+#include <sys/stat.h>
 
 #include <chrono>
 #include <cmath>
@@ -15,6 +16,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/file_util.h"
 #include "cli_util.h"
 #include "oracle.h"
 #include "scene/scene.h"
@@ -597,4 +599,26 @@ TEST_CASE("obj: the real meshes pass the validating pass unchanged") {
   CHECK(dragon.triangle_count() == 11102);
   CHECK(dragon.positions.size() == 5203);
   CHECK(!dragon.corner_normals.empty());
+}
+
+TEST_CASE("read_file: size caps and the pipe rule, checked without opening a FIFO") {
+  TempDir dir("clrt_test_scene");
+  std::string small = dir.write("ten.txt", "0123456789");
+  CHECK(read_file(small, 10) == "0123456789");
+  expect_error("over the cap", [&] { read_file(small, 9, Pipes::accepted, "an MTL file"); },
+               {small, "limit for an MTL file", "10 bytes"});
+  // Refused by stat before any open: with Pipes::refused nothing blocks on a FIFO nobody writes.
+  std::string fifo = dir.path() + "/fifo";
+  REQUIRE(mkfifo(fifo.c_str(), 0600) == 0);
+  expect_error("FIFO refused", [&] { read_file(fifo, SIZE_MAX, Pipes::refused); }, {fifo, "FIFO"});
+  expect_error("FIFO refused", [&] { check_readable(fifo, Pipes::refused); }, {fifo, "FIFO"});
+  CHECK_NOTHROW(check_readable(fifo, Pipes::accepted));
+  expect_error("directory", [&] { read_file(dir.path()); }, {dir.path(), "is a directory, not a regular file"});
+  expect_error("device", [&] { read_file("/dev/zero", 1 << 20); }, {"/dev/zero", "is a character device"});
+  // A pipe that is accepted is read to its end, and its length is capped as it streams.
+  // (The writer gives up after 10 s, so a failing read_file leaves no process behind.)
+  FILE* p = popen(("timeout 10 sh -c 'printf 0123456789 > \"$0\"' " + clrt::test::quote(fifo) + " &").c_str(), "r");
+  REQUIRE(p != nullptr);
+  expect_error("pipe over the cap", [&] { read_file(fifo, 4); }, {fifo, "limit"});
+  pclose(p);
 }
