@@ -307,6 +307,13 @@ struct SelfHits {
   size_t offset_leaving = 0, offset_shadow = 0;  ///< own-triangle hits with the offset origin
   size_t bare_leaving = 0, bare_shadow = 0;      ///< own-triangle hits from the hit point itself
   std::string first_offset_failure;
+  /// Adds another experiment's counts (not its first failure).
+  SelfHits& operator+=(const SelfHits& o) {
+    primary += o.primary, hits += o.hits, leaving += o.leaving, shadow += o.shadow;
+    offset_leaving += o.offset_leaving, offset_shadow += o.offset_shadow;
+    bare_leaving += o.bare_leaving, bare_shadow += o.bare_shadow;
+    return *this;
+  }
 };
 
 /// From hits on the world's triangles (surface_point, as the renderer computes it), rays
@@ -455,10 +462,7 @@ TEST_CASE(
                       100.0 * s.bare_leaving / std::max<size_t>(1, s.leaving),
                       100.0 * s.bare_shadow / std::max<size_t>(1, s.shadow));
         bare_by_k[t] += buf;
-        SelfHits& a = total[t];
-        a.primary += s.primary, a.hits += s.hits, a.leaving += s.leaving, a.shadow += s.shadow;
-        a.offset_leaving += s.offset_leaving, a.offset_shadow += s.offset_shadow;
-        a.bare_leaving += s.bare_leaving, a.bare_shadow += s.bare_shadow;
+        total[t] += s;
       }
     }
     for (size_t t = 0; t < Runners::count; ++t) {
@@ -875,10 +879,7 @@ TEST_CASE("self-intersection: small triangles 10^4 times their size from the ori
         CHECK_MESSAGE(h.offset_leaving + h.offset_shadow == 0,
                       std::string(instanced ? "instanced" : "baked") << " scale 1e" << k << " at " << length(where) << ", "
                                                          << Runners::label(t) << ": " << h.first_offset_failure);
-        SelfHits& a = total[t];
-        a.primary += h.primary, a.hits += h.hits, a.leaving += h.leaving, a.shadow += h.shadow;
-        a.offset_leaving += h.offset_leaving, a.offset_shadow += h.offset_shadow;
-        a.bare_leaving += h.bare_leaving, a.bare_shadow += h.bare_shadow;
+        total[t] += h;
       }
     }
     for (size_t t = 0; t < Runners::count; ++t) {
