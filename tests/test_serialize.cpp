@@ -38,17 +38,16 @@ bool same_hits(const std::vector<RtHit>& a, const std::vector<RtHit>& b) {
   return true;
 }
 
-/// .clrt bytes with the scene JSON section (the first section, right after the 56-byte header)
-/// replaced by edit(section), then resealed (payload size and checksum recomputed).
-std::string forge(const std::string& good, const std::function<void(nlohmann::json&)>& edit) {
+/// .clrt bytes with the scene JSON section's text (the first section, right after the 56-byte
+/// header) replaced by edit(text), then resealed (payload size and checksum recomputed).
+std::string forge_text(const std::string& good, const std::function<void(std::string&)>& edit) {
   const size_t header = 56, head = 16;
   REQUIRE(good.size() >= header + head);
   uint64_t n;
   std::memcpy(&n, good.data() + header + 8, 8);
   REQUIRE(header + head + n <= good.size());
-  nlohmann::json j = nlohmann::json::parse(good.substr(header + head, size_t(n)));
-  edit(j);
-  std::string text = j.dump();
+  std::string text = good.substr(header + head, size_t(n));
+  edit(text);
   uint64_t m = text.size();
   std::string out = good.substr(0, header + 8);
   out.append(reinterpret_cast<const char*>(&m), 8);
@@ -56,6 +55,15 @@ std::string forge(const std::string& good, const std::function<void(nlohmann::js
   out += good.substr(header + head + size_t(n));
   reseal_clrt(out);
   return out;
+}
+
+/// The same with the section edited as JSON.
+std::string forge(const std::string& good, const std::function<void(nlohmann::json&)>& edit) {
+  return forge_text(good, [&](std::string& text) {
+    nlohmann::json j = nlohmann::json::parse(text);
+    edit(j);
+    text = j.dump();
+  });
 }
 
 }  // namespace
@@ -131,6 +139,15 @@ TEST_CASE("reseal_clrt: an edited payload loads again once resealed") {
   auto loaded = load_world(path);
   CHECK(loaded->scene().fps == 30);
   CHECK(loaded->scene().instances.size() == built.scene().instances.size());
+  // The section goes through the scene files' JSON reader: a duplicate key is refused.
+  write_file_atomic(path, forge_text(good, [](std::string& text) { text.insert(1, "\"fps\": 1, \"fps\": 2, "); }));
+  try {
+    load_world(path);
+    FAIL("a duplicate key in the scene section was accepted");
+  } catch (const Error& e) {
+    CHECK(std::string(e.what()).find(path) != std::string::npos);
+    CHECK(std::string(e.what()).find("duplicate key") != std::string::npos);
+  }
   std::string shorter = "CLRT";
   reseal_clrt(shorter);
   CHECK(shorter == "CLRT");

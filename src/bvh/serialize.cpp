@@ -1,5 +1,7 @@
 #include "serialize.h"
 
+#include "scene/json_parse.h"
+
 #include <nlohmann/json.hpp>
 
 #include <cstring>
@@ -242,7 +244,7 @@ std::unique_ptr<World> load_world(const std::string& path, const WorldOptions& o
   Reader r(data, sizeof h, path);
   Scene scene;
   try {
-    scene = scene_from_json(json::parse(r.raw(scene_json, "scene")));
+    scene = scene_from_json(parse_json(r.raw(scene_json, "scene"), path));
   } catch (const json::exception& e) {
     throw Error(path, std::string("corrupt scene section: ") + e.what());
   }

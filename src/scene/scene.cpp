@@ -1,5 +1,7 @@
 #include "scene.h"
 
+#include "json_parse.h"
+
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
@@ -343,7 +345,8 @@ std::string line_column(const std::string& text, size_t at) {
          ", column " + std::to_string(column);
 }
 
-/// Parses JSON text; errors carry the file and the line and column or the key path.
+}  // namespace
+
 json parse_json(const std::string& text, const std::string& path) {
   size_t start = text_start(text, path);
   json root;
@@ -367,6 +370,8 @@ json parse_json(const std::string& text, const std::string& path) {
     guard.fail(e.what());
   }
 }
+
+namespace {
 
 /// A path with its '%' signs doubled, to stand for itself inside a printf pattern.
 std::string escape_percent(const std::string& s) {
