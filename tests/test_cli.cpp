@@ -266,7 +266,10 @@ TEST_CASE("cli: outputs that are FIFOs, directories or devices are refused by ev
             {"bench", mesh, "--device", "none", "--no-embree", "--width", "8", "--height", "8", "--reps", "1",
              "--json", out}};
   };
-  for (const auto& [out, what] : outputs) {
+  for (const auto& entry : outputs) {
+    // Named copies, not structured bindings: doctest's macros capture them in lambdas, which
+    // C++17 does not allow for bindings (clang refuses; GCC accepts as an extension).
+    const std::string out = entry.first, what = entry.second;
     mode_t before = lmode(out);
     for (const std::vector<std::string>& args : writers(out)) {
       Result r = run(dir, args, kTimeLimit);
