@@ -21,9 +21,15 @@ echo "sanitize_and_fuzz: building build-san/ (clang, ASan + UBSan)"
 cmake --build build-san -j2 > build-san/build.log 2>&1 || { tail -40 build-san/build.log; exit 1; }
 # Every suite under the sanitizers, the OpenCL ones included (PoCL runs inside the sanitized
 # process; its own code is not instrumented, ours is). Only the clang syntax checks of the
-# kernels are left out: they do not run clrt code.
-export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-(cd build-san && ctest --output-on-failure -j2 -E "opencl_c")
+# kernels are left out: they do not run clrt code. PoCL and its LLVM leak at exit whenever they
+# compile a kernel, and LeakSanitizer's stop-the-world then sometimes crashes on PoCL's
+# threads, so the suites that open an OpenCL device run with leak checking off (ASan and
+# UBSan still on); the others run with it on.
+opencl_suites="test_device|test_render|test_serialize|test_bench|test_robustness"
+export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+(cd build-san && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 ctest --output-on-failure -j2 -E "opencl_c|$opencl_suites")
+(cd build-san && ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 ctest --output-on-failure -j2 -R "$opencl_suites")
+export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1
 # Fuzzing: seeds are the corpus files, each prefixed by the byte that selects its parser.
 corpus=build-san/fuzz-corpus
 rm -rf "$corpus" && mkdir -p "$corpus"
