@@ -1335,12 +1335,8 @@ TEST_CASE("extreme transforms: nearly singular instances up to the condition bou
       host.closest(c.rays, hits);
       test::Comparison cmp = test::compare_with_oracle(oracle, c.rays, hits);
       table += "; " + what + ": " + std::to_string(cmp.hit_miss_differs + cmp.prim_differs + cmp.t_outside);
-      if (condition > kMaxCondition / 2) {  // at the bound: both runners, with their figures
-        Runners runners(c.world);
-        check_with_oracle(oracle, runners, c.rays, what);
-      } else {
-        CHECK_MESSAGE(cmp.ok(), what << ", host: " << cmp.summary());
-      }
+      Runners runners(c.world);  // both runners, each against the oracle, with their figures
+      check_with_oracle(oracle, runners, c.rays, what);
     }
   MESSAGE("nearly singular instances, host, rays of 16000 per case that differ from the oracle" << table);
 }
