@@ -35,6 +35,19 @@ RT_FN RtV3 rt_v3(float x, float y, float z) {
 }
 RT_FN float rt_dot3(RtV3 a, RtV3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
 RT_FN RtV3 rt_scale3(RtV3 a, float s) { return rt_v3(a.x * s, a.y * s, a.z * s); }
+/// A ray leaving the (offset) surface point o along d over [0, tmax].
+RT_FN RtRay rt_leaving_ray(RtV3 o, RtV3 d, float tmax) {
+  RtRay r;
+  r.o_x = o.x;
+  r.o_y = o.y;
+  r.o_z = o.z;
+  r.tmin = 0.0f;
+  r.d_x = d.x;
+  r.d_y = d.y;
+  r.d_z = d.z;
+  r.tmax = tmax;
+  return r;
+}
 RT_FN RtV3 rt_norm3(RtV3 a) {
   float l = RT_SQRTF(rt_dot3(a, a));
   return l > 0.0f ? rt_scale3(a, 1.0f / l) : a;
@@ -154,17 +167,8 @@ RT_FN void rt_shade_slot(uint i, RtShadeView v, const RtShade* sh, int last_boun
     float dist2 = lt->type == 0u ? rt_dot3(to_l, to_l) : 1.0f;
     float ndl = rt_dot3(ns, rt_norm3(to_l));
     if (!(ndl > 0.0f) || rt_dot3(ng, to_l) <= 0.0f) continue;
-    RtRay sr;
-    sr.o_x = o.x;
-    sr.o_y = o.y;
-    sr.o_z = o.z;
-    sr.tmin = 0.0f;
-    sr.d_x = to_l.x;
-    sr.d_y = to_l.y;
-    sr.d_z = to_l.z;
-    sr.tmax = lt->type == 0u ? 1.0f - 1e-4f : INFINITY;
     uint k = i * L + l;
-    shadow[k] = sr;
+    shadow[k] = rt_leaving_ray(o, to_l, lt->type == 0u ? 1.0f - 1e-4f : INFINITY);
     float f = ndl / dist2;
     shadow_w[4 * k] = w.x * albedo.x * lt->r * f;
     shadow_w[4 * k + 1] = w.y * albedo.y * lt->g * f;
@@ -181,16 +185,7 @@ RT_FN void rt_shade_slot(uint i, RtShadeView v, const RtShade* sh, int last_boun
       dd = rt_dot3(dn, ng);
       r = rt_v3(dn.x - 2.0f * dd * ng.x, dn.y - 2.0f * dd * ng.y, dn.z - 2.0f * dd * ng.z);
     }
-    RtRay rr;
-    rr.o_x = o.x;
-    rr.o_y = o.y;
-    rr.o_z = o.z;
-    rr.tmin = 0.0f;
-    rr.d_x = r.x;
-    rr.d_y = r.y;
-    rr.d_z = r.z;
-    rr.tmax = INFINITY;
-    rays[i] = rr;
+    rays[i] = rt_leaving_ray(o, r, INFINITY);
     weight[4 * i] = w.x * mat->mirror;
     weight[4 * i + 1] = w.y * mat->mirror;
     weight[4 * i + 2] = w.z * mat->mirror;

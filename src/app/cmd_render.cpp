@@ -29,7 +29,7 @@ void add_render(CLI::App& app) {
     // Output paths are checked before the work (write_png checks again when writing).
     bool sequence = *frames > 1 || out->find('%') != std::string::npos;
     if (sequence) check_frame_pattern(*out, "-o " + *out);
-    for (int f = 0; f < (sequence ? *frames : 1); ++f) check_writable(sequence ? frame_path(*out, f) : *out);
+    for (int f = 0; f < *frames; ++f) check_writable(sequence ? frame_path(*out, f) : *out);
     Timer total;
     auto world = args->load();
     double build_ms = total.ms();

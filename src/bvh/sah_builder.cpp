@@ -997,30 +997,42 @@ BuiltTree build(size_t input, const Aabb* boxes, const std::function<Aabb(size_t
 
 namespace {
 
+/// Adds node n at depth d to the statistics; `cost` sums the unnormalised SAH terms.
+void account_node(const RtNode& n, int d, BuildStats& s, double& cost) {
+  s.depth = std::max(s.depth, d);
+  double area = node_box(n).half_area();
+  if (n.count > 0) {
+    s.leaves++;
+    s.max_leaf_size = std::max(s.max_leaf_size, size_t(n.count));
+    cost += kIntersectCost * area * n.count;
+  } else {
+    cost += kTraversalCost * area;
+  }
+}
+
+/// The SAH cost relative to the root's area.
+void finish_stats(const std::vector<RtNode>& nodes, BuildStats& s, double cost) {
+  double root_area = node_box(nodes[0]).half_area();
+  s.sah_cost = root_area > 0 ? cost / root_area : cost;
+}
+
 /// tree_stats by traversal from the root: any tree whose nodes are reachable in finite time.
 BuildStats stats_by_traversal(const std::vector<RtNode>& nodes) {
   BuildStats s;
   s.nodes = nodes.size();
-  double root_area = node_box(nodes[0]).half_area();
   std::vector<std::pair<uint32_t, int>> stack{{0, 1}};
   double cost = 0;
   while (!stack.empty()) {
     auto [i, d] = stack.back();
     stack.pop_back();
     const RtNode& n = nodes[i];
-    s.depth = std::max(s.depth, d);
-    double area = node_box(n).half_area();
-    if (n.count > 0) {
-      s.leaves++;
-      s.max_leaf_size = std::max(s.max_leaf_size, size_t(n.count));
-      cost += kIntersectCost * area * n.count;
-    } else {
-      cost += kTraversalCost * area;
+    account_node(n, d, s, cost);
+    if (n.count == 0) {
       stack.push_back({n.left_first, d + 1});
       stack.push_back({n.left_first + 1, d + 1});
     }
   }
-  s.sah_cost = root_area > 0 ? cost / root_area : cost;
+  finish_stats(nodes, s, cost);
   return s;
 }
 
@@ -1041,22 +1053,14 @@ BuildStats tree_stats(const std::vector<RtNode>& nodes) {
     const RtNode& n = nodes[i];
     const int d = depth[i];
     if (d == 0) continue;  // unreachable
-    s.depth = std::max(s.depth, d);
-    double area = node_box(n).half_area();
-    if (n.count > 0) {
-      s.leaves++;
-      s.max_leaf_size = std::max(s.max_leaf_size, size_t(n.count));
-      cost += kIntersectCost * area * n.count;
-      continue;
-    }
-    cost += kTraversalCost * area;
+    account_node(n, d, s, cost);
+    if (n.count > 0) continue;
     const size_t l = n.left_first;
     if (l <= i || l + 1 >= count || depth[l] != 0 || depth[l + 1] != 0 || d >= 255)
       return stats_by_traversal(nodes);
     depth[l] = depth[l + 1] = uint8_t(d + 1);
   }
-  double root_area = node_box(nodes[0]).half_area();
-  s.sah_cost = root_area > 0 ? cost / root_area : cost;
+  finish_stats(nodes, s, cost);
   return s;
 }
 

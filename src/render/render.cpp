@@ -224,8 +224,8 @@ static void set_buffers(cl::Kernel& k, cl_uint first, std::initializer_list<cons
 struct Renderer::Device {
   std::unique_ptr<ClTracer> tracer;  ///< the render program (render.cl, shading switches)
   std::vector<std::string> defines;
-  const World* world = nullptr;
-  uint64_t version = 0;                 ///< BLAS version the attribute buffer was made for
+  const World* attr_world = nullptr;    ///< world and BLAS version the attribute, texture and
+  uint64_t attr_version = 0;            ///< light buffers were made for
   cl::Buffer attr, tex, lights;         ///< per triangle slot, per texel, per light
   size_t pixels = 0, light_count = 0;   ///< what the per-pixel buffers were made for
   cl::Buffer rays, hits, weight, shadow, shadow_w, occ, accum, counters;
@@ -240,7 +240,6 @@ Image Renderer::Device::render(const World& world, const ShadeBuffers& sb, ClTra
   if (!tracer || defines != sb.defines()) {
     defines = sb.defines();
     tracer = std::make_unique<ClTracer>(base.context_ptr(), !sb.lights.empty(), "render.cl", defines);
-    this->world = nullptr;
   }
   ClContext& cl = tracer->context();
   const size_t n = size_t(opt.width) * opt.height, L = sb.lights.size();
@@ -251,7 +250,7 @@ Image Renderer::Device::render(const World& world, const ShadeBuffers& sb, ClTra
   tracer->set_scene(world.buffers());
   cl::CommandQueue& q = cl.queue();
   // The per-pixel buffers first: the largest, so a device too small fails before the uploads.
-  if (pixels != n || light_count != L || accum() == nullptr) {
+  if (pixels != n || light_count != L) {
     pixels = 0;
     rays = hits = weight = shadow = shadow_w = occ = accum = cl::Buffer();  // give the memory back first
     rays = cl.buffer(CL_MEM_READ_WRITE, n * sizeof(RtRay), "rays");
@@ -265,12 +264,12 @@ Image Renderer::Device::render(const World& world, const ShadeBuffers& sb, ClTra
     pixels = n, light_count = L;
   }
   auto upload = [&](const void* data, size_t bytes, const char* what) { return cl.upload(CL_MEM_READ_ONLY, data, bytes, what); };
-  if (this->world != &world || version != world.buffers().blas_version) {
-    this->world = nullptr;
+  if (attr_world != &world || attr_version != world.buffers().blas_version) {
+    attr_world = nullptr;
     attr = upload(data_or_null(sb.attribs), sb.attribs.size() * sizeof(RtTriAttrib), "attributes");
     tex = upload(data_or_null(sb.texels), sb.texels.size() * 4, "textures");
     lights = upload(data_or_null(sb.lights), sb.lights.size() * sizeof(RtLight), "lights");
-    this->world = &world, version = world.buffers().blas_version;
+    attr_world = &world, attr_version = world.buffers().blas_version;
   }
   cl::Buffer cam_b = upload(&cam, sizeof cam, "camera"), shade_b = upload(&sh, sizeof sh, "shading constants");
   cl::Buffer wfo_b = upload(sb.world_from_object.data(), sb.world_from_object.size() * 4, "instance transforms");
