@@ -10,6 +10,10 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 
 option(CLRT_SANITIZE "build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(CLRT_FUZZ "also build the libFuzzer target (clang only)" OFF)
+# The host tracer's SIMD (kernels/rt_simd.h) is 8 lanes wide: with the build machine's vector
+# units (AVX2 and up) each is one instruction, without them the compiler splits it in two SSE
+# halves. Off for a portable binary.
+option(CLRT_NATIVE "compile for the build machine's CPU (-march=native)" ON)
 
 find_package(Threads REQUIRED)
 find_package(OpenCL REQUIRED)
@@ -26,6 +30,9 @@ find_package(embree 3 QUIET)
 # arithmetic (the kernels build with FP_CONTRACT OFF), and the slab test relies on IEEE
 # infinities, so never fast-math.
 add_compile_options(-Wall -Wextra -ffp-contract=off -fno-fast-math)
+if(CLRT_NATIVE)
+  add_compile_options(-march=native)
+endif()
 if(CLRT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

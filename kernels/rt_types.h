@@ -5,6 +5,7 @@
 #ifndef RT_TYPES_H
 #define RT_TYPES_H
 #include "rt_common.h"
+#include "rt_simd.h"
 
 /// BVH node, used for both the BLAS (over triangles) and the TLAS (over instances). 32 bytes.
 /// Children of an inner node are stored as a pair: left_first and left_first + 1.
@@ -14,6 +15,34 @@ typedef struct RtNode {
   float max_x, max_y, max_z; /* box maximum */
   uint count;                /* leaf: number of primitives; inner: 0 */
 } RtNode;
+
+/// Lanes of the wide layout: children per RtWideNode, triangles per RtTriPacket.
+#define RT_WIDTH 8
+#define RT_PACKET 4
+/// Entries of the wide walk's stack: a visited node pushes at most RT_WIDTH - 1 children that
+/// stay behind (the nearest is popped at once), and the wide tree is never deeper than the
+/// binary tree it was collapsed from (RT_MAX_DEPTH), so this bounds the stack.
+#define RT_WIDE_STACK ((RT_WIDTH - 1) * RT_MAX_DEPTH + 1)
+
+/// Wide BVH node (8 children, boxes in SoA rows so one slab test covers all of them), used for
+/// both the BLAS (leaves over triangle packets) and the TLAS (leaves over instances). Empty
+/// lanes have child RT_INVALID and the empty box (+inf, -inf), which no ray enters. 256 bytes.
+typedef struct RtWideNode {
+  rt_float8 min_x, min_y, min_z; /* child box minima */
+  rt_float8 max_x, max_y, max_z; /* child box maxima */
+  uint child[RT_WIDTH]; /* inner: node index; leaf: first packet (BLAS) or instance (TLAS) */
+  uint count[RT_WIDTH]; /* 0: inner child; else a leaf of this many packets or instances */
+} RtWideNode;
+
+/// Four triangles of one leaf, coordinates in SoA rows so the watertight test runs on all
+/// lanes at once. Unused lanes are all-zero triangles (zero determinant: never hit). 176 bytes.
+typedef struct RtTriPacket {
+  rt_float4 v0_x, v0_y, v0_z; /* vertex 0 per lane */
+  rt_float4 v1_x, v1_y, v1_z; /* vertex 1 per lane */
+  rt_float4 v2_x, v2_y, v2_z; /* vertex 2 per lane */
+  uint prim_id[RT_PACKET];    /* index in the mesh as loaded; RT_INVALID in unused lanes */
+  uint tri_index[RT_PACKET];  /* slot in the RtTriangle array (shading attributes) */
+} RtTriPacket;
 
 /// Triangle in leaf order, vertices in object space. 48 bytes.
 typedef struct RtTriangle {
@@ -33,7 +62,7 @@ typedef struct RtInstance {
   float ofw2_x, ofw2_y, ofw2_z, ofw2_w; /* object_from_world, row 2 */
   uint instance_id;                     /* index of the instance in the scene file */
   uint node_offset;                     /* root of its BLAS in the node array */
-  uint tri_offset;                      /* first triangle of its BLAS in the triangle array */
+  uint wide_root;                       /* root of its BLAS in the wide node array */
   uint flags;                           /* RT_INSTANCE_* bits */
 } RtInstance;
 
@@ -125,6 +154,12 @@ typedef struct RtShade {
   S(RtNode, 32) X(RtNode, min_x, 0) X(RtNode, min_y, 4) X(RtNode, min_z, 8)                    \
   X(RtNode, left_first, 12) X(RtNode, max_x, 16) X(RtNode, max_y, 20) X(RtNode, max_z, 24)     \
   X(RtNode, count, 28)                                                                         \
+  S(RtWideNode, 256) X(RtWideNode, min_x, 0) X(RtWideNode, min_y, 32) X(RtWideNode, min_z, 64)  \
+  X(RtWideNode, max_x, 96) X(RtWideNode, max_y, 128) X(RtWideNode, max_z, 160)                 \
+  X(RtWideNode, child, 192) X(RtWideNode, count, 224)                                          \
+  S(RtTriPacket, 176) X(RtTriPacket, v0_x, 0) X(RtTriPacket, v0_y, 16) X(RtTriPacket, v0_z, 32) \
+  X(RtTriPacket, v1_x, 48) X(RtTriPacket, v2_x, 96) X(RtTriPacket, v2_z, 128)                  \
+  X(RtTriPacket, prim_id, 144) X(RtTriPacket, tri_index, 160)                                  \
   S(RtTriangle, 48) X(RtTriangle, v0_x, 0) X(RtTriangle, v0_y, 4) X(RtTriangle, v0_z, 8)       \
   X(RtTriangle, prim_id, 12) X(RtTriangle, v1_x, 16) X(RtTriangle, v1_y, 20)                   \
   X(RtTriangle, v1_z, 24) X(RtTriangle, pad1, 28) X(RtTriangle, v2_x, 32)                      \
@@ -134,7 +169,7 @@ typedef struct RtShade {
   X(RtInstance, ofw1_y, 20) X(RtInstance, ofw1_z, 24) X(RtInstance, ofw1_w, 28)                \
   X(RtInstance, ofw2_x, 32) X(RtInstance, ofw2_y, 36) X(RtInstance, ofw2_z, 40)                \
   X(RtInstance, ofw2_w, 44) X(RtInstance, instance_id, 48) X(RtInstance, node_offset, 52)      \
-  X(RtInstance, tri_offset, 56) X(RtInstance, flags, 60)                                       \
+  X(RtInstance, wide_root, 56) X(RtInstance, flags, 60)                                       \
   S(RtRay, 32) X(RtRay, o_x, 0) X(RtRay, o_y, 4) X(RtRay, o_z, 8) X(RtRay, tmin, 12)           \
   X(RtRay, d_x, 16) X(RtRay, d_y, 20) X(RtRay, d_z, 24) X(RtRay, tmax, 28)                     \
   S(RtHit, 32) X(RtHit, t, 0) X(RtHit, u, 4) X(RtHit, v, 8) X(RtHit, instance_id, 12)          \

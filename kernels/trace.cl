@@ -1,6 +1,8 @@
 /// Trace kernels: load a ray, run the shared traversal, store the hit. Variants by -D:
 ///   RT_SINGLE     one identity instance of one mesh: the BLAS walk alone, no transform
 ///   RT_OCCLUSION  also build the any-hit kernel (scenes with lights, occlusion queries)
+///   RT_WIDE       the wide layout: 8-wide nodes and 4-triangle packets (rt_trace_wide.h);
+///                 the node and leaf arguments are then RtWideNode and RtTriPacket arrays
 #include "rt_types.h"
 
 #define RT_REAL float
@@ -11,24 +13,43 @@
 #define RT_ISNAN isnan
 #include "rt_trace.h"
 
+#ifdef RT_WIDE
+#include "rt_trace_wide.h"
+typedef RtWideNode RtNodeT;
+typedef RtTriPacket RtLeafT;
+typedef RtWideView RtViewT;
+#define RT_QUERY_SINGLE rt_wide_query_single
+#define RT_QUERY_TLAS rt_wide_query_tlas
+#else
+typedef RtNode RtNodeT;
+typedef RtTriangle RtLeafT;
+typedef RtSceneView RtViewT;
+#define RT_QUERY_SINGLE rt_query_single
+#define RT_QUERY_TLAS rt_query_tlas
+#endif
+
 /// Runs the variant's query for one ray.
-RT_FN int rt_query(RtSceneView s, RtRay r, RtHitR* h, int any) {
+RT_FN int rt_query(RtViewT s, RtRay r, RtHitR* h, int any) {
   *h = rt_hit_init(r.tmax);
   RtVec o = rt_vec(r.o_x, r.o_y, r.o_z);
   RtVec d = rt_vec(r.d_x, r.d_y, r.d_z);
 #ifdef RT_SINGLE
-  return rt_query_single(s, o, d, r.tmin, h, any);
+  return RT_QUERY_SINGLE(s, o, d, r.tmin, h, any);
 #else
-  return rt_query_tlas(s, o, d, r.tmin, h, any);
+  return RT_QUERY_TLAS(s, o, d, r.tmin, h, any);
 #endif
 }
 
-RT_FN RtSceneView rt_view(__global const RtNode* nodes, __global const RtTriangle* tris,
-                          __global const RtNode* tlas, __global const RtInstance* instances,
-                          uint tlas_root) {
-  RtSceneView s;
+RT_FN RtViewT rt_view(__global const RtNodeT* nodes, __global const RtLeafT* leaves,
+                      __global const RtNodeT* tlas, __global const RtInstance* instances,
+                      uint tlas_root) {
+  RtViewT s;
   s.nodes = nodes;
-  s.tris = tris;
+#ifdef RT_WIDE
+  s.packets = leaves;
+#else
+  s.tris = leaves;
+#endif
   s.tlas = tlas;
   s.instances = instances;
   s.tlas_root = tlas_root;
@@ -36,13 +57,13 @@ RT_FN RtSceneView rt_view(__global const RtNode* nodes, __global const RtTriangl
 }
 
 /// Closest hit of rays[i] into hits[i]; a miss is t = +inf with both ids RT_INVALID.
-__kernel void rt_closest_kernel(__global const RtNode* nodes, __global const RtTriangle* tris,
-                                __global const RtNode* tlas, __global const RtInstance* instances,
+__kernel void rt_closest_kernel(__global const RtNodeT* nodes, __global const RtLeafT* leaves,
+                                __global const RtNodeT* tlas, __global const RtInstance* instances,
                                 uint tlas_root, __global const RtRay* rays, __global RtHit* hits,
                                 uint ray_count) {
   uint i = (uint)get_global_id(0);
   if (i >= ray_count) return;
-  RtSceneView s = rt_view(nodes, tris, tlas, instances, tlas_root);
+  RtViewT s = rt_view(nodes, leaves, tlas, instances, tlas_root);
   RtHitR h;
   RtHit out;
   if (rt_query(s, rays[i], &h, 0)) {
@@ -66,13 +87,13 @@ __kernel void rt_closest_kernel(__global const RtNode* nodes, __global const RtT
 
 #ifdef RT_OCCLUSION
 /// Any hit of rays[i] within (tmin, tmax): occluded[i] = 1, else 0.
-__kernel void rt_occluded_kernel(__global const RtNode* nodes, __global const RtTriangle* tris,
-                                 __global const RtNode* tlas, __global const RtInstance* instances,
+__kernel void rt_occluded_kernel(__global const RtNodeT* nodes, __global const RtLeafT* leaves,
+                                 __global const RtNodeT* tlas, __global const RtInstance* instances,
                                  uint tlas_root, __global const RtRay* rays,
                                  __global uchar* occluded, uint ray_count) {
   uint i = (uint)get_global_id(0);
   if (i >= ray_count) return;
-  RtSceneView s = rt_view(nodes, tris, tlas, instances, tlas_root);
+  RtViewT s = rt_view(nodes, leaves, tlas, instances, tlas_root);
   RtHitR h;
   occluded[i] = (uchar)(rt_query(s, rays[i], &h, 1) ? 1 : 0);
 }

@@ -180,12 +180,12 @@ TEST_CASE("BLAS from stored arrays: a node with two parents (a graph, not a tree
   // root the child of two inner nodes: a 60-node graph with 2^30 root-to-leaf paths.
   Mesh m = test::height_grid(8, [](double x, double z) { return 0.1 * x * z; });
   Blas b = Blas::build(m);
-  CHECK_NOTHROW(Blas::from_arrays(b.nodes(), b.triangles(), m.triangle_count(), "ok.clrt"));
+  CHECK_NOTHROW(Blas::from_arrays(b.nodes(), b.triangles(), b.wide(), m.triangle_count(), "ok.clrt"));
   std::vector<RtNode> chain(60, b.nodes()[0]);
   for (uint32_t i = 0; i + 2 < chain.size(); ++i) chain[i].left_first = i + 1, chain[i].count = 0;
   for (size_t i = chain.size() - 2; i < chain.size(); ++i) chain[i].left_first = 0, chain[i].count = 1;
   try {
-    Blas::from_arrays(chain, b.triangles(), m.triangle_count(), "forged.clrt");
+    Blas::from_arrays(chain, b.triangles(), b.wide(), m.triangle_count(), "forged.clrt");
     FAIL("a BVH graph was accepted");
   } catch (const Error& e) {
     CHECK(std::string(e.what()).find("forged.clrt") != std::string::npos);

@@ -23,19 +23,20 @@ namespace {
 /// algorithm, same float arithmetic (contraction off on both sides, correctly rounded
 /// division on PoCL). Where the device rounds division differently, ids must still agree.
 void compare_device_host(const World& world, const std::vector<RtRay>& rays, const char* what,
-                         bool expect_single, bool occlusion_variant = true) {
+                         bool expect_single, bool occlusion_variant, Layout layout) {
   auto ctx = test::cl_context_or_skip();
-  ClTracer device(ctx, occlusion_variant);
+  ClTracer device(ctx, occlusion_variant, "trace.cl", {}, layout);
   device.set_scene(world.buffers());
   CHECK(device.variant().single == expect_single);
   CHECK(device.variant().occlusion == occlusion_variant);
-  HostTracer host;
+  CHECK(device.variant().layout == layout);
+  HostTracer host(Precision::single, 0, layout);
   host.set_scene(world.buffers());
   std::vector<RtHit> dh, hh;
   device.closest(rays, dh);
   host.closest(rays, hh);
   bool exact = ctx->info().correctly_rounded_div;
-  size_t hits = 0, differ = 0, t_differ = 0;
+  size_t hits = 0, differ = 0, t_differ = 0, steps_differ = 0;
   std::string first;
   for (size_t i = 0; i < rays.size(); ++i) {
     hits += hh[i].instance_id != RT_INVALID;
@@ -43,6 +44,7 @@ void compare_device_host(const World& world, const std::vector<RtRay>& rays, con
     bool t_same = std::memcmp(&dh[i].t, &hh[i].t, 4) == 0 && std::memcmp(&dh[i].u, &hh[i].u, 8) == 0;
     if (!ids) differ++;
     if (ids && !t_same) t_differ++;
+    steps_differ += dh[i].steps != hh[i].steps;
     if ((!ids || (exact && !t_same)) && first.empty())
       first = "ray " + std::to_string(i) + ": device t=" + std::to_string(dh[i].t) + " inst " +
               std::to_string(dh[i].instance_id) + " prim " + std::to_string(dh[i].prim_id) + ", host t=" +
@@ -50,9 +52,11 @@ void compare_device_host(const World& world, const std::vector<RtRay>& rays, con
               std::to_string(hh[i].prim_id);
   }
   MESSAGE(std::string(what) << " [" << device.variant().describe() << "]: " << rays.size() << " rays, " << hits
-                << " hits, ids differ " << differ << ", t/u/v bits differ " << t_differ);
+                << " hits, ids differ " << differ << ", t/u/v bits differ " << t_differ << ", node visits differ "
+                << steps_differ);
   CHECK_MESSAGE(differ == 0, what << ": " << first);
   if (exact) CHECK_MESSAGE(t_differ == 0, what << ": " << first);
+  if (exact) CHECK_MESSAGE(steps_differ == 0, what << ": the walks visited different nodes");
   if (!occlusion_variant) return;
   std::vector<uint8_t> docc, hocc;
   device.occluded(rays, docc);
@@ -101,20 +105,20 @@ TEST_CASE("layout probe: device sizes and offsets equal the host's") {
 TEST_CASE("kernels vs host: real meshes (single variant)") {
   for (const char* f : {"bunny.obj", "dragon_871k.obj"}) {
     World world(load_scene(test::cached_mesh(f)));
-    compare_device_host(world, mixed_rays(world, 100000, 99), f, true);
+    for (Layout l : {Layout::binary, Layout::wide}) compare_device_host(world, mixed_rays(world, 100000, 99), f, true, true, l);
   }
 }
 
 TEST_CASE("kernels vs host: anchor scenes (tlas variant)") {
   for (const char* f : {"armadillos.json", "swarm.json", "mixed.json"}) {
     World world(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/" + f));
-    compare_device_host(world, mixed_rays(world, 50000, 5), f, false);
+    for (Layout l : {Layout::binary, Layout::wide}) compare_device_host(world, mixed_rays(world, 50000, 5), f, false, true, l);
   }
 }
 
 TEST_CASE("kernels vs host: tlas variant without the occlusion kernel") {
   World world(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/mixed.json"));
-  compare_device_host(world, mixed_rays(world, 20000, 6), "mixed.json", false, false);
+  for (Layout l : {Layout::binary, Layout::wide}) compare_device_host(world, mixed_rays(world, 20000, 6), "mixed.json", false, false, l);
 }
 
 TEST_CASE("buffers over CL_DEVICE_MAX_MEM_ALLOC_SIZE fail with a clear message") {

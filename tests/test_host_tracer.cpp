@@ -1,4 +1,4 @@
-// The host tracer against the brute-force double-precision oracle on the real meshes.
+// The host tracer, in both layouts, against the brute-force double-precision oracle on the real meshes.
 #include <doctest/doctest.h>
 
 #include "oracle.h"
@@ -14,12 +14,13 @@ void check_mesh(const char* file, size_t ray_count) {
   REQUIRE(world.buffers().single);
   test::Oracle oracle(world);
   std::vector<RtRay> rays = test::test_rays(world.scene().meshes[0], oracle.bounds(), ray_count, 1234);
-  HostTracer tracer;
+  for (Layout layout : {Layout::binary, Layout::wide}) {
+  HostTracer tracer(Precision::single, 0, layout);
   tracer.set_scene(world.buffers());
   std::vector<RtHit> hits;
   tracer.closest(rays, hits);
   test::Comparison c = test::compare_with_oracle(oracle, rays, hits);
-  MESSAGE(std::string(file) << ": " << c.summary());
+  MESSAGE(std::string(file) << " (" << layout_name(layout) << " layout): " << c.summary());
   CHECK_MESSAGE(c.ok(), c.summary());
   // Any-hit agrees with closest-hit on every ray.
   std::vector<uint8_t> occ;
@@ -27,6 +28,7 @@ void check_mesh(const char* file, size_t ray_count) {
   size_t disagree = 0;
   for (size_t i = 0; i < rays.size(); ++i) disagree += (occ[i] != 0) != (hits[i].instance_id != RT_INVALID);
   CHECK_MESSAGE(disagree == 0, disagree << " rays where any-hit and closest-hit disagree");
+  }
 }
 
 }  // namespace

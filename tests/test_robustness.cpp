@@ -29,21 +29,35 @@ using namespace clrt;
 
 namespace {
 
-/// The two runners of the shared traversal over one world: 0 is the host tracer (float),
-/// 1 the OpenCL kernels (PoCL on the test machines), with the any-hit kernel built.
+/// The runners of the shared traversal over one world, in both layouts: the host tracer
+/// (float) and the OpenCL kernels (PoCL on the test machines, with the any-hit kernel built),
+/// each walking the binary and the wide layout.
 class Runners {
  public:
-  static constexpr size_t count = 2;
-  explicit Runners(const World& world) : device_(test::cl_context_or_skip(), true) {
-    host_.set_scene(world.buffers());
-    device_.set_scene(world.buffers());
+  static constexpr size_t count = 4;
+  explicit Runners(const World& world)
+      : host_(Precision::single, 0, Layout::binary),
+        host_wide_(Precision::single, 0, Layout::wide),
+        device_(test::cl_context_or_skip(), true, "trace.cl", {}, Layout::binary),
+        device_wide_(test::cl_context_or_skip(), true, "trace.cl", {}, Layout::wide) {
+    for (size_t i = 0; i < count; ++i) (*this)[i].set_scene(world.buffers());
   }
-  Tracer& operator[](size_t i) { return i == 0 ? static_cast<Tracer&>(host_) : device_; }
-  static std::string label(size_t i) { return i == 0 ? "host" : "opencl"; }
+  Tracer& operator[](size_t i) {
+    switch (i) {
+      case 0: return host_;
+      case 1: return device_;
+      case 2: return host_wide_;
+      default: return device_wide_;
+    }
+  }
+  static std::string label(size_t i) {
+    const char* names[count] = {"host", "opencl", "host wide", "opencl wide"};
+    return names[i];
+  }
 
  private:
-  HostTracer host_;
-  ClTracer device_;
+  HostTracer host_, host_wide_;
+  ClTracer device_, device_wide_;
 };
 
 /// "o=(x,y,z) d=(x,y,z) [tmin,tmax]" with every digit of each float (and the sign of zeros).

@@ -39,11 +39,20 @@ void DeviceArgs::add(CLI::App* cmd) {
   cmd->add_option("--device", device, "host, cl, cl:P:D or auto (first GPU, else first OpenCL device, else host)")
       ->capture_default_str();
   cmd->add_option("--threads", threads, "host tracer threads (0 = all cores)");
+  cmd->add_option("--layout", layout, "BVH layout: binary (the reference), wide (8-wide nodes, 4-triangle packets) or auto")
+      ->capture_default_str();
 }
 
 std::unique_ptr<Tracer> DeviceArgs::make(bool occlusion, bool announce) const {
   std::unique_ptr<Tracer> t;
   std::string why;
+  std::string layout_why = "as asked";
+  Layout lay = Layout::wide;
+  if (layout == "auto") {
+    layout_why = default_layout_reason();
+  } else {
+    lay = parse_layout(layout);
+  }
   if (device == "host") {
     why = "as asked";
   } else if (device == "auto") {
@@ -54,16 +63,21 @@ std::unique_ptr<Tracer> DeviceArgs::make(bool occlusion, bool announce) const {
       bool gpu = false;
       for (const ClDeviceInfo& d : devices) gpu = gpu || d.type == "GPU";
       why = gpu ? "auto: first GPU" : "auto: no GPU, first OpenCL device";
-      t = std::make_unique<ClTracer>(std::make_shared<ClContext>("cl"), occlusion);
+      t = std::make_unique<ClTracer>(std::make_shared<ClContext>("cl"), occlusion, "trace.cl",
+                                     std::vector<std::string>{}, lay);
     }
   } else if (device == "cl" || device.rfind("cl:", 0) == 0) {
     why = "as asked";
-    t = std::make_unique<ClTracer>(std::make_shared<ClContext>(device), occlusion);
+    t = std::make_unique<ClTracer>(std::make_shared<ClContext>(device), occlusion, "trace.cl",
+                                   std::vector<std::string>{}, lay);
   } else {
     throw Error("--device", "'" + device + "' is not host, cl, cl:P:D or auto");
   }
-  if (!t) t = std::make_unique<HostTracer>(Precision::single, threads);
-  if (announce) std::printf("device: %s (%s)\n", t->name().c_str(), why.c_str());
+  if (!t) t = std::make_unique<HostTracer>(Precision::single, threads, lay);
+  if (announce) {
+    std::printf("device: %s (%s)\n", t->name().c_str(), why.c_str());
+    std::printf("layout: %s (%s)\n", layout_name(lay), layout_why.c_str());
+  }
   return t;
 }
 

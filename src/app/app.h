@@ -20,14 +20,17 @@ struct SceneArgs {
   std::unique_ptr<World> load() const;
 };
 
-/// --device host|cl|cl:P:D|auto, --threads.
+/// --device host|cl|cl:P:D|auto, --threads, --layout binary|wide|auto.
 struct DeviceArgs {
   std::string device = "auto";
+  std::string layout = "auto";
   int threads = 0;
   void add(CLI::App* cmd);
   /// The tracer chosen: host, an OpenCL device, or for auto the first GPU, else the first
   /// OpenCL device, else host; prints which one (and why) when `announce`. `occlusion`:
   /// the caller will trace any-hit rays (build that kernel up front).
+  /// The layout is the one asked for, or for auto the one measured faster (see
+  /// default_layout); printed with the reason.
   std::unique_ptr<Tracer> make(bool occlusion, bool announce = true) const;
 };
 

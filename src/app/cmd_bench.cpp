@@ -194,7 +194,8 @@ std::vector<json> time_tracers(const std::vector<std::unique_ptr<Tracer>>& trace
 /// The tracers to compare: host float, host double (reference), OpenCL devices, Embree.
 std::vector<std::unique_ptr<Tracer>> make_tracers(const BenchOptions& o, const World& world) {
   std::vector<std::unique_ptr<Tracer>> t;
-  t.push_back(std::make_unique<HostTracer>(Precision::single, o.threads));
+  t.push_back(std::make_unique<HostTracer>(Precision::single, o.threads, Layout::binary));
+  t.push_back(std::make_unique<HostTracer>(Precision::single, o.threads, Layout::wide));
   t.push_back(std::make_unique<HostTracer>(Precision::dual, o.threads));
   if (o.methods)
     for (Precision p : {Precision::plain_slab, Precision::plain_triangle, Precision::plain})
@@ -207,7 +208,8 @@ std::vector<std::unique_ptr<Tracer>> make_tracers(const BenchOptions& o, const W
       specs.push_back(o.device);
     for (const std::string& s : specs) {
       auto context = std::make_shared<ClContext>(s);
-      t.push_back(std::make_unique<ClTracer>(context, true));
+      t.push_back(std::make_unique<ClTracer>(context, true, "trace.cl", std::vector<std::string>{}, Layout::binary));
+      t.push_back(std::make_unique<ClTracer>(context, true, "trace.cl", std::vector<std::string>{}, Layout::wide));
       if (!o.methods) continue;
       for (std::vector<std::string> d : {std::vector<std::string>{"RT_PLAIN_SLAB"}, {"RT_PLAIN_TRIANGLE"},
                                          {"RT_PLAIN_SLAB", "RT_PLAIN_TRIANGLE"}})

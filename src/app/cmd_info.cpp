@@ -34,7 +34,7 @@ void add_info(CLI::App& app) {
                 s.instanced_triangle_count());
     if (!world->tlas().nodes.empty()) print_stats("TLAS", world->tlas().stats);
     const SceneBuffers& sb = world->buffers();
-    KernelVariant v = choose_variant(sb, !s.lights.empty());
+    KernelVariant v = choose_variant(sb, !s.lights.empty(), Layout::wide);
     std::printf("kernel variant: %s; render shading: %s\n", v.describe().c_str(),
                 make_shade_buffers(*world).describe().c_str());
     std::printf("memory: %.2f MiB (BLAS nodes %.2f, triangles %.2f, TLAS %.3f, instances %.3f)\n",

@@ -58,11 +58,18 @@ Blas Blas::build(const Mesh& mesh, const BuildOptions& options) {
   });
   blas.stats_ = tree_stats(blas.nodes_);
   blas.stats_.build_ms = timer.ms();
+  blas.collapse();
   return blas;
 }
 
-Blas Blas::from_arrays(std::vector<RtNode> nodes, std::vector<RtTriangle> tris, size_t mesh_triangles,
-                       const std::string& where) {
+void Blas::collapse() {
+  Timer timer;
+  wide_ = collapse_blas(nodes_, tris_);
+  collapse_ms_ = timer.ms();
+}
+
+Blas Blas::from_arrays(std::vector<RtNode> nodes, std::vector<RtTriangle> tris, WideTree wide,
+                       size_t mesh_triangles, const std::string& where) {
   for (const RtTriangle& t : tris)
     if (t.prim_id >= mesh_triangles) throw Error(where, "triangle refers to a primitive outside its mesh");
   std::vector<int> depth(nodes.size(), 0);
@@ -84,9 +91,12 @@ Blas Blas::from_arrays(std::vector<RtNode> nodes, std::vector<RtTriangle> tris, 
       depth[n.left_first] = depth[n.left_first + 1] = depth[i] + 1;
     }
   }
+  if (nodes.empty() != wide.nodes.empty()) throw Error(where, "wide BVH missing or without a binary tree");
+  validate_wide(wide, tris.size(), mesh_triangles, where);
   Blas b;
   b.nodes_ = std::move(nodes);
   b.tris_ = std::move(tris);
+  b.wide_ = std::move(wide);
   b.stats_ = tree_stats(b.nodes_);
   return b;
 }
@@ -106,6 +116,9 @@ void Blas::refit(const Mesh& mesh) {
   double build_ms = stats_.build_ms;
   stats_ = tree_stats(nodes_);
   stats_.build_ms = build_ms;
+  Timer collapse;
+  refit_wide(wide_, tris_);
+  collapse_ms_ = collapse.ms();
 }
 
 }  // namespace clrt

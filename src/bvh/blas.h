@@ -4,6 +4,7 @@
 
 #include "scene/mesh.h"
 #include "sah_builder.h"
+#include "wide.h"
 
 namespace clrt {
 
@@ -16,26 +17,37 @@ class Blas {
   /// A BLAS from stored arrays (a .clrt file), validated so that traversal cannot leave the
   /// arrays: child pairs in range and after their parent, leaves inside the triangle array,
   /// prim ids below mesh_triangles, depth within RT_MAX_DEPTH. Throws Error(where, ...).
-  static Blas from_arrays(std::vector<RtNode> nodes, std::vector<RtTriangle> tris, size_t mesh_triangles,
-                          const std::string& where);
+  /// The wide arrays are checked by validate_wide.
+  static Blas from_arrays(std::vector<RtNode> nodes, std::vector<RtTriangle> tris, WideTree wide,
+                          size_t mesh_triangles, const std::string& where);
 
   /// Recomputes all boxes and triangle vertices from new positions of the same topology
-  /// (series part 4); the tree shape is kept.
+  /// (series part 4); the shapes of the binary tree and of the wide layout are kept.
   void refit(const Mesh& mesh);
 
   const std::vector<RtNode>& nodes() const { return nodes_; }
   const std::vector<RtTriangle>& triangles() const { return tris_; }
+  /// The wide layout collapsed from the binary tree (collapse_blas).
+  const WideTree& wide() const { return wide_; }
   const BuildStats& stats() const { return stats_; }
+  /// Time of the last collapse into the wide layout.
+  double collapse_ms() const { return collapse_ms_; }
   bool empty() const { return nodes_.empty(); }
   Aabb bounds() const { return empty() ? Aabb{} : node_box(nodes_[0]); }
-  size_t memory_bytes() const {
-    return nodes_.size() * sizeof(RtNode) + tris_.size() * sizeof(RtTriangle);
+  /// Bytes of one layout's traversal arrays (binary: nodes and triangles; wide: wide nodes
+  /// and packets; the triangle array stays for shading either way).
+  size_t memory_bytes(Layout layout = Layout::binary) const {
+    return layout == Layout::wide ? wide_.nodes.size() * sizeof(RtWideNode) + wide_.packets.size() * sizeof(RtTriPacket)
+                                  : nodes_.size() * sizeof(RtNode) + tris_.size() * sizeof(RtTriangle);
   }
 
  private:
   std::vector<RtNode> nodes_;
   std::vector<RtTriangle> tris_;
+  WideTree wide_;
   BuildStats stats_;
+  double collapse_ms_ = 0;
+  void collapse();
 };
 
 /// Triangle record for triangle prim of a mesh.

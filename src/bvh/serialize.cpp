@@ -16,7 +16,7 @@ namespace {
 using nlohmann::json;
 
 constexpr char kMagic[8] = {'C', 'L', 'R', 'T', 'S', 'C', 'N', 0};
-constexpr uint32_t kFormatVersion = 1;
+constexpr uint32_t kFormatVersion = 2;  // 2: wide BVH sections after each BLAS
 constexpr uint32_t kByteOrderMark = 0x01020304u;
 
 struct Header {
@@ -27,7 +27,7 @@ struct Header {
 };
 static_assert(sizeof(Header) == 56, "header layout");
 
-enum Tag : uint32_t { scene_json = 1, positions, indices, normals, uvs, nodes, triangles };
+enum Tag : uint32_t { scene_json = 1, positions, indices, normals, uvs, nodes, triangles, wide_nodes, packets };
 
 uint64_t fnv1a(const char* p, size_t n) {
   uint64_t h = 1469598103934665603ull;
@@ -206,6 +206,8 @@ void save_world(const World& world, const std::string& path) {
     w.section(uvs, mesh.corner_uvs);
     w.section(nodes, world.blases()[m].nodes());
     w.section(triangles, world.blases()[m].triangles());
+    w.section(wide_nodes, world.blases()[m].wide().nodes);
+    w.section(packets, world.blases()[m].wide().packets);
   }
   Header h{};
   std::memcpy(h.magic, kMagic, 8);
@@ -266,7 +268,10 @@ std::unique_ptr<World> load_world(const std::string& path, const WorldOptions& o
       throw Error(path, "corrupt file: mesh arrays of inconsistent sizes");
     auto n = r.section<RtNode>(nodes, "BLAS nodes");
     auto t = r.section<RtTriangle>(triangles, "BLAS triangles");
-    blases.push_back(Blas::from_arrays(std::move(n), std::move(t), mesh.triangle_count(), path));
+    WideTree wide;
+    wide.nodes = r.section<RtWideNode>(wide_nodes, "wide BVH nodes");
+    wide.packets = r.section<RtTriPacket>(packets, "triangle packets");
+    blases.push_back(Blas::from_arrays(std::move(n), std::move(t), std::move(wide), mesh.triangle_count(), path));
   }
   return std::make_unique<World>(std::move(scene), std::move(blases), options);
 }

@@ -6,7 +6,8 @@
 ///           bytes, FNV-1a 64 checksum of the payload
 ///   payload sections {uint32 tag, uint32 reserved, uint64 bytes, bytes...}: the scene as JSON
 ///           (instances with their double matrices, camera, lights, materials), then per mesh
-///           positions, indices, corner normals, corner uvs, BLAS nodes, BLAS triangles.
+///           positions, indices, corner normals, corner uvs, BLAS nodes, BLAS triangles,
+///           wide BVH nodes, triangle packets (format version 2).
 /// No pointers; all integers little-endian. The TLAS is rebuilt on load (it is per frame).
 #include <memory>
 #include <string>
@@ -16,7 +17,7 @@
 namespace clrt {
 
 /// Version of the shared struct layouts (kernels/rt_types.h); bump on any change.
-constexpr uint32_t kLayoutVersion = 1;
+constexpr uint32_t kLayoutVersion = 2;  // 2: RtWideNode, RtTriPacket, RtInstance.wide_root
 
 void save_world(const World& world, const std::string& path);
 /// Loads a .clrt file; truncated, corrupt, foreign-endian or other-version files are

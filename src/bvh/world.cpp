@@ -10,14 +10,14 @@
 namespace clrt {
 
 RtInstance make_instance(const Mat4& ofw, uint32_t instance_id, uint32_t node_offset,
-                         uint32_t tri_offset) {
+                         uint32_t wide_root) {
   RtInstance r{};
   float* rows[3] = {&r.ofw0_x, &r.ofw1_x, &r.ofw2_x};
   for (int i = 0; i < 3; ++i)
     for (int j = 0; j < 4; ++j) rows[i][j] = float(ofw(i, j));
   r.instance_id = instance_id;
   r.node_offset = node_offset;
-  r.tri_offset = tri_offset;
+  r.wide_root = wide_root;
   r.flags = ofw.det3() < 0 ? RT_INSTANCE_MIRRORED : 0u;
   return r;
 }
@@ -46,19 +46,26 @@ World::World(Scene scene, std::vector<Blas> blases, const WorldOptions& options)
 
 void World::init() {
   size_t m = scene_.meshes.size();
-  size_t nodes = 0, tris = 0;
+  size_t nodes = 0, tris = 0, wide = 0, packets = 0;
   for (size_t i = 0; i < m; ++i) {
     rebuild_sah_.push_back(blas_[i].stats().sah_cost);
     node_offset_.push_back(uint32_t(nodes));
     tri_offset_.push_back(uint32_t(tris));
+    wide_offset_.push_back(uint32_t(wide));
+    packet_offset_.push_back(uint32_t(packets));
     nodes += blas_[i].nodes().size();
     tris += blas_[i].triangles().size();
+    wide += blas_[i].wide().nodes.size();
+    packets += blas_[i].wide().packets.size();
+    // Wide nodes and packets are fewer than binary nodes and triangles, so the same limits hold.
     if (nodes > kMaxSceneNodes || tris > kMaxSceneTriangles)
       throw Error(scene_.path, "scene exceeds 32-bit node or triangle indices");
   }
   mesh_frame_.assign(m, -1);
   buffers_.nodes.resize(nodes);
   buffers_.tris.resize(tris);
+  buffers_.wide_nodes.resize(wide);
+  buffers_.packets.resize(packets);
   for (size_t i = 0; i < m; ++i) flatten_mesh(i);
   if (scene_.instances.size() >= size_t(RT_INVALID))
     throw Error(scene_.path, "too many instances for 32-bit indices");
@@ -75,6 +82,19 @@ void World::flatten_mesh(size_t mesh) {
     buffers_.nodes[no + k] = n;
   }
   std::copy(b.triangles().begin(), b.triangles().end(), buffers_.tris.begin() + to);
+  uint32_t wo = wide_offset_[mesh], po = packet_offset_[mesh];
+  for (size_t k = 0; k < b.wide().nodes.size(); ++k) {
+    RtWideNode n = b.wide().nodes[k];
+    for (int i = 0; i < RT_WIDTH; ++i)
+      if (n.child[i] != RT_INVALID) n.child[i] += n.count[i] > 0 ? po : wo;
+    buffers_.wide_nodes[wo + k] = n;
+  }
+  for (size_t k = 0; k < b.wide().packets.size(); ++k) {
+    RtTriPacket p = b.wide().packets[k];
+    for (int l = 0; l < RT_PACKET; ++l)
+      if (p.tri_index[l] != RT_INVALID) p.tri_index[l] += to;
+    buffers_.packets[po + k] = p;
+  }
   buffers_.blas_version++;
 }
 
@@ -110,8 +130,12 @@ FrameTimings World::set_time(double t) {
     if (blas_[m].stats().sah_cost > options_.rebuild_threshold * rebuild_sah_[m]) {
       timer.reset();
       Blas rebuilt = Blas::build(scene_.meshes[m], options_.blas);
+      // The flattened arrays keep their sizes: a rebuild whose binary or wide tree differs in
+      // size from the current one is not taken (the refit tree stays).
       if (rebuilt.nodes().size() == blas_[m].nodes().size() &&
-          rebuilt.triangles().size() == blas_[m].triangles().size()) {
+          rebuilt.triangles().size() == blas_[m].triangles().size() &&
+          rebuilt.wide().nodes.size() == blas_[m].wide().nodes.size() &&
+          rebuilt.wide().packets.size() == blas_[m].wide().packets.size()) {
         blas_[m] = std::move(rebuilt);
         rebuild_sah_[m] = blas_[m].stats().sah_cost;
         ft.rebuilds++;
@@ -131,6 +155,7 @@ FrameTimings World::set_time(double t) {
   if (buffers_.single) {
     tlas_ = Tlas{};
     buffers_.tlas.clear();
+    buffers_.wide_tlas.clear();
     buffers_.instances.push_back(make_instance(identity, 0, 0, 0));
   } else {
     // Boxes and instance records in scene order (sequential reads), then the records
@@ -149,10 +174,13 @@ FrameTimings World::set_time(double t) {
       }
       boxes.push_back(instance_world_box(world_from_object_[i], b.bounds()));
       records.push_back(
-          make_instance(object_from_world_[i], uint32_t(i), node_offset_[mesh], tri_offset_[mesh]));
+          make_instance(object_from_world_[i], uint32_t(i), node_offset_[mesh], wide_offset_[mesh]));
     }
     tlas_ = build_tlas(boxes, options_.tlas_builder);
     buffers_.tlas = tlas_.nodes;
+    Timer collapse;
+    buffers_.wide_tlas = collapse_tlas(tlas_.nodes);
+    ft.tlas_collapse_ms = collapse.ms();
     buffers_.instances.reserve(tlas_.order.size());
     for (uint32_t i : tlas_.order) buffers_.instances.push_back(records[i]);
   }

@@ -16,6 +16,9 @@ struct SceneBuffers {
   std::vector<RtTriangle> tris;       ///< all BLAS triangles in leaf order
   std::vector<RtNode> tlas;           ///< TLAS nodes (empty when single or no instances)
   std::vector<RtInstance> instances;  ///< instances in TLAS leaf order
+  std::vector<RtWideNode> wide_nodes;  ///< all wide BLAS nodes, mesh after mesh (absolute indices)
+  std::vector<RtTriPacket> packets;    ///< all BLAS triangle packets (tri_index absolute)
+  std::vector<RtWideNode> wide_tlas;   ///< the TLAS collapsed (empty when tlas is)
   uint32_t instance_count = 0;        ///< instances in the scene (including unplaced empty ones)
   bool single = false;                ///< one identity instance of one mesh: no TLAS walk
   uint64_t blas_version = 0;          ///< bumped whenever nodes or tris change (refit, rebuild)
@@ -32,15 +35,32 @@ struct SceneBuffers {
     v.tlas_root = tlas_root();
     return v;
   }
-  size_t memory_bytes() const {
-    return nodes.size() * sizeof(RtNode) + tris.size() * sizeof(RtTriangle) +
-           tlas.size() * sizeof(RtNode) + instances.size() * sizeof(RtInstance);
+  /// View of the wide arrays for rt_float::RtWideView.
+  template <typename View>
+  View wide_view() const {
+    View v;
+    v.nodes = wide_nodes.data();
+    v.packets = packets.data();
+    v.tlas = wide_tlas.data();
+    v.instances = instances.data();
+    v.tlas_root = tlas_root();
+    return v;
+  }
+  /// Bytes a layout's traversal reads (the triangle array counts for binary only: the wide
+  /// walk reads packets, the triangles serve shading).
+  size_t memory_bytes(Layout layout = Layout::binary) const {
+    size_t inst = instances.size() * sizeof(RtInstance);
+    if (layout == Layout::wide)
+      return wide_nodes.size() * sizeof(RtWideNode) + packets.size() * sizeof(RtTriPacket) +
+             wide_tlas.size() * sizeof(RtWideNode) + inst;
+    return nodes.size() * sizeof(RtNode) + tris.size() * sizeof(RtTriangle) + tlas.size() * sizeof(RtNode) + inst;
   }
 };
 
 /// Time spent on one update of the world, in milliseconds.
 struct FrameTimings {
   double tlas_ms = 0, refit_ms = 0, rebuild_ms = 0;
+  double tlas_collapse_ms = 0;  ///< the TLAS collapsed into the wide layout (part of tlas_ms)
   size_t refits = 0, rebuilds = 0;
 };
 
@@ -83,16 +103,16 @@ class World {
   std::vector<Blas> blas_;
   std::vector<double> rebuild_sah_;   ///< SAH cost at each mesh's last full build
   std::vector<int> mesh_frame_;       ///< frame index each deforming mesh shows
-  std::vector<uint32_t> node_offset_, tri_offset_;
+  std::vector<uint32_t> node_offset_, tri_offset_, wide_offset_, packet_offset_;
   std::vector<Mat4> world_from_object_, object_from_world_;
   Tlas tlas_;
   SceneBuffers buffers_;
   double blas_build_ms_ = 0;
 };
 
-/// Instance record for the device: float object_from_world and the BLAS location.
+/// Instance record for the device: float object_from_world and the BLAS roots of both layouts.
 RtInstance make_instance(const Mat4& object_from_world, uint32_t instance_id,
-                         uint32_t node_offset, uint32_t tri_offset);
+                         uint32_t node_offset, uint32_t wide_root);
 
 /// Expands a printf-style frame pattern ("wave_%03d.obj") for frame f.
 std::string frame_path(const std::string& pattern, int frame);

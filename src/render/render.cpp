@@ -239,7 +239,7 @@ Image Renderer::Device::render(const World& world, const ShadeBuffers& sb, ClTra
   const Scene& scene = world.scene();
   if (!tracer || defines != sb.defines()) {
     defines = sb.defines();
-    tracer = std::make_unique<ClTracer>(base.context_ptr(), !sb.lights.empty(), "render.cl", defines);
+    tracer = std::make_unique<ClTracer>(base.context_ptr(), !sb.lights.empty(), "render.cl", defines, base.layout());
   }
   ClContext& cl = tracer->context();
   const size_t n = size_t(opt.width) * opt.height, L = sb.lights.size();

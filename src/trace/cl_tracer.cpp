@@ -11,6 +11,7 @@ std::vector<std::string> KernelVariant::defines() const {
   std::vector<std::string> d;
   if (single) d.push_back("RT_SINGLE");
   if (occlusion) d.push_back("RT_OCCLUSION");
+  if (layout == Layout::wide) d.push_back("RT_WIDE");
   return d;
 }
 
@@ -18,34 +19,37 @@ std::string KernelVariant::describe() const {
   std::string s = single ? "single" : "tlas";
   if (occlusion) s += "+occlusion";
   s += single ? " (one identity instance: no TLAS walk, no transform" : " (two-level walk";
-  s += occlusion ? "; any-hit kernel for shadow/occlusion rays)" : "; no occlusion kernel)";
+  s += occlusion ? "; any-hit kernel for shadow/occlusion rays" : "; no occlusion kernel";
+  s += layout == Layout::wide ? "; wide layout: 8-wide nodes, 4-triangle packets)" : "; binary layout)";
   return s;
 }
 
-KernelVariant choose_variant(const SceneBuffers& scene, bool occlusion) {
+KernelVariant choose_variant(const SceneBuffers& scene, bool occlusion, Layout layout) {
   KernelVariant v;
   v.single = scene.single;
   v.occlusion = occlusion;
+  v.layout = layout;
   return v;
 }
 
 ClTracer::ClTracer(std::shared_ptr<ClContext> context, bool occlusion, std::string program,
-                   std::vector<std::string> extra_defines)
+                   std::vector<std::string> extra_defines, Layout layout)
     : cl_(std::move(context)),
       want_occlusion_(occlusion),
       program_file_(std::move(program)),
-      extra_defines_(std::move(extra_defines)) {}
+      extra_defines_(std::move(extra_defines)),
+      layout_(layout) {}
 
 std::string ClTracer::name() const {
   auto has = [&](const char* d) { return std::find(extra_defines_.begin(), extra_defines_.end(), d) != extra_defines_.end(); };
   bool slab = has("RT_PLAIN_SLAB"), tri = has("RT_PLAIN_TRIANGLE");
   std::string methods = slab && tri ? " plain slab+triangle," : slab ? " plain slab," : tri ? " plain triangle," : "";
-  return cl_->info().spec() + methods + " " + cl_->info().name;
+  return cl_->info().spec() + methods + (layout_ == Layout::wide ? " wide " : " ") + cl_->info().name;
 }
 
 void ClTracer::ensure_program(bool occlusion) {
-  KernelVariant v = choose_variant(*scene_, occlusion || want_occlusion_);
-  if (program_ && v.single == variant_.single && v.occlusion == variant_.occlusion) {
+  KernelVariant v = choose_variant(*scene_, occlusion || want_occlusion_, layout_);
+  if (program_ && v.single == variant_.single && v.occlusion == variant_.occlusion && v.layout == variant_.layout) {
     compile_ms_ = 0;
     return;
   }
@@ -68,12 +72,24 @@ void ClTracer::set_scene(const SceneBuffers& scene) {
   Timer t;
   if (scene.blas_version != blas_version_ || scene.nodes.data() != blas_source_) {
     blas_version_ = ~0ull;  // nothing valid on the device until both arrays are there
-    nodes_ = cl_->upload(CL_MEM_READ_ONLY, scene.nodes.data(), scene.nodes.size() * sizeof(RtNode), "BLAS nodes");
     tris_ = cl_->upload(CL_MEM_READ_ONLY, scene.tris.data(), scene.tris.size() * sizeof(RtTriangle), "triangles");
+    if (layout_ == Layout::wide) {
+      nodes_ = cl_->upload(CL_MEM_READ_ONLY, scene.wide_nodes.data(), scene.wide_nodes.size() * sizeof(RtWideNode),
+                           "wide BLAS nodes");
+      leaves_ = cl_->upload(CL_MEM_READ_ONLY, scene.packets.data(), scene.packets.size() * sizeof(RtTriPacket),
+                            "triangle packets");
+    } else {
+      nodes_ = cl_->upload(CL_MEM_READ_ONLY, scene.nodes.data(), scene.nodes.size() * sizeof(RtNode), "BLAS nodes");
+      leaves_ = tris_;
+    }
     blas_version_ = scene.blas_version;
     blas_source_ = scene.nodes.data();
   }
-  tlas_ = cl_->upload(CL_MEM_READ_ONLY, scene.tlas.data(), scene.tlas.size() * sizeof(RtNode), "TLAS nodes");
+  if (layout_ == Layout::wide)
+    tlas_ = cl_->upload(CL_MEM_READ_ONLY, scene.wide_tlas.data(), scene.wide_tlas.size() * sizeof(RtWideNode),
+                        "wide TLAS nodes");
+  else
+    tlas_ = cl_->upload(CL_MEM_READ_ONLY, scene.tlas.data(), scene.tlas.size() * sizeof(RtNode), "TLAS nodes");
   instances_ = cl_->upload(CL_MEM_READ_ONLY, scene.instances.data(), scene.instances.size() * sizeof(RtInstance),
                            "instances");
   upload_ms_ = t.ms();
@@ -81,7 +97,7 @@ void ClTracer::set_scene(const SceneBuffers& scene) {
 
 void ClTracer::set_scene_args(cl::Kernel& k) {
   k.setArg(0, nodes_);
-  k.setArg(1, tris_);
+  k.setArg(1, leaves_);
   k.setArg(2, tlas_);
   k.setArg(3, instances_);
   k.setArg(4, cl_uint(scene_->tlas_root()));
@@ -101,7 +117,9 @@ double ClTracer::run(cl::Kernel& k, size_t n) {
   size_t global = (n + group - 1) / group * group;
   cl::Event ev;
   cl_->guard("clEnqueueNDRangeKernel", [&] {
-    return cl_->queue().enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(global), cl::NullRange, nullptr, &ev);
+    // An explicit group size: PoCL otherwise picks up to 4096 work items per group and keeps
+    // each one's private walk stacks (rt_trace_wide.h) side by side on one thread's stack.
+    return cl_->queue().enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(global), cl::NDRange(group), nullptr, &ev);
   });
   cl_->guard("clWaitForEvents", [&] { ev.wait(); return 0; });
   cl_ulong start = ev.getProfilingInfo<CL_PROFILING_COMMAND_START>();

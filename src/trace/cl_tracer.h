@@ -12,13 +12,14 @@ namespace clrt {
 struct KernelVariant {
   bool single = false;     ///< one identity instance: BLAS walk only, no TLAS, no transform
   bool occlusion = false;  ///< any-hit kernel built (the scene has lights, or occlusion asked)
+  Layout layout = Layout::wide;  ///< the arrays the kernels walk (RT_WIDE for wide)
   std::vector<std::string> defines() const;
   /// e.g. "single+occlusion (one identity instance; lights present)"
   std::string describe() const;
 };
 
 /// The variant for a scene: single when the buffers are single, occlusion when asked.
-KernelVariant choose_variant(const SceneBuffers& scene, bool occlusion);
+KernelVariant choose_variant(const SceneBuffers& scene, bool occlusion, Layout layout);
 
 class ClTracer : public Tracer {
  public:
@@ -26,7 +27,7 @@ class ClTracer : public Tracer {
   /// `program`/`extra_defines`: the renderer's program (render.cl includes trace.cl) and its
   /// shading switches.
   ClTracer(std::shared_ptr<ClContext> context, bool occlusion, std::string program = "trace.cl",
-           std::vector<std::string> extra_defines = {});
+           std::vector<std::string> extra_defines = {}, Layout layout = Layout::wide);
   std::string name() const override;
   void set_scene(const SceneBuffers& scene) override;
   void closest(const std::vector<RtRay>& rays, std::vector<RtHit>& hits) override;
@@ -39,10 +40,12 @@ class ClTracer : public Tracer {
   /// Enqueues a kernel over n work items (rounded up to the group size) and waits; kernel ms.
   double run(cl::Kernel& k, size_t n);
   cl::Program& program() { return *program_; }
+  /// The triangle array in leaf order (shading reads it in both layouts).
   const cl::Buffer& tris_buffer() const { return tris_; }
   const cl::Buffer& instances_buffer() const { return instances_; }
 
   const KernelVariant& variant() const { return variant_; }
+  Layout layout() const { return layout_; }
   double upload_ms() const { return upload_ms_; }      ///< last scene upload
   double compile_ms() const { return compile_ms_; }    ///< last program build (0 when reused)
   ClContext& context() { return *cl_; }
@@ -66,7 +69,9 @@ class ClTracer : public Tracer {
   const SceneBuffers* scene_ = nullptr;
   cl::Program* program_ = nullptr;
   cl::Kernel closest_, occluded_;
+  Layout layout_;
   cl::Buffer nodes_, tris_, tlas_, instances_, rays_, results_;
+  cl::Buffer leaves_;  ///< what the walk reads at leaves: tris_ (binary) or the packets (wide)
   size_t ray_capacity_ = 0, result_capacity_ = 0;
   uint64_t blas_version_ = ~0ull;
   const void* blas_source_ = nullptr;

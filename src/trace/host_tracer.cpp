@@ -57,11 +57,25 @@ CLRT_QUERY(rt_plain_triangle, float)
 CLRT_QUERY(rt_plain, float)
 #undef CLRT_QUERY
 
-/// Calls f with the scene view of the traversal a precision selects.
+template <>
+struct Query<rt_float::RtWideView> {
+  using HitR = rt_float::RtHitR;
+  static int run(const SceneBuffers& s, const rt_float::RtWideView& v, const RtRay& r, HitR& h, int any) {
+    h = rt_float::rt_hit_init(r.tmax);
+    rt_float::RtVec o = rt_float::rt_vec(r.o_x, r.o_y, r.o_z);
+    rt_float::RtVec d = rt_float::rt_vec(r.d_x, r.d_y, r.d_z);
+    return s.single ? rt_float::rt_wide_query_single(v, o, d, r.tmin, &h, any)
+                    : rt_float::rt_wide_query_tlas(v, o, d, r.tmin, &h, any);
+  }
+};
+
+/// Calls f with the scene view of the traversal a precision and layout select.
 template <typename F>
-auto with_view(Precision p, const SceneBuffers& s, F&& f) {
+auto with_view(Precision p, Layout layout, const SceneBuffers& s, F&& f) {
   switch (p) {
-    case Precision::single: return f(s.view<rt_float::RtSceneView>());
+    case Precision::single:
+      if (layout == Layout::wide) return f(s.wide_view<rt_float::RtWideView>());
+      return f(s.view<rt_float::RtSceneView>());
     case Precision::dual: return f(s.view<rt_double::RtSceneView>());
     case Precision::plain_slab: return f(s.view<rt_plain_slab::RtSceneView>());
     case Precision::plain_triangle: return f(s.view<rt_plain_triangle::RtSceneView>());
@@ -106,9 +120,10 @@ bool occluded_one(const SceneBuffers& s, const View& v, const RtRay& ray) {
 
 }  // namespace
 
-HostTracer::HostTracer(Precision precision, int threads)
+HostTracer::HostTracer(Precision precision, int threads, Layout layout)
     : precision_(precision),
-      threads_(threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()))) {}
+      threads_(threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()))),
+      layout_(precision == Precision::single ? layout : Layout::binary) {}
 
 std::string HostTracer::name() const {
   const char* kind = "host float";
@@ -119,17 +134,18 @@ std::string HostTracer::name() const {
     case Precision::plain_triangle: kind = "host float, plain triangle"; break;
     case Precision::plain: kind = "host float, plain slab+triangle"; break;
   }
-  return std::string(kind) + " (" + std::to_string(threads_) + (threads_ == 1 ? " thread)" : " threads)");
+  std::string layout = layout_ == Layout::wide ? ", wide" : "";
+  return std::string(kind) + layout + " (" + std::to_string(threads_) + (threads_ == 1 ? " thread)" : " threads)");
 }
 
 RtHit HostTracer::closest(const RtRay& ray) const {
   if (!scene_) throw Error("host tracer", "no scene set");
-  return with_view(precision_, *scene_, [&](const auto& v) { return closest_one(*scene_, v, ray); });
+  return with_view(precision_, layout_, *scene_, [&](const auto& v) { return closest_one(*scene_, v, ray); });
 }
 
 bool HostTracer::occluded(const RtRay& ray) const {
   if (!scene_) throw Error("host tracer", "no scene set");
-  return with_view(precision_, *scene_, [&](const auto& v) { return occluded_one(*scene_, v, ray); });
+  return with_view(precision_, layout_, *scene_, [&](const auto& v) { return occluded_one(*scene_, v, ray); });
 }
 
 void HostTracer::closest(const std::vector<RtRay>& rays, std::vector<RtHit>& hits) {
@@ -146,7 +162,7 @@ void HostTracer::closest_exact(const std::vector<RtRay>& rays, std::vector<Exact
   Timer timer;
   hits.resize(rays.size());
   parallel_for(rays.size(), threads_, [&](size_t b, size_t e) {
-    with_view(precision_, *scene_, [&](const auto& v) {
+    with_view(precision_, layout_, *scene_, [&](const auto& v) {
       for (size_t i = b; i < e; ++i) hits[i] = exact_one(*scene_, v, rays[i]);
       return 0;
     });

@@ -22,7 +22,9 @@ struct ExactHit {
 /// in double and is the reference of the error reports.
 class HostTracer : public Tracer {
  public:
-  explicit HostTracer(Precision precision = Precision::single, int threads = 0);
+  /// layout: which arrays to walk; the wide layout exists in Precision::single only (the
+  /// others always walk the binary tree).
+  explicit HostTracer(Precision precision = Precision::single, int threads = 0, Layout layout = Layout::binary);
   std::string name() const override;
   void set_scene(const SceneBuffers& scene) override { scene_ = &scene; }
   void closest(const std::vector<RtRay>& rays, std::vector<RtHit>& hits) override;
@@ -32,10 +34,12 @@ class HostTracer : public Tracer {
   /// Single-ray entry points (no threads), for tests and shading.
   RtHit closest(const RtRay& ray) const;
   bool occluded(const RtRay& ray) const;
+  Layout layout() const { return layout_; }
 
  private:
   Precision precision_;
   int threads_;
+  Layout layout_;
   const SceneBuffers* scene_ = nullptr;
 };
 

@@ -1,7 +1,8 @@
 #pragma once
 /// The shared traversal (kernels/rt_trace.h) compiled by the host compiler twice: in single
 /// precision (rt_float, the host tracer, bit-for-bit the kernels' arithmetic) and in double
-/// precision (rt_double, the reference tracer of the error reports).
+/// precision (rt_double, the reference tracer of the error reports). The wide walk
+/// (rt_trace_wide.h) is float only and lives in rt_float.
 #include <cmath>
 #include <limits>
 
@@ -16,6 +17,7 @@ namespace rt_float {
 #define RT_ISFINITE std::isfinite
 #define RT_ISNAN std::isnan
 #include "rt_trace.h"
+#include "rt_trace_wide.h"
 #undef RT_REAL
 #undef RT_REAL_INF
 #undef RT_REAL_EPS

@@ -1,0 +1,77 @@
+/// The one SIMD layer of the project: 4- and 8-lane float/int vectors written once for the
+/// host compiler (GCC/Clang vector extensions, `__attribute__((vector_size(N)))`) and for
+/// OpenCL C 1.2 (its built-in float4/float8). Both give element-wise + - * /, comparisons
+/// that return -1 (true) / 0 (false) per lane, and bitwise ops on the int vectors; this file
+/// adds what they spell differently: splats, selection, stores to private arrays and the
+/// lane bit mask. Min/max are written as selections so that NaN handling is the same on
+/// both sides (IEEE comparisons, never fmin/fmax).
+#ifndef RT_SIMD_H
+#define RT_SIMD_H
+#include "rt_common.h"
+
+#ifdef RT_DEVICE
+typedef float4 rt_float4;
+typedef int4 rt_int4;
+typedef float8 rt_float8;
+typedef int8 rt_int8;
+RT_FN rt_float4 rt_splat4(float x) { return (float4)(x); }
+RT_FN rt_float8 rt_splat8(float x) { return (float8)(x); }
+RT_FN rt_float4 rt_set4(float a, float b, float c, float d) { return (float4)(a, b, c, d); }
+RT_FN int4 rt_iset4(int a, int b, int c, int d) { return (int4)(a, b, c, d); }
+/// m ? b : a per lane (m a comparison result); select() tests each lane's sign bit.
+#define RT_SELECT4(a, b, m) select((a), (b), (m))
+#define RT_SELECT8(a, b, m) select((a), (b), (m))
+#define RT_STORE4(v, p) vstore4((v), 0, (p))
+#define RT_STORE8(v, p) vstore8((v), 0, (p))
+/// Bit i set where lane i of a comparison result is true.
+RT_FN uint rt_bits4(int4 m) {
+  int4 b = m & (int4)(1, 2, 4, 8);
+  int2 c = b.lo | b.hi;
+  return (uint)(c.x | c.y);
+}
+RT_FN uint rt_bits8(int8 m) {
+  int8 b = m & (int8)(1, 2, 4, 8, 16, 32, 64, 128);
+  int4 c = b.lo | b.hi;
+  int2 d = c.lo | c.hi;
+  return (uint)(d.x | d.y);
+}
+/// Index of the lowest set bit of x != 0 (OpenCL C 1.2 has clz, ctz came in 2.0).
+RT_FN uint rt_ctz(uint x) { return 31u - clz(x & (0u - x)); }
+#else
+#if defined(__SSE__)
+#include <immintrin.h>
+#endif
+typedef float rt_float4 __attribute__((vector_size(16)));
+typedef int rt_int4 __attribute__((vector_size(16)));
+typedef float rt_float8 __attribute__((vector_size(32)));
+typedef int rt_int8 __attribute__((vector_size(32)));
+RT_FN rt_float4 rt_splat4(float x) { return rt_float4{x, x, x, x}; }
+RT_FN rt_float8 rt_splat8(float x) { return rt_float8{x, x, x, x, x, x, x, x}; }
+RT_FN rt_float4 rt_set4(float a, float b, float c, float d) { return rt_float4{a, b, c, d}; }
+RT_FN rt_int4 rt_iset4(int a, int b, int c, int d) { return rt_int4{a, b, c, d}; }
+#define RT_SELECT4(a, b, m) ((m) ? (b) : (a))
+#define RT_SELECT8(a, b, m) ((m) ? (b) : (a))
+#define RT_STORE4(v, p) std::memcpy((p), &(v), 16)
+#define RT_STORE8(v, p) std::memcpy((p), &(v), 32)
+RT_FN uint rt_bits4(rt_int4 m) {
+#if defined(__SSE__)
+  return uint(_mm_movemask_ps(reinterpret_cast<__m128>(m)));
+#else
+  uint b = 0;
+  for (int i = 0; i < 4; ++i) b |= (m[i] < 0 ? 1u : 0u) << i;
+  return b;
+#endif
+}
+RT_FN uint rt_bits8(rt_int8 m) {
+#if defined(__AVX__)
+  return uint(_mm256_movemask_ps(reinterpret_cast<__m256>(m)));
+#else
+  uint b = 0;
+  for (int i = 0; i < 8; ++i) b |= (m[i] < 0 ? 1u : 0u) << i;
+  return b;
+#endif
+}
+RT_FN uint rt_ctz(uint x) { return uint(__builtin_ctz(x)); }
+#endif
+
+#endif

@@ -1,0 +1,242 @@
+/// The wide walk: 8-wide nodes whose children are slab-tested at once, leaves of 4-triangle
+/// packets tested at once with the watertight test per lane, in the SIMD subset of rt_simd.h
+/// shared by C++17 and OpenCL C 1.2. Include after rt_trace.h with RT_REAL float: the ray
+/// setup (rt_setup, rt_instance_ray), validity and hit records are that file's, and every lane
+/// does exactly the arithmetic of its scalar rt_box_entry / rt_triangle, so a triangle's t, u
+/// and v are bit for bit those of the binary layout.
+///
+/// Order: closest-hit queries push the children a node's slab test hits sorted by entry
+/// distance (nearest on top, popped at once); any-hit queries push them in slot order, since
+/// any hit ends the walk and sorting does not pay. Popped entries whose entry distance is past
+/// the current hit are skipped. Same structure as Embree's BVH8 single-ray traversal
+/// (Wald et al., "Embree: a kernel framework for efficient CPU ray tracing", 2014).
+
+/// The ray in one space as the wide slab test wants it: splats of origin and reciprocal
+/// direction, and per axis which of a box's planes is met first.
+typedef struct RtWideRay {
+  rt_float8 o_x, o_y, o_z;    /* origin */
+  rt_float8 id_x, id_y, id_z; /* 1 / direction */
+  int neg_x, neg_y, neg_z;    /* direction component < 0: the max plane is the near one */
+} RtWideRay;
+
+/// Arrays of the flattened scene in the wide layout.
+typedef struct RtWideView {
+  RT_GLOBAL const RtWideNode* nodes;     /* all BLAS wide nodes, absolute indices */
+  RT_GLOBAL const RtTriPacket* packets;  /* all BLAS triangle packets */
+  RT_GLOBAL const RtWideNode* tlas;      /* wide TLAS; leaves index instances */
+  RT_GLOBAL const RtInstance* instances; /* instances in TLAS leaf order */
+  uint tlas_root;                        /* RT_INVALID when there is no TLAS */
+} RtWideView;
+
+/// A walk's stack of pending children: node or leaf start, leaf size (0: inner), entry t.
+typedef struct RtWideWalk {
+  uint sp;
+  uint node[RT_WIDE_STACK];
+  uint count[RT_WIDE_STACK];
+  float t[RT_WIDE_STACK];
+} RtWideWalk;
+
+RT_FN RtWideRay rt_wide_ray(const RtRaySetup* r) {
+  RtWideRay w;
+  w.o_x = rt_splat8(r->o.x);
+  w.o_y = rt_splat8(r->o.y);
+  w.o_z = rt_splat8(r->o.z);
+  w.id_x = rt_splat8(r->inv_d.x);
+  w.id_y = rt_splat8(r->inv_d.y);
+  w.id_z = rt_splat8(r->inv_d.z);
+  w.neg_x = r->inv_d.x < 0.0f;
+  w.neg_y = r->inv_d.y < 0.0f;
+  w.neg_z = r->inv_d.z < 0.0f;
+  return w;
+}
+
+/// Slab test of all eight children (rt_box_entry per lane); entry distances into *entry,
+/// returns the bit mask of the children the ray enters within [tmin, tmax].
+RT_FN uint rt_wide_boxes(const RtWideRay* w, RT_GLOBAL const RtWideNode* n, float tmin, float tmax,
+                         rt_float8* entry) {
+#ifdef RT_PLAIN_SLAB
+  const float widen = 1.0f;
+#else
+  const float widen = 1.0f + 2.0f * (3.0f * RT_REAL_EPS) / (1.0f - 3.0f * RT_REAL_EPS);
+#endif
+  const rt_float8 wv = rt_splat8(widen);
+  rt_float8 t0 = rt_splat8(tmin), t1 = rt_splat8(tmax);
+  rt_float8 a, b;
+  a = ((w->neg_x ? n->max_x : n->min_x) - w->o_x) * w->id_x;
+  b = ((w->neg_x ? n->min_x : n->max_x) - w->o_x) * w->id_x * wv;
+  t0 = RT_SELECT8(t0, a, a > t0);
+  t1 = RT_SELECT8(t1, b, b < t1);
+  a = ((w->neg_y ? n->max_y : n->min_y) - w->o_y) * w->id_y;
+  b = ((w->neg_y ? n->min_y : n->max_y) - w->o_y) * w->id_y * wv;
+  t0 = RT_SELECT8(t0, a, a > t0);
+  t1 = RT_SELECT8(t1, b, b < t1);
+  a = ((w->neg_z ? n->max_z : n->min_z) - w->o_z) * w->id_z;
+  b = ((w->neg_z ? n->min_z : n->max_z) - w->o_z) * w->id_z * wv;
+  t0 = RT_SELECT8(t0, a, a > t0);
+  t1 = RT_SELECT8(t1, b, b < t1);
+  *entry = t0;
+  return rt_bits8(t0 <= t1);
+}
+
+/// Pushes a pending child; closest-hit walks keep the entries above `base` sorted so that
+/// the nearest is on top.
+RT_FN void rt_wide_push(RtWideWalk* k, uint base, uint node, uint count, float t, int sorted) {
+  uint j = k->sp++;
+  if (sorted) {
+    while (j > base && k->t[j - 1] < t) {
+      k->node[j] = k->node[j - 1];
+      k->count[j] = k->count[j - 1];
+      k->t[j] = k->t[j - 1];
+      j--;
+    }
+  }
+  k->node[j] = node;
+  k->count[j] = count;
+  k->t[j] = t;
+}
+
+/// Starts a walk at an inner root node (the root's own box is not stored: its children are
+/// the first test).
+RT_FN void rt_wide_begin(RtWideWalk* k, uint root) {
+  k->sp = 1;
+  k->node[0] = root;
+  k->count[0] = 0;
+  k->t[0] = -RT_REAL_INF;
+}
+
+/// Advances the walk to the next leaf the ray enters before tmax; its start and size go to
+/// *first and *count. Returns 0 when the walk is done. One walk serves the TLAS and the BLAS.
+RT_FN int rt_wide_next(RtWideWalk* k, RT_GLOBAL const RtWideNode* nodes, const RtWideRay* w, float tmin,
+                       float tmax, int sorted, uint* steps, uint* first, uint* count) {
+  while (k->sp > 0) {
+    k->sp--;
+    if (!(k->t[k->sp] < tmax)) continue;
+    uint node = k->node[k->sp];
+    if (k->count[k->sp] > 0) {
+      *first = node;
+      *count = k->count[k->sp];
+      return 1;
+    }
+    RT_GLOBAL const RtWideNode* n = nodes + node;
+    (*steps)++;
+    rt_float8 entry;
+    uint bits = rt_wide_boxes(w, n, tmin, tmax, &entry);
+    if (bits == 0) continue;
+    float et[RT_WIDTH];
+    RT_STORE8(entry, et);
+    uint base = k->sp;
+    while (bits) {
+      uint i = rt_ctz(bits);
+      bits &= bits - 1u;
+      rt_wide_push(k, base, n->child[i], n->count[i], et[i], sorted);
+    }
+  }
+  return 0;
+}
+
+/// Picks x, y or z by axis index.
+RT_FN rt_float4 rt_pick4(int axis, rt_float4 x, rt_float4 y, rt_float4 z) {
+  return axis == 0 ? x : (axis == 1 ? y : z);
+}
+
+/// Watertight test (rt_triangle) of the four triangles of a packet at once. Closest hit: the
+/// nearest lane with tmin < t < hit->t updates the hit (ties: the lowest lane, as a scalar
+/// loop would); any != 0 returns 1 at the first lane that hits. Returns 1 on an update.
+RT_FN int rt_packet(const RtRaySetup* r, RT_GLOBAL const RtTriPacket* p, uint packet_index, RtHitR* hit,
+                    int any) {
+  rt_float4 ox = rt_splat4(r->o.x), oy = rt_splat4(r->o.y), oz = rt_splat4(r->o.z);
+  rt_float4 a_x = p->v0_x - ox, a_y = p->v0_y - oy, a_z = p->v0_z - oz;
+  rt_float4 b_x = p->v1_x - ox, b_y = p->v1_y - oy, b_z = p->v1_z - oz;
+  rt_float4 c_x = p->v2_x - ox, c_y = p->v2_y - oy, c_z = p->v2_z - oz;
+  rt_float4 az = rt_pick4(r->kz, a_x, a_y, a_z), bz = rt_pick4(r->kz, b_x, b_y, b_z);
+  rt_float4 cz = rt_pick4(r->kz, c_x, c_y, c_z);
+  rt_float4 sx = rt_splat4(r->sx), sy = rt_splat4(r->sy), sz = rt_splat4(r->sz);
+  rt_float4 ax = rt_pick4(r->kx, a_x, a_y, a_z) - sx * az, ay = rt_pick4(r->ky, a_x, a_y, a_z) - sy * az;
+  rt_float4 bx = rt_pick4(r->kx, b_x, b_y, b_z) - sx * bz, by = rt_pick4(r->ky, b_x, b_y, b_z) - sy * bz;
+  rt_float4 cx = rt_pick4(r->kx, c_x, c_y, c_z) - sx * cz, cy = rt_pick4(r->ky, c_x, c_y, c_z) - sy * cz;
+  rt_float4 u = cx * by - cy * bx;
+  rt_float4 v = ax * cy - ay * cx;
+  rt_float4 w = bx * ay - by * ax;
+  const rt_float4 zero = rt_splat4(0.0f);
+  rt_int4 outside = ((u < zero) | (v < zero) | (w < zero)) & ((u > zero) | (v > zero) | (w > zero));
+  rt_float4 det = u + v + w;
+  rt_float4 inv_det = rt_splat4(1.0f) / det;
+  rt_float4 t = (u * inv_det) * (sz * az) + (v * inv_det) * (sz * bz) + (w * inv_det) * (sz * cz);
+  rt_int4 ok = ~outside & (det != zero) & (det == det) & (t > rt_splat4(r->tmin)) & (t < rt_splat4(hit->t));
+  uint bits = rt_bits4(ok);
+  if (bits == 0) return 0;
+  if (any) return 1;
+  float tl[RT_PACKET], vl[RT_PACKET], wl[RT_PACKET], il[RT_PACKET];
+  RT_STORE4(t, tl);
+  uint best = rt_ctz(bits);
+  bits &= bits - 1u;
+  while (bits) {
+    uint i = rt_ctz(bits);
+    bits &= bits - 1u;
+    if (tl[i] < tl[best]) best = i;
+  }
+  RT_STORE4(v, vl);
+  RT_STORE4(w, wl);
+  RT_STORE4(inv_det, il);
+  hit->t = tl[best];
+  hit->u = vl[best] * il[best];
+  hit->v = wl[best] * il[best];
+  hit->prim_id = p->prim_id[best];
+  hit->tri_index = p->tri_index[best];
+  (void)packet_index;
+  return 1;
+}
+
+/// Walks one wide BLAS with a ray in its object space; any != 0 stops at the first hit.
+RT_FN int rt_wide_blas(RtWideView s, uint root, const RtRaySetup* r, RtHitR* hit, int any) {
+  RtWideRay w = rt_wide_ray(r);
+  RtWideWalk k;
+  rt_wide_begin(&k, root);
+  uint first, count;
+  int found = 0;
+  while (rt_wide_next(&k, s.nodes, &w, r->tmin, hit->t, !any, &hit->steps, &first, &count)) {
+    for (uint i = 0; i < count; ++i) {
+      if (rt_packet(r, s.packets + first + i, first + i, hit, any)) {
+        found = 1;
+        if (any) return 1;
+      }
+    }
+  }
+  return found;
+}
+
+/// Two-level query over the wide TLAS and BLASes (rt_query_tlas's contract).
+RT_FN int rt_wide_query_tlas(RtWideView s, RtVec o, RtVec d, float tmin, RtHitR* hit, int any) {
+  if (!rt_ray_valid(o, d, tmin, hit->t) || s.tlas_root == RT_INVALID) return 0;
+  RtRaySetup wr = rt_setup(o, d, tmin);
+  RtWideRay w = rt_wide_ray(&wr);
+  RtWideWalk k;
+  rt_wide_begin(&k, s.tlas_root);
+  uint first, count;
+  int found = 0;
+  while (rt_wide_next(&k, s.tlas, &w, tmin, hit->t, !any, &hit->steps, &first, &count)) {
+    for (uint i = 0; i < count; ++i) {
+      RT_GLOBAL const RtInstance* in = s.instances + first + i;
+      RtRaySetup orr = rt_instance_ray(in, o, d, tmin);
+      if (rt_wide_blas(s, in->wide_root, &orr, hit, any)) {
+        hit->instance_id = in->instance_id;
+        hit->instance_slot = first + i;
+        found = 1;
+        if (any) return 1;
+      }
+    }
+  }
+  return found;
+}
+
+/// Single-BLAS query (one identity instance): rt_query_single's contract in the wide layout.
+RT_FN int rt_wide_query_single(RtWideView s, RtVec o, RtVec d, float tmin, RtHitR* hit, int any) {
+  if (!rt_ray_valid(o, d, tmin, hit->t)) return 0;
+  RtRaySetup r = rt_setup(o, d, tmin);
+  if (rt_wide_blas(s, 0, &r, hit, any)) {
+    hit->instance_id = 0;
+    hit->instance_slot = 0;
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,252 @@
+#include "wide.h"
+
+#include <algorithm>
+#include <limits>
+
+#include "core/error.h"
+
+namespace clrt {
+
+Layout parse_layout(const std::string& name) {
+  if (name == "binary") return Layout::binary;
+  if (name == "wide") return Layout::wide;
+  throw Error("--layout", "'" + name + "' is not binary or wide");
+}
+
+const char* layout_name(Layout l) { return l == Layout::wide ? "wide" : "binary"; }
+
+const char* default_layout_reason() {
+  return "auto: the wide layout traced faster than the binary one on the host and on PoCL for every "
+         "anchor scene and ray kind (clrt bench, README)";
+}
+
+namespace {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+
+RtWideNode empty_wide_node() {
+  RtWideNode n;
+  for (int i = 0; i < RT_WIDTH; ++i) {
+    n.min_x[i] = n.min_y[i] = n.min_z[i] = kInf;
+    n.max_x[i] = n.max_y[i] = n.max_z[i] = -kInf;
+    n.child[i] = RT_INVALID;
+    n.count[i] = 0;
+  }
+  return n;
+}
+
+void set_lane_box(RtWideNode& n, int i, const RtNode& b) {
+  n.min_x[i] = b.min_x, n.min_y[i] = b.min_y, n.min_z[i] = b.min_z;
+  n.max_x[i] = b.max_x, n.max_y[i] = b.max_y, n.max_z[i] = b.max_z;
+}
+
+Aabb lane_box(const RtWideNode& n, int i) {
+  Aabb b;
+  b.min = {n.min_x[i], n.min_y[i], n.min_z[i]};
+  b.max = {n.max_x[i], n.max_y[i], n.max_z[i]};
+  return b;
+}
+
+/// The shared collapse. leaf_like(b): binary node b becomes one leaf; emit_leaf(b) returns
+/// its (first, count) in the output's units.
+template <typename LeafLike, typename EmitLeaf>
+std::vector<RtWideNode> collapse(const std::vector<RtNode>& bin, int width, LeafLike leaf_like,
+                                 EmitLeaf emit_leaf) {
+  std::vector<RtWideNode> out;
+  if (bin.empty()) return out;
+  if (width < 2 || width > RT_WIDTH) throw Error("wide layout", "width must be 2 to 8");
+  out.reserve(bin.size() / 3 + 1);
+  struct Pending {
+    uint32_t wide, binary;
+  };
+  std::vector<Pending> todo{{0, 0}};
+  out.push_back(empty_wide_node());
+  std::vector<uint32_t> lanes;
+  while (!todo.empty()) {
+    Pending p = todo.back();
+    todo.pop_back();
+    lanes.clear();
+    const RtNode& root = bin[p.binary];
+    if (root.count > 0 || leaf_like(p.binary)) {
+      lanes.push_back(p.binary);  // only at the top: a tree that is one leaf
+    } else {
+      lanes.push_back(root.left_first);
+      lanes.push_back(root.left_first + 1);
+    }
+    while (int(lanes.size()) < width) {
+      int best = -1;
+      float best_area = -1;
+      for (size_t i = 0; i < lanes.size(); ++i) {
+        const RtNode& n = bin[lanes[i]];
+        if (n.count > 0 || leaf_like(lanes[i])) continue;
+        float a = node_box(n).half_area();
+        if (a > best_area) best_area = a, best = int(i);
+      }
+      if (best < 0) break;
+      uint32_t b = lanes[size_t(best)];
+      lanes[size_t(best)] = bin[b].left_first;
+      lanes.insert(lanes.begin() + best + 1, bin[b].left_first + 1);
+    }
+    for (size_t i = 0; i < lanes.size(); ++i) {
+      uint32_t b = lanes[i];
+      const RtNode& n = bin[b];
+      set_lane_box(out[p.wide], int(i), n);
+      if (n.count > 0 || leaf_like(b)) {
+        std::pair<uint32_t, uint32_t> leaf = emit_leaf(b);
+        out[p.wide].child[i] = leaf.first;
+        out[p.wide].count[i] = leaf.second;
+      } else {
+        uint32_t child = uint32_t(out.size());
+        out[p.wide].child[i] = child;
+        out[p.wide].count[i] = 0;
+        out.push_back(empty_wide_node());
+        todo.push_back({child, b});
+      }
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+WideTree collapse_blas(const std::vector<RtNode>& bin, const std::vector<RtTriangle>& tris, int width) {
+  WideTree t;
+  // Triangles under each binary node (children follow their parents: one backward pass).
+  std::vector<uint32_t> under(bin.size(), 0);
+  for (size_t i = bin.size(); i-- > 0;)
+    under[i] = bin[i].count > 0 ? bin[i].count : under[bin[i].left_first] + under[bin[i].left_first + 1];
+  std::vector<uint32_t> slots, stack;
+  auto leaf_like = [&](uint32_t b) { return under[b] <= RT_PACKET; };
+  auto emit = [&](uint32_t b) {
+    slots.clear();
+    stack.assign(1, b);
+    while (!stack.empty()) {
+      const RtNode& n = bin[stack.back()];
+      stack.pop_back();
+      if (n.count > 0) {
+        for (uint32_t k = 0; k < n.count; ++k) slots.push_back(n.left_first + k);
+      } else {
+        stack.push_back(n.left_first + 1);
+        stack.push_back(n.left_first);
+      }
+    }
+    uint32_t first = uint32_t(t.packets.size());
+    for (size_t k = 0; k < slots.size(); k += RT_PACKET) {
+      RtTriPacket p{};
+      for (int l = 0; l < RT_PACKET; ++l) {
+        p.prim_id[l] = p.tri_index[l] = RT_INVALID;
+        if (k + size_t(l) >= slots.size()) continue;
+        const RtTriangle& tri = tris[slots[k + size_t(l)]];
+        p.v0_x[l] = tri.v0_x, p.v0_y[l] = tri.v0_y, p.v0_z[l] = tri.v0_z;
+        p.v1_x[l] = tri.v1_x, p.v1_y[l] = tri.v1_y, p.v1_z[l] = tri.v1_z;
+        p.v2_x[l] = tri.v2_x, p.v2_y[l] = tri.v2_y, p.v2_z[l] = tri.v2_z;
+        p.prim_id[l] = tri.prim_id;
+        p.tri_index[l] = slots[k + size_t(l)];
+      }
+      t.packets.push_back(p);
+    }
+    return std::make_pair(first, uint32_t(t.packets.size()) - first);
+  };
+  t.packets.reserve(tris.size() / 2 + 1);
+  t.nodes = collapse(bin, width, leaf_like, emit);
+  return t;
+}
+
+std::vector<RtWideNode> collapse_tlas(const std::vector<RtNode>& bin, int width) {
+  return collapse(bin, width, [](uint32_t) { return false; },
+                  [&](uint32_t b) { return std::make_pair(bin[b].left_first, bin[b].count); });
+}
+
+void refit_wide(WideTree& t, const std::vector<RtTriangle>& tris) {
+  std::vector<Aabb> packet_box(t.packets.size());
+  for (size_t k = 0; k < t.packets.size(); ++k) {
+    RtTriPacket& p = t.packets[k];
+    for (int l = 0; l < RT_PACKET; ++l) {
+      if (p.tri_index[l] == RT_INVALID) continue;
+      const RtTriangle& tri = tris[p.tri_index[l]];
+      p.v0_x[l] = tri.v0_x, p.v0_y[l] = tri.v0_y, p.v0_z[l] = tri.v0_z;
+      p.v1_x[l] = tri.v1_x, p.v1_y[l] = tri.v1_y, p.v1_z[l] = tri.v1_z;
+      p.v2_x[l] = tri.v2_x, p.v2_y[l] = tri.v2_y, p.v2_z[l] = tri.v2_z;
+      packet_box[k].grow(Vec3{tri.v0_x, tri.v0_y, tri.v0_z});
+      packet_box[k].grow(Vec3{tri.v1_x, tri.v1_y, tri.v1_z});
+      packet_box[k].grow(Vec3{tri.v2_x, tri.v2_y, tri.v2_z});
+    }
+  }
+  for (size_t k = t.nodes.size(); k-- > 0;) {
+    RtWideNode& n = t.nodes[k];
+    for (int i = 0; i < RT_WIDTH; ++i) {
+      if (n.child[i] == RT_INVALID) continue;
+      Aabb b;
+      if (n.count[i] > 0) {
+        for (uint32_t p = n.child[i]; p < n.child[i] + n.count[i]; ++p) b.grow(packet_box[p]);
+      } else {
+        for (int j = 0; j < RT_WIDTH; ++j) b.grow(lane_box(t.nodes[n.child[i]], j));
+      }
+      n.min_x[i] = b.min.x, n.min_y[i] = b.min.y, n.min_z[i] = b.min.z;
+      n.max_x[i] = b.max.x, n.max_y[i] = b.max.y, n.max_z[i] = b.max.z;
+    }
+  }
+}
+
+WideStats wide_stats(const std::vector<RtWideNode>& nodes) {
+  WideStats s;
+  if (nodes.empty()) return s;
+  Aabb root;
+  for (int i = 0; i < RT_WIDTH; ++i) root.grow(lane_box(nodes[0], i));
+  double root_area = root.half_area(), cost = root_area;  // the root node is always visited
+  std::vector<int> depth(nodes.size(), 0);
+  depth[0] = 1;
+  s.nodes = nodes.size();
+  for (size_t k = 0; k < nodes.size(); ++k) {
+    const RtWideNode& n = nodes[k];
+    s.depth = std::max(s.depth, depth[k]);
+    for (int i = 0; i < RT_WIDTH; ++i) {
+      if (n.child[i] == RT_INVALID) continue;
+      s.lanes_used++;
+      double a = lane_box(n, i).half_area();
+      if (n.count[i] > 0) {
+        s.leaves++;
+        s.packets += n.count[i];
+        cost += a * n.count[i] * double(kIntersectCost);
+      } else {
+        depth[n.child[i]] = depth[k] + 1;
+        cost += a * double(kTraversalCost);
+      }
+    }
+  }
+  s.sah_cost = root_area > 0 ? cost / root_area : cost;
+  return s;
+}
+
+void validate_wide(const WideTree& t, size_t tri_count, size_t mesh_triangles, const std::string& where) {
+  std::vector<int> depth(t.nodes.size(), 0);
+  if (!t.nodes.empty()) depth[0] = 1;
+  for (size_t k = 0; k < t.nodes.size(); ++k) {
+    const RtWideNode& n = t.nodes[k];
+    std::string node = "wide BVH node " + std::to_string(k);
+    if (depth[k] == 0) throw Error(where, node + " is not reachable from the root");
+    if (depth[k] > RT_MAX_DEPTH) throw Error(where, "wide BVH deeper than the traversal stack");
+    for (int i = 0; i < RT_WIDTH; ++i) {
+      uint32_t c = n.child[i];
+      if (c == RT_INVALID) {
+        if (n.count[i] != 0 || !(n.min_x[i] == kInf && n.min_y[i] == kInf && n.min_z[i] == kInf &&
+                                 n.max_x[i] == -kInf && n.max_y[i] == -kInf && n.max_z[i] == -kInf))
+          throw Error(where, node + " has an empty lane that is not empty");
+      } else if (n.count[i] > 0) {
+        if (size_t(c) + n.count[i] > t.packets.size()) throw Error(where, node + " has a leaf outside the packet array");
+      } else {
+        if (c <= k || c >= t.nodes.size()) throw Error(where, node + " has a child out of range");
+        if (depth[c]) throw Error(where, "wide BVH node " + std::to_string(c) + " has more than one parent");
+        depth[c] = depth[k] + 1;
+      }
+    }
+  }
+  for (const RtTriPacket& p : t.packets)
+    for (int l = 0; l < RT_PACKET; ++l) {
+      bool unused = p.tri_index[l] == RT_INVALID;
+      if (unused != (p.prim_id[l] == RT_INVALID) || (!unused && (p.tri_index[l] >= tri_count || p.prim_id[l] >= mesh_triangles)))
+        throw Error(where, "triangle packet refers to a triangle outside its mesh");
+    }
+}
+
+}  // namespace clrt

@@ -1,0 +1,58 @@
+#pragma once
+/// The wide layout: canonical binary trees collapsed into 8-wide nodes (RtWideNode) and BLAS
+/// leaves packed into 4-triangle packets (RtTriPacket), for the SIMD walk of
+/// kernels/rt_trace_wide.h.
+#include <string>
+#include <vector>
+
+#include "sah_builder.h"
+
+namespace clrt {
+
+/// Which arrays the tracers walk: the canonical binary tree (the reference) or the wide one.
+enum class Layout { binary, wide };
+Layout parse_layout(const std::string& name);
+const char* layout_name(Layout l);
+/// Why the default layout (wide, on every runner) is the default: the measurement it rests on.
+const char* default_layout_reason();
+
+/// A collapsed tree; for a BLAS also its triangle packets. Root at node 0; children after
+/// their parents. Empty when the binary tree is.
+struct WideTree {
+  std::vector<RtWideNode> nodes;
+  std::vector<RtTriPacket> packets;
+};
+
+/// Figures of a wide tree (the collapse's product).
+struct WideStats {
+  size_t nodes = 0, leaves = 0, packets = 0, lanes_used = 0;
+  int depth = 0;
+  double sah_cost = 0;  ///< node and packet tests per ray relative to the root box (unit costs)
+};
+
+/// Greedy SAH collapse (Wald et al., Embree 2014; Pinto, "Fast BVH Construction on GPUs",
+/// collapse by surface area): a wide node starts from the children of a binary node and opens
+/// the inner child of largest surface area until it has `width` children or none can be
+/// opened. A binary subtree of at most RT_PACKET triangles becomes one leaf (one packet test
+/// costs what one triangle test does). Leaves keep the triangles' leaf order; packets store
+/// each lane's slot in `tris`. width in 2..RT_WIDTH (lanes past it stay empty: for
+/// measurement; the default is the layout's width).
+WideTree collapse_blas(const std::vector<RtNode>& nodes, const std::vector<RtTriangle>& tris,
+                       int width = RT_WIDTH);
+/// The same over a TLAS: leaves are the binary leaves, ranges of the instance array.
+std::vector<RtWideNode> collapse_tlas(const std::vector<RtNode>& nodes, int width = RT_WIDTH);
+
+/// Recomputes every lane box bottom-up and the packets' vertices from the triangles (which
+/// moved, same topology); the wide tree's shape is kept, as refit keeps the binary one's.
+void refit_wide(WideTree& tree, const std::vector<RtTriangle>& tris);
+
+/// Nodes, leaves, lanes, depth and SAH cost of a wide tree (root box = union of root lanes).
+WideStats wide_stats(const std::vector<RtWideNode>& nodes);
+
+/// Checks stored wide arrays (a .clrt file) so that traversal cannot leave them: children in
+/// range, after their parent and with one parent each, empty lanes empty, leaves inside the
+/// packet array, packet lanes naming triangle slots below tri_count and primitives below
+/// mesh_triangles, depth within RT_MAX_DEPTH. Throws Error(where, ...).
+void validate_wide(const WideTree& tree, size_t tri_count, size_t mesh_triangles, const std::string& where);
+
+}  // namespace clrt
