@@ -106,29 +106,44 @@ RT_FN void rt_wide_begin(RtWideWalk* k, uint root) {
 
 /// Advances the walk to the next leaf the ray enters before tmax; its start and size go to
 /// *first and *count. Returns 0 when the walk is done. One walk serves the TLAS and the BLAS.
+/// A node whose slab test hits one child goes on to it without the stack; one that hits
+/// several pushes them (sorted when asked) and goes on to the nearest.
 RT_FN int rt_wide_next(RtWideWalk* k, RT_GLOBAL const RtWideNode* nodes, const RtWideRay* w, float tmin,
                        float tmax, int sorted, uint* steps, uint* first, uint* count) {
   while (k->sp > 0) {
     k->sp--;
     if (!(k->t[k->sp] < tmax)) continue;
-    uint node = k->node[k->sp];
-    if (k->count[k->sp] > 0) {
-      *first = node;
-      *count = k->count[k->sp];
-      return 1;
-    }
-    RT_GLOBAL const RtWideNode* n = nodes + node;
-    (*steps)++;
-    rt_float8 entry;
-    uint bits = rt_wide_boxes(w, n, tmin, tmax, &entry);
-    if (bits == 0) continue;
-    float et[RT_WIDTH];
-    RT_STORE8(entry, et);
-    uint base = k->sp;
-    while (bits) {
+    uint node = k->node[k->sp], c = k->count[k->sp];
+    while (c == 0) {
+      RT_GLOBAL const RtWideNode* n = nodes + node;
+      (*steps)++;
+      rt_float8 entry;
+      uint bits = rt_wide_boxes(w, n, tmin, tmax, &entry);
+      if (bits == 0) break;
       uint i = rt_ctz(bits);
       bits &= bits - 1u;
+      if (bits == 0) {
+        node = n->child[i];
+        c = n->count[i];
+        continue;
+      }
+      float et[RT_WIDTH];
+      RT_STORE8(entry, et);
+      uint base = k->sp;
       rt_wide_push(k, base, n->child[i], n->count[i], et[i], sorted);
+      while (bits) {
+        i = rt_ctz(bits);
+        bits &= bits - 1u;
+        rt_wide_push(k, base, n->child[i], n->count[i], et[i], sorted);
+      }
+      k->sp--;
+      node = k->node[k->sp];
+      c = k->count[k->sp];
+    }
+    if (c > 0) {
+      *first = node;
+      *count = c;
+      return 1;
     }
   }
   return 0;

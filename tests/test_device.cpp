@@ -240,3 +240,4 @@ TEST_CASE("kernels that fail to build or cannot be read: one line naming the fil
     CHECK(dir.list("/out") == std::vector<std::string>{"rays.bin"});
   }
 }
+
