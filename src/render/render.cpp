@@ -250,7 +250,8 @@ Image Renderer::Device::render(const World& world, const ShadeBuffers& sb, ClTra
   tracer->set_scene(world.buffers());
   cl::CommandQueue& q = cl.queue();
   // The per-pixel buffers first: the largest, so a device too small fails before the uploads.
-  if (pixels != n || light_count != L) {
+  bool fresh = pixels != n || light_count != L;
+  if (fresh) {
     pixels = 0;
     rays = hits = weight = shadow = shadow_w = occ = accum = cl::Buffer();  // give the memory back first
     rays = cl.buffer(CL_MEM_READ_WRITE, n * sizeof(RtRay), "rays");
@@ -278,6 +279,9 @@ Image Renderer::Device::render(const World& world, const ShadeBuffers& sb, ClTra
   cl.guard("clEnqueueFillBuffer", [&] {
     q.enqueueFillBuffer(accum, 0.0f, 0, n * 16);
     q.enqueueFillBuffer(counters, zero, 0, 2 * sizeof(cl_uint));
+    // The shading kernel marks a slot's unused shadow ray invalid by its tmin alone; the trace
+    // kernel reads the whole record, so the buffer starts out zeroed rather than undefined.
+    if (fresh && L > 0) q.enqueueFillBuffer(shadow, 0.0f, 0, n * L * sizeof(RtRay));
     return q.finish();
   });
   st.compile_ms += tracer->compile_ms();
