@@ -41,3 +41,31 @@ if(CLRT_CLANG)
   add_test(NAME "opencl_c_1.2_syntax:probe" COMMAND ${CLRT_CLANG} -x cl -cl-std=CL1.2 -fsyntax-only -Werror
     -Xclang -finclude-default-header -I ${CMAKE_SOURCE_DIR}/kernels ${CMAKE_SOURCE_DIR}/kernels/probe.cl)
 endif()
+
+# Kernel memory safety: the clrt binary under Oclgrind on tiny scenes (tests/oclgrind/check.sh).
+# One fixture writes the scenes and probes the device and the --layout options, then each case
+# of the script is a test. Not in the sanitizer build: ASan must be the first library loaded,
+# and Oclgrind's runtime is preloaded. The shim only needs the OpenCL headers; it must not
+# pull in the ICD loader.
+if(NOT CLRT_SANITIZE)
+  add_library(clrt_oclgrind_fill MODULE oclgrind/fill_as_write.cpp)
+  target_include_directories(clrt_oclgrind_fill PRIVATE $<TARGET_PROPERTY:OpenCL::OpenCL,INTERFACE_INCLUDE_DIRECTORIES>)
+  set(oclgrind_check ${CMAKE_CURRENT_SOURCE_DIR}/oclgrind/check.sh)
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${oclgrind_check})
+  execute_process(COMMAND bash ${oclgrind_check} - - list OUTPUT_VARIABLE oclgrind_cases
+                  RESULT_VARIABLE oclgrind_list_status OUTPUT_STRIP_TRAILING_WHITESPACE)
+  if(NOT oclgrind_list_status EQUAL 0 OR oclgrind_cases STREQUAL "")
+    message(FATAL_ERROR "tests/oclgrind/check.sh list failed (${oclgrind_list_status})")
+  endif()
+  string(REPLACE "\n" ";" oclgrind_cases "${oclgrind_cases}")
+  set(oclgrind_work ${CMAKE_CURRENT_BINARY_DIR}/oclgrind)
+  foreach(case setup ${oclgrind_cases})
+    add_test(NAME "oclgrind:${case}" COMMAND bash ${oclgrind_check} $<TARGET_FILE:clrt> ${oclgrind_work} ${case})
+    set_tests_properties("oclgrind:${case}" PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600
+      ENVIRONMENT "OCLGRIND_FILL_SHIM=$<TARGET_FILE:clrt_oclgrind_fill>")
+  endforeach()
+  set_tests_properties("oclgrind:setup" PROPERTIES FIXTURES_SETUP oclgrind_scenes)
+  foreach(case ${oclgrind_cases})
+    set_tests_properties("oclgrind:${case}" PROPERTIES FIXTURES_REQUIRED oclgrind_scenes)
+  endforeach()
+endif()
