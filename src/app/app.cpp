@@ -39,7 +39,7 @@ void DeviceArgs::add(CLI::App* cmd) {
   cmd->add_option("--device", device, "host, cl, cl:P:D or auto (first GPU, else first OpenCL device, else host)")
       ->capture_default_str();
   cmd->add_option("--threads", threads, "host tracer threads (0 = all cores)");
-  cmd->add_option("--layout", layout, "BVH layout: binary (the reference), wide (8-wide nodes, 4-triangle packets) or auto")
+  cmd->add_option("--layout", layout, "BVH layout binary|wide|auto (binary: the reference tree; wide: 8-wide nodes and 4-triangle packets; auto: wide, measured faster)")
       ->capture_default_str();
 }
 

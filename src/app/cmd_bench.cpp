@@ -27,6 +27,7 @@ struct BenchOptions {
   std::vector<std::string> scenes;
   std::string device = "all";
   std::string json_path;
+  std::string layout = "both";
   int width = 1280, height = 720, reps = 5, threads = 0;
   bool scaling = false, convergence = false, embree = true, methods = false;
   int conv_width = 320, conv_height = 180;
@@ -194,8 +195,10 @@ std::vector<json> time_tracers(const std::vector<std::unique_ptr<Tracer>>& trace
 /// The tracers to compare: host float, host double (reference), OpenCL devices, Embree.
 std::vector<std::unique_ptr<Tracer>> make_tracers(const BenchOptions& o, const World& world) {
   std::vector<std::unique_ptr<Tracer>> t;
-  t.push_back(std::make_unique<HostTracer>(Precision::single, o.threads, Layout::binary));
-  t.push_back(std::make_unique<HostTracer>(Precision::single, o.threads, Layout::wide));
+  std::vector<Layout> layouts;
+  if (o.layout == "both") layouts = {Layout::binary, Layout::wide};
+  else layouts = {parse_layout(o.layout)};
+  for (Layout l : layouts) t.push_back(std::make_unique<HostTracer>(Precision::single, o.threads, l));
   t.push_back(std::make_unique<HostTracer>(Precision::dual, o.threads));
   if (o.methods)
     for (Precision p : {Precision::plain_slab, Precision::plain_triangle, Precision::plain})
@@ -208,8 +211,8 @@ std::vector<std::unique_ptr<Tracer>> make_tracers(const BenchOptions& o, const W
       specs.push_back(o.device);
     for (const std::string& s : specs) {
       auto context = std::make_shared<ClContext>(s);
-      t.push_back(std::make_unique<ClTracer>(context, true, "trace.cl", std::vector<std::string>{}, Layout::binary));
-      t.push_back(std::make_unique<ClTracer>(context, true, "trace.cl", std::vector<std::string>{}, Layout::wide));
+      for (Layout l : layouts)
+        t.push_back(std::make_unique<ClTracer>(context, true, "trace.cl", std::vector<std::string>{}, l));
       if (!o.methods) continue;
       for (std::vector<std::string> d : {std::vector<std::string>{"RT_PLAIN_SLAB"}, {"RT_PLAIN_TRIANGLE"},
                                          {"RT_PLAIN_SLAB", "RT_PLAIN_TRIANGLE"}})
@@ -227,16 +230,27 @@ json bench_scene(const BenchOptions& o, const std::string& path) {
   Scene scene = load_scene(path);
   out["load_ms"] = load.ms();
   World world(std::move(scene));
-  std::vector<double> tlas_ms;
-  for (int r = 0; r < std::max(3, o.reps); ++r) tlas_ms.push_back(world.set_time(0).tlas_ms);
+  std::vector<double> tlas_ms, tlas_collapse_ms;
+  for (int r = 0; r < std::max(3, o.reps); ++r) {
+    FrameTimings ft = world.set_time(0);
+    tlas_ms.push_back(ft.tlas_ms);
+    tlas_collapse_ms.push_back(ft.tlas_collapse_ms);
+  }
   const SceneBuffers& sb = world.buffers();
-  double blas_sah = 0;
+  double blas_sah = 0, collapse_ms = 0, wide_sah = 0;
   size_t blas_nodes = 0;
-  for (const Blas& b : world.blases()) blas_sah = std::max(blas_sah, b.stats().sah_cost), blas_nodes += b.stats().nodes;
+  for (const Blas& b : world.blases()) {
+    blas_sah = std::max(blas_sah, b.stats().sah_cost), blas_nodes += b.stats().nodes;
+    collapse_ms += b.collapse_ms();
+    wide_sah = std::max(wide_sah, wide_stats(b.wide().nodes).sah_cost);
+  }
   out["build"] = {{"blas_ms", world.blas_build_ms()}, {"tlas_ms_median", median(tlas_ms)},
                   {"blas_sah_max", blas_sah}, {"tlas_sah", world.tlas().stats.sah_cost},
                   {"blas_nodes", blas_nodes}, {"tlas_nodes", world.tlas().nodes.size()},
                   {"memory_bytes", sb.memory_bytes()}, {"unique_triangles", world.scene().unique_triangle_count()},
+                  {"wide_memory_bytes", sb.memory_bytes(Layout::wide)}, {"blas_collapse_ms", collapse_ms},
+                  {"tlas_collapse_ms_median", median(tlas_collapse_ms)}, {"wide_sah_max", wide_sah},
+                  {"wide_nodes", sb.wide_nodes.size()}, {"packets", sb.packets.size()},
                   {"instanced_triangles", world.scene().instanced_triangle_count()},
                   {"instances", world.scene().instances.size()}, {"variant", sb.single ? "single" : "tlas"}};
 
@@ -297,6 +311,12 @@ void print_scene(const json& s) {
               b["blas_ms"].get<double>(), b["blas_sah_max"].get<double>(), b["blas_nodes"].get<size_t>(),
               b["tlas_ms_median"].get<double>(), b["tlas_sah"].get<double>(), b["tlas_nodes"].get<size_t>(),
               b["memory_bytes"].get<double>() / 1048576.0);
+  double tris = std::max(1.0, b["unique_triangles"].get<double>());
+  std::printf("layouts: binary %.1f B/triangle; wide %.1f B/triangle (%zu nodes, %zu packets, max SAH %.2f), collapse "
+              "BLAS %.1f ms (in the BLAS time), TLAS %.3f ms median (in the TLAS time)\n",
+              b["memory_bytes"].get<double>() / tris, b["wide_memory_bytes"].get<double>() / tris,
+              b["wide_nodes"].get<size_t>(), b["packets"].get<size_t>(), b["wide_sah_max"].get<double>(),
+              b["blas_collapse_ms"].get<double>(), b["tlas_collapse_ms_median"].get<double>());
   if (s.contains("offset_ns_per_origin"))
     std::printf("offset origin (Waechter-Binder): %.2f ns each; shadow0/diffuse0 are the shadow/diffuse rays leaving "
                 "the hit point itself, checked against the answers for the offset rays\n",
@@ -433,6 +453,9 @@ void add_bench(CLI::App& app) {
   cmd->add_option("--width", o->width, "camera width")->capture_default_str()->check(CLI::Range(1, 16384));
   cmd->add_option("--height", o->height, "camera height")->capture_default_str()->check(CLI::Range(1, 16384));
   cmd->add_option("--reps", o->reps, "timed repetitions after one warm-up")->capture_default_str()->check(CLI::Range(1, 1000));
+  cmd->add_option("--layout", o->layout, "layouts to compare: binary|wide|both")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"binary", "wide", "both"}));
   cmd->add_option("--threads", o->threads, "host and Embree threads (0 = all cores)");
   cmd->add_flag("--scaling", o->scaling, "also measure scaling over dragon resolutions and instance counts");
   cmd->add_flag("--convergence", o->convergence, "also render the default scene at 1..64 spp against 256 spp");
