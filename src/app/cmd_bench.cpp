@@ -10,6 +10,7 @@
 #include "app.h"
 #include "core/error.h"
 #include "core/file_util.h"
+#include "core/format.h"
 #include "core/timer.h"
 #include "render/render.h"
 #include "rt_camera.h"
@@ -306,9 +307,11 @@ void print_scene(const json& s) {
       if (!t["kinds"].contains(kind)) continue;
       const json& k = t["kinds"][kind];
       const json& e = k["error"];
-      std::printf("%-52s %-8s %9.2f %9.2f %9.2f %9.1f %9.1f %10.2e %10.2e %10.2e %10.2e %10.2e %10.2e\n",
-                  t["name"].get<std::string>().substr(0, 52).c_str(), kind, k["mrays_median"].get<double>(),
-                  k["mrays_min"].get<double>(), k["mrays_max"].get<double>(), k["kernel_ms_median"].get<double>(),
+      std::printf("%-52s %-8s %9s %9s %9s %9.1f %9.1f %10.2e %10.2e %10.2e %10.2e %10.2e %10.2e\n",
+                  t["name"].get<std::string>().substr(0, 52).c_str(), kind,
+                  format_significant(k["mrays_median"].get<double>()).c_str(),
+                  format_significant(k["mrays_min"].get<double>()).c_str(),
+                  format_significant(k["mrays_max"].get<double>()).c_str(), k["kernel_ms_median"].get<double>(),
                   k["transfer_ms_median"].get<double>(), e["hit_miss_differs"].get<double>(),
                   e["id_differs"].get<double>(), e["max_rel_t_error"].get<double>(),
                   e["mean_rel_t_error"].get<double>(), e["occlusion_flips"].get<double>(), e["self_hits"].get<double>());
@@ -355,7 +358,8 @@ json scaling(const BenchOptions& o) {
     tris.push_back(double(w.scene().unique_triangle_count()));
     build.push_back(w.blas_build_ms());
     mrays.push_back(m);
-    std::printf("%-18s %10zu %10.1f %10.2f\n", f, w.scene().unique_triangle_count(), w.blas_build_ms(), m);
+    std::printf("%-18s %10zu %10.1f %10s\n", f, w.scene().unique_triangle_count(), w.blas_build_ms(),
+                format_significant(m).c_str());
     out["meshes"].push_back({{"mesh", f}, {"triangles", tris.back()}, {"build_ms", build.back()}, {"mrays", m}});
   }
   out["mesh_build_exponent"] = fit_exponent(tris, build);
@@ -378,7 +382,7 @@ json scaling(const BenchOptions& o) {
     count.push_back(double(n));
     tlas.push_back(median(ms));
     cost.push_back(1.0 / m);
-    std::printf("%-10zu %12zu %10.3f %10.2f\n", n, s.instanced_triangle_count(), median(ms), m);
+    std::printf("%-10zu %12zu %10.3f %10s\n", n, s.instanced_triangle_count(), median(ms), format_significant(m).c_str());
     out["instances"].push_back({{"instances", n}, {"tlas_ms", median(ms)}, {"mrays", m}});
   }
   out["tlas_build_exponent"] = fit_exponent(std::vector<double>(count.begin() + 1, count.end()),

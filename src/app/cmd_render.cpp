@@ -3,6 +3,7 @@
 #include "app.h"
 #include "core/error.h"
 #include "core/file_util.h"
+#include "core/format.h"
 #include "core/timer.h"
 #include "render/render.h"
 #include "render/shade_buffers.h"
@@ -62,10 +63,10 @@ void add_render(CLI::App& app) {
                     st.trace_ms, render_ms, path.c_str());
       if (!sequence || f + 1 == *frames)
         std::printf("%s\nvariant: %s\n%dx%d, %d spp: %zu primary + %zu shadow + %zu mirror rays; build %.1f ms, kernel compile %.1f ms, upload %.1f ms, "
-                    "trace %.1f ms, shade %.1f ms, write %.1f ms; %.2f Mrays/s (trace time)\nwrote %s\n",
+                    "trace %.1f ms, shade %.1f ms, write %.1f ms; %s Mrays/s (trace time)\nwrote %s\n",
                     tracer->name().c_str(), st.variant.c_str(), opt->width, opt->height, opt->spp, st.primary_rays,
                     st.shadow_rays, st.secondary_rays, build_ms, st.compile_ms, st.upload_ms, st.trace_ms, st.shade_ms, write_ms,
-                    rays / (st.trace_ms * 1e3), path.c_str());
+                    format_significant(st.trace_ms > 0 ? rays / (st.trace_ms * 1e3) : 0.0).c_str(), path.c_str());
     }
   });
 }
