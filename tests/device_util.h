@@ -1,5 +1,6 @@
 #pragma once
-/// Access to the OpenCL device for the device tests. Where no OpenCL device exists, a test
+/// Access to the OpenCL device for the device tests (the one --device cl opens). Where none
+/// exists but simulators, a test
 /// prints why and exits with 77, which ctest reports as skipped (never as passed); with
 /// CLRT_REQUIRE_OPENCL=1 (set by test.sh, so in CI) the absence is a failure instead.
 #include <doctest/doctest.h>
@@ -8,16 +9,18 @@
 #include <memory>
 
 #include "trace/cl_context.h"
+#include "trace/runner_choice.h"
 
 namespace clrt::test {
 
 inline std::shared_ptr<ClContext> cl_context_or_skip() {
   static std::shared_ptr<ClContext> ctx;
   if (ctx) return ctx;
-  if (list_cl_devices().empty()) {
+  RunnerChoice choice = choose_cl_device(list_cl_devices());
+  if (choice.host()) {
     const char* req = std::getenv("CLRT_REQUIRE_OPENCL");
-    if (req && std::string(req) == "1") FAIL("no OpenCL device, but CLRT_REQUIRE_OPENCL=1");
-    MESSAGE("SKIPPED: no OpenCL device on this machine");
+    if (req && std::string(req) == "1") FAIL("no OpenCL device (" << choice.why << "), but CLRT_REQUIRE_OPENCL=1");
+    MESSAGE("SKIPPED: " << choice.why << " on this machine");
     std::exit(77);
   }
   ctx = std::make_shared<ClContext>("cl");

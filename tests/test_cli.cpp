@@ -367,3 +367,38 @@ TEST_CASE("cli: --help on each subcommand exits 0") {
     CHECK_MESSAGE(r.out.find(cmd) != std::string::npos, "clrt " << cmd << " --help does not mention " << cmd);
   }
 }
+
+namespace {
+
+/// The line of `text` that starts with `prefix`, without the prefix ("" when none).
+std::string line_after(const std::string& text, const std::string& prefix) {
+  std::istringstream lines(text);
+  for (std::string line; std::getline(lines, line);)
+    if (line.rfind(prefix, 0) == 0) return line.substr(prefix.size());
+  return "";
+}
+
+}  // namespace
+
+TEST_CASE("cli: --device auto traces on the runner clrt devices ranks first, and says why") {
+  TempDir dir("clrt_test_cli");
+  std::string mesh = kCorpus + "ok_relative_indices.obj";
+  std::string rays = dir.write("rays.bin", two_rays());
+  Result devices = run(dir, {"devices"});
+  REQUIRE_MESSAGE(devices.status == 0, "clrt devices: exit status " << devices.status << ", stderr: " << devices.err);
+  std::string choice = line_after(devices.out, "--device auto: ");
+  REQUIRE_MESSAGE(!choice.empty(), "clrt devices does not say what --device auto picks:\n" << devices.out);
+  std::string runner = choice.substr(0, choice.find(' '));
+  Result r = run(dir, {"trace", mesh, "--rays", rays, "--hits", dir.path() + "/h.bin", "--device", "auto"});
+  CHECK_MESSAGE(r.status == 0, r.command << ": exit status " << r.status << ", stderr: " << r.err);
+  std::string device = line_after(r.out, "device: ");
+  CHECK_MESSAGE(device.rfind(runner == "host" ? "host float" : runner, 0) == 0,
+                "clrt devices says auto picks " << runner << ", trace used: " << device);
+  CHECK_MESSAGE(device.find("(auto: ") != std::string::npos, "no reason given: " << device);
+  for (std::string d : {"host", "cl", "cl:0:0", "auto"})
+    if (d == "host" || d == "auto" || devices.out.find("cl:0:0") != std::string::npos) {
+      Result k = run(dir, {"trace", mesh, "--rays", rays, "--hits", dir.path() + "/h.bin", "--device", d});
+      CHECK_MESSAGE(k.status == 0, k.command << ": exit status " << k.status << ", stderr: " << k.err);
+      CHECK_MESSAGE(line_after(k.out, "device: ").find(" (") != std::string::npos, k.command << ": " << k.out);
+    }
+}

@@ -8,6 +8,7 @@
 #include "core/file_util.h"
 #include "trace/cl_tracer.h"
 #include "trace/host_tracer.h"
+#include "trace/runner_choice.h"
 
 namespace clrt {
 
@@ -36,7 +37,9 @@ std::unique_ptr<World> SceneArgs::load() const {
 }
 
 void DeviceArgs::add(CLI::App* cmd) {
-  cmd->add_option("--device", device, "host, cl, cl:P:D or auto (first GPU, else first OpenCL device, else host)")
+  cmd->add_option("--device", device,
+                  "host, cl (the best OpenCL device, never a simulator), cl:P:D (any, see clrt devices) or auto "
+                  "(a discrete GPU, else an integrated GPU with enough compute units, else host)")
       ->capture_default_str();
   cmd->add_option("--threads", threads, "host tracer threads (0 = all cores)");
 }
@@ -48,17 +51,14 @@ std::unique_ptr<Tracer> DeviceArgs::make(bool occlusion, bool announce) const {
     why = "as asked";
   } else if (device == "auto") {
     std::vector<ClDeviceInfo> devices = list_cl_devices();
-    if (devices.empty()) {
-      why = "auto: no OpenCL device found";
-    } else {
-      bool gpu = false;
-      for (const ClDeviceInfo& d : devices) gpu = gpu || d.type == "GPU";
-      why = gpu ? "auto: first GPU" : "auto: no GPU, first OpenCL device";
-      t = std::make_unique<ClTracer>(std::make_shared<ClContext>("cl"), occlusion);
-    }
+    RunnerChoice choice = choose_runner(devices);
+    why = choice.why;
+    if (!choice.host())
+      t = std::make_unique<ClTracer>(std::make_shared<ClContext>(devices[size_t(choice.index)].spec()), occlusion);
   } else if (device == "cl" || device.rfind("cl:", 0) == 0) {
-    why = "as asked";
-    t = std::make_unique<ClTracer>(std::make_shared<ClContext>(device), occlusion);
+    auto context = std::make_shared<ClContext>(device);
+    why = context->why();
+    t = std::make_unique<ClTracer>(context, occlusion);
   } else {
     throw Error("--device", "'" + device + "' is not host, cl, cl:P:D or auto");
   }

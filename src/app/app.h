@@ -25,8 +25,9 @@ struct DeviceArgs {
   std::string device = "auto";
   int threads = 0;
   void add(CLI::App* cmd);
-  /// The tracer chosen: host, an OpenCL device, or for auto the first GPU, else the first
-  /// OpenCL device, else host; prints which one (and why) when `announce`. `occlusion`:
+  /// The tracer chosen: host, an OpenCL device, or for auto the one choose_runner ranks first
+  /// (a discrete GPU, else a large integrated GPU, else host); prints which one (and why)
+  /// when `announce`. `occlusion`:
   /// the caller will trace any-hit rays (build that kernel up front).
   std::unique_ptr<Tracer> make(bool occlusion, bool announce = true) const;
 };

@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "core/file_util.h"
 #include "core/timer.h"
+#include "runner_choice.h"
 
 namespace clrt {
 
@@ -70,6 +71,7 @@ std::vector<ClDeviceInfo> list_cl_devices() {
       i.max_work_group = dev.getInfo<CL_DEVICE_MAX_WORK_GROUP_SIZE>();
       i.fp64 = dev.getInfo<CL_DEVICE_DOUBLE_FP_CONFIG>() != 0;
       i.correctly_rounded_div = (dev.getInfo<CL_DEVICE_SINGLE_FP_CONFIG>() & CL_FP_CORRECTLY_ROUNDED_DIVIDE_SQRT) != 0;
+      i.unified_memory = dev.getInfo<CL_DEVICE_HOST_UNIFIED_MEMORY>() != 0;
       out.push_back(i);
     }
   }
@@ -86,9 +88,10 @@ ClContext::ClContext(const std::string& spec) {
   if (devices.empty()) throw Error(spec, "no OpenCL device found (is an ICD such as pocl-opencl-icd installed?)");
   const ClDeviceInfo* chosen = nullptr;
   if (spec == "cl") {
-    for (const ClDeviceInfo& d : devices)
-      if (d.type == "GPU" && !chosen) chosen = &d;
-    if (!chosen) chosen = &devices[0];
+    RunnerChoice choice = choose_cl_device(devices);
+    if (choice.host()) throw Error(spec, choice.why);
+    chosen = &devices[size_t(choice.index)];
+    why_ = choice.why;
   } else {
     int p = -1, d = -1;
     char tail = 0;

@@ -20,6 +20,7 @@ struct ClDeviceInfo {
   cl_ulong global_mem = 0, max_alloc = 0, local_mem = 0;
   size_t max_work_group = 0;
   bool fp64 = false, correctly_rounded_div = false;
+  bool unified_memory = false;  ///< CL_DEVICE_HOST_UNIFIED_MEMORY: shares the host's memory
   std::string spec() const { return "cl:" + std::to_string(platform) + ":" + std::to_string(device); }
 };
 
@@ -31,11 +32,14 @@ const char* cl_error_name(cl_int code);
 
 class ClContext {
  public:
-  /// Opens the device named by spec: "cl" (first GPU, else first device) or "cl:P:D".
-  /// Throws Error when there is none.
+  /// Opens the device named by spec: "cl" (the best device by choose_cl_device: GPUs first,
+  /// never a simulator) or "cl:P:D" (any device, simulators included). Throws Error when
+  /// there is none.
   explicit ClContext(const std::string& spec);
 
   const ClDeviceInfo& info() const { return info_; }
+  /// Why this device: choose_cl_device's reason for "cl", "as asked" for "cl:P:D".
+  const std::string& why() const { return why_; }
   cl::Context& context() { return context_; }
   cl::CommandQueue& queue() { return queue_; }
   const cl::Device& device() const { return device_; }
@@ -73,6 +77,7 @@ class ClContext {
 
  private:
   ClDeviceInfo info_;
+  std::string why_ = "as asked";
   cl::Device device_;
   cl::Context context_;
   cl::CommandQueue queue_;
