@@ -402,3 +402,32 @@ TEST_CASE("cli: --device auto traces on the runner clrt devices ranks first, and
       CHECK_MESSAGE(line_after(k.out, "device: ").find(" (") != std::string::npos, k.command << ": " << k.out);
     }
 }
+
+TEST_CASE("cli: trace --reps reports the first pass apart and the median of the others, with the same hits") {
+  TempDir dir("clrt_test_cli");
+  std::string mesh = kCorpus + "ok_relative_indices.obj";
+  std::string rays = dir.write("rays.bin", two_rays());
+  Result one = run(dir, {"trace", mesh, "--rays", rays, "--hits", dir.path() + "/one.bin", "--device", "host"});
+  REQUIRE_MESSAGE(one.status == 0, one.command << ": exit status " << one.status << ", stderr: " << one.err);
+  Result reps =
+      run(dir, {"trace", mesh, "--rays", rays, "--hits", dir.path() + "/reps.bin", "--device", "host", "--reps", "3"});
+  REQUIRE_MESSAGE(reps.status == 0, reps.command << ": exit status " << reps.status << ", stderr: " << reps.err);
+  CHECK_MESSAGE(reps.out.find("2 rays, first pass: trace ") != std::string::npos, reps.out);
+  CHECK_MESSAGE(reps.out.find("3 timed passes after it: trace median ") != std::string::npos, reps.out);
+  CHECK_MESSAGE(reps.out.find("every pass gave the same answers") != std::string::npos, reps.out);
+  CHECK_MESSAGE(slurp(dir.path() + "/reps.bin") == slurp(dir.path() + "/one.bin"), "--reps 3 wrote other hits");
+  // Two rays trace at a small fraction of a Mray/s: the rate keeps three significant digits.
+  for (const Result* r : {&one, &reps}) {
+    std::string out = r->out;
+    size_t end = out.find(" Mrays/s");
+    REQUIRE_MESSAGE(end != std::string::npos, r->out);
+    std::string rate = out.substr(out.rfind(' ', end - 1) + 1, end - out.rfind(' ', end - 1) - 1);
+    size_t first = rate.find_first_not_of("0.");
+    size_t digits = 0;
+    for (size_t i = first; i < rate.size(); ++i) digits += rate[i] != '.';
+    CHECK_MESSAGE((first != std::string::npos && (digits == 3 || (rate.find('.') == std::string::npos && digits > 3))),
+                  "rate '" << rate << "' in: " << r->out);
+  }
+  Result bad = run(dir, {"trace", mesh, "--rays", rays, "--hits", dir.path() + "/x.bin", "--reps", "-1"});
+  CHECK_MESSAGE((bad.status != 0 && bad.err.find("--reps") != std::string::npos), bad.command << ": " << bad.err);
+}

@@ -1,11 +1,75 @@
+#include <algorithm>
 #include <cstdio>
+#include <cstring>
 
 #include "app.h"
+#include "core/error.h"
 #include "core/file_util.h"
+#include "core/format.h"
 #include "trace/cl_tracer.h"
 #include "trace/ray_io.h"
 
 namespace clrt {
+
+namespace {
+
+/// Bytes of a result that the output file holds (a hit's first 20 bytes: t, u, v and ids).
+size_t written_bytes(const RtHit&) { return kHitRecordBytes; }
+size_t written_bytes(const uint8_t&) { return 1; }
+
+/// Index of the first result whose written bytes differ, or -1.
+template <typename T>
+long first_difference(const std::vector<T>& a, const std::vector<T>& b) {
+  if (a.size() != b.size()) return long(std::min(a.size(), b.size()));
+  for (size_t i = 0; i < a.size(); ++i)
+    if (std::memcmp(&a[i], &b[i], written_bytes(a[i])) != 0) return long(i);
+  return -1;
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+std::string mrays(size_t rays, double ms) { return format_significant(ms > 0 ? rays / (ms * 1e3) : 0.0); }
+
+/// Traces the rays 1 + reps times (one pass when reps is 0), prints the first pass apart and
+/// the median, min and max of the others, checks that every pass gave the first one's answers
+/// and returns the last pass's.
+template <typename T, typename Query>
+std::vector<T> trace_passes(Tracer& tracer, const std::vector<RtRay>& rays, int reps, Query query) {
+  // Sized (and so touched) before the clock starts: the tracers' resize is then a no-op, and
+  // the first pass times no page faults of its output.
+  std::vector<T> first(rays.size()), out(reps ? rays.size() : 0);
+  std::vector<double> kernel, transfer;
+  for (int pass = 0; pass <= reps; ++pass) {
+    std::vector<T>& dest = pass == 0 ? first : out;
+    query(dest);
+    const TraceTimings& t = tracer.timings();
+    if (pass == 0) {
+      std::printf("%zu rays, %strace %.2f ms (transfers %.2f ms), %s Mrays/s\n", rays.size(),
+                  reps ? "first pass: " : "", t.kernel_ms, t.transfer_ms, mrays(rays.size(), t.kernel_ms).c_str());
+      continue;
+    }
+    kernel.push_back(t.kernel_ms);
+    transfer.push_back(t.transfer_ms);
+    long at = first_difference(first, out);
+    if (at >= 0)
+      throw Error(tracer.name(), "pass " + std::to_string(pass + 1) + " of the same rays gave another answer than the "
+                                 "first, at ray " + std::to_string(at));
+  }
+  if (reps == 0) return first;
+  double fastest = *std::min_element(kernel.begin(), kernel.end());
+  double slowest = *std::max_element(kernel.begin(), kernel.end());
+  std::printf("%d timed passes after it: trace median %.2f ms (min %.2f, max %.2f; transfers median %.2f ms), %s Mrays/s "
+              "(min %s, max %s); every pass gave the same answers\n",
+              reps, median(kernel), fastest, slowest, median(transfer), mrays(rays.size(), median(kernel)).c_str(),
+              mrays(rays.size(), slowest).c_str(), mrays(rays.size(), fastest).c_str());
+  return out;
+}
+
+}  // namespace
 
 void add_trace(CLI::App& app) {
   auto* cmd = app.add_subcommand("trace", "trace a ray file, write a hit (or occlusion) file");
@@ -14,32 +78,34 @@ void add_trace(CLI::App& app) {
   auto rays_path = std::make_shared<std::string>();
   auto hits_path = std::make_shared<std::string>();
   auto occlusion = std::make_shared<bool>(false);
+  auto reps = std::make_shared<int>(0);
   args->add(cmd);
   dev->add(cmd);
   cmd->add_option("--rays", *rays_path, "input rays (32-byte records)")->required();
   cmd->add_option("--hits", *hits_path, "output hits (20-byte records) or occlusion bytes")->required();
   cmd->add_flag("--occlusion", *occlusion, "any-hit queries: one byte per ray, 1 = occluded");
+  cmd->add_option("--reps", *reps,
+                  "after the first pass (a warm-up, reported apart), N timed passes: median, min and max; "
+                  "all must give the same answers")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1000));
   cmd->callback([=] {
     check_writable(*hits_path);  // before the work; write_file_atomic checks again
     auto world = args->load();
     std::vector<RtRay> rays = read_rays(*rays_path);
     auto tracer = dev->make(*occlusion);
     tracer->set_scene(world->buffers());
-    if (*occlusion) {
-      std::vector<uint8_t> occ;
-      tracer->occluded(rays, occ);
-      write_occlusion(*hits_path, occ);
-    } else {
-      std::vector<RtHit> hits;
-      tracer->closest(rays, hits);
-      write_hits(*hits_path, hits);
-    }
     if (auto* cl = dynamic_cast<ClTracer*>(tracer.get()))
       std::printf("kernel variant %s: build %.1f ms, scene upload %.1f ms\n", cl->variant().describe().c_str(),
                   cl->compile_ms(), cl->upload_ms());
-    const TraceTimings& t = tracer->timings();
-    std::printf("%zu rays, trace %.2f ms (transfers %.2f ms), %.2f Mrays/s\n", rays.size(), t.kernel_ms,
-                t.transfer_ms, rays.size() / (t.kernel_ms * 1e3));
+    if (*occlusion)
+      write_occlusion(*hits_path, trace_passes<uint8_t>(*tracer, rays, *reps, [&](std::vector<uint8_t>& o) {
+                        tracer->occluded(rays, o);
+                      }));
+    else
+      write_hits(*hits_path, trace_passes<RtHit>(*tracer, rays, *reps, [&](std::vector<RtHit>& h) {
+                   tracer->closest(rays, h);
+                 }));
   });
 }
 
