@@ -117,6 +117,38 @@ TEST_CASE("kernels vs host: tlas variant without the occlusion kernel") {
   compare_device_host(world, mixed_rays(world, 20000, 6), "mixed.json", false, false);
 }
 
+TEST_CASE("closest/occluded on small and reused batches: results in the caller's vectors, as the host's") {
+  // On a device in host memory (PoCL) the kernels write the caller's vectors in place: one
+  // ray gives a 1-byte occlusion buffer, and a vector reused across calls must be rewritten.
+  World world(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/mixed.json"));
+  auto ctx = test::cl_context_or_skip();
+  ClTracer device(ctx, true);
+  device.set_scene(world.buffers());
+  HostTracer host;
+  host.set_scene(world.buffers());
+  std::vector<RtRay> all = mixed_rays(world, 200, 7);
+  std::vector<RtHit> dh(all.size()), hh;
+  std::vector<uint8_t> docc(all.size(), 7), hocc;
+  for (size_t n : {size_t(1), size_t(3), size_t(17), all.size()}) {
+    std::vector<RtRay> rays(all.end() - long(n), all.end());
+    for (RtHit& h : dh) h.t = -1, h.prim_id = 12345;  // stale answers the call must replace
+    device.closest(rays, dh);
+    host.closest(rays, hh);
+    device.occluded(rays, docc);
+    host.occluded(rays, hocc);
+    REQUIRE(dh.size() == n);
+    REQUIRE(docc.size() == n);
+    for (size_t i = 0; i < n; ++i) {
+      CHECK_MESSAGE((dh[i].instance_id == hh[i].instance_id && dh[i].prim_id == hh[i].prim_id &&
+                     (dh[i].t == hh[i].t || (std::isinf(dh[i].t) && std::isinf(hh[i].t)))),
+                    n << " rays, ray " << i << ": device t=" << dh[i].t << " prim " << dh[i].prim_id << ", host t="
+                      << hh[i].t << " prim " << hh[i].prim_id);
+      CHECK_MESSAGE(docc[i] == hocc[i], n << " rays, ray " << i << ": occlusion " << int(docc[i]) << " vs "
+                                          << int(hocc[i]));
+    }
+  }
+}
+
 TEST_CASE("buffers over CL_DEVICE_MAX_MEM_ALLOC_SIZE fail with a clear message") {
   auto ctx = test::cl_context_or_skip();
   size_t too_big = size_t(ctx->info().max_alloc) + 1;

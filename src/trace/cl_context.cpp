@@ -220,7 +220,15 @@ std::string mib(size_t bytes) { return std::to_string((bytes + (1u << 20) - 1) >
 }  // namespace
 
 cl::Buffer ClContext::buffer(cl_mem_flags flags, size_t bytes, const std::string& what) {
-  size_t size = std::max<size_t>(bytes, 16);
+  return make_buffer(flags, std::max<size_t>(bytes, 16), what, nullptr);
+}
+
+cl::Buffer ClContext::wrap(cl_mem_flags flags, void* host, size_t bytes, const std::string& what) {
+  if (!host || !bytes) throw Error(info_.spec() + " " + info_.name, "buffer '" + what + "' over no host memory");
+  return make_buffer(flags | CL_MEM_USE_HOST_PTR, bytes, what, host);
+}
+
+cl::Buffer ClContext::make_buffer(cl_mem_flags flags, size_t size, const std::string& what, void* host) {
   if (size > info_.max_alloc)
     throw Error(info_.spec() + " " + info_.name, "out of device memory: buffer '" + what + "' needs " + mib(size) +
                                                      ", more than CL_DEVICE_MAX_MEM_ALLOC_SIZE (" + mib(info_.max_alloc) + ")");
@@ -229,7 +237,7 @@ cl::Buffer ClContext::buffer(cl_mem_flags flags, size_t bytes, const std::string
     throw Error(info_.spec() + " " + info_.name,
                 "out of device memory: buffer '" + what + "' needs " + mib(size) + " with " + mib(live) +
                     " already in use, more than CL_DEVICE_GLOBAL_MEM_SIZE (" + mib(info_.global_mem) + ")");
-  cl::Buffer b = guard("clCreateBuffer", [&] { return cl::Buffer(context_, flags, size); });
+  cl::Buffer b = guard("clCreateBuffer", [&] { return cl::Buffer(context_, flags, size, host); });
   auto* r = new Release{live_bytes_, size};
   cl_int err = clSetMemObjectDestructorCallback(b(), release_buffer, r);
   if (err != CL_SUCCESS) {

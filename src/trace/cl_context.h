@@ -21,6 +21,8 @@ struct ClDeviceInfo {
   size_t max_work_group = 0;
   bool fp64 = false, correctly_rounded_div = false;
   bool unified_memory = false;  ///< CL_DEVICE_HOST_UNIFIED_MEMORY: shares the host's memory
+  /// A CPU device or one sharing the host's memory: buffers over host memory need no copy.
+  bool host_memory() const { return unified_memory || type == "CPU"; }
   std::string spec() const { return "cl:" + std::to_string(platform) + ":" + std::to_string(device); }
 };
 
@@ -55,6 +57,11 @@ class ClContext {
   /// asked (drivers differ in how they fail: an error code, a later CL_OUT_OF_RESOURCES, or,
   /// PoCL, an abort). Zero-byte requests get a 16-byte buffer.
   cl::Buffer buffer(cl_mem_flags flags, size_t bytes, const std::string& what);
+  /// A buffer over `bytes` (> 0) bytes of host memory (CL_MEM_USE_HOST_PTR), checked and
+  /// counted as buffer() is: where the device works in host memory (info().host_memory())
+  /// the kernels read and write it in place; elsewhere the driver may keep a copy, so map the
+  /// buffer before reading what a kernel wrote. The memory must outlive the buffer.
+  cl::Buffer wrap(cl_mem_flags flags, void* host, size_t bytes, const std::string& what);
   /// Writes bytes from host memory into a buffer and waits (blocking, so the host memory may
   /// go away at once, also when an error unwinds the caller).
   void write(const cl::Buffer& buffer, const void* data, size_t bytes);
@@ -76,6 +83,8 @@ class ClContext {
   [[noreturn]] void throw_cl(const std::string& what, cl_int code) const;
 
  private:
+  cl::Buffer make_buffer(cl_mem_flags flags, size_t bytes, const std::string& what, void* host);
+
   ClDeviceInfo info_;
   std::string why_ = "as asked";
   cl::Device device_;

@@ -133,14 +133,31 @@ void ClTracer::query(cl::Kernel& k, const std::vector<RtRay>& rays, std::vector<
   out.resize(rays.size());
   if (rays.empty()) return;
   Timer total;
-  upload_rays(rays);
   size_t bytes = rays.size() * sizeof(T);
-  if (bytes > result_capacity_) {
-    results_ = cl_->buffer(CL_MEM_WRITE_ONLY, bytes, what);
-    result_capacity_ = bytes;
+  double kernel_ms = 0;
+  if (cl_->info().host_memory()) {
+    // The device works in host memory: the kernel reads the caller's rays and writes `out`
+    // in place, nothing is copied (PoCL spent longer copying 921,600 rays and hits, mostly
+    // faulting in its fresh buffers, than tracing them). The map is where a driver that kept
+    // a copy after all writes it back.
+    cl::Buffer in = cl_->wrap(CL_MEM_READ_ONLY, const_cast<RtRay*>(rays.data()), rays.size() * sizeof(RtRay), "rays");
+    cl::Buffer results = cl_->wrap(CL_MEM_WRITE_ONLY, out.data(), bytes, what);
+    kernel_ms = launch(k, in, results, rays.size());
+    cl_->guard("clEnqueueMapBuffer", [&] {
+      void* p = cl_->queue().enqueueMapBuffer(results, CL_TRUE, CL_MAP_READ, 0, bytes);
+      cl_->queue().enqueueUnmapMemObject(results, p);
+      return cl_->queue().finish();
+    });
+  } else {
+    upload_rays(rays);
+    if (bytes > result_capacity_) {
+      results_ = cl_->buffer(CL_MEM_WRITE_ONLY, bytes, what);
+      result_capacity_ = bytes;
+    }
+    kernel_ms = launch(k, rays_, results_, rays.size());
+    cl_->guard("clEnqueueReadBuffer",
+               [&] { return cl_->queue().enqueueReadBuffer(results_, CL_TRUE, 0, bytes, out.data()); });
   }
-  double kernel_ms = launch(k, rays_, results_, rays.size());
-  cl_->guard("clEnqueueReadBuffer", [&] { return cl_->queue().enqueueReadBuffer(results_, CL_TRUE, 0, bytes, out.data()); });
   timings_.kernel_ms = kernel_ms;
   timings_.transfer_ms = total.ms() - kernel_ms;
 }
