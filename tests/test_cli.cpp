@@ -395,8 +395,11 @@ TEST_CASE("cli: --device auto traces on the runner clrt devices ranks first, and
   CHECK_MESSAGE(device.rfind(runner == "host" ? "host float" : runner, 0) == 0,
                 "clrt devices says auto picks " << runner << ", trace used: " << device);
   CHECK_MESSAGE(device.find("(auto: ") != std::string::npos, "no reason given: " << device);
+  // Every spec that names something here prints its device and a reason.
+  bool cl = line_after(devices.out, "--device cl: ").rfind("cl:", 0) == 0;
+  bool cl00 = devices.out.find("  cl:0:0  ") != std::string::npos;
   for (std::string d : {"host", "cl", "cl:0:0", "auto"})
-    if (d == "host" || d == "auto" || devices.out.find("cl:0:0") != std::string::npos) {
+    if ((d != "cl" || cl) && (d != "cl:0:0" || cl00)) {
       Result k = run(dir, {"trace", mesh, "--rays", rays, "--hits", dir.path() + "/h.bin", "--device", d});
       CHECK_MESSAGE(k.status == 0, k.command << ": exit status " << k.status << ", stderr: " << k.err);
       CHECK_MESSAGE(line_after(k.out, "device: ").find(" (") != std::string::npos, k.command << ": " << k.out);

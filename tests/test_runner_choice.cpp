@@ -7,8 +7,8 @@ using namespace clrt;
 
 namespace {
 
-ClDeviceInfo device(int platform, const std::string& platform_name, const std::string& name, const std::string& type,
-                    bool unified, cl_uint units, cl_uint mhz) {
+ClDeviceInfo device(int platform, const std::string& platform_name, const std::string& name,
+                    const std::string& type, bool unified, cl_uint units, cl_uint mhz) {
   ClDeviceInfo d;
   d.platform = platform;
   d.platform_name = platform_name;
@@ -20,17 +20,21 @@ ClDeviceInfo device(int platform, const std::string& platform_name, const std::s
   return d;
 }
 
-ClDeviceInfo pocl() { return device(0, "Portable Computing Language", "cpu-haswell-Intel(R) Xeon(R)", "CPU", true, 2, 3000); }
+ClDeviceInfo pocl() {
+  return device(0, "Portable Computing Language", "cpu-haswell-Intel(R) Xeon(R)", "CPU", true, 2, 3000);
+}
 ClDeviceInfo oclgrind() { return device(1, "Oclgrind", "Oclgrind Simulator", "GPU", false, 1, 1); }
 ClDeviceInfo nvidia() { return device(2, "NVIDIA CUDA", "NVIDIA H100 80GB HBM3", "GPU", false, 132, 1980); }
-ClDeviceInfo intel_igpu(cl_uint units) { return device(3, "Intel(R) OpenCL Graphics", "Intel(R) UHD Graphics 620", "GPU", true, units, 1150); }
+ClDeviceInfo intel_igpu(cl_uint units) {
+  return device(3, "Intel(R) OpenCL Graphics", "Intel(R) UHD Graphics 620", "GPU", true, units, 1150);
+}
 
 }  // namespace
 
 TEST_CASE("simulators and emulators are recognised by name, whatever type they report") {
   CHECK(is_simulator(oclgrind()));
-  CHECK(is_simulator(device(0, "Intel(R) FPGA Emulation Platform for OpenCL(TM)", "Intel(R) FPGA Emulation Device",
-                            "accelerator", true, 2, 3000)));
+  CHECK(is_simulator(device(0, "Intel(R) FPGA Emulation Platform for OpenCL(TM)",
+                            "Intel(R) FPGA Emulation Device", "accelerator", true, 2, 3000)));
   CHECK(is_simulator(device(0, "Some SDK", "Acme GPU Simulator", "GPU", false, 64, 1000)));
   CHECK_FALSE(is_simulator(pocl()));
   CHECK_FALSE(is_simulator(nvidia()));

@@ -13,7 +13,9 @@ std::string lower(std::string s) {
 }
 
 /// A rough throughput figure for devices of one class: compute units x clock.
-double size_of(const ClDeviceInfo& d) { return double(d.compute_units) * double(std::max<cl_uint>(d.clock_mhz, 1)); }
+double size_of(const ClDeviceInfo& d) {
+  return double(d.compute_units) * double(std::max<cl_uint>(d.clock_mhz, 1));
+}
 
 std::string detail(const ClDeviceInfo& d) {
   std::string s = describe(classify(d));
@@ -63,7 +65,8 @@ DeviceClass classify(const ClDeviceInfo& d) {
   if (is_simulator(d)) return DeviceClass::simulator;
   if (d.type == "GPU") {
     if (!d.unified_memory) return DeviceClass::discrete_gpu;
-    return d.compute_units >= kMinIntegratedComputeUnits ? DeviceClass::integrated_gpu : DeviceClass::small_gpu;
+    return d.compute_units >= kMinIntegratedComputeUnits ? DeviceClass::integrated_gpu
+                                                         : DeviceClass::small_gpu;
   }
   if (d.type == "CPU") return DeviceClass::cpu;
   if (d.type == "accelerator") return DeviceClass::accelerator;
@@ -72,13 +75,20 @@ DeviceClass classify(const ClDeviceInfo& d) {
 
 const char* describe(DeviceClass c) {
   switch (c) {
-    case DeviceClass::discrete_gpu: return "discrete GPU";
-    case DeviceClass::integrated_gpu: return "integrated GPU";
-    case DeviceClass::small_gpu: return "integrated GPU, few compute units";
-    case DeviceClass::accelerator: return "accelerator";
-    case DeviceClass::cpu: return "CPU device, the host tracer's CPU";
-    case DeviceClass::other: return "unknown device type";
-    case DeviceClass::simulator: break;
+    case DeviceClass::discrete_gpu:
+      return "discrete GPU";
+    case DeviceClass::integrated_gpu:
+      return "integrated GPU";
+    case DeviceClass::small_gpu:
+      return "integrated GPU, few compute units";
+    case DeviceClass::accelerator:
+      return "accelerator";
+    case DeviceClass::cpu:
+      return "CPU device, the host tracer's CPU";
+    case DeviceClass::other:
+      return "unknown device type";
+    case DeviceClass::simulator:
+      break;
   }
   return "simulator";
 }
@@ -107,8 +117,8 @@ RunnerChoice choose_cl_device(const std::vector<ClDeviceInfo>& devices) {
   }
   r.index = best(devices, DeviceClass::other);
   if (r.index < 0) {
-    r.why = "no OpenCL device but simulators (" + passed_over(devices, DeviceClass::simulator, DeviceClass::simulator) +
-            "); name one as cl:P:D";
+    r.why = "no OpenCL device but simulators (" +
+            passed_over(devices, DeviceClass::simulator, DeviceClass::simulator) + "); name one as cl:P:D";
     return r;
   }
   r.why = "cl: " + detail(devices[size_t(r.index)]);
