@@ -367,3 +367,70 @@ TEST_CASE("cli: --help on each subcommand exits 0") {
     CHECK_MESSAGE(r.out.find(cmd) != std::string::npos, "clrt " << cmd << " --help does not mention " << cmd);
   }
 }
+
+namespace {
+
+/// The line of `text` that starts with `prefix`, without the prefix ("" when none).
+std::string line_after(const std::string& text, const std::string& prefix) {
+  std::istringstream lines(text);
+  for (std::string line; std::getline(lines, line);)
+    if (line.rfind(prefix, 0) == 0) return line.substr(prefix.size());
+  return "";
+}
+
+}  // namespace
+
+TEST_CASE("cli: --device auto traces on the runner clrt devices ranks first, and says why") {
+  TempDir dir("clrt_test_cli");
+  std::string mesh = kCorpus + "ok_relative_indices.obj";
+  std::string rays = dir.write("rays.bin", two_rays());
+  Result devices = run(dir, {"devices"});
+  REQUIRE_MESSAGE(devices.status == 0, "clrt devices: exit status " << devices.status << ", stderr: " << devices.err);
+  std::string choice = line_after(devices.out, "--device auto: ");
+  REQUIRE_MESSAGE(!choice.empty(), "clrt devices does not say what --device auto picks:\n" << devices.out);
+  std::string runner = choice.substr(0, choice.find(' '));
+  Result r = run(dir, {"trace", mesh, "--rays", rays, "--hits", dir.path() + "/h.bin", "--device", "auto"});
+  CHECK_MESSAGE(r.status == 0, r.command << ": exit status " << r.status << ", stderr: " << r.err);
+  std::string device = line_after(r.out, "device: ");
+  CHECK_MESSAGE(device.rfind(runner == "host" ? "host float" : runner, 0) == 0,
+                "clrt devices says auto picks " << runner << ", trace used: " << device);
+  CHECK_MESSAGE(device.find("(auto: ") != std::string::npos, "no reason given: " << device);
+  // Every spec that names something here prints its device and a reason.
+  bool cl = line_after(devices.out, "--device cl: ").rfind("cl:", 0) == 0;
+  bool cl00 = devices.out.find("  cl:0:0  ") != std::string::npos;
+  for (std::string d : {"host", "cl", "cl:0:0", "auto"})
+    if ((d != "cl" || cl) && (d != "cl:0:0" || cl00)) {
+      Result k = run(dir, {"trace", mesh, "--rays", rays, "--hits", dir.path() + "/h.bin", "--device", d});
+      CHECK_MESSAGE(k.status == 0, k.command << ": exit status " << k.status << ", stderr: " << k.err);
+      CHECK_MESSAGE(line_after(k.out, "device: ").find(" (") != std::string::npos, k.command << ": " << k.out);
+    }
+}
+
+TEST_CASE("cli: trace --reps reports the first pass apart and the median of the others, with the same hits") {
+  TempDir dir("clrt_test_cli");
+  std::string mesh = kCorpus + "ok_relative_indices.obj";
+  std::string rays = dir.write("rays.bin", two_rays());
+  Result one = run(dir, {"trace", mesh, "--rays", rays, "--hits", dir.path() + "/one.bin", "--device", "host"});
+  REQUIRE_MESSAGE(one.status == 0, one.command << ": exit status " << one.status << ", stderr: " << one.err);
+  Result reps =
+      run(dir, {"trace", mesh, "--rays", rays, "--hits", dir.path() + "/reps.bin", "--device", "host", "--reps", "3"});
+  REQUIRE_MESSAGE(reps.status == 0, reps.command << ": exit status " << reps.status << ", stderr: " << reps.err);
+  CHECK_MESSAGE(reps.out.find("2 rays, first pass: trace ") != std::string::npos, reps.out);
+  CHECK_MESSAGE(reps.out.find("3 timed passes after it: trace median ") != std::string::npos, reps.out);
+  CHECK_MESSAGE(reps.out.find("every pass gave the same answers") != std::string::npos, reps.out);
+  CHECK_MESSAGE(slurp(dir.path() + "/reps.bin") == slurp(dir.path() + "/one.bin"), "--reps 3 wrote other hits");
+  // Two rays trace at a small fraction of a Mray/s: the rate keeps three significant digits.
+  for (const Result* r : {&one, &reps}) {
+    std::string out = r->out;
+    size_t end = out.find(" Mrays/s");
+    REQUIRE_MESSAGE(end != std::string::npos, r->out);
+    std::string rate = out.substr(out.rfind(' ', end - 1) + 1, end - out.rfind(' ', end - 1) - 1);
+    size_t first = rate.find_first_not_of("0.");
+    size_t digits = 0;
+    for (size_t i = first; i < rate.size(); ++i) digits += rate[i] != '.';
+    CHECK_MESSAGE((first != std::string::npos && (digits == 3 || (rate.find('.') == std::string::npos && digits > 3))),
+                  "rate '" << rate << "' in: " << r->out);
+  }
+  Result bad = run(dir, {"trace", mesh, "--rays", rays, "--hits", dir.path() + "/x.bin", "--reps", "-1"});
+  CHECK_MESSAGE((bad.status != 0 && bad.err.find("--reps") != std::string::npos), bad.command << ": " << bad.err);
+}

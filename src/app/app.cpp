@@ -8,6 +8,7 @@
 #include "core/file_util.h"
 #include "trace/cl_tracer.h"
 #include "trace/host_tracer.h"
+#include "trace/runner_choice.h"
 
 namespace clrt {
 
@@ -36,7 +37,9 @@ std::unique_ptr<World> SceneArgs::load() const {
 }
 
 void DeviceArgs::add(CLI::App* cmd) {
-  cmd->add_option("--device", device, "host, cl, cl:P:D or auto (first GPU, else first OpenCL device, else host)")
+  cmd->add_option("--device", device,
+                  "host, cl (the best OpenCL device, never a simulator), cl:P:D (any, see clrt devices) or auto "
+                  "(a discrete GPU, else an integrated GPU with enough compute units, else host)")
       ->capture_default_str();
   cmd->add_option("--threads", threads, "host tracer threads (0 = all cores)");
   cmd->add_option("--layout", layout, "BVH layout binary|wide|auto (binary: the reference tree; wide: 8-wide nodes and 4-triangle packets; auto: wide, measured faster)")
@@ -57,19 +60,15 @@ std::unique_ptr<Tracer> DeviceArgs::make(bool occlusion, bool announce) const {
     why = "as asked";
   } else if (device == "auto") {
     std::vector<ClDeviceInfo> devices = list_cl_devices();
-    if (devices.empty()) {
-      why = "auto: no OpenCL device found";
-    } else {
-      bool gpu = false;
-      for (const ClDeviceInfo& d : devices) gpu = gpu || d.type == "GPU";
-      why = gpu ? "auto: first GPU" : "auto: no GPU, first OpenCL device";
-      t = std::make_unique<ClTracer>(std::make_shared<ClContext>("cl"), occlusion, "trace.cl",
-                                     std::vector<std::string>{}, lay);
-    }
+    RunnerChoice choice = choose_runner(devices);
+    why = choice.why;
+    if (!choice.host())
+      t = std::make_unique<ClTracer>(std::make_shared<ClContext>(devices[size_t(choice.index)].spec()), occlusion,
+                                     "trace.cl", std::vector<std::string>{}, lay);
   } else if (device == "cl" || device.rfind("cl:", 0) == 0) {
-    why = "as asked";
-    t = std::make_unique<ClTracer>(std::make_shared<ClContext>(device), occlusion, "trace.cl",
-                                   std::vector<std::string>{}, lay);
+    auto context = std::make_shared<ClContext>(device);
+    why = context->why();
+    t = std::make_unique<ClTracer>(context, occlusion, "trace.cl", std::vector<std::string>{}, lay);
   } else {
     throw Error("--device", "'" + device + "' is not host, cl, cl:P:D or auto");
   }

@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "core/file_util.h"
 #include "core/timer.h"
+#include "runner_choice.h"
 
 namespace clrt {
 
@@ -70,6 +71,7 @@ std::vector<ClDeviceInfo> list_cl_devices() {
       i.max_work_group = dev.getInfo<CL_DEVICE_MAX_WORK_GROUP_SIZE>();
       i.fp64 = dev.getInfo<CL_DEVICE_DOUBLE_FP_CONFIG>() != 0;
       i.correctly_rounded_div = (dev.getInfo<CL_DEVICE_SINGLE_FP_CONFIG>() & CL_FP_CORRECTLY_ROUNDED_DIVIDE_SQRT) != 0;
+      i.unified_memory = dev.getInfo<CL_DEVICE_HOST_UNIFIED_MEMORY>() != 0;
       out.push_back(i);
     }
   }
@@ -86,9 +88,10 @@ ClContext::ClContext(const std::string& spec) {
   if (devices.empty()) throw Error(spec, "no OpenCL device found (is an ICD such as pocl-opencl-icd installed?)");
   const ClDeviceInfo* chosen = nullptr;
   if (spec == "cl") {
-    for (const ClDeviceInfo& d : devices)
-      if (d.type == "GPU" && !chosen) chosen = &d;
-    if (!chosen) chosen = &devices[0];
+    RunnerChoice choice = choose_cl_device(devices);
+    if (choice.host()) throw Error(spec, choice.why);
+    chosen = &devices[size_t(choice.index)];
+    why_ = choice.why;
   } else {
     int p = -1, d = -1;
     char tail = 0;
@@ -217,7 +220,15 @@ std::string mib(size_t bytes) { return std::to_string((bytes + (1u << 20) - 1) >
 }  // namespace
 
 cl::Buffer ClContext::buffer(cl_mem_flags flags, size_t bytes, const std::string& what) {
-  size_t size = std::max<size_t>(bytes, 16);
+  return make_buffer(flags, std::max<size_t>(bytes, 16), what, nullptr);
+}
+
+cl::Buffer ClContext::wrap(cl_mem_flags flags, void* host, size_t bytes, const std::string& what) {
+  if (!host || !bytes) throw Error(info_.spec() + " " + info_.name, "buffer '" + what + "' over no host memory");
+  return make_buffer(flags | CL_MEM_USE_HOST_PTR, bytes, what, host);
+}
+
+cl::Buffer ClContext::make_buffer(cl_mem_flags flags, size_t size, const std::string& what, void* host) {
   if (size > info_.max_alloc)
     throw Error(info_.spec() + " " + info_.name, "out of device memory: buffer '" + what + "' needs " + mib(size) +
                                                      ", more than CL_DEVICE_MAX_MEM_ALLOC_SIZE (" + mib(info_.max_alloc) + ")");
@@ -226,7 +237,7 @@ cl::Buffer ClContext::buffer(cl_mem_flags flags, size_t bytes, const std::string
     throw Error(info_.spec() + " " + info_.name,
                 "out of device memory: buffer '" + what + "' needs " + mib(size) + " with " + mib(live) +
                     " already in use, more than CL_DEVICE_GLOBAL_MEM_SIZE (" + mib(info_.global_mem) + ")");
-  cl::Buffer b = guard("clCreateBuffer", [&] { return cl::Buffer(context_, flags, size); });
+  cl::Buffer b = guard("clCreateBuffer", [&] { return cl::Buffer(context_, flags, size, host); });
   auto* r = new Release{live_bytes_, size};
   cl_int err = clSetMemObjectDestructorCallback(b(), release_buffer, r);
   if (err != CL_SUCCESS) {

@@ -20,6 +20,9 @@ struct ClDeviceInfo {
   cl_ulong global_mem = 0, max_alloc = 0, local_mem = 0;
   size_t max_work_group = 0;
   bool fp64 = false, correctly_rounded_div = false;
+  bool unified_memory = false;  ///< CL_DEVICE_HOST_UNIFIED_MEMORY: shares the host's memory
+  /// A CPU device or one sharing the host's memory: buffers over host memory need no copy.
+  bool host_memory() const { return unified_memory || type == "CPU"; }
   std::string spec() const { return "cl:" + std::to_string(platform) + ":" + std::to_string(device); }
 };
 
@@ -31,11 +34,14 @@ const char* cl_error_name(cl_int code);
 
 class ClContext {
  public:
-  /// Opens the device named by spec: "cl" (first GPU, else first device) or "cl:P:D".
-  /// Throws Error when there is none.
+  /// Opens the device named by spec: "cl" (the best device by choose_cl_device: GPUs first,
+  /// never a simulator) or "cl:P:D" (any device, simulators included). Throws Error when
+  /// there is none.
   explicit ClContext(const std::string& spec);
 
   const ClDeviceInfo& info() const { return info_; }
+  /// Why this device: choose_cl_device's reason for "cl", "as asked" for "cl:P:D".
+  const std::string& why() const { return why_; }
   cl::Context& context() { return context_; }
   cl::CommandQueue& queue() { return queue_; }
   const cl::Device& device() const { return device_; }
@@ -51,6 +57,11 @@ class ClContext {
   /// asked (drivers differ in how they fail: an error code, a later CL_OUT_OF_RESOURCES, or,
   /// PoCL, an abort). Zero-byte requests get a 16-byte buffer.
   cl::Buffer buffer(cl_mem_flags flags, size_t bytes, const std::string& what);
+  /// A buffer over `bytes` (> 0) bytes of host memory (CL_MEM_USE_HOST_PTR), checked and
+  /// counted as buffer() is: where the device works in host memory (info().host_memory())
+  /// the kernels read and write it in place; elsewhere the driver may keep a copy, so map the
+  /// buffer before reading what a kernel wrote. The memory must outlive the buffer.
+  cl::Buffer wrap(cl_mem_flags flags, void* host, size_t bytes, const std::string& what);
   /// Writes bytes from host memory into a buffer and waits (blocking, so the host memory may
   /// go away at once, also when an error unwinds the caller).
   void write(const cl::Buffer& buffer, const void* data, size_t bytes);
@@ -72,7 +83,10 @@ class ClContext {
   [[noreturn]] void throw_cl(const std::string& what, cl_int code) const;
 
  private:
+  cl::Buffer make_buffer(cl_mem_flags flags, size_t bytes, const std::string& what, void* host);
+
   ClDeviceInfo info_;
+  std::string why_ = "as asked";
   cl::Device device_;
   cl::Context context_;
   cl::CommandQueue queue_;
