@@ -217,7 +217,7 @@ std::vector<std::unique_ptr<Tracer>> make_tracers(const BenchOptions& o, const W
       if (!o.methods) continue;
       for (std::vector<std::string> d : {std::vector<std::string>{"RT_PLAIN_SLAB"}, {"RT_PLAIN_TRIANGLE"},
                                          {"RT_PLAIN_SLAB", "RT_PLAIN_TRIANGLE"}})
-        t.push_back(std::make_unique<ClTracer>(context, true, "trace.cl", d));
+        t.push_back(std::make_unique<ClTracer>(context, true, "trace.cl", d, Layout::binary));
     }
   }
   if (o.embree && embree_available()) t.push_back(make_embree_tracer(world, o.threads));

@@ -55,7 +55,7 @@ std::vector<RtWideNode> collapse(const std::vector<RtNode>& bin, int width, Leaf
   std::vector<RtWideNode> out;
   if (bin.empty()) return out;
   if (width < 2 || width > RT_WIDTH) throw Error("wide layout", "width must be 2 to 8");
-  out.reserve(bin.size() / 3 + 1);
+  reserve_huge(out, bin.size() / 4 + 1);
   struct Pending {
     uint32_t wide, binary;
   };
@@ -147,7 +147,7 @@ WideTree collapse_blas(const std::vector<RtNode>& bin, const std::vector<RtTrian
     }
     return std::make_pair(first, uint32_t(t.packets.size()) - first);
   };
-  t.packets.reserve(tris.size() / 2 + 1);
+  reserve_huge(t.packets, tris.size() / 3 + 16);
   t.nodes = collapse(bin, width, leaf_like, emit);
   return t;
 }
