@@ -126,9 +126,9 @@ TEST_CASE("closest/occluded on small and reused batches: results in the caller's
   // ray gives a 1-byte occlusion buffer, and a vector reused across calls must be rewritten.
   World world(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/mixed.json"));
   auto ctx = test::cl_context_or_skip();
-  ClTracer device(ctx, true);
+  ClTracer device(ctx, true, "trace.cl", {}, Layout::wide);
   device.set_scene(world.buffers());
-  HostTracer host;
+  HostTracer host(Precision::single, 0, Layout::wide);  // the same layout: answers bit for bit
   host.set_scene(world.buffers());
   std::vector<RtRay> all = mixed_rays(world, 200, 7);
   std::vector<RtHit> dh(all.size()), hh;

@@ -114,6 +114,9 @@ TEST_CASE("truncated, corrupt and other-version .clrt files are rejected with a 
   std::string version = good;
   version[8] = 99;  // format version
   expect_error(version, "format version", "a future format version");
+  std::string old = good;
+  old[8] = 1;  // the format before the wide layout's sections: refused, saying to rebuild
+  expect_error(old, "rebuild it with clrt build", "a format version 1 file");
   std::string layout = good;
   layout[12] = 99;  // layout version
   expect_error(layout, "layout version", "another layout version");

@@ -156,9 +156,9 @@ for layout in $layouts; do
   out="$WORK/$CASE-$layout"
   rm -rf "$out" && mkdir -p "$out/host"
   expand "$out"
-  label="$CASE, layout $layout: clrt ${argv[*]} --device cl"
+  label="$CASE, layout $layout: clrt ${argv[*]} --device cl:0:0"
   t0=$(date +%s%N)
-  under_oclgrind "$CLRT" "${argv[@]}" --device cl > "$out/stdout.txt" 2> "$out/stderr.txt"
+  under_oclgrind "$CLRT" "${argv[@]}" --device cl:0:0 > "$out/stdout.txt" 2> "$out/stderr.txt"
   rc=$?
   t1=$(date +%s%N)
   if [ "$rc" -ne 0 ] || [ -s "$out/stderr.txt" ]; then
