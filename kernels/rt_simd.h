@@ -18,6 +18,7 @@ RT_FN rt_float4 rt_splat4(float x) { return (float4)(x); }
 RT_FN rt_float8 rt_splat8(float x) { return (float8)(x); }
 RT_FN rt_float4 rt_set4(float a, float b, float c, float d) { return (float4)(a, b, c, d); }
 RT_FN int4 rt_iset4(int a, int b, int c, int d) { return (int4)(a, b, c, d); }
+RT_FN int4 rt_isplat4(int x) { return (int4)(x); }
 /// m ? b : a per lane (m a comparison result); select() tests each lane's sign bit.
 #define RT_SELECT4(a, b, m) select((a), (b), (m))
 #define RT_SELECT8(a, b, m) select((a), (b), (m))
@@ -49,6 +50,18 @@ RT_FN rt_float4 rt_splat4(float x) { return rt_float4{x, x, x, x}; }
 RT_FN rt_float8 rt_splat8(float x) { return rt_float8{x, x, x, x, x, x, x, x}; }
 RT_FN rt_float4 rt_set4(float a, float b, float c, float d) { return rt_float4{a, b, c, d}; }
 RT_FN rt_int4 rt_iset4(int a, int b, int c, int d) { return rt_int4{a, b, c, d}; }
+RT_FN rt_int4 rt_isplat4(int x) { return rt_int4{x, x, x, x}; }
+/// Unaligned loads and stores of four lanes (host only: the kernels read vector fields).
+RT_FN rt_float4 rt_load4(const float* p) {
+  rt_float4 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+RT_FN rt_int4 rt_load4i(const int* p) {
+  rt_int4 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
 #define RT_SELECT4(a, b, m) ((m) ? (b) : (a))
 #define RT_SELECT8(a, b, m) ((m) ? (b) : (a))
 #define RT_STORE4(v, p) std::memcpy((p), &(v), 16)

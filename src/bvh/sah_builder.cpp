@@ -13,14 +13,12 @@
 #include <system_error>
 #include <thread>
 
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
 #if defined(__linux__)
 #include <sys/mman.h>
 #endif
 
 #include "core/error.h"
+#include "rt_simd.h"
 
 namespace clrt {
 
@@ -38,134 +36,40 @@ void advise_huge_pages(const void* p, size_t bytes) {
 
 namespace {
 
-/// Four floats in one SSE register (plain arrays where SSE2 is missing). Only the operations
-/// the builder needs; the fourth lane is ignored by every result that matters.
-#if defined(__SSE2__)
-struct F4 {
-  __m128 v;
-};
-inline F4 load4(const float* p) { return {_mm_loadu_ps(p)}; }
-inline F4 splat4(float x) { return {_mm_set1_ps(x)}; }
-inline F4 make4(float x, float y, float z, float w) { return {_mm_setr_ps(x, y, z, w)}; }
-inline F4 operator+(F4 a, F4 b) { return {_mm_add_ps(a.v, b.v)}; }
-inline F4 operator-(F4 a, F4 b) { return {_mm_sub_ps(a.v, b.v)}; }
-inline F4 operator*(F4 a, F4 b) { return {_mm_mul_ps(a.v, b.v)}; }
+/// Four floats of the project's SIMD layer (kernels/rt_simd.h: GCC/Clang vector extensions,
+/// SSE on x86, whatever the target has elsewhere), with the few operations the builder needs;
+/// the fourth lane is ignored by every result that matters. Masks are rt_int4 (-1 / 0).
+typedef rt_float4 F4;
+typedef rt_int4 M4;
+inline F4 load4(const float* p) { return rt_load4(p); }
+inline F4 splat4(float x) { return rt_splat4(x); }
+inline F4 make4(float x, float y, float z, float w) { return rt_set4(x, y, z, w); }
 /// Lane-wise a < b ? a : b and a > b ? a : b (so a NaN in a gives b).
-inline F4 vmin(F4 a, F4 b) { return {_mm_min_ps(a.v, b.v)}; }
-inline F4 vmax(F4 a, F4 b) { return {_mm_max_ps(a.v, b.v)}; }
+inline F4 vmin(F4 a, F4 b) { return RT_SELECT4(b, a, a < b); }
+inline F4 vmax(F4 a, F4 b) { return RT_SELECT4(b, a, a > b); }
 /// Zeroes the fourth lane.
-inline F4 xyz0(F4 a) { return {_mm_and_ps(a.v, _mm_castsi128_ps(_mm_setr_epi32(-1, -1, -1, 0)))}; }
-inline void store4(float* p, F4 a) { _mm_storeu_ps(p, a.v); }
+inline F4 xyz0(F4 a) { return RT_SELECT4(splat4(0.0f), a, rt_iset4(-1, -1, -1, 0)); }
+inline void store4(float* p, F4 a) { RT_STORE4(a, p); }
 /// out[i] = 16 * int(k[i]) + 4 * i (k[i] in [0, 2^27)): the byte offset of entry [k[i]][i] of
 /// a uint32_t[][4] table, and an eighth of that of a 32-byte [][4] table.
 inline void bin_offsets4(F4 k, uint32_t* out) {
-  __m128i o = _mm_slli_epi32(_mm_cvttps_epi32(k.v), 4);
-  _mm_storeu_si128(reinterpret_cast<__m128i*>(out), _mm_add_epi32(o, _mm_setr_epi32(0, 4, 8, 12)));
+  rt_int4 o = (__builtin_convertvector(k, rt_int4) << 4) + rt_iset4(0, 4, 8, 12);
+  std::memcpy(out, &o, sizeof o);
 }
 /// Four counts (each below 2^31) as floats.
 inline F4 counts4(const uint32_t* c) {
-  return {_mm_cvtepi32_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(c)))};
+  return __builtin_convertvector(rt_load4i(reinterpret_cast<const int*>(c)), F4);
 }
-/// Lane-wise a < b (all bits set where true, false for NaN) and the selection m ? a : b.
-inline F4 less4(F4 a, F4 b) { return {_mm_cmplt_ps(a.v, b.v)}; }
-inline F4 equal4(F4 a, F4 b) { return {_mm_cmpeq_ps(a.v, b.v)}; }
-inline F4 operator|(F4 a, F4 b) { return {_mm_or_ps(a.v, b.v)}; }
-inline F4 operator&(F4 a, F4 b) { return {_mm_and_ps(a.v, b.v)}; }
-inline F4 select4(F4 m, F4 a, F4 b) { return {_mm_or_ps(_mm_and_ps(m.v, a.v), _mm_andnot_ps(m.v, b.v))}; }
+/// Lane-wise a < b and a == b (false for NaN), and the selection m ? a : b.
+inline M4 less4(F4 a, F4 b) { return a < b; }
+inline M4 equal4(F4 a, F4 b) { return a == b; }
+inline F4 select4(M4 m, F4 a, F4 b) { return RT_SELECT4(b, a, m); }
 /// Half areas of three boxes given as extents (lanes x, y, z), in lanes 0-2: the extents are
 /// transposed so that one x*y + y*z + z*x serves all three.
 inline F4 half_areas3(F4 a, F4 b, F4 c) {
-  __m128 zero = _mm_setzero_ps();
-  __m128 t0 = _mm_unpacklo_ps(a.v, b.v), t1 = _mm_unpackhi_ps(a.v, b.v);
-  __m128 t2 = _mm_unpacklo_ps(c.v, zero), t3 = _mm_unpackhi_ps(c.v, zero);
-  F4 x{_mm_movelh_ps(t0, t2)}, y{_mm_movehl_ps(t2, t0)}, z{_mm_movelh_ps(t1, t3)};
+  F4 x = make4(a[0], b[0], c[0], 0.0f), y = make4(a[1], b[1], c[1], 0.0f), z = make4(a[2], b[2], c[2], 0.0f);
   return x * y + y * z + z * x;
 }
-#else
-struct F4 {
-  float v[4];
-};
-template <typename Op>
-inline F4 map4(F4 a, F4 b, Op op) {
-  return {{op(a.v[0], b.v[0]), op(a.v[1], b.v[1]), op(a.v[2], b.v[2]), op(a.v[3], b.v[3])}};
-}
-inline F4 load4(const float* p) { return {{p[0], p[1], p[2], p[3]}}; }
-inline F4 splat4(float x) { return {{x, x, x, x}}; }
-inline F4 make4(float x, float y, float z, float w) { return {{x, y, z, w}}; }
-inline F4 operator+(F4 a, F4 b) {
-  return map4(a, b, [](float x, float y) { return x + y; });
-}
-inline F4 operator-(F4 a, F4 b) {
-  return map4(a, b, [](float x, float y) { return x - y; });
-}
-inline F4 operator*(F4 a, F4 b) {
-  return map4(a, b, [](float x, float y) { return x * y; });
-}
-inline F4 vmin(F4 a, F4 b) {
-  return map4(a, b, [](float x, float y) { return x < y ? x : y; });
-}
-inline F4 vmax(F4 a, F4 b) {
-  return map4(a, b, [](float x, float y) { return x > y ? x : y; });
-}
-inline F4 xyz0(F4 a) { return {{a.v[0], a.v[1], a.v[2], 0.0f}}; }
-inline void store4(float* p, F4 a) { std::memcpy(p, a.v, sizeof a.v); }
-inline void bin_offsets4(F4 k, uint32_t* out) {
-  for (int i = 0; i < 4; ++i) out[i] = uint32_t(k.v[i]) * 16 + 4 * uint32_t(i);
-}
-inline F4 counts4(const uint32_t* c) { return {{float(c[0]), float(c[1]), float(c[2]), float(c[3])}}; }
-inline F4 less4(F4 a, F4 b) {
-  F4 m;
-  for (int i = 0; i < 4; ++i) {
-    uint32_t bits = a.v[i] < b.v[i] ? ~0u : 0u;
-    std::memcpy(&m.v[i], &bits, 4);
-  }
-  return m;
-}
-inline F4 equal4(F4 a, F4 b) {
-  F4 m;
-  for (int i = 0; i < 4; ++i) {
-    uint32_t bits = a.v[i] == b.v[i] ? ~0u : 0u;
-    std::memcpy(&m.v[i], &bits, 4);
-  }
-  return m;
-}
-template <typename Op>
-inline F4 bits4(F4 a, F4 b, Op op) {
-  F4 r;
-  for (int i = 0; i < 4; ++i) {
-    uint32_t x, y;
-    std::memcpy(&x, &a.v[i], 4);
-    std::memcpy(&y, &b.v[i], 4);
-    x = op(x, y);
-    std::memcpy(&r.v[i], &x, 4);
-  }
-  return r;
-}
-inline F4 operator|(F4 a, F4 b) {
-  return bits4(a, b, [](uint32_t x, uint32_t y) { return x | y; });
-}
-inline F4 operator&(F4 a, F4 b) {
-  return bits4(a, b, [](uint32_t x, uint32_t y) { return x & y; });
-}
-inline F4 select4(F4 m, F4 a, F4 b) {
-  F4 r;
-  for (int i = 0; i < 4; ++i) {
-    uint32_t bits;
-    std::memcpy(&bits, &m.v[i], 4);
-    r.v[i] = bits ? a.v[i] : b.v[i];
-  }
-  return r;
-}
-inline F4 half_areas3(F4 a, F4 b, F4 c) {
-  F4 r{{0, 0, 0, 0}};
-  const F4* e[3] = {&a, &b, &c};
-  for (int i = 0; i < 3; ++i) {
-    const float* d = e[i]->v;
-    r.v[i] = d[0] * d[1] + d[1] * d[2] + d[2] * d[0];
-  }
-  return r;
-}
-#endif
 
 /// A primitive as the builder moves it: box and index in 32 bytes (Embree's PrimRef). The
 /// fourth float of hi stays 0 so that centroid arithmetic never meets the id's bits.
@@ -309,7 +213,7 @@ struct Split {
 struct BestSplit3 {
   F4 cost = splat4(INFINITY), pos = splat4(0.0f);
   void offer(F4 c, float at) {
-    F4 better = less4(c, cost);
+    M4 better = less4(c, cost);
     cost = select4(better, c, cost);
     pos = select4(better, splat4(at), pos);
   }
@@ -344,7 +248,7 @@ Split best_binned_split(const BinSet& bins, int nb) {
     F4 cost = half_areas3(a0.extent(), a1.extent(), a2.extent()) * left_count +
               right_area[k + 1] * right_count[k + 1];
     // Both sides must hold primitives (an empty side's area is not finite anyway).
-    F4 both = select4(less4(zero, left_count), less4(zero, right_count[k + 1]), zero);
+    M4 both = less4(zero, left_count) & less4(zero, right_count[k + 1]);
     best.offer(select4(both, cost, splat4(INFINITY)), float(k + 1));
   }
   return best.pick();
@@ -543,7 +447,7 @@ class SubtreeBuilder {
       pos[i] = splat4(float(i));
     }
     auto order = [&](int i, int j) {
-      F4 swap = less4(key[j], key[i]) | (equal4(key[j], key[i]) & less4(pos[j], pos[i]));
+      M4 swap = less4(key[j], key[i]) | (equal4(key[j], key[i]) & less4(pos[j], pos[i]));
       F4 ki = select4(swap, key[j], key[i]), pi = select4(swap, pos[j], pos[i]);
       key[j] = select4(swap, key[i], key[j]), pos[j] = select4(swap, pos[i], pos[j]);
       key[i] = ki, pos[i] = pi;

@@ -6,12 +6,10 @@
 #include <limits>
 #include <numeric>
 
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
 
 #include "core/error.h"
 #include "core/timer.h"
+#include "rt_simd.h"
 
 namespace clrt {
 
@@ -87,56 +85,42 @@ std::pair<float, int32_t> ploc_row(const Clusters& c, int32_t i, int32_t count, 
   const int32_t j0 = i + 1;
   float row_best = INFINITY;
   int32_t row_index = -1;
-#if defined(__SSE2__)
-  const __m128 lx = _mm_set1_ps(c.lx[size_t(i)]), ly = _mm_set1_ps(c.ly[size_t(i)]),
-               lz = _mm_set1_ps(c.lz[size_t(i)]), hx = _mm_set1_ps(c.hx[size_t(i)]),
-               hy = _mm_set1_ps(c.hy[size_t(i)]), hz = _mm_set1_ps(c.hz[size_t(i)]);
-  const __m128 inf = _mm_set1_ps(INFINITY);
-  const __m128i lane = _mm_setr_epi32(0, 1, 2, 3), me = _mm_set1_epi32(i), limit = _mm_set1_epi32(j0 + count);
-  __m128 rb = inf;
-  __m128i ri = _mm_set1_epi32(-1);
+  const rt_float4 lx = rt_splat4(c.lx[size_t(i)]), ly = rt_splat4(c.ly[size_t(i)]), lz = rt_splat4(c.lz[size_t(i)]);
+  const rt_float4 hx = rt_splat4(c.hx[size_t(i)]), hy = rt_splat4(c.hy[size_t(i)]), hz = rt_splat4(c.hz[size_t(i)]);
+  const rt_float4 inf = rt_splat4(INFINITY);
+  const rt_int4 lane = rt_iset4(0, 1, 2, 3), me = rt_isplat4(i), limit = rt_isplat4(j0 + count);
+  // max(h, x) and min(l, x) as SSE's maxps/minps: h > x ? h : x, l < x ? l : x.
+  auto extent = [](rt_float4 h, rt_float4 l, const float* hj, const float* lj) {
+    rt_float4 x = rt_load4(hj), y = rt_load4(lj);
+    return RT_SELECT4(x, h, h > x) - RT_SELECT4(y, l, l < y);
+  };
+  rt_float4 rb = inf;
+  rt_int4 ri = rt_isplat4(-1);
   for (int32_t k = 0; k < count; k += 4) {
     const size_t j = size_t(j0 + k);
-    __m128 ex = _mm_sub_ps(_mm_max_ps(hx, _mm_loadu_ps(&c.hx[j])), _mm_min_ps(lx, _mm_loadu_ps(&c.lx[j])));
-    __m128 ey = _mm_sub_ps(_mm_max_ps(hy, _mm_loadu_ps(&c.hy[j])), _mm_min_ps(ly, _mm_loadu_ps(&c.ly[j])));
-    __m128 ez = _mm_sub_ps(_mm_max_ps(hz, _mm_loadu_ps(&c.hz[j])), _mm_min_ps(lz, _mm_loadu_ps(&c.lz[j])));
-    __m128 d = _mm_add_ps(_mm_add_ps(_mm_mul_ps(ex, ey), _mm_mul_ps(ey, ez)), _mm_mul_ps(ez, ex));
-    __m128i idx = _mm_add_epi32(lane, _mm_set1_epi32(j0 + k));
-    if (k + 4 > count) {
-      __m128 valid = _mm_castsi128_ps(_mm_cmplt_epi32(idx, limit));
-      d = _mm_or_ps(_mm_and_ps(valid, d), _mm_andnot_ps(valid, inf));
-    }
-    __m128 bj = _mm_loadu_ps(best + j);
-    __m128i nj = _mm_loadu_si128(reinterpret_cast<const __m128i*>(nearest + j));
-    __m128 closer = _mm_cmplt_ps(d, bj);
-    __m128i closer_i = _mm_castps_si128(closer);
-    _mm_storeu_ps(best + j, _mm_or_ps(_mm_and_ps(closer, d), _mm_andnot_ps(closer, bj)));
-    _mm_storeu_si128(reinterpret_cast<__m128i*>(nearest + j),
-                     _mm_or_si128(_mm_and_si128(closer_i, me), _mm_andnot_si128(closer_i, nj)));
-    __m128 better = _mm_cmplt_ps(d, rb);
-    __m128i better_i = _mm_castps_si128(better);
-    rb = _mm_or_ps(_mm_and_ps(better, d), _mm_andnot_ps(better, rb));
-    ri = _mm_or_si128(_mm_and_si128(better_i, idx), _mm_andnot_si128(better_i, ri));
+    rt_float4 ex = extent(hx, lx, &c.hx[j], &c.lx[j]), ey = extent(hy, ly, &c.hy[j], &c.ly[j]);
+    rt_float4 ez = extent(hz, lz, &c.hz[j], &c.lz[j]);
+    rt_float4 d = (ex * ey + ey * ez) + ez * ex;
+    rt_int4 idx = lane + rt_isplat4(j0 + k);
+    if (k + 4 > count) d = RT_SELECT4(inf, d, idx < limit);
+    rt_float4 bj = rt_load4(best + j);
+    rt_int4 nj = rt_load4i(nearest + j), closer = d < bj;
+    rt_float4 nb = RT_SELECT4(bj, d, closer);
+    rt_int4 nn = RT_SELECT4(nj, me, closer);
+    RT_STORE4(nb, best + j);
+    RT_STORE4(nn, nearest + j);
+    rt_int4 better = d < rb;
+    rb = RT_SELECT4(rb, d, better);
+    ri = RT_SELECT4(ri, idx, better);
   }
   float lane_best[4];
   int32_t lane_index[4];
-  _mm_storeu_ps(lane_best, rb);
-  _mm_storeu_si128(reinterpret_cast<__m128i*>(lane_index), ri);
+  RT_STORE4(rb, lane_best);
+  RT_STORE4(ri, lane_index);
   // A lane that never improved holds (inf, -1), which neither test below accepts.
   for (int l = 0; l < 4; ++l)
     if (lane_best[l] < row_best || (lane_best[l] == row_best && lane_index[l] < row_index))
       row_best = lane_best[l], row_index = lane_index[l];
-#else
-  for (int32_t k = 0; k < count; ++k) {
-    const size_t j = size_t(j0 + k);
-    float ex = std::max(c.hx[size_t(i)], c.hx[j]) - std::min(c.lx[size_t(i)], c.lx[j]);
-    float ey = std::max(c.hy[size_t(i)], c.hy[j]) - std::min(c.ly[size_t(i)], c.ly[j]);
-    float ez = std::max(c.hz[size_t(i)], c.hz[j]) - std::min(c.lz[size_t(i)], c.lz[j]);
-    float d = ex * ey + ey * ez + ez * ex;
-    if (d < best[j]) best[j] = d, nearest[j] = i;
-    if (d < row_best) row_best = d, row_index = j0 + k;
-  }
-#endif
   return {row_best, row_index};
 }
 
