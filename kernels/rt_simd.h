@@ -16,7 +16,12 @@ typedef float8 rt_float8;
 typedef int8 rt_int8;
 RT_FN rt_float4 rt_splat4(float x) { return (float4)(x); }
 RT_FN rt_float8 rt_splat8(float x) { return (float8)(x); }
+/// Eight bytes as eight floats.
+RT_FN rt_float8 rt_bytes8(RT_GLOBAL const uchar_t* p) { return convert_float8(vload8(0, p)); }
 RT_FN rt_float4 rt_set4(float a, float b, float c, float d) { return (float4)(a, b, c, d); }
+RT_FN rt_float8 rt_set8(float a, float b, float c, float d, float e, float f, float g, float h) {
+  return (float8)(a, b, c, d, e, f, g, h);
+}
 RT_FN int4 rt_iset4(int a, int b, int c, int d) { return (int4)(a, b, c, d); }
 RT_FN int4 rt_isplat4(int x) { return (int4)(x); }
 /// m ? b : a per lane (m a comparison result); select() tests each lane's sign bit.
@@ -48,7 +53,16 @@ typedef float rt_float8 __attribute__((vector_size(32)));
 typedef int rt_int8 __attribute__((vector_size(32)));
 RT_FN rt_float4 rt_splat4(float x) { return rt_float4{x, x, x, x}; }
 RT_FN rt_float8 rt_splat8(float x) { return rt_float8{x, x, x, x, x, x, x, x}; }
+typedef unsigned char rt_uchar8 __attribute__((vector_size(8)));
+RT_FN rt_float8 rt_bytes8(const uchar_t* p) {
+  rt_uchar8 v;
+  std::memcpy(&v, p, 8);
+  return __builtin_convertvector(v, rt_float8);
+}
 RT_FN rt_float4 rt_set4(float a, float b, float c, float d) { return rt_float4{a, b, c, d}; }
+RT_FN rt_float8 rt_set8(float a, float b, float c, float d, float e, float f, float g, float h) {
+  return rt_float8{a, b, c, d, e, f, g, h};
+}
 RT_FN rt_int4 rt_iset4(int a, int b, int c, int d) { return rt_int4{a, b, c, d}; }
 RT_FN rt_int4 rt_isplat4(int x) { return rt_int4{x, x, x, x}; }
 /// Unaligned loads and stores of four lanes (host only: the kernels read vector fields).

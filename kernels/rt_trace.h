@@ -1,7 +1,8 @@
 /// The one traversal: ray setup, the robust slab test, the watertight triangle test and the
 /// ordered two-level walk, written once in the subset of C shared by C++17 and OpenCL C 1.2.
 ///
-/// Precision-generic: the includer defines RT_REAL (float or double), RT_REAL_INF, RT_REAL_EPS
+/// Precision-generic: the includer defines RT_REAL (float or double; RT_REAL_IS_FLOAT too for
+/// float, which lets the ray setup use rt_simd.h), RT_REAL_INF, RT_REAL_EPS
 /// (unit roundoff) and the RT_SQRT/RT_ABS/RT_ISFINITE/RT_ISNAN functions, then includes this
 /// file. There is deliberately no include guard: the host includes it once per precision,
 /// each time inside its own namespace (see src/trace/traverse.h); OpenCL includes it once.
@@ -73,12 +74,13 @@ RT_FN int rt_ray_valid(RtVec o, RtVec d, RT_REAL tmin, RT_REAL tmax) {
   return 1;
 }
 
-/// Precomputes the reciprocal direction and Woop's shear for a ray in one space.
+/// Precomputes the reciprocal direction and Woop's shear for a ray in one space. In float
+/// (RT_REAL_IS_FLOAT) the five quotients are one 8-lane vector division: the same IEEE
+/// quotients, a fraction of the latency of five scalar ones.
 RT_FN RtRaySetup rt_setup(RtVec o, RtVec d, RT_REAL tmin) {
   RtRaySetup r;
   r.o = o;
   r.d = d;
-  r.inv_d = rt_vec((RT_REAL)1 / d.x, (RT_REAL)1 / d.y, (RT_REAL)1 / d.z);
   RT_REAL ax = RT_ABS(d.x), ay = RT_ABS(d.y), az = RT_ABS(d.z);
   r.kz = (ax >= ay && ax >= az) ? 0 : (ay >= az ? 1 : 2);
   r.kx = r.kz == 2 ? 0 : r.kz + 1;
@@ -89,9 +91,21 @@ RT_FN RtRaySetup rt_setup(RtVec o, RtVec d, RT_REAL tmin) {
     r.ky = k;
   }
   RT_REAL dz = rt_axis(d, r.kz);
+#ifdef RT_REAL_IS_FLOAT
+  rt_float8 q = rt_set8(1.0f, 1.0f, 1.0f, rt_axis(d, r.kx), rt_axis(d, r.ky), 1.0f, 1.0f, 1.0f) /
+                rt_set8(d.x, d.y, d.z, dz, dz, 1.0f, 1.0f, 1.0f);
+  float qs[8];
+  RT_STORE8(q, qs);
+  r.inv_d = rt_vec(qs[0], qs[1], qs[2]);
+  r.sx = qs[3];
+  r.sy = qs[4];
+  r.sz = qs[r.kz]; /* 1 / dz, the same quotient */
+#else
+  r.inv_d = rt_vec((RT_REAL)1 / d.x, (RT_REAL)1 / d.y, (RT_REAL)1 / d.z);
   r.sx = rt_axis(d, r.kx) / dz;
   r.sy = rt_axis(d, r.ky) / dz;
   r.sz = (RT_REAL)1 / dz;
+#endif
   r.tmin = tmin;
   return r;
 }

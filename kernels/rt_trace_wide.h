@@ -11,6 +11,13 @@
 /// the current hit are skipped. Same structure as Embree's BVH8 single-ray traversal
 /// (Wald et al., "Embree: a kernel framework for efficient CPU ray tracing", 2014).
 
+/* The node type: RtWideNode, or with RT_QUANT the compressed RtQuantNode (same children). */
+#ifdef RT_QUANT
+#define RT_WNODE RtQuantNode
+#else
+#define RT_WNODE RtWideNode
+#endif
+
 /// The ray in one space as the wide slab test wants it: splats of origin and reciprocal
 /// direction, and per axis which of a box's planes is met first.
 typedef struct RtWideRay {
@@ -21,9 +28,9 @@ typedef struct RtWideRay {
 
 /// Arrays of the flattened scene in the wide layout.
 typedef struct RtWideView {
-  RT_GLOBAL const RtWideNode* nodes;     /* all BLAS wide nodes, absolute indices */
+  RT_GLOBAL const RT_WNODE* nodes;       /* all BLAS wide nodes, absolute indices */
   RT_GLOBAL const RtTriPacket* packets;  /* all BLAS triangle packets */
-  RT_GLOBAL const RtWideNode* tlas;      /* wide TLAS; leaves index instances */
+  RT_GLOBAL const RT_WNODE* tlas;        /* wide TLAS; leaves index instances */
   RT_GLOBAL const RtInstance* instances; /* instances in TLAS leaf order */
   uint tlas_root;                        /* RT_INVALID when there is no TLAS */
 } RtWideView;
@@ -50,10 +57,10 @@ RT_FN RtWideRay rt_wide_ray(const RtRaySetup* r) {
   return w;
 }
 
-/// Slab test of all eight children (rt_box_entry per lane); entry distances into *entry,
-/// returns the bit mask of the children the ray enters within [tmin, tmax].
-RT_FN uint rt_wide_boxes(const RtWideRay* w, RT_GLOBAL const RtWideNode* n, float tmin, float tmax,
-                         rt_float8* entry) {
+/// Slab test of eight boxes given as rows (rt_box_entry per lane); entry distances into
+/// *entry, returns the bit mask of the boxes the ray enters within [tmin, tmax].
+RT_FN uint rt_wide_slabs(const RtWideRay* w, rt_float8 min_x, rt_float8 min_y, rt_float8 min_z, rt_float8 max_x,
+                         rt_float8 max_y, rt_float8 max_z, float tmin, float tmax, rt_float8* entry) {
 #ifdef RT_PLAIN_SLAB
   const float widen = 1.0f;
 #else
@@ -62,21 +69,46 @@ RT_FN uint rt_wide_boxes(const RtWideRay* w, RT_GLOBAL const RtWideNode* n, floa
   const rt_float8 wv = rt_splat8(widen);
   rt_float8 t0 = rt_splat8(tmin), t1 = rt_splat8(tmax);
   rt_float8 a, b;
-  a = ((w->neg_x ? n->max_x : n->min_x) - w->o_x) * w->id_x;
-  b = ((w->neg_x ? n->min_x : n->max_x) - w->o_x) * w->id_x * wv;
+  a = ((w->neg_x ? max_x : min_x) - w->o_x) * w->id_x;
+  b = ((w->neg_x ? min_x : max_x) - w->o_x) * w->id_x * wv;
   t0 = RT_SELECT8(t0, a, a > t0);
   t1 = RT_SELECT8(t1, b, b < t1);
-  a = ((w->neg_y ? n->max_y : n->min_y) - w->o_y) * w->id_y;
-  b = ((w->neg_y ? n->min_y : n->max_y) - w->o_y) * w->id_y * wv;
+  a = ((w->neg_y ? max_y : min_y) - w->o_y) * w->id_y;
+  b = ((w->neg_y ? min_y : max_y) - w->o_y) * w->id_y * wv;
   t0 = RT_SELECT8(t0, a, a > t0);
   t1 = RT_SELECT8(t1, b, b < t1);
-  a = ((w->neg_z ? n->max_z : n->min_z) - w->o_z) * w->id_z;
-  b = ((w->neg_z ? n->min_z : n->max_z) - w->o_z) * w->id_z * wv;
+  a = ((w->neg_z ? max_z : min_z) - w->o_z) * w->id_z;
+  b = ((w->neg_z ? min_z : max_z) - w->o_z) * w->id_z * wv;
   t0 = RT_SELECT8(t0, a, a > t0);
   t1 = RT_SELECT8(t1, b, b < t1);
   *entry = t0;
   return rt_bits8(t0 <= t1);
 }
+
+#ifdef RT_QUANT
+/// One axis of a compressed node's child boxes: origin + step * q (the product is exact).
+RT_FN rt_float8 rt_dequant(float o, uint exp, RT_GLOBAL const uchar_t* q) {
+  return rt_splat8(o) + rt_splat8(RT_AS_FLOAT((int)(exp << 23))) * rt_bytes8(q);
+}
+
+/// The slab test of a compressed node's children; lanes not in use never count as hit (their
+/// quantised boxes are empty, but the widening could make a thin empty box look entered).
+RT_FN uint rt_wide_boxes(const RtWideRay* w, RT_GLOBAL const RtQuantNode* n, float tmin, float tmax,
+                         rt_float8* entry) {
+  uint e = n->exps;
+  uint ex = e & 0xFFu, ey = (e >> 8) & 0xFFu, ez = (e >> 16) & 0xFFu;
+  uint bits = rt_wide_slabs(w, rt_dequant(n->o_x, ex, n->lo_x), rt_dequant(n->o_y, ey, n->lo_y),
+                            rt_dequant(n->o_z, ez, n->lo_z), rt_dequant(n->o_x, ex, n->hi_x),
+                            rt_dequant(n->o_y, ey, n->hi_y), rt_dequant(n->o_z, ez, n->hi_z), tmin, tmax, entry);
+  return bits & (e >> 24);
+}
+#else
+/// The slab test of a wide node's children.
+RT_FN uint rt_wide_boxes(const RtWideRay* w, RT_GLOBAL const RtWideNode* n, float tmin, float tmax,
+                         rt_float8* entry) {
+  return rt_wide_slabs(w, n->min_x, n->min_y, n->min_z, n->max_x, n->max_y, n->max_z, tmin, tmax, entry);
+}
+#endif
 
 /// Pushes a pending child; closest-hit walks keep the entries above `base` sorted so that
 /// the nearest is on top.
@@ -108,14 +140,14 @@ RT_FN void rt_wide_begin(RtWideWalk* k, uint root) {
 /// *first and *count. Returns 0 when the walk is done. One walk serves the TLAS and the BLAS.
 /// A node whose slab test hits one child goes on to it without the stack; one that hits
 /// several pushes them (sorted when asked) and goes on to the nearest.
-RT_FN int rt_wide_next(RtWideWalk* k, RT_GLOBAL const RtWideNode* nodes, const RtWideRay* w, float tmin,
+RT_FN int rt_wide_next(RtWideWalk* k, RT_GLOBAL const RT_WNODE* nodes, const RtWideRay* w, float tmin,
                        float tmax, int sorted, uint* steps, uint* first, uint* count) {
   while (k->sp > 0) {
     k->sp--;
     if (!(k->t[k->sp] < tmax)) continue;
     uint node = k->node[k->sp], c = k->count[k->sp];
     while (c == 0) {
-      RT_GLOBAL const RtWideNode* n = nodes + node;
+      RT_GLOBAL const RT_WNODE* n = nodes + node;
       (*steps)++;
       rt_float8 entry;
       uint bits = rt_wide_boxes(w, n, tmin, tmax, &entry);
@@ -255,3 +287,4 @@ RT_FN int rt_wide_query_single(RtWideView s, RtVec o, RtVec d, float tmin, RtHit
   }
   return 0;
 }
+#undef RT_WNODE

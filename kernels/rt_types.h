@@ -34,6 +34,20 @@ typedef struct RtWideNode {
   uint count[RT_WIDTH]; /* 0: inner child; else a leaf of this many packets or instances */
 } RtWideNode;
 
+/// Compressed wide node (Ylitie, Karras and Laine, "Efficient incoherent ray traversal on
+/// GPUs through compressed wide BVHs", HPG 2017): the same children as the RtWideNode of the
+/// same index, their boxes quantised to 8 bits per plane on a grid of power-of-two steps from
+/// an origin, rounded outwards so the decoded box (o + step * q in float) contains the child's.
+/// The box test reads the first 64 bytes only. 128 bytes.
+typedef struct RtQuantNode {
+  float o_x, o_y, o_z; /* grid origin (the node box's minimum) */
+  uint exps;           /* biased float exponents of the x, y, z grid steps (bits 0-23); bits 24-31: lanes in use */
+  uchar_t lo_x[RT_WIDTH], lo_y[RT_WIDTH], lo_z[RT_WIDTH]; /* quantised child box minima */
+  uchar_t hi_x[RT_WIDTH], hi_y[RT_WIDTH], hi_z[RT_WIDTH]; /* quantised child box maxima */
+  uint child[RT_WIDTH]; /* as RtWideNode.child */
+  uint count[RT_WIDTH]; /* as RtWideNode.count */
+} RtQuantNode;
+
 /// Four triangles of one leaf, coordinates in SoA rows so the watertight test runs on all
 /// lanes at once. Unused lanes are all-zero triangles (zero determinant: never hit). 176 bytes.
 typedef struct RtTriPacket {
@@ -157,6 +171,9 @@ typedef struct RtShade {
   S(RtWideNode, 256) X(RtWideNode, min_x, 0) X(RtWideNode, min_y, 32) X(RtWideNode, min_z, 64)  \
   X(RtWideNode, max_x, 96) X(RtWideNode, max_y, 128) X(RtWideNode, max_z, 160)                 \
   X(RtWideNode, child, 192) X(RtWideNode, count, 224)                                          \
+  S(RtQuantNode, 128) X(RtQuantNode, o_x, 0) X(RtQuantNode, o_z, 8) X(RtQuantNode, exps, 12)   \
+  X(RtQuantNode, lo_x, 16) X(RtQuantNode, lo_z, 32) X(RtQuantNode, hi_x, 40)                   \
+  X(RtQuantNode, hi_z, 56) X(RtQuantNode, child, 64) X(RtQuantNode, count, 96)                 \
   S(RtTriPacket, 176) X(RtTriPacket, v0_x, 0) X(RtTriPacket, v0_y, 16) X(RtTriPacket, v0_z, 32) \
   X(RtTriPacket, v1_x, 48) X(RtTriPacket, v2_x, 96) X(RtTriPacket, v2_z, 128)                  \
   X(RtTriPacket, prim_id, 144) X(RtTriPacket, tri_index, 160)                                  \

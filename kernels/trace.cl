@@ -3,9 +3,11 @@
 ///   RT_OCCLUSION  also build the any-hit kernel (scenes with lights, occlusion queries)
 ///   RT_WIDE       the wide layout: 8-wide nodes and 4-triangle packets (rt_trace_wide.h);
 ///                 the node and leaf arguments are then RtWideNode and RtTriPacket arrays
+///   RT_QUANT      with RT_WIDE: the compressed layout, RtQuantNode arrays in place of RtWideNode
 #include "rt_types.h"
 
 #define RT_REAL float
+#define RT_REAL_IS_FLOAT 1
 #define RT_REAL_INF INFINITY
 #define RT_REAL_EPS (FLT_EPSILON * 0.5f)
 #define RT_ABS fabs
@@ -15,7 +17,11 @@
 
 #ifdef RT_WIDE
 #include "rt_trace_wide.h"
+#ifdef RT_QUANT
+typedef RtQuantNode RtNodeT;
+#else
 typedef RtWideNode RtNodeT;
+#endif
 typedef RtTriPacket RtLeafT;
 typedef RtWideView RtViewT;
 #define RT_QUERY_SINGLE rt_wide_query_single

@@ -105,20 +105,20 @@ TEST_CASE("layout probe: device sizes and offsets equal the host's") {
 TEST_CASE("kernels vs host: real meshes (single variant)") {
   for (const char* f : {"bunny.obj", "dragon_871k.obj"}) {
     World world(load_scene(test::cached_mesh(f)));
-    for (Layout l : {Layout::binary, Layout::wide}) compare_device_host(world, mixed_rays(world, 100000, 99), f, true, true, l);
+    for (Layout l : {Layout::binary, Layout::wide, Layout::compressed}) compare_device_host(world, mixed_rays(world, 100000, 99), f, true, true, l);
   }
 }
 
 TEST_CASE("kernels vs host: anchor scenes (tlas variant)") {
   for (const char* f : {"armadillos.json", "swarm.json", "mixed.json"}) {
     World world(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/" + f));
-    for (Layout l : {Layout::binary, Layout::wide}) compare_device_host(world, mixed_rays(world, 50000, 5), f, false, true, l);
+    for (Layout l : {Layout::binary, Layout::wide, Layout::compressed}) compare_device_host(world, mixed_rays(world, 50000, 5), f, false, true, l);
   }
 }
 
 TEST_CASE("kernels vs host: tlas variant without the occlusion kernel") {
   World world(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/mixed.json"));
-  for (Layout l : {Layout::binary, Layout::wide}) compare_device_host(world, mixed_rays(world, 20000, 6), "mixed.json", false, false, l);
+  for (Layout l : {Layout::binary, Layout::wide, Layout::compressed}) compare_device_host(world, mixed_rays(world, 20000, 6), "mixed.json", false, false, l);
 }
 
 TEST_CASE("closest/occluded on small and reused batches: results in the caller's vectors, as the host's") {

@@ -14,7 +14,7 @@ void check_mesh(const char* file, size_t ray_count) {
   REQUIRE(world.buffers().single);
   test::Oracle oracle(world);
   std::vector<RtRay> rays = test::test_rays(world.scene().meshes[0], oracle.bounds(), ray_count, 1234);
-  for (Layout layout : {Layout::binary, Layout::wide}) {
+  for (Layout layout : {Layout::binary, Layout::wide, Layout::compressed}) {
   HostTracer tracer(Precision::single, 0, layout);
   tracer.set_scene(world.buffers());
   std::vector<RtHit> hits;

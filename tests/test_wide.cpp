@@ -105,8 +105,9 @@ uint32_t ulps(float a, float b) {
 /// (entry < t of the hit so far) meets them in another order. Every such answer must be a
 /// real hit of its triangle (the scalar watertight test gives the same t), within 4 float
 /// steps of the other layout's t. Hit/miss and any-hit never differ.
-void compare_layouts(const World& world, const std::vector<RtRay>& rays, const std::string& what) {
-  HostTracer binary(Precision::single, 0, Layout::binary), wide(Precision::single, 0, Layout::wide);
+void compare_layouts(const World& world, const std::vector<RtRay>& rays, const std::string& what,
+                     Layout layout = Layout::wide) {
+  HostTracer binary(Precision::single, 0, Layout::binary), wide(Precision::single, 0, layout);
   binary.set_scene(world.buffers());
   wide.set_scene(world.buffers());
   std::vector<RtHit> hb, hw;
@@ -146,7 +147,7 @@ void compare_layouts(const World& world, const std::vector<RtRay>& rays, const s
   wide.occluded(rays, ow);
   size_t occ = 0;
   for (size_t i = 0; i < rays.size(); ++i) occ += ob[i] != ow[i];
-  MESSAGE(what << ": " << rays.size() << " rays, " << hits << " hits; hit/miss differ " << hit_miss
+  MESSAGE(what << " (" << std::string(layout_name(layout)) << "): " << rays.size() << " rays, " << hits << " hits; hit/miss differ " << hit_miss
                << ", another triangle at the same t " << exact_ties << ", within " << max_ulps << " float steps "
                << near_ties << " (not real or too far: " << bad_ties << "), same triangle but other fields differ "
                << other << ", occlusion differs " << occ << "; nodes visited per ray binary "
@@ -211,12 +212,56 @@ TEST_CASE("wide walk vs binary walk: real meshes (single) and anchor scenes (two
   for (const char* f : {"bunny.obj", "armadillo.obj", "dragon_871k.obj"}) {
     World world(load_scene(test::cached_mesh(f)));
     REQUIRE(world.buffers().single);
-    compare_layouts(world, layout_rays(world, 100000, 7), f);
+    for (Layout l : {Layout::wide, Layout::compressed}) compare_layouts(world, layout_rays(world, 100000, 7), f, l);
   }
   for (const char* f : {"armadillos.json", "swarm.json", "mixed.json", "default.json"}) {
     World world(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/" + f));
     REQUIRE(!world.buffers().single);
-    compare_layouts(world, layout_rays(world, 50000, 8), f);
+    for (Layout l : {Layout::wide, Layout::compressed}) compare_layouts(world, layout_rays(world, 50000, 8), f, l);
+  }
+}
+
+TEST_CASE("compressed nodes: decoded child boxes contain the wide node's, same children, tight grid") {
+  for (const char* f : {"bunny.obj", "dragon_871k.obj"}) {
+    Scene s = load_scene(test::cached_mesh(f));
+    Blas b = Blas::build(s.meshes[0]);
+    const std::vector<RtWideNode>& w = b.wide().nodes;
+    std::vector<RtQuantNode> q(w.size());
+    quantize_wide(w, 0, w.size(), q);
+    size_t lanes = 0, outside = 0, wrong = 0;
+    double growth = 0;
+    for (size_t k = 0; k < w.size(); ++k) {
+      uint32_t e = q[k].exps;
+      for (int i = 0; i < RT_WIDTH; ++i) {
+        wrong += q[k].child[i] != w[k].child[i] || q[k].count[i] != w[k].count[i];
+        bool used = w[k].child[i] != RT_INVALID;
+        wrong += used != bool(e >> (24 + i) & 1u);
+        if (!used) continue;
+        lanes++;
+        const float o[3] = {q[k].o_x, q[k].o_y, q[k].o_z};
+        const uchar_t* lo[3] = {q[k].lo_x, q[k].lo_y, q[k].lo_z};
+        const uchar_t* hi[3] = {q[k].hi_x, q[k].hi_y, q[k].hi_z};
+        const float wl[3] = {w[k].min_x[i], w[k].min_y[i], w[k].min_z[i]};
+        const float wh[3] = {w[k].max_x[i], w[k].max_y[i], w[k].max_z[i]};
+        double area_q = 0, area_w = 0, eq[3], ew[3];
+        for (int a = 0; a < 3; ++a) {
+          int bits = int(((e >> (8 * a)) & 0xFFu) << 23);
+          float step;
+          std::memcpy(&step, &bits, 4);
+          float dl = o[a] + step * float(lo[a][i]), dh = o[a] + step * float(hi[a][i]);
+          outside += !(dl <= wl[a] && dh >= wh[a]);
+          eq[a] = double(dh) - dl, ew[a] = double(wh[a]) - wl[a];
+        }
+        area_q = eq[0] * eq[1] + eq[1] * eq[2] + eq[2] * eq[0];
+        area_w = ew[0] * ew[1] + ew[1] * ew[2] + ew[2] * ew[0];
+        if (area_w > 0) growth += area_q / area_w;
+      }
+    }
+    MESSAGE(f << ": " << lanes << " lanes, mean surface area of the decoded boxes " << growth / double(lanes)
+              << "x the exact ones");
+    CHECK_MESSAGE(outside == 0, outside << " decoded planes inside the exact box");
+    CHECK(wrong == 0);
+    CHECK(growth / double(lanes) < 1.5);  // 8 bits per plane: a few percent larger, not a loose grid
   }
 }
 

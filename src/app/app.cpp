@@ -42,7 +42,7 @@ void DeviceArgs::add(CLI::App* cmd) {
                   "(a discrete GPU, else an integrated GPU with enough compute units, else host)")
       ->capture_default_str();
   cmd->add_option("--threads", threads, "host tracer threads (0 = all cores)");
-  cmd->add_option("--layout", layout, "BVH layout binary|wide|auto (binary: the reference tree; wide: 8-wide nodes and 4-triangle packets; auto: wide, measured faster)")
+  cmd->add_option("--layout", layout, "BVH layout binary|wide|compressed|auto (binary: the reference tree; wide: 8-wide nodes and 4-triangle packets; compressed: the wide nodes with 8-bit child boxes; auto: wide, measured faster)")
       ->capture_default_str();
 }
 

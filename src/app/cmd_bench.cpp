@@ -28,7 +28,7 @@ struct BenchOptions {
   std::vector<std::string> scenes;
   std::string device = "all";
   std::string json_path;
-  std::string layout = "both";
+  std::string layout = "all";
   int width = 1280, height = 720, reps = 5, threads = 0;
   bool scaling = false, convergence = false, embree = true, methods = false;
   int conv_width = 320, conv_height = 180;
@@ -197,7 +197,7 @@ std::vector<json> time_tracers(const std::vector<std::unique_ptr<Tracer>>& trace
 std::vector<std::unique_ptr<Tracer>> make_tracers(const BenchOptions& o, const World& world) {
   std::vector<std::unique_ptr<Tracer>> t;
   std::vector<Layout> layouts;
-  if (o.layout == "both") layouts = {Layout::binary, Layout::wide};
+  if (o.layout == "all") layouts = {Layout::binary, Layout::wide, Layout::compressed};
   else layouts = {parse_layout(o.layout)};
   for (Layout l : layouts) t.push_back(std::make_unique<HostTracer>(Precision::single, o.threads, l));
   t.push_back(std::make_unique<HostTracer>(Precision::dual, o.threads));
@@ -250,6 +250,7 @@ json bench_scene(const BenchOptions& o, const std::string& path) {
                   {"blas_nodes", blas_nodes}, {"tlas_nodes", world.tlas().nodes.size()},
                   {"memory_bytes", sb.memory_bytes()}, {"unique_triangles", world.scene().unique_triangle_count()},
                   {"wide_memory_bytes", sb.memory_bytes(Layout::wide)}, {"blas_collapse_ms", collapse_ms},
+                  {"compressed_memory_bytes", sb.memory_bytes(Layout::compressed)},
                   {"tlas_collapse_ms_median", median(tlas_collapse_ms)}, {"wide_sah_max", wide_sah},
                   {"wide_nodes", sb.wide_nodes.size()}, {"packets", sb.packets.size()},
                   {"instanced_triangles", world.scene().instanced_triangle_count()},
@@ -313,9 +314,10 @@ void print_scene(const json& s) {
               b["tlas_ms_median"].get<double>(), b["tlas_sah"].get<double>(), b["tlas_nodes"].get<size_t>(),
               b["memory_bytes"].get<double>() / 1048576.0);
   double tris = std::max(1.0, b["unique_triangles"].get<double>());
-  std::printf("layouts: binary %.1f B/triangle; wide %.1f B/triangle (%zu nodes, %zu packets, max SAH %.2f), collapse "
-              "BLAS %.1f ms (in the BLAS time), TLAS %.3f ms median (in the TLAS time)\n",
+  std::printf("layouts: binary %.1f B/triangle; wide %.1f B/triangle, compressed %.1f (%zu nodes, %zu packets, max "
+              "SAH %.2f), collapse BLAS %.1f ms (in the BLAS time), TLAS %.3f ms median (in the TLAS time)\n",
               b["memory_bytes"].get<double>() / tris, b["wide_memory_bytes"].get<double>() / tris,
+              b["compressed_memory_bytes"].get<double>() / tris,
               b["wide_nodes"].get<size_t>(), b["packets"].get<size_t>(), b["wide_sah_max"].get<double>(),
               b["blas_collapse_ms"].get<double>(), b["tlas_collapse_ms_median"].get<double>());
   if (s.contains("offset_ns_per_origin"))
@@ -457,9 +459,9 @@ void add_bench(CLI::App& app) {
   cmd->add_option("--width", o->width, "camera width")->capture_default_str()->check(CLI::Range(1, 16384));
   cmd->add_option("--height", o->height, "camera height")->capture_default_str()->check(CLI::Range(1, 16384));
   cmd->add_option("--reps", o->reps, "timed repetitions after one warm-up")->capture_default_str()->check(CLI::Range(1, 1000));
-  cmd->add_option("--layout", o->layout, "layouts to compare: binary|wide|both")
+  cmd->add_option("--layout", o->layout, "layouts to compare: binary|wide|compressed|all")
       ->capture_default_str()
-      ->check(CLI::IsMember({"binary", "wide", "both"}));
+      ->check(CLI::IsMember({"binary", "wide", "compressed", "all"}));
   cmd->add_option("--threads", o->threads, "host and Embree threads (0 = all cores)");
   cmd->add_flag("--scaling", o->scaling, "also measure scaling over dragon resolutions and instance counts");
   cmd->add_flag("--convergence", o->convergence, "also render the default scene at 1..64 spp against 256 spp");

@@ -1,6 +1,8 @@
 #include "wide.h"
 
 #include <algorithm>
+#include <cmath>
+#include <cstring>
 #include <limits>
 
 #include "core/error.h"
@@ -10,10 +12,13 @@ namespace clrt {
 Layout parse_layout(const std::string& name) {
   if (name == "binary") return Layout::binary;
   if (name == "wide") return Layout::wide;
-  throw Error("--layout", "'" + name + "' is not binary or wide");
+  if (name == "compressed") return Layout::compressed;
+  throw Error("--layout", "'" + name + "' is not binary, wide or compressed");
 }
 
-const char* layout_name(Layout l) { return l == Layout::wide ? "wide" : "binary"; }
+const char* layout_name(Layout l) {
+  return l == Layout::compressed ? "compressed" : l == Layout::wide ? "wide" : "binary";
+}
 
 const char* default_layout_reason() {
   return "auto: the wide layout traced faster than the binary one on the host and on PoCL for every "
@@ -155,6 +160,72 @@ WideTree collapse_blas(const std::vector<RtNode>& bin, const std::vector<RtTrian
 std::vector<RtWideNode> collapse_tlas(const std::vector<RtNode>& bin, int width) {
   return collapse(bin, width, [](uint32_t) { return false; },
                   [&](uint32_t b) { return std::make_pair(bin[b].left_first, bin[b].count); });
+}
+
+namespace {
+
+/// The walk's decoding of a quantised plane: o + step * q in float (the product is exact).
+float dequant(float o, float step, int q) {
+  float s = step * float(q);
+  return o + s;
+}
+
+float exp_step(uint32_t e) {
+  int bits = int(e << 23);
+  float f;
+  std::memcpy(&f, &bits, 4);
+  return f;
+}
+
+/// Quantises one axis of a node: the exponent whose 255 steps from o reach hi_max, and each
+/// lane's planes rounded outwards against the decoding.
+uint32_t quantize_axis(const float* lo, const float* hi, uint32_t lanes, float o, uchar_t* qlo, uchar_t* qhi) {
+  float top = -kInf;
+  for (int i = 0; i < RT_WIDTH; ++i)
+    if (lanes >> i & 1u) top = std::max(top, hi[i]);
+  double d = double(top) - double(o);
+  int e = d > 0 ? int(std::ceil(std::log2(d / 255.0))) + 127 : 1;
+  e = std::min(254, std::max(1, e));
+  while (e < 254 && dequant(o, exp_step(uint32_t(e)), 255) < top) e++;
+  while (e > 1 && dequant(o, exp_step(uint32_t(e - 1)), 255) >= top) e--;
+  float step = exp_step(uint32_t(e));
+  for (int i = 0; i < RT_WIDTH; ++i) {
+    if (!(lanes >> i & 1u)) {
+      qlo[i] = 255, qhi[i] = 0;
+      continue;
+    }
+    int a = int(std::min(255.0, std::max(0.0, std::floor((double(lo[i]) - o) / step))));
+    while (a > 0 && dequant(o, step, a) > lo[i]) a--;
+    int b = int(std::min(255.0, std::max(0.0, std::ceil((double(hi[i]) - o) / step))));
+    while (b < 255 && dequant(o, step, b) < hi[i]) b++;
+    qlo[i] = uchar_t(a), qhi[i] = uchar_t(b);
+  }
+  return uint32_t(e);
+}
+
+}  // namespace
+
+void quantize_wide(const std::vector<RtWideNode>& in, size_t first, size_t count, std::vector<RtQuantNode>& out) {
+  for (size_t k = first; k < first + count; ++k) {
+    const RtWideNode& n = in[k];
+    RtQuantNode& q = out[k];
+    uint32_t lanes = 0;
+    float lo[3][RT_WIDTH], hi[3][RT_WIDTH], o[3] = {kInf, kInf, kInf};
+    for (int i = 0; i < RT_WIDTH; ++i) {
+      lo[0][i] = n.min_x[i], lo[1][i] = n.min_y[i], lo[2][i] = n.min_z[i];
+      hi[0][i] = n.max_x[i], hi[1][i] = n.max_y[i], hi[2][i] = n.max_z[i];
+      q.child[i] = n.child[i], q.count[i] = n.count[i];
+      if (n.child[i] == RT_INVALID) continue;
+      lanes |= 1u << i;
+      for (int a = 0; a < 3; ++a) o[a] = std::min(o[a], lo[a][i]);
+    }
+    if (!lanes) o[0] = o[1] = o[2] = 0;
+    q.o_x = o[0], q.o_y = o[1], q.o_z = o[2];
+    uint32_t ex = quantize_axis(lo[0], hi[0], lanes, o[0], q.lo_x, q.hi_x);
+    uint32_t ey = quantize_axis(lo[1], hi[1], lanes, o[1], q.lo_y, q.hi_y);
+    uint32_t ez = quantize_axis(lo[2], hi[2], lanes, o[2], q.lo_z, q.hi_z);
+    q.exps = ex | ey << 8 | ez << 16 | lanes << 24;
+  }
 }
 
 void refit_wide(WideTree& t, const std::vector<RtTriangle>& tris) {

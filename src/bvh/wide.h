@@ -10,7 +10,7 @@
 namespace clrt {
 
 /// Which arrays the tracers walk: the canonical binary tree (the reference) or the wide one.
-enum class Layout { binary, wide };
+enum class Layout { binary, wide, compressed };
 Layout parse_layout(const std::string& name);
 const char* layout_name(Layout l);
 /// Why the default layout (wide, on every runner) is the default: the measurement it rests on.
@@ -45,6 +45,12 @@ std::vector<RtWideNode> collapse_tlas(const std::vector<RtNode>& nodes, int widt
 /// Recomputes every lane box bottom-up and the packets' vertices from the triangles (which
 /// moved, same topology); the wide tree's shape is kept, as refit keeps the binary one's.
 void refit_wide(WideTree& tree, const std::vector<RtTriangle>& tris);
+
+/// The compressed layout: each wide node's child boxes quantised to 8 bits per plane, rounded
+/// outwards so that the box the walk decodes (o + step * q, in float) contains the child's;
+/// children, counts and packets are the wide node's. Writes nodes [first, first + count) of
+/// `in` into the same places of `out` (sized like `in`).
+void quantize_wide(const std::vector<RtWideNode>& in, size_t first, size_t count, std::vector<RtQuantNode>& out);
 
 /// Nodes, leaves, lanes, depth and SAH cost of a wide tree (root box = union of root lanes).
 WideStats wide_stats(const std::vector<RtWideNode>& nodes);

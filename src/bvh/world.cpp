@@ -65,6 +65,7 @@ void World::init() {
   buffers_.nodes.resize(nodes);
   buffers_.tris.resize(tris);
   buffers_.wide_nodes.resize(wide);
+  buffers_.quant_nodes.resize(wide);
   buffers_.packets.resize(packets);
   for (size_t i = 0; i < m; ++i) flatten_mesh(i);
   if (scene_.instances.size() >= size_t(RT_INVALID))
@@ -89,6 +90,7 @@ void World::flatten_mesh(size_t mesh) {
       if (n.child[i] != RT_INVALID) n.child[i] += n.count[i] > 0 ? po : wo;
     buffers_.wide_nodes[wo + k] = n;
   }
+  quantize_wide(buffers_.wide_nodes, wo, b.wide().nodes.size(), buffers_.quant_nodes);
   for (size_t k = 0; k < b.wide().packets.size(); ++k) {
     RtTriPacket p = b.wide().packets[k];
     for (int l = 0; l < RT_PACKET; ++l)
@@ -156,6 +158,7 @@ FrameTimings World::set_time(double t) {
     tlas_ = Tlas{};
     buffers_.tlas.clear();
     buffers_.wide_tlas.clear();
+    buffers_.quant_tlas.clear();
     buffers_.instances.push_back(make_instance(identity, 0, 0, 0));
   } else {
     // Boxes and instance records in scene order (sequential reads), then the records
@@ -180,6 +183,8 @@ FrameTimings World::set_time(double t) {
     buffers_.tlas = tlas_.nodes;
     Timer collapse;
     buffers_.wide_tlas = collapse_tlas(tlas_.nodes);
+    buffers_.quant_tlas.resize(buffers_.wide_tlas.size());
+    quantize_wide(buffers_.wide_tlas, 0, buffers_.wide_tlas.size(), buffers_.quant_tlas);
     ft.tlas_collapse_ms = collapse.ms();
     buffers_.instances.reserve(tlas_.order.size());
     for (uint32_t i : tlas_.order) buffers_.instances.push_back(records[i]);

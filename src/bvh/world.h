@@ -2,6 +2,7 @@
 /// The world: a scene with one BLAS per mesh, a TLAS over its instances at the current time,
 /// and the flattened arrays (SceneBuffers) that both tracers read.
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "blas.h"
@@ -19,6 +20,8 @@ struct SceneBuffers {
   std::vector<RtWideNode> wide_nodes;  ///< all wide BLAS nodes, mesh after mesh (absolute indices)
   std::vector<RtTriPacket> packets;    ///< all BLAS triangle packets (tri_index absolute)
   std::vector<RtWideNode> wide_tlas;   ///< the TLAS collapsed (empty when tlas is)
+  std::vector<RtQuantNode> quant_nodes;  ///< wide_nodes compressed (same indices)
+  std::vector<RtQuantNode> quant_tlas;   ///< wide_tlas compressed
   uint32_t instance_count = 0;        ///< instances in the scene (including unplaced empty ones)
   bool single = false;                ///< one identity instance of one mesh: no TLAS walk
   uint64_t blas_version = 0;          ///< bumped whenever nodes or tris change (refit, rebuild)
@@ -35,13 +38,19 @@ struct SceneBuffers {
     v.tlas_root = tlas_root();
     return v;
   }
-  /// View of the wide arrays for rt_float::RtWideView.
+  /// View of the wide arrays for rt_float::RtWideView, or of the compressed ones for
+  /// rt_quant::RtWideView.
   template <typename View>
   View wide_view() const {
     View v;
-    v.nodes = wide_nodes.data();
+    if constexpr (std::is_same_v<decltype(v.nodes), const RtQuantNode*>) {
+      v.nodes = quant_nodes.data();
+      v.tlas = quant_tlas.data();
+    } else {
+      v.nodes = wide_nodes.data();
+      v.tlas = wide_tlas.data();
+    }
     v.packets = packets.data();
-    v.tlas = wide_tlas.data();
     v.instances = instances.data();
     v.tlas_root = tlas_root();
     return v;
@@ -50,6 +59,9 @@ struct SceneBuffers {
   /// walk reads packets, the triangles serve shading).
   size_t memory_bytes(Layout layout = Layout::binary) const {
     size_t inst = instances.size() * sizeof(RtInstance);
+    if (layout == Layout::compressed)
+      return quant_nodes.size() * sizeof(RtQuantNode) + packets.size() * sizeof(RtTriPacket) +
+             quant_tlas.size() * sizeof(RtQuantNode) + inst;
     if (layout == Layout::wide)
       return wide_nodes.size() * sizeof(RtWideNode) + packets.size() * sizeof(RtTriPacket) +
              wide_tlas.size() * sizeof(RtWideNode) + inst;

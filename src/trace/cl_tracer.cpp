@@ -11,7 +11,8 @@ std::vector<std::string> KernelVariant::defines() const {
   std::vector<std::string> d;
   if (single) d.push_back("RT_SINGLE");
   if (occlusion) d.push_back("RT_OCCLUSION");
-  if (layout == Layout::wide) d.push_back("RT_WIDE");
+  if (layout != Layout::binary) d.push_back("RT_WIDE");
+  if (layout == Layout::compressed) d.push_back("RT_QUANT");
   return d;
 }
 
@@ -20,7 +21,9 @@ std::string KernelVariant::describe() const {
   if (occlusion) s += "+occlusion";
   s += single ? " (one identity instance: no TLAS walk, no transform" : " (two-level walk";
   s += occlusion ? "; any-hit kernel for shadow/occlusion rays" : "; no occlusion kernel";
-  s += layout == Layout::wide ? "; wide layout: 8-wide nodes, 4-triangle packets)" : "; binary layout)";
+  s += layout == Layout::wide         ? "; wide layout: 8-wide nodes, 4-triangle packets)"
+       : layout == Layout::compressed ? "; compressed layout: 8-wide nodes with 8-bit boxes, 4-triangle packets)"
+                                      : "; binary layout)";
   return s;
 }
 
@@ -44,7 +47,8 @@ std::string ClTracer::name() const {
   auto has = [&](const char* d) { return std::find(extra_defines_.begin(), extra_defines_.end(), d) != extra_defines_.end(); };
   bool slab = has("RT_PLAIN_SLAB"), tri = has("RT_PLAIN_TRIANGLE");
   std::string methods = slab && tri ? " plain slab+triangle," : slab ? " plain slab," : tri ? " plain triangle," : "";
-  return cl_->info().spec() + methods + (layout_ == Layout::wide ? " wide " : " ") + cl_->info().name;
+  std::string layout = layout_ == Layout::binary ? " " : std::string(" ") + layout_name(layout_) + " ";
+  return cl_->info().spec() + methods + layout + cl_->info().name;
 }
 
 void ClTracer::ensure_program(bool occlusion) {
@@ -73,9 +77,13 @@ void ClTracer::set_scene(const SceneBuffers& scene) {
   if (scene.blas_version != blas_version_ || scene.nodes.data() != blas_source_) {
     blas_version_ = ~0ull;  // nothing valid on the device until both arrays are there
     tris_ = cl_->upload(CL_MEM_READ_ONLY, scene.tris.data(), scene.tris.size() * sizeof(RtTriangle), "triangles");
-    if (layout_ == Layout::wide) {
+    if (layout_ == Layout::compressed)
+      nodes_ = cl_->upload(CL_MEM_READ_ONLY, scene.quant_nodes.data(), scene.quant_nodes.size() * sizeof(RtQuantNode),
+                           "compressed BLAS nodes");
+    else if (layout_ == Layout::wide)
       nodes_ = cl_->upload(CL_MEM_READ_ONLY, scene.wide_nodes.data(), scene.wide_nodes.size() * sizeof(RtWideNode),
                            "wide BLAS nodes");
+    if (layout_ != Layout::binary) {
       leaves_ = cl_->upload(CL_MEM_READ_ONLY, scene.packets.data(), scene.packets.size() * sizeof(RtTriPacket),
                             "triangle packets");
     } else {
@@ -85,7 +93,10 @@ void ClTracer::set_scene(const SceneBuffers& scene) {
     blas_version_ = scene.blas_version;
     blas_source_ = scene.nodes.data();
   }
-  if (layout_ == Layout::wide)
+  if (layout_ == Layout::compressed)
+    tlas_ = cl_->upload(CL_MEM_READ_ONLY, scene.quant_tlas.data(), scene.quant_tlas.size() * sizeof(RtQuantNode),
+                        "compressed TLAS nodes");
+  else if (layout_ == Layout::wide)
     tlas_ = cl_->upload(CL_MEM_READ_ONLY, scene.wide_tlas.data(), scene.wide_tlas.size() * sizeof(RtWideNode),
                         "wide TLAS nodes");
   else

@@ -57,17 +57,21 @@ CLRT_QUERY(rt_plain_triangle, float)
 CLRT_QUERY(rt_plain, float)
 #undef CLRT_QUERY
 
-template <>
-struct Query<rt_float::RtWideView> {
-  using HitR = rt_float::RtHitR;
-  static int run(const SceneBuffers& s, const rt_float::RtWideView& v, const RtRay& r, HitR& h, int any) {
-    h = rt_float::rt_hit_init(r.tmax);
-    rt_float::RtVec o = rt_float::rt_vec(r.o_x, r.o_y, r.o_z);
-    rt_float::RtVec d = rt_float::rt_vec(r.d_x, r.d_y, r.d_z);
-    return s.single ? rt_float::rt_wide_query_single(v, o, d, r.tmin, &h, any)
-                    : rt_float::rt_wide_query_tlas(v, o, d, r.tmin, &h, any);
-  }
-};
+#define CLRT_WIDE_QUERY(NS)                                                                              \
+  template <>                                                                                            \
+  struct Query<NS::RtWideView> {                                                                         \
+    using HitR = NS::RtHitR;                                                                             \
+    static int run(const SceneBuffers& s, const NS::RtWideView& v, const RtRay& r, HitR& h, int any) {   \
+      h = NS::rt_hit_init(r.tmax);                                                                       \
+      NS::RtVec o = NS::rt_vec(r.o_x, r.o_y, r.o_z);                                                     \
+      NS::RtVec d = NS::rt_vec(r.d_x, r.d_y, r.d_z);                                                     \
+      return s.single ? NS::rt_wide_query_single(v, o, d, r.tmin, &h, any)                              \
+                      : NS::rt_wide_query_tlas(v, o, d, r.tmin, &h, any);                                \
+    }                                                                                                    \
+  };
+CLRT_WIDE_QUERY(rt_float)
+CLRT_WIDE_QUERY(rt_quant)
+#undef CLRT_WIDE_QUERY
 
 /// Calls f with the scene view of the traversal a precision and layout select.
 template <typename F>
@@ -75,6 +79,7 @@ auto with_view(Precision p, Layout layout, const SceneBuffers& s, F&& f) {
   switch (p) {
     case Precision::single:
       if (layout == Layout::wide) return f(s.wide_view<rt_float::RtWideView>());
+      if (layout == Layout::compressed) return f(s.wide_view<rt_quant::RtWideView>());
       return f(s.view<rt_float::RtSceneView>());
     case Precision::dual: return f(s.view<rt_double::RtSceneView>());
     case Precision::plain_slab: return f(s.view<rt_plain_slab::RtSceneView>());
@@ -134,7 +139,7 @@ std::string HostTracer::name() const {
     case Precision::plain_triangle: kind = "host float, plain triangle"; break;
     case Precision::plain: kind = "host float, plain slab+triangle"; break;
   }
-  std::string layout = layout_ == Layout::wide ? ", wide" : "";
+  std::string layout = layout_ == Layout::binary ? "" : std::string(", ") + layout_name(layout_);
   return std::string(kind) + layout + " (" + std::to_string(threads_) + (threads_ == 1 ? " thread)" : " threads)");
 }
 

@@ -11,6 +11,7 @@
 namespace clrt {
 namespace rt_float {
 #define RT_REAL float
+#define RT_REAL_IS_FLOAT 1
 #define RT_REAL_INF std::numeric_limits<float>::infinity()
 #define RT_REAL_EPS (std::numeric_limits<float>::epsilon() * 0.5f)
 #define RT_ABS std::fabs
@@ -19,6 +20,7 @@ namespace rt_float {
 #include "rt_trace.h"
 #include "rt_trace_wide.h"
 #undef RT_REAL
+#undef RT_REAL_IS_FLOAT
 #undef RT_REAL_INF
 #undef RT_REAL_EPS
 }  // namespace rt_float
@@ -33,9 +35,26 @@ namespace rt_double {
 #undef RT_REAL_EPS
 }  // namespace rt_double
 
+/// The wide walk over compressed nodes (RtQuantNode), with the float traversal it builds on.
+namespace rt_quant {
+#define RT_REAL float
+#define RT_REAL_IS_FLOAT 1
+#define RT_REAL_INF std::numeric_limits<float>::infinity()
+#define RT_REAL_EPS (std::numeric_limits<float>::epsilon() * 0.5f)
+#define RT_QUANT 1
+#include "rt_trace.h"
+#include "rt_trace_wide.h"
+#undef RT_QUANT
+#undef RT_REAL
+#undef RT_REAL_IS_FLOAT
+#undef RT_REAL_INF
+#undef RT_REAL_EPS
+}  // namespace rt_quant
+
 /// The same float traversal with plain methods in place of robust ones (benchmark only):
 /// rt_plain_slab has the plain slab test, rt_plain_triangle Moeller-Trumbore, rt_plain both.
 #define RT_REAL float
+#define RT_REAL_IS_FLOAT 1
 #define RT_REAL_INF std::numeric_limits<float>::infinity()
 #define RT_REAL_EPS (std::numeric_limits<float>::epsilon() * 0.5f)
 namespace rt_plain_slab {
@@ -58,6 +77,7 @@ namespace rt_plain {
 #undef RT_PLAIN_TRIANGLE
 }  // namespace rt_plain
 #undef RT_REAL
+#undef RT_REAL_IS_FLOAT
 #undef RT_REAL_INF
 #undef RT_REAL_EPS
 #undef RT_ABS
