@@ -29,35 +29,28 @@ using namespace clrt;
 
 namespace {
 
-/// The runners of the shared traversal over one world, in both layouts: the host tracer
+/// The runners of the shared traversal over one world, in every layout: the host tracer
 /// (float) and the OpenCL kernels (PoCL on the test machines, with the any-hit kernel built),
-/// each walking the binary and the wide layout.
+/// each walking the binary, the wide and the compressed layout.
 class Runners {
  public:
-  static constexpr size_t count = 4;
-  explicit Runners(const World& world)
-      : host_(Precision::single, 0, Layout::binary),
-        host_wide_(Precision::single, 0, Layout::wide),
-        device_(test::cl_context_or_skip(), true, "trace.cl", {}, Layout::binary),
-        device_wide_(test::cl_context_or_skip(), true, "trace.cl", {}, Layout::wide) {
-    for (size_t i = 0; i < count; ++i) (*this)[i].set_scene(world.buffers());
-  }
-  Tracer& operator[](size_t i) {
-    switch (i) {
-      case 0: return host_;
-      case 1: return device_;
-      case 2: return host_wide_;
-      default: return device_wide_;
+  static constexpr size_t count = 6;
+  explicit Runners(const World& world) {
+    for (Layout l : {Layout::binary, Layout::wide, Layout::compressed}) {
+      tracers_.push_back(std::make_unique<HostTracer>(Precision::single, 0, l));
+      tracers_.push_back(std::make_unique<ClTracer>(test::cl_context_or_skip(), true, "trace.cl",
+                                                    std::vector<std::string>{}, l));
     }
+    for (auto& t : tracers_) t->set_scene(world.buffers());
   }
+  Tracer& operator[](size_t i) { return *tracers_[i]; }
   static std::string label(size_t i) {
-    const char* names[count] = {"host", "opencl", "host wide", "opencl wide"};
+    const char* names[count] = {"host", "opencl", "host wide", "opencl wide", "host compressed", "opencl compressed"};
     return names[i];
   }
 
  private:
-  HostTracer host_, host_wide_;
-  ClTracer device_, device_wide_;
+  std::vector<std::unique_ptr<Tracer>> tracers_;
 };
 
 /// "o=(x,y,z) d=(x,y,z) [tmin,tmax]" with every digit of each float (and the sign of zeros).

@@ -27,7 +27,7 @@ CLRT="$1" WORK="$2" CASE="$3"
 # default. One that has it runs once per layout its help lists (a CLI11 set "{binary,wide}" or
 # "binary|wide"), or per layout named here where the help lists none in those forms; every
 # layout used must be accepted by a host run of the command, and every one named here must be used.
-LAYOUTS="binary wide"
+LAYOUTS="binary wide compressed"
 
 # Every case: "name|clrt arguments"; {S} is the scene directory, {O} the case's output directory.
 # Variants covered: trace.cl tlas and single, each without and with RT_OCCLUSION, on camera rays
