@@ -14,6 +14,7 @@
 #define RT_GLOBAL __global
 #define RT_CONST __constant
 #define RT_FN static inline
+#define RT_HOT static inline
 #define RT_AS_INT(x) as_int(x)
 #define RT_AS_FLOAT(x) as_float(x)
 #define RT_SQRTF(x) sqrt(x)
@@ -28,6 +29,8 @@ typedef unsigned int uint; /* same typedef as glibc's; OpenCL C has it built in 
 #define RT_GLOBAL
 #define RT_CONST
 #define RT_FN static inline
+/* The inner steps of the walks: always inlined on the host, as OpenCL compilers do anyway. */
+#define RT_HOT static inline __attribute__((always_inline))
 #include <cstring>
 static inline int rt_as_int_(float f) { int i; std::memcpy(&i, &f, 4); return i; }
 static inline float rt_as_float_(int i) { float f; std::memcpy(&f, &i, 4); return f; }

@@ -43,7 +43,7 @@ typedef struct RtWideWalk {
   float t[RT_WIDE_STACK];
 } RtWideWalk;
 
-RT_FN RtWideRay rt_wide_ray(const RtRaySetup* r) {
+RT_HOT RtWideRay rt_wide_ray(const RtRaySetup* r) {
   RtWideRay w;
   w.o_x = rt_splat8(r->o.x);
   w.o_y = rt_splat8(r->o.y);
@@ -59,7 +59,7 @@ RT_FN RtWideRay rt_wide_ray(const RtRaySetup* r) {
 
 /// Slab test of eight boxes given as rows (rt_box_entry per lane); entry distances into
 /// *entry, returns the bit mask of the boxes the ray enters within [tmin, tmax].
-RT_FN uint rt_wide_slabs(const RtWideRay* w, rt_float8 min_x, rt_float8 min_y, rt_float8 min_z, rt_float8 max_x,
+RT_HOT uint rt_wide_slabs(const RtWideRay* w, rt_float8 min_x, rt_float8 min_y, rt_float8 min_z, rt_float8 max_x,
                          rt_float8 max_y, rt_float8 max_z, float tmin, float tmax, rt_float8* entry) {
 #ifdef RT_PLAIN_SLAB
   const float widen = 1.0f;
@@ -87,13 +87,13 @@ RT_FN uint rt_wide_slabs(const RtWideRay* w, rt_float8 min_x, rt_float8 min_y, r
 
 #ifdef RT_QUANT
 /// One axis of a compressed node's child boxes: origin + step * q (the product is exact).
-RT_FN rt_float8 rt_dequant(float o, uint exp, RT_GLOBAL const uchar_t* q) {
+RT_HOT rt_float8 rt_dequant(float o, uint exp, RT_GLOBAL const uchar_t* q) {
   return rt_splat8(o) + rt_splat8(RT_AS_FLOAT((int)(exp << 23))) * rt_bytes8(q);
 }
 
 /// The slab test of a compressed node's children; lanes not in use never count as hit (their
 /// quantised boxes are empty, but the widening could make a thin empty box look entered).
-RT_FN uint rt_wide_boxes(const RtWideRay* w, RT_GLOBAL const RtQuantNode* n, float tmin, float tmax,
+RT_HOT uint rt_wide_boxes(const RtWideRay* w, RT_GLOBAL const RtQuantNode* n, float tmin, float tmax,
                          rt_float8* entry) {
   uint e = n->exps;
   uint ex = e & 0xFFu, ey = (e >> 8) & 0xFFu, ez = (e >> 16) & 0xFFu;
@@ -104,7 +104,7 @@ RT_FN uint rt_wide_boxes(const RtWideRay* w, RT_GLOBAL const RtQuantNode* n, flo
 }
 #else
 /// The slab test of a wide node's children.
-RT_FN uint rt_wide_boxes(const RtWideRay* w, RT_GLOBAL const RtWideNode* n, float tmin, float tmax,
+RT_HOT uint rt_wide_boxes(const RtWideRay* w, RT_GLOBAL const RtWideNode* n, float tmin, float tmax,
                          rt_float8* entry) {
   return rt_wide_slabs(w, n->min_x, n->min_y, n->min_z, n->max_x, n->max_y, n->max_z, tmin, tmax, entry);
 }
@@ -112,7 +112,7 @@ RT_FN uint rt_wide_boxes(const RtWideRay* w, RT_GLOBAL const RtWideNode* n, floa
 
 /// Pushes a pending child; closest-hit walks keep the entries above `base` sorted so that
 /// the nearest is on top.
-RT_FN void rt_wide_push(RtWideWalk* k, uint base, uint node, uint count, float t, int sorted) {
+RT_HOT void rt_wide_push(RtWideWalk* k, uint base, uint node, uint count, float t, int sorted) {
   uint j = k->sp++;
   if (sorted) {
     while (j > base && k->t[j - 1] < t) {
@@ -140,7 +140,7 @@ RT_FN void rt_wide_begin(RtWideWalk* k, uint root) {
 /// *first and *count. Returns 0 when the walk is done. One walk serves the TLAS and the BLAS.
 /// A node whose slab test hits one child goes on to it without the stack; one that hits
 /// several pushes them (sorted when asked) and goes on to the nearest.
-RT_FN int rt_wide_next(RtWideWalk* k, RT_GLOBAL const RT_WNODE* nodes, const RtWideRay* w, float tmin,
+RT_HOT int rt_wide_next(RtWideWalk* k, RT_GLOBAL const RT_WNODE* nodes, const RtWideRay* w, float tmin,
                        float tmax, int sorted, uint* steps, uint* first, uint* count) {
   while (k->sp > 0) {
     k->sp--;
@@ -182,14 +182,14 @@ RT_FN int rt_wide_next(RtWideWalk* k, RT_GLOBAL const RT_WNODE* nodes, const RtW
 }
 
 /// Picks x, y or z by axis index.
-RT_FN rt_float4 rt_pick4(int axis, rt_float4 x, rt_float4 y, rt_float4 z) {
+RT_HOT rt_float4 rt_pick4(int axis, rt_float4 x, rt_float4 y, rt_float4 z) {
   return axis == 0 ? x : (axis == 1 ? y : z);
 }
 
 /// Watertight test (rt_triangle) of the four triangles of a packet at once. Closest hit: the
 /// nearest lane with tmin < t < hit->t updates the hit (ties: the lowest lane, as a scalar
 /// loop would); any != 0 returns 1 at the first lane that hits. Returns 1 on an update.
-RT_FN int rt_packet(const RtRaySetup* r, RT_GLOBAL const RtTriPacket* p, uint packet_index, RtHitR* hit,
+RT_HOT int rt_packet(const RtRaySetup* r, RT_GLOBAL const RtTriPacket* p, uint packet_index, RtHitR* hit,
                     int any) {
   rt_float4 ox = rt_splat4(r->o.x), oy = rt_splat4(r->o.y), oz = rt_splat4(r->o.z);
   rt_float4 a_x = p->v0_x - ox, a_y = p->v0_y - oy, a_z = p->v0_z - oz;
@@ -239,16 +239,18 @@ RT_FN int rt_wide_blas(RtWideView s, uint root, const RtRaySetup* r, RtHitR* hit
   RtWideRay w = rt_wide_ray(r);
   RtWideWalk k;
   rt_wide_begin(&k, root);
-  uint first, count;
+  uint first, count, steps = 0;
   int found = 0;
-  while (rt_wide_next(&k, s.nodes, &w, r->tmin, hit->t, !any, &hit->steps, &first, &count)) {
+  while (rt_wide_next(&k, s.nodes, &w, r->tmin, hit->t, !any, &steps, &first, &count)) {
     for (uint i = 0; i < count; ++i) {
       if (rt_packet(r, s.packets + first + i, first + i, hit, any)) {
         found = 1;
-        if (any) return 1;
+        if (any) break;
       }
     }
+    if (found && any) break;
   }
+  hit->steps += steps;
   return found;
 }
 
@@ -259,9 +261,9 @@ RT_FN int rt_wide_query_tlas(RtWideView s, RtVec o, RtVec d, float tmin, RtHitR*
   RtWideRay w = rt_wide_ray(&wr);
   RtWideWalk k;
   rt_wide_begin(&k, s.tlas_root);
-  uint first, count;
+  uint first, count, steps = 0;
   int found = 0;
-  while (rt_wide_next(&k, s.tlas, &w, tmin, hit->t, !any, &hit->steps, &first, &count)) {
+  while (rt_wide_next(&k, s.tlas, &w, tmin, hit->t, !any, &steps, &first, &count)) {
     for (uint i = 0; i < count; ++i) {
       RT_GLOBAL const RtInstance* in = s.instances + first + i;
       RtRaySetup orr = rt_instance_ray(in, o, d, tmin);
@@ -269,10 +271,12 @@ RT_FN int rt_wide_query_tlas(RtWideView s, RtVec o, RtVec d, float tmin, RtHitR*
         hit->instance_id = in->instance_id;
         hit->instance_slot = first + i;
         found = 1;
-        if (any) return 1;
+        if (any) break;
       }
     }
+    if (found && any) break;
   }
+  hit->steps += steps;
   return found;
 }
 
