@@ -55,11 +55,11 @@ Aabb lane_box(const RtWideNode& n, int i) {
 /// The shared collapse. leaf_like(b): binary node b becomes one leaf; emit_leaf(b) returns
 /// its (first, count) in the output's units.
 template <typename LeafLike, typename EmitLeaf>
-std::vector<RtWideNode> collapse(const std::vector<RtNode>& bin, int width, LeafLike leaf_like,
-                                 EmitLeaf emit_leaf) {
-  std::vector<RtWideNode> out;
-  if (bin.empty()) return out;
+void collapse(const std::vector<RtNode>& bin, int width, LeafLike leaf_like, EmitLeaf emit_leaf,
+              std::vector<RtWideNode>& out) {
+  out.clear();
   if (width < 2 || width > RT_WIDTH) throw Error("wide layout", "width must be 2 to 8");
+  if (bin.empty()) return;
   reserve_huge(out, bin.size() / 4 + 1);
   struct Pending {
     uint32_t wide, binary;
@@ -109,7 +109,6 @@ std::vector<RtWideNode> collapse(const std::vector<RtNode>& bin, int width, Leaf
       }
     }
   }
-  return out;
 }
 
 }  // namespace
@@ -153,13 +152,13 @@ WideTree collapse_blas(const std::vector<RtNode>& bin, const std::vector<RtTrian
     return std::make_pair(first, uint32_t(t.packets.size()) - first);
   };
   reserve_huge(t.packets, tris.size() / 3 + 16);
-  t.nodes = collapse(bin, width, leaf_like, emit);
+  collapse(bin, width, leaf_like, emit, t.nodes);
   return t;
 }
 
-std::vector<RtWideNode> collapse_tlas(const std::vector<RtNode>& bin, int width) {
-  return collapse(bin, width, [](uint32_t) { return false; },
-                  [&](uint32_t b) { return std::make_pair(bin[b].left_first, bin[b].count); });
+void collapse_tlas(const std::vector<RtNode>& bin, std::vector<RtWideNode>& out, int width) {
+  collapse(bin, width, [](uint32_t) { return false; },
+           [&](uint32_t b) { return std::make_pair(bin[b].left_first, bin[b].count); }, out);
 }
 
 namespace {

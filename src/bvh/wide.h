@@ -39,8 +39,9 @@ struct WideStats {
 /// measurement; the default is the layout's width).
 WideTree collapse_blas(const std::vector<RtNode>& nodes, const std::vector<RtTriangle>& tris,
                        int width = RT_WIDTH);
-/// The same over a TLAS: leaves are the binary leaves, ranges of the instance array.
-std::vector<RtWideNode> collapse_tlas(const std::vector<RtNode>& nodes, int width = RT_WIDTH);
+/// The same over a TLAS, into out (whose capacity is reused frame after frame): leaves are the
+/// binary leaves, ranges of the instance array.
+void collapse_tlas(const std::vector<RtNode>& nodes, std::vector<RtWideNode>& out, int width = RT_WIDTH);
 
 /// Recomputes every lane box bottom-up and the packets' vertices from the triangles (which
 /// moved, same topology); the wide tree's shape is kept, as refit keeps the binary one's.

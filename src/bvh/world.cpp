@@ -22,6 +22,19 @@ RtInstance make_instance(const Mat4& ofw, uint32_t instance_id, uint32_t node_of
   return r;
 }
 
+void SceneBuffers::ensure_compressed() const {
+  if (quant_blas_version != blas_version || quant_nodes.size() != wide_nodes.size()) {
+    quant_nodes.resize(wide_nodes.size());
+    quantize_wide(wide_nodes, 0, wide_nodes.size(), quant_nodes);
+    quant_blas_version = blas_version;
+  }
+  if (quant_tlas_version != tlas_version || quant_tlas.size() != wide_tlas.size()) {
+    quant_tlas.resize(wide_tlas.size());
+    quantize_wide(wide_tlas, 0, wide_tlas.size(), quant_tlas);
+    quant_tlas_version = tlas_version;
+  }
+}
+
 std::string frame_path(const std::string& pattern, int frame) {
   check_frame_pattern(pattern, pattern);
   char buf[4096];
@@ -65,7 +78,6 @@ void World::init() {
   buffers_.nodes.resize(nodes);
   buffers_.tris.resize(tris);
   buffers_.wide_nodes.resize(wide);
-  buffers_.quant_nodes.resize(wide);
   buffers_.packets.resize(packets);
   for (size_t i = 0; i < m; ++i) flatten_mesh(i);
   if (scene_.instances.size() >= size_t(RT_INVALID))
@@ -90,7 +102,6 @@ void World::flatten_mesh(size_t mesh) {
       if (n.child[i] != RT_INVALID) n.child[i] += n.count[i] > 0 ? po : wo;
     buffers_.wide_nodes[wo + k] = n;
   }
-  quantize_wide(buffers_.wide_nodes, wo, b.wide().nodes.size(), buffers_.quant_nodes);
   for (size_t k = 0; k < b.wide().packets.size(); ++k) {
     RtTriPacket p = b.wide().packets[k];
     for (int l = 0; l < RT_PACKET; ++l)
@@ -158,7 +169,6 @@ FrameTimings World::set_time(double t) {
     tlas_ = Tlas{};
     buffers_.tlas.clear();
     buffers_.wide_tlas.clear();
-    buffers_.quant_tlas.clear();
     buffers_.instances.push_back(make_instance(identity, 0, 0, 0));
   } else {
     // Boxes and instance records in scene order (sequential reads), then the records
@@ -182,13 +192,12 @@ FrameTimings World::set_time(double t) {
     tlas_ = build_tlas(boxes, options_.tlas_builder);
     buffers_.tlas = tlas_.nodes;
     Timer collapse;
-    buffers_.wide_tlas = collapse_tlas(tlas_.nodes);
-    buffers_.quant_tlas.resize(buffers_.wide_tlas.size());
-    quantize_wide(buffers_.wide_tlas, 0, buffers_.wide_tlas.size(), buffers_.quant_tlas);
+    collapse_tlas(tlas_.nodes, buffers_.wide_tlas);
     ft.tlas_collapse_ms = collapse.ms();
     buffers_.instances.reserve(tlas_.order.size());
     for (uint32_t i : tlas_.order) buffers_.instances.push_back(records[i]);
   }
+  buffers_.tlas_version++;
   ft.tlas_ms = timer.ms();
   return ft;
 }

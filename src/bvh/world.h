@@ -20,11 +20,14 @@ struct SceneBuffers {
   std::vector<RtWideNode> wide_nodes;  ///< all wide BLAS nodes, mesh after mesh (absolute indices)
   std::vector<RtTriPacket> packets;    ///< all BLAS triangle packets (tri_index absolute)
   std::vector<RtWideNode> wide_tlas;   ///< the TLAS collapsed (empty when tlas is)
-  std::vector<RtQuantNode> quant_nodes;  ///< wide_nodes compressed (same indices)
-  std::vector<RtQuantNode> quant_tlas;   ///< wide_tlas compressed
+  /// wide_nodes and wide_tlas compressed (same indices), made on first use by a tracer of
+  /// the compressed layout (ensure_compressed), so other scenes do not pay for them.
+  mutable std::vector<RtQuantNode> quant_nodes, quant_tlas;
+  mutable uint64_t quant_blas_version = ~0ull, quant_tlas_version = ~0ull;
   uint32_t instance_count = 0;        ///< instances in the scene (including unplaced empty ones)
   bool single = false;                ///< one identity instance of one mesh: no TLAS walk
   uint64_t blas_version = 0;          ///< bumped whenever nodes or tris change (refit, rebuild)
+  uint64_t tlas_version = 0;          ///< bumped whenever the TLAS is rebuilt
 
   uint32_t tlas_root() const { return tlas.empty() ? RT_INVALID : 0u; }
   /// View for either precision's traversal (rt_float::RtSceneView, rt_double::RtSceneView).
@@ -38,8 +41,11 @@ struct SceneBuffers {
     v.tlas_root = tlas_root();
     return v;
   }
+  /// Brings quant_nodes and quant_tlas up to date with the wide arrays (not thread-safe: call
+  /// it where the scene is set, before tracing).
+  void ensure_compressed() const;
   /// View of the wide arrays for rt_float::RtWideView, or of the compressed ones for
-  /// rt_quant::RtWideView.
+  /// rt_quant::RtWideView (after ensure_compressed).
   template <typename View>
   View wide_view() const {
     View v;
@@ -60,8 +66,8 @@ struct SceneBuffers {
   size_t memory_bytes(Layout layout = Layout::binary) const {
     size_t inst = instances.size() * sizeof(RtInstance);
     if (layout == Layout::compressed)
-      return quant_nodes.size() * sizeof(RtQuantNode) + packets.size() * sizeof(RtTriPacket) +
-             quant_tlas.size() * sizeof(RtQuantNode) + inst;
+      return wide_nodes.size() * sizeof(RtQuantNode) + packets.size() * sizeof(RtTriPacket) +
+             wide_tlas.size() * sizeof(RtQuantNode) + inst;
     if (layout == Layout::wide)
       return wide_nodes.size() * sizeof(RtWideNode) + packets.size() * sizeof(RtTriPacket) +
              wide_tlas.size() * sizeof(RtWideNode) + inst;

@@ -74,6 +74,7 @@ void ClTracer::set_scene(const SceneBuffers& scene) {
   scene_ = &scene;
   ensure_program(false);
   Timer t;
+  if (layout_ == Layout::compressed) scene.ensure_compressed();
   if (scene.blas_version != blas_version_ || scene.nodes.data() != blas_source_) {
     blas_version_ = ~0ull;  // nothing valid on the device until both arrays are there
     tris_ = cl_->upload(CL_MEM_READ_ONLY, scene.tris.data(), scene.tris.size() * sizeof(RtTriangle), "triangles");

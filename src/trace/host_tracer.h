@@ -26,7 +26,10 @@ class HostTracer : public Tracer {
   /// others always walk the binary tree).
   explicit HostTracer(Precision precision = Precision::single, int threads = 0, Layout layout = Layout::binary);
   std::string name() const override;
-  void set_scene(const SceneBuffers& scene) override { scene_ = &scene; }
+  void set_scene(const SceneBuffers& scene) override {
+    scene_ = &scene;
+    if (layout_ == Layout::compressed) scene.ensure_compressed();
+  }
   void closest(const std::vector<RtRay>& rays, std::vector<RtHit>& hits) override;
   void occluded(const std::vector<RtRay>& rays, std::vector<uint8_t>& occluded) override;
   /// Closest hits with t kept in double (Precision::dual: the reference of the error reports).
