@@ -66,7 +66,9 @@ std::vector<RtRay> scene_rays(const Aabb& b, size_t n, uint32_t seed) {
 
 void check_against_oracle(const World& world, const std::vector<RtRay>& rays, const char* what) {
   test::Oracle oracle(world);
-  HostTracer tracer;
+  for (Layout layout : {Layout::binary, Layout::wide, Layout::compressed}) {
+  INFO(std::string(layout_name(layout)));
+  HostTracer tracer(Precision::single, 0, layout);
   tracer.set_scene(world.buffers());
   std::vector<RtHit> hits;
   tracer.closest(rays, hits);
@@ -78,6 +80,7 @@ void check_against_oracle(const World& world, const std::vector<RtRay>& rays, co
   size_t disagree = 0;
   for (size_t i = 0; i < rays.size(); ++i) disagree += (occ[i] != 0) != (hits[i].instance_id != RT_INVALID);
   CHECK_MESSAGE(disagree == 0, what << ": " << disagree << " rays where any-hit and closest-hit disagree");
+  }
 }
 
 }  // namespace
@@ -150,8 +153,12 @@ TEST_CASE("animation: deforming mesh frames are refit (or rebuilt) and trace lik
     std::snprintf(name, sizeof name, "/wave_%03d.obj", f);
     save_obj(m, dir + name);
   }
-  std::string json = R"({"meshes":[{"name":"wave","file":"wave_000.obj","frames":"wave_%03d.obj"}],
-    "instances":[{"mesh":"wave","scale":4},{"mesh":"wave","translate":[5,0,0],"rotate":[0,1,0,30],"scale":[4,2,4]}],
+  save_obj(test::height_grid(12, [](double x, double z) { return 0.3 * x * z; }), dir + "/still.obj");
+  // A static mesh after the deforming one: a rebuilt tree of another size moves its arrays.
+  std::string json = R"({"meshes":[{"name":"wave","file":"wave_000.obj","frames":"wave_%03d.obj"},
+                                   {"name":"still","file":"still.obj"}],
+    "instances":[{"mesh":"wave","scale":4},{"mesh":"wave","translate":[5,0,0],"rotate":[0,1,0,30],"scale":[4,2,4]},
+                 {"mesh":"still","translate":[0,-1,0],"scale":8}],
     "fps": 1})";
   write_file_atomic(dir + "/scene.json", json);
   World world(load_scene(dir + "/scene.json"));
@@ -164,6 +171,7 @@ TEST_CASE("animation: deforming mesh frames are refit (or rebuilt) and trace lik
     check_against_oracle(world, rays, ("frame " + std::to_string(f)).c_str());
   }
   CHECK(refits == 3);
+  CHECK(rebuilds > 0);  // the frames deform enough that the SAH threshold is passed
   MESSAGE("3 frames: " << refits << " refits, " << rebuilds << " rebuilds past the SAH threshold");
   for (int f = 0; f < 4; ++f) {
     char name[64];
@@ -171,6 +179,7 @@ TEST_CASE("animation: deforming mesh frames are refit (or rebuilt) and trace lik
     std::remove((dir + name).c_str());
   }
   std::remove((dir + "/scene.json").c_str());
+  std::remove((dir + "/still.obj").c_str());
   rmdir(dir.c_str());
 }
 

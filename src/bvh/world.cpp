@@ -58,10 +58,20 @@ World::World(Scene scene, std::vector<Blas> blases, const WorldOptions& options)
 }
 
 void World::init() {
+  for (const Blas& b : blas_) rebuild_sah_.push_back(b.stats().sah_cost);
+  mesh_frame_.assign(scene_.meshes.size(), -1);
+  lay_out();
+  if (scene_.instances.size() >= size_t(RT_INVALID))
+    throw Error(scene_.path, "too many instances for 32-bit indices");
+  buffers_.instance_count = uint32_t(scene_.instances.size());
+  set_time(0);
+}
+
+void World::lay_out() {
   size_t m = scene_.meshes.size();
   size_t nodes = 0, tris = 0, wide = 0, packets = 0;
+  node_offset_.clear(), tri_offset_.clear(), wide_offset_.clear(), packet_offset_.clear();
   for (size_t i = 0; i < m; ++i) {
-    rebuild_sah_.push_back(blas_[i].stats().sah_cost);
     node_offset_.push_back(uint32_t(nodes));
     tri_offset_.push_back(uint32_t(tris));
     wide_offset_.push_back(uint32_t(wide));
@@ -74,16 +84,11 @@ void World::init() {
     if (nodes > kMaxSceneNodes || tris > kMaxSceneTriangles)
       throw Error(scene_.path, "scene exceeds 32-bit node or triangle indices");
   }
-  mesh_frame_.assign(m, -1);
   buffers_.nodes.resize(nodes);
   buffers_.tris.resize(tris);
   buffers_.wide_nodes.resize(wide);
   buffers_.packets.resize(packets);
   for (size_t i = 0; i < m; ++i) flatten_mesh(i);
-  if (scene_.instances.size() >= size_t(RT_INVALID))
-    throw Error(scene_.path, "too many instances for 32-bit indices");
-  buffers_.instance_count = uint32_t(scene_.instances.size());
-  set_time(0);
 }
 
 void World::flatten_mesh(size_t mesh) {
@@ -126,6 +131,7 @@ void World::update_instances(double t) {
 
 FrameTimings World::set_time(double t) {
   FrameTimings ft;
+  bool resized = false;
   for (size_t m = 0; m < scene_.meshes.size(); ++m) {
     const std::string& pattern = scene_.frame_patterns[m];
     if (pattern.empty()) continue;
@@ -143,21 +149,22 @@ FrameTimings World::set_time(double t) {
     if (blas_[m].stats().sah_cost > options_.rebuild_threshold * rebuild_sah_[m]) {
       timer.reset();
       Blas rebuilt = Blas::build(scene_.meshes[m], options_.blas);
-      // The flattened arrays keep their sizes: a rebuild whose binary or wide tree differs in
-      // size from the current one is not taken (the refit tree stays).
-      if (rebuilt.nodes().size() == blas_[m].nodes().size() &&
-          rebuilt.triangles().size() == blas_[m].triangles().size() &&
-          rebuilt.wide().nodes.size() == blas_[m].wide().nodes.size() &&
-          rebuilt.wide().packets.size() == blas_[m].wide().packets.size()) {
+      // The same triangles (their slots carry the shading attributes); trees of another size
+      // move the arrays of the meshes after this one (lay_out below).
+      if (rebuilt.triangles().size() == blas_[m].triangles().size()) {
+        resized = resized || rebuilt.nodes().size() != blas_[m].nodes().size() ||
+                  rebuilt.wide().nodes.size() != blas_[m].wide().nodes.size() ||
+                  rebuilt.wide().packets.size() != blas_[m].wide().packets.size();
         blas_[m] = std::move(rebuilt);
         rebuild_sah_[m] = blas_[m].stats().sah_cost;
         ft.rebuilds++;
       }
       ft.rebuild_ms += timer.ms();
     }
-    flatten_mesh(m);
+    if (!resized) flatten_mesh(m);
     mesh_frame_[m] = frame;
   }
+  if (resized) lay_out();
   update_instances(t);
   Timer timer;
   size_t n = scene_.instances.size();

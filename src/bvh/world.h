@@ -113,6 +113,8 @@ class World {
 
  private:
   void init();
+  /// Places every mesh's arrays in the flattened buffers (offsets, sizes) and fills them.
+  void lay_out();
   void flatten_mesh(size_t mesh);
   void update_instances(double t);
 
