@@ -29,6 +29,12 @@ namespace {
 
 constexpr float kInf = std::numeric_limits<float>::infinity();
 
+/// A binary subtree of at most this many triangles becomes one leaf (of at most two packets).
+/// Measured (clrt bench, dragon 871k and armadillos, host and PoCL, medians of 5): merging up to
+/// 4 / 8 / 12 / 16 triangles gave host camera rays 25.5-26.6 / 27.7-30.1 / 29.7 / 28.4 Mrays/s on
+/// the dragon and shadow rays 6.15 / 7.2-7.5 / 7.0 / 6.6; 8 also fills packets best.
+constexpr uint32_t kMergeTriangles = 2 * RT_PACKET;
+
 RtWideNode empty_wide_node() {
   RtWideNode n;
   for (int i = 0; i < RT_WIDTH; ++i) {
@@ -120,7 +126,7 @@ WideTree collapse_blas(const std::vector<RtNode>& bin, const std::vector<RtTrian
   for (size_t i = bin.size(); i-- > 0;)
     under[i] = bin[i].count > 0 ? bin[i].count : under[bin[i].left_first] + under[bin[i].left_first + 1];
   std::vector<uint32_t> slots, stack;
-  auto leaf_like = [&](uint32_t b) { return under[b] <= RT_PACKET; };
+  auto leaf_like = [&](uint32_t b) { return under[b] <= kMergeTriangles; };
   auto emit = [&](uint32_t b) {
     slots.clear();
     stack.assign(1, b);

@@ -33,8 +33,8 @@ struct WideStats {
 /// Greedy SAH collapse (Wald et al., Embree 2014; Pinto, "Fast BVH Construction on GPUs",
 /// collapse by surface area): a wide node starts from the children of a binary node and opens
 /// the inner child of largest surface area until it has `width` children or none can be
-/// opened. A binary subtree of at most RT_PACKET triangles becomes one leaf (one packet test
-/// costs what one triangle test does). Leaves keep the triangles' leaf order; packets store
+/// opened. A binary subtree of at most 2 * RT_PACKET triangles becomes one leaf (a packet test
+/// costs what one triangle test does; two packets beat a node of small leaves, measured). Leaves keep the triangles' leaf order; packets store
 /// each lane's slot in `tris`. width in 2..RT_WIDTH (lanes past it stay empty: for
 /// measurement; the default is the layout's width).
 WideTree collapse_blas(const std::vector<RtNode>& nodes, const std::vector<RtTriangle>& tris,
