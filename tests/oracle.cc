@@ -6,6 +6,7 @@
 #include <sstream>
 #include <sys/stat.h>
 
+#include "render/render.h"
 #include "trace/host_tracer.h"
 
 namespace clrt::test {
@@ -317,6 +318,13 @@ std::string cached_mesh(const std::string& file) {
     FAIL("mesh " << file << " is missing (" << reason << "); run assets/fetch.sh");
   }
   return path;
+}
+
+std::vector<RtRay> mixed_rays(const World& world, size_t count, uint32_t seed) {
+  std::vector<RtRay> rays = test_rays(world.scene().meshes[0], world.scene().world_bounds(), count, seed);
+  std::vector<RtRay> cam = camera_rays(world.scene(), 320, 180);
+  rays.insert(rays.end(), cam.begin(), cam.end());
+  return rays;
 }
 
 }  // namespace clrt::test

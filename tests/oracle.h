@@ -81,6 +81,10 @@ Comparison compare_with_oracle(const Oracle& oracle, const std::vector<RtRay>& r
 /// axis-aligned with +0 and -0 components; seeded.
 std::vector<RtRay> test_rays(const Mesh& mesh, const Aabb& world_bounds, size_t count, uint32_t seed);
 
+/// test_rays of the world's first mesh over the world's bounds, then the scene camera's rays at
+/// 320x180: the mix the layout and device comparisons trace.
+std::vector<RtRay> mixed_rays(const World& world, size_t count, uint32_t seed);
+
 /// Path of a fetched mesh under assets/cache; fails the test naming the mesh (and the reason
 /// fetch.sh gave) when it is missing.
 std::string cached_mesh(const std::string& file);

@@ -66,12 +66,6 @@ void compare_device_host(const World& world, const std::vector<RtRay>& rays, con
   CHECK_MESSAGE(occ_differ == 0, what << ": " << occ_differ << " occlusion answers differ");
 }
 
-std::vector<RtRay> mixed_rays(const World& world, size_t n, uint32_t seed) {
-  std::vector<RtRay> rays = test::test_rays(world.scene().meshes[0], world.scene().world_bounds(), n, seed);
-  std::vector<RtRay> cam = camera_rays(world.scene(), 320, 180);
-  rays.insert(rays.end(), cam.begin(), cam.end());
-  return rays;
-}
 
 }  // namespace
 
@@ -105,20 +99,20 @@ TEST_CASE("layout probe: device sizes and offsets equal the host's") {
 TEST_CASE("kernels vs host: real meshes (single variant)") {
   for (const char* f : {"bunny.obj", "dragon_871k.obj"}) {
     World world(load_scene(test::cached_mesh(f)));
-    for (Layout l : {Layout::binary, Layout::wide, Layout::compressed}) compare_device_host(world, mixed_rays(world, 100000, 99), f, true, true, l);
+    for (Layout l : {Layout::binary, Layout::wide, Layout::compressed}) compare_device_host(world, test::mixed_rays(world, 100000, 99), f, true, true, l);
   }
 }
 
 TEST_CASE("kernels vs host: anchor scenes (tlas variant)") {
   for (const char* f : {"armadillos.json", "swarm.json", "mixed.json"}) {
     World world(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/" + f));
-    for (Layout l : {Layout::binary, Layout::wide, Layout::compressed}) compare_device_host(world, mixed_rays(world, 50000, 5), f, false, true, l);
+    for (Layout l : {Layout::binary, Layout::wide, Layout::compressed}) compare_device_host(world, test::mixed_rays(world, 50000, 5), f, false, true, l);
   }
 }
 
 TEST_CASE("kernels vs host: tlas variant without the occlusion kernel") {
   World world(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/mixed.json"));
-  for (Layout l : {Layout::binary, Layout::wide, Layout::compressed}) compare_device_host(world, mixed_rays(world, 20000, 6), "mixed.json", false, false, l);
+  for (Layout l : {Layout::binary, Layout::wide, Layout::compressed}) compare_device_host(world, test::mixed_rays(world, 20000, 6), "mixed.json", false, false, l);
 }
 
 TEST_CASE("closest/occluded on small and reused batches: results in the caller's vectors, as the host's") {
@@ -130,7 +124,7 @@ TEST_CASE("closest/occluded on small and reused batches: results in the caller's
   device.set_scene(world.buffers());
   HostTracer host(Precision::single, 0, Layout::wide);  // the same layout: answers bit for bit
   host.set_scene(world.buffers());
-  std::vector<RtRay> all = mixed_rays(world, 200, 7);
+  std::vector<RtRay> all = test::mixed_rays(world, 200, 7);
   std::vector<RtHit> dh(all.size()), hh;
   std::vector<uint8_t> docc(all.size(), 7), hocc;
   for (size_t n : {size_t(1), size_t(3), size_t(17), all.size()}) {

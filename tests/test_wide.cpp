@@ -158,12 +158,6 @@ void compare_layouts(const World& world, const std::vector<RtRay>& rays, const s
   CHECK_MESSAGE(occ == 0, what << ": " << occ << " occlusion answers differ");
 }
 
-std::vector<RtRay> layout_rays(const World& world, size_t n, uint32_t seed) {
-  std::vector<RtRay> rays = test::test_rays(world.scene().meshes[0], world.scene().world_bounds(), n, seed);
-  std::vector<RtRay> cam = camera_rays(world.scene(), 320, 180);
-  rays.insert(rays.end(), cam.begin(), cam.end());
-  return rays;
-}
 
 }  // namespace
 
@@ -212,12 +206,12 @@ TEST_CASE("wide walk vs binary walk: real meshes (single) and anchor scenes (two
   for (const char* f : {"bunny.obj", "armadillo.obj", "dragon_871k.obj"}) {
     World world(load_scene(test::cached_mesh(f)));
     REQUIRE(world.buffers().single);
-    for (Layout l : {Layout::wide, Layout::compressed}) compare_layouts(world, layout_rays(world, 100000, 7), f, l);
+    for (Layout l : {Layout::wide, Layout::compressed}) compare_layouts(world, test::mixed_rays(world, 100000, 7), f, l);
   }
   for (const char* f : {"armadillos.json", "swarm.json", "mixed.json", "default.json"}) {
     World world(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/" + f));
     REQUIRE(!world.buffers().single);
-    for (Layout l : {Layout::wide, Layout::compressed}) compare_layouts(world, layout_rays(world, 50000, 8), f, l);
+    for (Layout l : {Layout::wide, Layout::compressed}) compare_layouts(world, test::mixed_rays(world, 50000, 8), f, l);
   }
 }
 
