@@ -189,8 +189,7 @@ RT_HOT rt_float4 rt_pick4(int axis, rt_float4 x, rt_float4 y, rt_float4 z) {
 /// Watertight test (rt_triangle) of the four triangles of a packet at once. Closest hit: the
 /// nearest lane with tmin < t < hit->t updates the hit (ties: the lowest lane, as a scalar
 /// loop would); any != 0 returns 1 at the first lane that hits. Returns 1 on an update.
-RT_HOT int rt_packet(const RtRaySetup* r, RT_GLOBAL const RtTriPacket* p, uint packet_index, RtHitR* hit,
-                    int any) {
+RT_HOT int rt_packet(const RtRaySetup* r, RT_GLOBAL const RtTriPacket* p, RtHitR* hit, int any) {
   rt_float4 ox = rt_splat4(r->o.x), oy = rt_splat4(r->o.y), oz = rt_splat4(r->o.z);
   rt_float4 a_x = p->v0_x - ox, a_y = p->v0_y - oy, a_z = p->v0_z - oz;
   rt_float4 b_x = p->v1_x - ox, b_y = p->v1_y - oy, b_z = p->v1_z - oz;
@@ -230,7 +229,6 @@ RT_HOT int rt_packet(const RtRaySetup* r, RT_GLOBAL const RtTriPacket* p, uint p
   hit->v = wl[best] * il[best];
   hit->prim_id = p->prim_id[best];
   hit->tri_index = p->tri_index[best];
-  (void)packet_index;
   return 1;
 }
 
@@ -243,7 +241,7 @@ RT_FN int rt_wide_blas(RtWideView s, uint root, const RtRaySetup* r, RtHitR* hit
   int found = 0;
   while (rt_wide_next(&k, s.nodes, &w, r->tmin, hit->t, !any, &steps, &first, &count)) {
     for (uint i = 0; i < count; ++i) {
-      if (rt_packet(r, s.packets + first + i, first + i, hit, any)) {
+      if (rt_packet(r, s.packets + first + i, hit, any)) {
         found = 1;
         if (any) break;
       }

@@ -22,7 +22,11 @@ find_program(CLRT_CLANG NAMES clang-15 clang-14 clang)
 # Each entry is file:defines; render.cl includes trace.cl and the shading headers.
 foreach(entry "trace:" "trace:-DRT_SINGLE" "trace:-DRT_OCCLUSION" "trace:-DRT_SINGLE -DRT_OCCLUSION"
               "trace:-DRT_PLAIN_SLAB -DRT_PLAIN_TRIANGLE -DRT_OCCLUSION" "render:-DRT_OCCLUSION"
-              "render:-DRT_SINGLE -DRT_NORMALS -DRT_TEXTURES -DRT_MIRROR -DRT_OCCLUSION")
+              "render:-DRT_SINGLE -DRT_NORMALS -DRT_TEXTURES -DRT_MIRROR -DRT_OCCLUSION"
+              "trace:-DRT_WIDE -DRT_OCCLUSION" "trace:-DRT_WIDE -DRT_SINGLE"
+              "trace:-DRT_WIDE -DRT_QUANT -DRT_OCCLUSION" "trace:-DRT_WIDE -DRT_QUANT -DRT_SINGLE -DRT_PLAIN_SLAB"
+              "render:-DRT_WIDE -DRT_NORMALS -DRT_TEXTURES -DRT_MIRROR -DRT_OCCLUSION"
+              "render:-DRT_WIDE -DRT_QUANT -DRT_SINGLE -DRT_OCCLUSION")
   string(REPLACE ":" ";" parts "${entry}:")
   list(GET parts 0 file)
   list(GET parts 1 variant)
