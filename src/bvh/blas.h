@@ -34,11 +34,8 @@ class Blas {
   double collapse_ms() const { return collapse_ms_; }
   bool empty() const { return nodes_.empty(); }
   Aabb bounds() const { return empty() ? Aabb{} : node_box(nodes_[0]); }
-  /// Bytes of one layout's traversal arrays (binary: nodes and triangles; wide: wide nodes
-  /// and packets; the triangle array stays for shading either way).
-  size_t memory_bytes(Layout layout = Layout::binary) const {
-    return layout == Layout::wide ? wide_.nodes.size() * sizeof(RtWideNode) + wide_.packets.size() * sizeof(RtTriPacket)
-                                  : nodes_.size() * sizeof(RtNode) + tris_.size() * sizeof(RtTriangle);
+  size_t memory_bytes() const {
+    return nodes_.size() * sizeof(RtNode) + tris_.size() * sizeof(RtTriangle);
   }
 
  private:

@@ -75,35 +75,27 @@ void ClTracer::set_scene(const SceneBuffers& scene) {
   ensure_program(false);
   Timer t;
   if (layout_ == Layout::compressed) scene.ensure_compressed();
+  auto up = [&](const auto& v, const char* what) {
+    return cl_->upload(CL_MEM_READ_ONLY, v.data(), v.size() * sizeof(v[0]), what);
+  };
   if (scene.blas_version != blas_version_ || scene.nodes.data() != blas_source_) {
     blas_version_ = ~0ull;  // nothing valid on the device until both arrays are there
-    tris_ = cl_->upload(CL_MEM_READ_ONLY, scene.tris.data(), scene.tris.size() * sizeof(RtTriangle), "triangles");
-    if (layout_ == Layout::compressed)
-      nodes_ = cl_->upload(CL_MEM_READ_ONLY, scene.quant_nodes.data(), scene.quant_nodes.size() * sizeof(RtQuantNode),
-                           "compressed BLAS nodes");
-    else if (layout_ == Layout::wide)
-      nodes_ = cl_->upload(CL_MEM_READ_ONLY, scene.wide_nodes.data(), scene.wide_nodes.size() * sizeof(RtWideNode),
-                           "wide BLAS nodes");
-    if (layout_ != Layout::binary) {
-      leaves_ = cl_->upload(CL_MEM_READ_ONLY, scene.packets.data(), scene.packets.size() * sizeof(RtTriPacket),
-                            "triangle packets");
-    } else {
-      nodes_ = cl_->upload(CL_MEM_READ_ONLY, scene.nodes.data(), scene.nodes.size() * sizeof(RtNode), "BLAS nodes");
-      leaves_ = tris_;
+    tris_ = up(scene.tris, "triangles");
+    switch (layout_) {
+      case Layout::binary: nodes_ = up(scene.nodes, "BLAS nodes"); break;
+      case Layout::wide: nodes_ = up(scene.wide_nodes, "wide BLAS nodes"); break;
+      case Layout::compressed: nodes_ = up(scene.quant_nodes, "compressed BLAS nodes"); break;
     }
+    leaves_ = layout_ == Layout::binary ? tris_ : up(scene.packets, "triangle packets");
     blas_version_ = scene.blas_version;
     blas_source_ = scene.nodes.data();
   }
-  if (layout_ == Layout::compressed)
-    tlas_ = cl_->upload(CL_MEM_READ_ONLY, scene.quant_tlas.data(), scene.quant_tlas.size() * sizeof(RtQuantNode),
-                        "compressed TLAS nodes");
-  else if (layout_ == Layout::wide)
-    tlas_ = cl_->upload(CL_MEM_READ_ONLY, scene.wide_tlas.data(), scene.wide_tlas.size() * sizeof(RtWideNode),
-                        "wide TLAS nodes");
-  else
-    tlas_ = cl_->upload(CL_MEM_READ_ONLY, scene.tlas.data(), scene.tlas.size() * sizeof(RtNode), "TLAS nodes");
-  instances_ = cl_->upload(CL_MEM_READ_ONLY, scene.instances.data(), scene.instances.size() * sizeof(RtInstance),
-                           "instances");
+  switch (layout_) {
+    case Layout::binary: tlas_ = up(scene.tlas, "TLAS nodes"); break;
+    case Layout::wide: tlas_ = up(scene.wide_tlas, "wide TLAS nodes"); break;
+    case Layout::compressed: tlas_ = up(scene.quant_tlas, "compressed TLAS nodes"); break;
+  }
+  instances_ = up(scene.instances, "instances");
   upload_ms_ = t.ms();
 }
 
