@@ -5,6 +5,9 @@
 #include <sys/sysmacros.h>
 #include <unistd.h>
 
+#include <array>
+#include <cmath>
+#include <cstring>
 #include <random>
 #include <string>
 #include <tuple>
@@ -12,6 +15,8 @@
 
 #include "cli_util.h"
 #include "core/file_util.h"
+#include "oracle.h"
+#include "rt_types.h"
 
 using namespace std::string_literals;
 using namespace clrt::test;
@@ -262,6 +267,7 @@ TEST_CASE("cli: outputs that are FIFOs, directories or devices are refused by ev
             {"trace", mesh, "--rays", rays, "--hits", out, "--device", "host"},
             {"trace", mesh, "--rays", rays, "--hits", out, "--occlusion", "--device", "host"},
             {"rays", mesh, "-o", out, "--width", "4", "--height", "4"},
+            {"rays", mesh, "-o", out, "--width", "4", "--height", "4", "--kind", "diffuse"},
             {"build", mesh, "-o", out},
             {"bench", mesh, "--device", "none", "--no-embree", "--width", "8", "--height", "8", "--reps", "1",
              "--json", out}};
@@ -433,4 +439,55 @@ TEST_CASE("cli: trace --reps reports the first pass apart and the median of the 
   }
   Result bad = run(dir, {"trace", mesh, "--rays", rays, "--hits", dir.path() + "/x.bin", "--reps", "-1"});
   CHECK_MESSAGE((bad.status != 0 && bad.err.find("--reps") != std::string::npos), bad.command << ": " << bad.err);
+}
+
+TEST_CASE("cli: rays --kind diffuse and shadow leave the camera rays' hits, one diffuse ray per hit") {
+  TempDir dir("clrt_test_cli");
+  const std::string mesh = cached_mesh("bunny.obj");
+  const std::string cam = dir.path() + "/camera.bin", hits = dir.path() + "/hits.bin";
+  auto ok = [](const Result& r) {
+    REQUIRE_MESSAGE(r.status == 0, r.command << ": exit status " << r.status << ", stderr: " << r.err);
+  };
+  ok(run(dir, {"rays", mesh, "-o", cam, "--width", "40", "--height", "30"}));
+  ok(run(dir, {"trace", mesh, "--rays", cam, "--hits", hits, "--device", "host"}));
+  std::string c = slurp(cam), h = slurp(hits);
+  REQUIRE(c.size() == 40 * 30 * sizeof(RtRay));
+  REQUIRE(h.size() == 40 * 30 * 20);
+  // The hit points of the camera rays (20-byte hit records: t first), in ray order.
+  std::vector<std::array<double, 3>> points;
+  for (size_t i = 0; i < 40 * 30; ++i) {
+    RtRay r;
+    float t;
+    std::memcpy(&r, c.data() + i * sizeof(RtRay), sizeof r);
+    std::memcpy(&t, h.data() + i * 20, 4);
+    if (std::isfinite(t)) points.push_back({r.o_x + double(t) * r.d_x, r.o_y + double(t) * r.d_y, r.o_z + double(t) * r.d_z});
+  }
+  REQUIRE(points.size() > 50);
+  for (std::string kind : {"diffuse", "shadow"}) {
+    const std::string out = dir.path() + "/" + kind + ".bin";
+    Result r = run(dir, {"rays", mesh, "-o", out, "--width", "40", "--height", "30", "--kind", kind});
+    ok(r);
+    std::string s = slurp(out);
+    REQUIRE(s.size() % sizeof(RtRay) == 0);
+    const size_t n = s.size() / sizeof(RtRay);
+    CHECK_MESSAGE(r.out.find("wrote " + std::to_string(n) + " " + kind + " rays") != std::string::npos, r.out);
+    if (kind == "diffuse") CHECK(n == points.size());
+    CHECK(n > 0);
+    CHECK(n <= points.size());  // the bunny has one light: at most one shadow ray per hit
+    // Each ray leaves one of the hit points (offset by a hair along the normal): in order.
+    size_t k = 0, far = 0;
+    for (size_t i = 0; i < n; ++i) {
+      RtRay ray;
+      std::memcpy(&ray, s.data() + i * sizeof(RtRay), sizeof ray);
+      auto dist = [&](size_t p) {
+        return std::hypot(ray.o_x - points[p][0], ray.o_y - points[p][1], ray.o_z - points[p][2]);
+      };
+      while (k < points.size() && dist(k) > 1e-4) ++k;
+      far += k == points.size();
+      if (k < points.size()) ++k;
+    }
+    CHECK_MESSAGE(far == 0, far << " of " << n << " " << kind << " rays leave no camera hit point");
+  }
+  Result bad = run(dir, {"rays", mesh, "-o", dir.path() + "/x.bin", "--kind", "sideways"});
+  CHECK_MESSAGE((bad.status != 0 && bad.err.find("--kind") != std::string::npos), bad.command << ": " << bad.err);
 }

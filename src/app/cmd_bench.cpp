@@ -8,6 +8,7 @@
 #include <cstdio>
 
 #include "app.h"
+#include "bench_rays.h"
 #include "core/error.h"
 #include "core/file_util.h"
 #include "core/format.h"
@@ -34,71 +35,9 @@ struct BenchOptions {
   int conv_width = 320, conv_height = 180;
 };
 
-/// The rays of one kind and the reference answers for them.
-struct RaySet {
-  std::string kind;  ///< camera, shadow, diffuse; shadow0 and diffuse0 without the offset
-  std::vector<RtRay> rays;
-  bool occlusion = false;
-  std::vector<ExactHit> ref;     ///< closest-hit kinds
-  std::vector<uint8_t> ref_occ;  ///< occlusion kinds
-  /// Closest-hit secondary kinds: the (instance, primitive) each ray leaves, for self-hits.
-  std::vector<std::pair<uint32_t, uint32_t>> origin;
-};
-
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v.empty() ? 0 : (v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]));
-}
-
-RtHit to_hit(const ExactHit& e) {
-  RtHit h{};
-  h.t = float(e.t), h.u = float(e.u), h.v = float(e.v), h.instance_id = e.instance_id, h.prim_id = e.prim_id;
-  return h;
-}
-
-/// Secondary rays from the camera set's reference hits: shadow rays to every light and one
-/// cosine-weighted diffuse bounce, leaving from the Waechter-Binder offset origin. With
-/// `bare`, also the same rays from the surface point itself (shadow0, diffuse0), whose right
-/// answers are those of the offset rays; their reference is filled in by the caller.
-struct Secondary {
-  RaySet shadow, diffuse, shadow0, diffuse0;
-  std::vector<SurfacePoint> points;  ///< where each diffuse ray leaves
-};
-
-Secondary secondary_rays(const World& world, const RaySet& camera, bool bare) {
-  Secondary s;
-  s.shadow.kind = "shadow", s.shadow0.kind = "shadow0";
-  s.shadow.occlusion = s.shadow0.occlusion = true;
-  s.diffuse.kind = "diffuse", s.diffuse0.kind = "diffuse0";
-  for (size_t i = 0; i < camera.rays.size(); ++i) {
-    const ExactHit& e = camera.ref[i];
-    if (e.instance_id == RT_INVALID) continue;
-    SurfacePoint sp = surface_point(world, camera.rays[i], to_hit(e));
-    for (const Light& l : world.scene().lights) {
-      RtRay r, r0;
-      double ndl, d2;
-      if (!shadow_ray(sp, l, r, ndl, d2)) continue;
-      s.shadow.rays.push_back(r);
-      if (!bare) continue;
-      if (!shadow_ray(sp, l, r0, ndl, d2, false)) r0 = r, r0.o_x = sp.p.x, r0.o_y = sp.p.y, r0.o_z = sp.p.z;
-      s.shadow0.rays.push_back(r0);
-    }
-    uint32_t h = rt_hash(uint32_t(i) * 0x9E3779B9u + 17u);
-    double u1 = rt_unit(h), u2 = rt_unit(rt_hash(h));
-    Vec3d n = sp.n_geo;
-    Vec3d a = std::fabs(n.x) > 0.5 ? Vec3d{0, 1, 0} : Vec3d{1, 0, 0};
-    Vec3d tx = normalize(cross(a, n)), ty = cross(n, tx);
-    double r = std::sqrt(u1), phi = 2 * M_PI * u2;
-    Vec3d d = tx * (r * std::cos(phi)) + ty * (r * std::sin(phi)) + n * std::sqrt(std::max(0.0, 1 - u1));
-    Vec3 o = offset_point(sp.p, n);
-    s.diffuse.rays.push_back(RtRay{o.x, o.y, o.z, 0.0f, float(d.x), float(d.y), float(d.z), INFINITY});
-    s.diffuse.origin.emplace_back(e.instance_id, e.prim_id);
-    s.points.push_back(sp);
-    if (!bare) continue;
-    s.diffuse0.rays.push_back(RtRay{sp.p.x, sp.p.y, sp.p.z, 0.0f, float(d.x), float(d.y), float(d.z), INFINITY});
-    s.diffuse0.origin.emplace_back(e.instance_id, e.prim_id);
-  }
-  return s;
 }
 
 /// Nanoseconds per origin that offset_point takes (median of reps over all points).

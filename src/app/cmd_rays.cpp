@@ -1,6 +1,9 @@
 #include <cstdio>
 
 #include "app.h"
+#include "bench_rays.h"
+#include "bvh/world.h"
+#include "trace/host_tracer.h"
 #include "core/file_util.h"
 #include "render/render.h"
 #include "trace/ray_io.h"
@@ -8,20 +11,39 @@
 namespace clrt {
 
 void add_rays(CLI::App& app) {
-  auto* cmd = app.add_subcommand("rays", "write the camera rays of a scene as a ray file");
+  auto* cmd = app.add_subcommand("rays", "write the camera rays of a scene, or the bench's shadow or diffuse rays, as a ray file");
   auto args = std::make_shared<SceneArgs>();
   auto out = std::make_shared<std::string>();
   auto width = std::make_shared<int>(1280), height = std::make_shared<int>(720);
+  auto kind = std::make_shared<std::string>("camera");
   args->add(cmd);
+  cmd->add_option("--kind", *kind,
+                  "camera (pixel centres), shadow (to every light from the camera rays' hits; trace them with "
+                  "--occlusion) or diffuse (one cosine-weighted bounce from each hit): the rays clrt bench times")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"camera", "shadow", "diffuse"}));
   cmd->add_option("-o,--output", *out, "output ray file (32-byte records)")->required();
   cmd->add_option("--width", *width, "image width")->capture_default_str()->check(CLI::Range(1, 16384));
   cmd->add_option("--height", *height, "image height")->capture_default_str()->check(CLI::Range(1, 16384));
   cmd->callback([=] {
     check_writable(*out);  // before the work; write_file_atomic checks again
-    Scene scene = load_scene(args->scene);
-    std::vector<RtRay> rays = camera_rays(scene, *width, *height);
+    if (*kind == "camera") {
+      std::vector<RtRay> rays = camera_rays(load_scene(args->scene), *width, *height);
+      write_rays(*out, rays);
+      std::printf("wrote %zu camera rays (%dx%d, pixel centres) to %s\n", rays.size(), *width, *height, out->c_str());
+      return;
+    }
+    std::unique_ptr<World> world = args->load();
+    RaySet camera;
+    camera.rays = camera_rays(world->scene(), *width, *height);
+    HostTracer reference(Precision::dual, 0);
+    reference.set_scene(world->buffers());
+    reference.closest_exact(camera.rays, camera.ref);
+    Secondary sec = secondary_rays(*world, camera, false);
+    const std::vector<RtRay>& rays = *kind == "shadow" ? sec.shadow.rays : sec.diffuse.rays;
     write_rays(*out, rays);
-    std::printf("wrote %zu camera rays (%dx%d, pixel centres) to %s\n", rays.size(), *width, *height, out->c_str());
+    std::printf("wrote %zu %s rays (from the hits of %dx%d camera rays) to %s\n", rays.size(), kind->c_str(), *width,
+                *height, out->c_str());
   });
 }
 

@@ -1,0 +1,51 @@
+#include "bench_rays.h"
+
+#include <cmath>
+
+#include "rt_camera.h"
+
+namespace clrt {
+
+RtHit to_hit(const ExactHit& e) {
+  RtHit h{};
+  h.t = float(e.t), h.u = float(e.u), h.v = float(e.v), h.instance_id = e.instance_id, h.prim_id = e.prim_id;
+  return h;
+}
+
+Secondary secondary_rays(const World& world, const RaySet& camera, bool bare) {
+  Secondary s;
+  s.shadow.kind = "shadow", s.shadow0.kind = "shadow0";
+  s.shadow.occlusion = s.shadow0.occlusion = true;
+  s.diffuse.kind = "diffuse", s.diffuse0.kind = "diffuse0";
+  for (size_t i = 0; i < camera.rays.size(); ++i) {
+    const ExactHit& e = camera.ref[i];
+    if (e.instance_id == RT_INVALID) continue;
+    SurfacePoint sp = surface_point(world, camera.rays[i], to_hit(e));
+    for (const Light& l : world.scene().lights) {
+      RtRay r, r0;
+      double ndl, d2;
+      if (!shadow_ray(sp, l, r, ndl, d2)) continue;
+      s.shadow.rays.push_back(r);
+      if (!bare) continue;
+      if (!shadow_ray(sp, l, r0, ndl, d2, false)) r0 = r, r0.o_x = sp.p.x, r0.o_y = sp.p.y, r0.o_z = sp.p.z;
+      s.shadow0.rays.push_back(r0);
+    }
+    uint32_t h = rt_hash(uint32_t(i) * 0x9E3779B9u + 17u);
+    double u1 = rt_unit(h), u2 = rt_unit(rt_hash(h));
+    Vec3d n = sp.n_geo;
+    Vec3d a = std::fabs(n.x) > 0.5 ? Vec3d{0, 1, 0} : Vec3d{1, 0, 0};
+    Vec3d tx = normalize(cross(a, n)), ty = cross(n, tx);
+    double r = std::sqrt(u1), phi = 2 * M_PI * u2;
+    Vec3d d = tx * (r * std::cos(phi)) + ty * (r * std::sin(phi)) + n * std::sqrt(std::max(0.0, 1 - u1));
+    Vec3 o = offset_point(sp.p, n);
+    s.diffuse.rays.push_back(RtRay{o.x, o.y, o.z, 0.0f, float(d.x), float(d.y), float(d.z), INFINITY});
+    s.diffuse.origin.emplace_back(e.instance_id, e.prim_id);
+    s.points.push_back(sp);
+    if (!bare) continue;
+    s.diffuse0.rays.push_back(RtRay{sp.p.x, sp.p.y, sp.p.z, 0.0f, float(d.x), float(d.y), float(d.z), INFINITY});
+    s.diffuse0.origin.emplace_back(e.instance_id, e.prim_id);
+  }
+  return s;
+}
+
+}  // namespace clrt
