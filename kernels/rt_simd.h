@@ -43,6 +43,13 @@ RT_FN uint rt_bits8(int8 m) {
 }
 /// Index of the lowest set bit of x != 0 (OpenCL C 1.2 has clz, ctz came in 2.0).
 RT_FN uint rt_ctz(uint x) { return 31u - clz(x & (0u - x)); }
+/// Index of the highest set bit of x != 0.
+RT_FN uint rt_msb(uint x) { return 31u - clz(x); }
+RT_FN uint rt_popcount(uint x) { return popcount(x); }
+RT_FN int8 rt_isplat8(int x) { return (int8)(x); }
+/// Eight 32-bit words of a node as an int vector.
+RT_FN int8 rt_load8u(RT_GLOBAL const uint* p) { return as_int8(vload8(0, p)); }
+#define RT_STORE8I(v, p) vstore8((v), 0, (p))
 #else
 #if defined(__SSE__)
 #include <immintrin.h>
@@ -99,6 +106,15 @@ RT_FN uint rt_bits8(rt_int8 m) {
 #endif
 }
 RT_FN uint rt_ctz(uint x) { return uint(__builtin_ctz(x)); }
+RT_FN uint rt_msb(uint x) { return 31u - uint(__builtin_clz(x)); }
+RT_FN uint rt_popcount(uint x) { return uint(__builtin_popcount(x)); }
+RT_FN rt_int8 rt_isplat8(int x) { return rt_int8{x, x, x, x, x, x, x, x}; }
+RT_FN rt_int8 rt_load8u(const uint* p) {
+  rt_int8 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+#define RT_STORE8I(v, p) std::memcpy((p), &(v), 32)
 #endif
 
 #endif

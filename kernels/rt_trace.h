@@ -66,10 +66,17 @@ typedef struct RtWalk {
 
 /// True when a ray can be traced: finite origin and direction, non-zero direction and an
 /// ordered, non-NaN interval. Other rays are misses (and never occluded), at constant cost.
-RT_FN int rt_ray_valid(RtVec o, RtVec d, RT_REAL tmin, RT_REAL tmax) {
+/// In float the six coordinates are checked in one vector: x - x is 0 exactly when x is finite.
+RT_HOT int rt_ray_valid(RtVec o, RtVec d, RT_REAL tmin, RT_REAL tmax) {
+#ifdef RT_REAL_IS_FLOAT
+  const rt_float8 zero = rt_splat8(0.0f);
+  rt_float8 v = rt_set8(o.x, o.y, o.z, d.x, d.y, d.z, 0.0f, 0.0f);
+  if (rt_bits8((v - v) == zero) != 0xFFu || (rt_bits8(v == zero) & 0x38u) == 0x38u) return 0;
+#else
   if (!(RT_ISFINITE(o.x) && RT_ISFINITE(o.y) && RT_ISFINITE(o.z))) return 0;
   if (!(RT_ISFINITE(d.x) && RT_ISFINITE(d.y) && RT_ISFINITE(d.z))) return 0;
   if (d.x == (RT_REAL)0 && d.y == (RT_REAL)0 && d.z == (RT_REAL)0) return 0;
+#endif
   if (RT_ISNAN(tmin) || RT_ISNAN(tmax) || !(tmin <= tmax) || !(tmin < RT_REAL_INF)) return 0;
   return 1;
 }
@@ -77,7 +84,7 @@ RT_FN int rt_ray_valid(RtVec o, RtVec d, RT_REAL tmin, RT_REAL tmax) {
 /// Precomputes the reciprocal direction and Woop's shear for a ray in one space. In float
 /// (RT_REAL_IS_FLOAT) the five quotients are one 8-lane vector division: the same IEEE
 /// quotients, a fraction of the latency of five scalar ones.
-RT_FN RtRaySetup rt_setup(RtVec o, RtVec d, RT_REAL tmin) {
+RT_HOT RtRaySetup rt_setup(RtVec o, RtVec d, RT_REAL tmin) {
   RtRaySetup r;
   r.o = o;
   r.d = d;

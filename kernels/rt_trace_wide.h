@@ -5,11 +5,14 @@
 /// does exactly the arithmetic of its scalar rt_box_entry / rt_triangle, so a triangle's t, u
 /// and v are bit for bit those of the binary layout.
 ///
-/// Order: closest-hit queries push the children a node's slab test hits sorted by entry
-/// distance (nearest on top, popped at once); any-hit queries push them in slot order, since
-/// any hit ends the walk and sorting does not pay. Popped entries whose entry distance is past
-/// the current hit are skipped. Same structure as Embree's BVH8 single-ray traversal
-/// (Wald et al., "Embree: a kernel framework for efficient CPU ray tracing", 2014).
+/// Order: the children a node's slab test hits are visited front to back in the node's order
+/// row for the ray's octant (RtWideNode.meta: box centres sorted along the octant's diagonal,
+/// made by the collapse); the first is entered at once, the others pushed, so no walk sorts
+/// anything. Any-hit queries take the same order: it costs a few vector operations per node,
+/// and slot order or back-to-front measured no faster on shadow rays. Popped entries whose
+/// entry distance is past the current hit are skipped. The structure of Embree's BVH8 single-ray traversal (Wald et al., "Embree: a kernel
+/// framework for efficient CPU ray tracing", 2014) with tinybvh's octant order rows in place of
+/// its distance sort.
 
 /* The node type: RtWideNode, or with RT_QUANT the compressed RtQuantNode (same children). */
 #ifdef RT_QUANT
@@ -24,6 +27,8 @@ typedef struct RtWideRay {
   rt_float8 o_x, o_y, o_z;    /* origin */
   rt_float8 id_x, id_y, id_z; /* 1 / direction */
   int neg_x, neg_y, neg_z;    /* direction component < 0: the max plane is the near one */
+  int order_shift;            /* RtWideNode.meta bit of the ray's order row */
+  int order_back;             /* 1: read the row from the back (direction x < 0) */
 } RtWideRay;
 
 /// Arrays of the flattened scene in the wide layout.
@@ -54,6 +59,11 @@ RT_HOT RtWideRay rt_wide_ray(const RtRaySetup* r) {
   w.neg_x = r->inv_d.x < 0.0f;
   w.neg_y = r->inv_d.y < 0.0f;
   w.neg_z = r->inv_d.z < 0.0f;
+  /* the octant by d < 0, so that a zero's sign (which picks the slab planes) never changes
+     the walk's order and with it which of two tied triangles is reported */
+  int bx = r->d.x < 0.0f, by = r->d.y < 0.0f, bz = r->d.z < 0.0f;
+  w.order_back = bx;
+  w.order_shift = (int)RT_ORDER_SHIFT + 3 * ((by ^ bx) + 2 * (bz ^ bx));
   return w;
 }
 
@@ -110,20 +120,10 @@ RT_HOT uint rt_wide_boxes(const RtWideRay* w, RT_GLOBAL const RtWideNode* n, flo
 }
 #endif
 
-/// Pushes a pending child; closest-hit walks keep the entries above `base` sorted so that
-/// the nearest is on top.
-RT_HOT void rt_wide_push(RtWideWalk* k, uint base, uint node, uint count, float t, int sorted) {
-  uint j = k->sp++;
-  if (sorted) {
-    while (j > base && k->t[j - 1] < t) {
-      k->node[j] = k->node[j - 1];
-      k->count[j] = k->count[j - 1];
-      k->t[j] = k->t[j - 1];
-      j--;
-    }
-  }
+/// Writes a pending child into stack entry j.
+RT_HOT void rt_wide_put(RtWideWalk* k, uint j, uint node, uint meta, float t) {
   k->node[j] = node;
-  k->count[j] = count;
+  k->count[j] = meta & RT_LEAF_MASK;
   k->t[j] = t;
 }
 
@@ -139,9 +139,10 @@ RT_FN void rt_wide_begin(RtWideWalk* k, uint root) {
 /// Advances the walk to the next leaf the ray enters before tmax; its start and size go to
 /// *first and *count. Returns 0 when the walk is done. One walk serves the TLAS and the BLAS.
 /// A node whose slab test hits one child goes on to it without the stack; one that hits
-/// several pushes them (sorted when asked) and goes on to the nearest.
+/// several goes on to the first of them in the ray's order row and pushes the others behind
+/// it, the next in order on top.
 RT_HOT int rt_wide_next(RtWideWalk* k, RT_GLOBAL const RT_WNODE* nodes, const RtWideRay* w, float tmin,
-                       float tmax, int sorted, uint* steps, uint* first, uint* count) {
+                       float tmax, uint* steps, uint* first, uint* count) {
   while (k->sp > 0) {
     k->sp--;
     if (!(k->t[k->sp] < tmax)) continue;
@@ -152,25 +153,34 @@ RT_HOT int rt_wide_next(RtWideWalk* k, RT_GLOBAL const RT_WNODE* nodes, const Rt
       rt_float8 entry;
       uint bits = rt_wide_boxes(w, n, tmin, tmax, &entry);
       if (bits == 0) break;
-      uint i = rt_ctz(bits);
-      bits &= bits - 1u;
-      if (bits == 0) {
+      if ((bits & (bits - 1u)) == 0) {
+        uint i = rt_ctz(bits);
         node = n->child[i];
-        c = n->count[i];
+        c = n->meta[i] & RT_LEAF_MASK;
         continue;
       }
       float et[RT_WIDTH];
       RT_STORE8(entry, et);
-      uint base = k->sp;
-      rt_wide_push(k, base, n->child[i], n->count[i], et[i], sorted);
+      /* rank r's slot in the ray's order row, and bit r of `bits` set where that child is hit */
+      int slot[RT_WIDTH];
+      rt_int8 rank = (rt_load8u(n->meta) >> rt_isplat8(w->order_shift)) & rt_isplat8(7);
+      RT_STORE8I(rank, slot);
+      bits = rt_bits8(((rt_isplat8((int)bits) >> rank) & rt_isplat8(1)) != rt_isplat8(0));
+      const int back = w->order_back;
+      uint r = back ? rt_msb(bits) : rt_ctz(bits);
+      bits ^= 1u << r;
+      uint i = (uint)slot[r];
+      /* the nearest remaining child goes on top: entries [sp, sp + pending) far to near */
+      uint j = k->sp + rt_popcount(bits);
+      k->sp = j;
       while (bits) {
-        i = rt_ctz(bits);
-        bits &= bits - 1u;
-        rt_wide_push(k, base, n->child[i], n->count[i], et[i], sorted);
+        r = back ? rt_msb(bits) : rt_ctz(bits);
+        bits ^= 1u << r;
+        uint s = (uint)slot[r];
+        rt_wide_put(k, --j, n->child[s], n->meta[s], et[s]);
       }
-      k->sp--;
-      node = k->node[k->sp];
-      c = k->count[k->sp];
+      node = n->child[i];
+      c = n->meta[i] & RT_LEAF_MASK;
     }
     if (c > 0) {
       *first = node;
@@ -181,25 +191,20 @@ RT_HOT int rt_wide_next(RtWideWalk* k, RT_GLOBAL const RT_WNODE* nodes, const Rt
   return 0;
 }
 
-/// Picks x, y or z by axis index.
-RT_HOT rt_float4 rt_pick4(int axis, rt_float4 x, rt_float4 y, rt_float4 z) {
-  return axis == 0 ? x : (axis == 1 ? y : z);
-}
-
 /// Watertight test (rt_triangle) of the four triangles of a packet at once. Closest hit: the
 /// nearest lane with tmin < t < hit->t updates the hit (ties: the lowest lane, as a scalar
-/// loop would); any != 0 returns 1 at the first lane that hits. Returns 1 on an update.
+/// loop would); any != 0 returns 1 at the first lane that hits. Returns 1 on an update. The
+/// packet's rows are read in the ray's axis permutation, so each lane does rt_triangle's
+/// arithmetic without selecting axes.
 RT_HOT int rt_packet(const RtRaySetup* r, RT_GLOBAL const RtTriPacket* p, RtHitR* hit, int any) {
-  rt_float4 ox = rt_splat4(r->o.x), oy = rt_splat4(r->o.y), oz = rt_splat4(r->o.z);
-  rt_float4 a_x = p->v0_x - ox, a_y = p->v0_y - oy, a_z = p->v0_z - oz;
-  rt_float4 b_x = p->v1_x - ox, b_y = p->v1_y - oy, b_z = p->v1_z - oz;
-  rt_float4 c_x = p->v2_x - ox, c_y = p->v2_y - oy, c_z = p->v2_z - oz;
-  rt_float4 az = rt_pick4(r->kz, a_x, a_y, a_z), bz = rt_pick4(r->kz, b_x, b_y, b_z);
-  rt_float4 cz = rt_pick4(r->kz, c_x, c_y, c_z);
+  const int kx = r->kx, ky = r->ky, kz = r->kz;
+  rt_float4 okx = rt_splat4(rt_axis(r->o, kx)), oky = rt_splat4(rt_axis(r->o, ky));
+  rt_float4 okz = rt_splat4(rt_axis(r->o, kz));
   rt_float4 sx = rt_splat4(r->sx), sy = rt_splat4(r->sy), sz = rt_splat4(r->sz);
-  rt_float4 ax = rt_pick4(r->kx, a_x, a_y, a_z) - sx * az, ay = rt_pick4(r->ky, a_x, a_y, a_z) - sy * az;
-  rt_float4 bx = rt_pick4(r->kx, b_x, b_y, b_z) - sx * bz, by = rt_pick4(r->ky, b_x, b_y, b_z) - sy * bz;
-  rt_float4 cx = rt_pick4(r->kx, c_x, c_y, c_z) - sx * cz, cy = rt_pick4(r->ky, c_x, c_y, c_z) - sy * cz;
+  rt_float4 az = p->v0[kz] - okz, bz = p->v1[kz] - okz, cz = p->v2[kz] - okz;
+  rt_float4 ax = (p->v0[kx] - okx) - sx * az, ay = (p->v0[ky] - oky) - sy * az;
+  rt_float4 bx = (p->v1[kx] - okx) - sx * bz, by = (p->v1[ky] - oky) - sy * bz;
+  rt_float4 cx = (p->v2[kx] - okx) - sx * cz, cy = (p->v2[ky] - oky) - sy * cz;
   rt_float4 u = cx * by - cy * bx;
   rt_float4 v = ax * cy - ay * cx;
   rt_float4 w = bx * ay - by * ax;
@@ -233,13 +238,13 @@ RT_HOT int rt_packet(const RtRaySetup* r, RT_GLOBAL const RtTriPacket* p, RtHitR
 }
 
 /// Walks one wide BLAS with a ray in its object space; any != 0 stops at the first hit.
-RT_FN int rt_wide_blas(RtWideView s, uint root, const RtRaySetup* r, RtHitR* hit, int any) {
+RT_HOT int rt_wide_blas(RtWideView s, uint root, const RtRaySetup* r, RtHitR* hit, int any) {
   RtWideRay w = rt_wide_ray(r);
   RtWideWalk k;
   rt_wide_begin(&k, root);
   uint first, count, steps = 0;
   int found = 0;
-  while (rt_wide_next(&k, s.nodes, &w, r->tmin, hit->t, !any, &steps, &first, &count)) {
+  while (rt_wide_next(&k, s.nodes, &w, r->tmin, hit->t, &steps, &first, &count)) {
     for (uint i = 0; i < count; ++i) {
       if (rt_packet(r, s.packets + first + i, hit, any)) {
         found = 1;
@@ -253,7 +258,7 @@ RT_FN int rt_wide_blas(RtWideView s, uint root, const RtRaySetup* r, RtHitR* hit
 }
 
 /// Two-level query over the wide TLAS and BLASes (rt_query_tlas's contract).
-RT_FN int rt_wide_query_tlas(RtWideView s, RtVec o, RtVec d, float tmin, RtHitR* hit, int any) {
+RT_HOT int rt_wide_query_tlas(RtWideView s, RtVec o, RtVec d, float tmin, RtHitR* hit, int any) {
   if (!rt_ray_valid(o, d, tmin, hit->t) || s.tlas_root == RT_INVALID) return 0;
   RtRaySetup wr = rt_setup(o, d, tmin);
   RtWideRay w = rt_wide_ray(&wr);
@@ -261,7 +266,7 @@ RT_FN int rt_wide_query_tlas(RtWideView s, RtVec o, RtVec d, float tmin, RtHitR*
   rt_wide_begin(&k, s.tlas_root);
   uint first, count, steps = 0;
   int found = 0;
-  while (rt_wide_next(&k, s.tlas, &w, tmin, hit->t, !any, &steps, &first, &count)) {
+  while (rt_wide_next(&k, s.tlas, &w, tmin, hit->t, &steps, &first, &count)) {
     for (uint i = 0; i < count; ++i) {
       RT_GLOBAL const RtInstance* in = s.instances + first + i;
       RtRaySetup orr = rt_instance_ray(in, o, d, tmin);
@@ -279,7 +284,7 @@ RT_FN int rt_wide_query_tlas(RtWideView s, RtVec o, RtVec d, float tmin, RtHitR*
 }
 
 /// Single-BLAS query (one identity instance): rt_query_single's contract in the wide layout.
-RT_FN int rt_wide_query_single(RtWideView s, RtVec o, RtVec d, float tmin, RtHitR* hit, int any) {
+RT_HOT int rt_wide_query_single(RtWideView s, RtVec o, RtVec d, float tmin, RtHitR* hit, int any) {
   if (!rt_ray_valid(o, d, tmin, hit->t)) return 0;
   RtRaySetup r = rt_setup(o, d, tmin);
   if (rt_wide_blas(s, 0, &r, hit, any)) {

@@ -24,6 +24,16 @@ typedef struct RtNode {
 /// binary tree it was collapsed from (RT_MAX_DEPTH), so this bounds the stack.
 #define RT_WIDE_STACK ((RT_WIDTH - 1) * RT_MAX_DEPTH + 1)
 
+/// A wide node's meta word per lane: bits 0-19 the lane's leaf size (0: an inner child; else a
+/// leaf of this many packets or instances), bits 20-31 the node's front-to-back order. A ray
+/// whose direction has x >= 0 is in octant q = (d.y < 0) + 2 (d.z < 0); bits 20 + 3q of lane r
+/// name the slot of the child at rank r for it (children sorted by their box centres along the
+/// octant's diagonal). A ray with x < 0 reads the opposite octant (q ^ 3) from the back: the
+/// order along the reversed diagonal is the reverse. Set by the collapse and by refit.
+#define RT_LEAF_BITS 20
+#define RT_LEAF_MASK ((1u << RT_LEAF_BITS) - 1u)
+#define RT_ORDER_SHIFT RT_LEAF_BITS
+
 /// Wide BVH node (8 children, boxes in SoA rows so one slab test covers all of them), used for
 /// both the BLAS (leaves over triangle packets) and the TLAS (leaves over instances). Empty
 /// lanes have child RT_INVALID and the empty box (+inf, -inf), which no ray enters. 256 bytes.
@@ -31,7 +41,7 @@ typedef struct RtWideNode {
   rt_float8 min_x, min_y, min_z; /* child box minima */
   rt_float8 max_x, max_y, max_z; /* child box maxima */
   uint child[RT_WIDTH]; /* inner: node index; leaf: first packet (BLAS) or instance (TLAS) */
-  uint count[RT_WIDTH]; /* 0: inner child; else a leaf of this many packets or instances */
+  uint meta[RT_WIDTH];  /* leaf size (RT_LEAF_MASK) and order row (above RT_ORDER_SHIFT) */
 } RtWideNode;
 
 /// Compressed wide node (Ylitie, Karras and Laine, "Efficient incoherent ray traversal on
@@ -45,15 +55,15 @@ typedef struct RtQuantNode {
   uchar_t lo_x[RT_WIDTH], lo_y[RT_WIDTH], lo_z[RT_WIDTH]; /* quantised child box minima */
   uchar_t hi_x[RT_WIDTH], hi_y[RT_WIDTH], hi_z[RT_WIDTH]; /* quantised child box maxima */
   uint child[RT_WIDTH]; /* as RtWideNode.child */
-  uint count[RT_WIDTH]; /* as RtWideNode.count */
+  uint meta[RT_WIDTH];  /* as RtWideNode.meta */
 } RtQuantNode;
 
 /// Four triangles of one leaf, coordinates in SoA rows so the watertight test runs on all
 /// lanes at once. Unused lanes are all-zero triangles (zero determinant: never hit). 176 bytes.
 typedef struct RtTriPacket {
-  rt_float4 v0_x, v0_y, v0_z; /* vertex 0 per lane */
-  rt_float4 v1_x, v1_y, v1_z; /* vertex 1 per lane */
-  rt_float4 v2_x, v2_y, v2_z; /* vertex 2 per lane */
+  rt_float4 v0[3]; /* vertex 0 per lane: x, y, z rows (indexed by axis: Woop's permutation) */
+  rt_float4 v1[3]; /* vertex 1 per lane */
+  rt_float4 v2[3]; /* vertex 2 per lane */
   uint prim_id[RT_PACKET];    /* index in the mesh as loaded; RT_INVALID in unused lanes */
   uint tri_index[RT_PACKET];  /* slot in the RtTriangle array (shading attributes) */
 } RtTriPacket;
@@ -170,12 +180,11 @@ typedef struct RtShade {
   X(RtNode, count, 28)                                                                         \
   S(RtWideNode, 256) X(RtWideNode, min_x, 0) X(RtWideNode, min_y, 32) X(RtWideNode, min_z, 64)  \
   X(RtWideNode, max_x, 96) X(RtWideNode, max_y, 128) X(RtWideNode, max_z, 160)                 \
-  X(RtWideNode, child, 192) X(RtWideNode, count, 224)                                          \
+  X(RtWideNode, child, 192) X(RtWideNode, meta, 224)                                          \
   S(RtQuantNode, 128) X(RtQuantNode, o_x, 0) X(RtQuantNode, o_z, 8) X(RtQuantNode, exps, 12)   \
   X(RtQuantNode, lo_x, 16) X(RtQuantNode, lo_z, 32) X(RtQuantNode, hi_x, 40)                   \
-  X(RtQuantNode, hi_z, 56) X(RtQuantNode, child, 64) X(RtQuantNode, count, 96)                 \
-  S(RtTriPacket, 176) X(RtTriPacket, v0_x, 0) X(RtTriPacket, v0_y, 16) X(RtTriPacket, v0_z, 32) \
-  X(RtTriPacket, v1_x, 48) X(RtTriPacket, v2_x, 96) X(RtTriPacket, v2_z, 128)                  \
+  X(RtQuantNode, hi_z, 56) X(RtQuantNode, child, 64) X(RtQuantNode, meta, 96)                 \
+  S(RtTriPacket, 176) X(RtTriPacket, v0, 0) X(RtTriPacket, v1, 48) X(RtTriPacket, v2, 96)     \
   X(RtTriPacket, prim_id, 144) X(RtTriPacket, tri_index, 160)                                  \
   S(RtTriangle, 48) X(RtTriangle, v0_x, 0) X(RtTriangle, v0_y, 4) X(RtTriangle, v0_z, 8)       \
   X(RtTriangle, prim_id, 12) X(RtTriangle, v1_x, 16) X(RtTriangle, v1_y, 20)                   \

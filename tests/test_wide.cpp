@@ -34,14 +34,14 @@ void check_wide(const Blas& b, const Mesh& mesh, const std::string& what) {
     for (int l = 0; l < RT_PACKET; ++l) {
       if (p.tri_index[l] == RT_INVALID) {
         CHECK(p.prim_id[l] == RT_INVALID);
-        CHECK((p.v0_x[l] == 0 && p.v1_y[l] == 0 && p.v2_z[l] == 0));
+        CHECK((p.v0[0][l] == 0 && p.v1[1][l] == 0 && p.v2[2][l] == 0));
         continue;
       }
       REQUIRE(p.tri_index[l] < b.triangles().size());
       const RtTriangle& t = b.triangles()[p.tri_index[l]];
       seen[p.tri_index[l]]++;
       CHECK(p.prim_id[l] == t.prim_id);
-      CHECK((p.v0_x[l] == t.v0_x && p.v1_y[l] == t.v1_y && p.v2_z[l] == t.v2_z && p.v0_z[l] == t.v0_z));
+      CHECK((p.v0[0][l] == t.v0_x && p.v1[1][l] == t.v1_y && p.v2[2][l] == t.v2_z && p.v0[2][l] == t.v0_z));
     }
   size_t missing = std::count(seen.begin(), seen.end(), 0), twice = 0;
   for (int s : seen) twice += s > 1;
@@ -53,11 +53,11 @@ void check_wide(const Blas& b, const Mesh& mesh, const std::string& what) {
     for (int i = 0; i < RT_WIDTH; ++i) {
       if (n.child[i] == RT_INVALID) continue;
       Aabb box = lane_aabb(n, i), inner;
-      if (n.count[i] == 0) {
+      if (leaf_size(n.meta[i]) == 0) {
         CHECK(n.child[i] < w.nodes.size());
         for (int k = 0; k < RT_WIDTH; ++k) inner.grow(lane_aabb(w.nodes[n.child[i]], k));
       } else {
-        for (uint32_t p = n.child[i]; p < n.child[i] + n.count[i]; ++p)
+        for (uint32_t p = n.child[i]; p < n.child[i] + leaf_size(n.meta[i]); ++p)
           for (int l = 0; l < RT_PACKET; ++l)
             if (w.packets[p].tri_index[l] != RT_INVALID) {
               const RtTriangle& t = b.triangles()[w.packets[p].tri_index[l]];
@@ -227,7 +227,7 @@ TEST_CASE("compressed nodes: decoded child boxes contain the wide node's, same c
     for (size_t k = 0; k < w.size(); ++k) {
       uint32_t e = q[k].exps;
       for (int i = 0; i < RT_WIDTH; ++i) {
-        wrong += q[k].child[i] != w[k].child[i] || q[k].count[i] != w[k].count[i];
+        wrong += q[k].child[i] != w[k].child[i] || q[k].meta[i] != w[k].meta[i];
         bool used = w[k].child[i] != RT_INVALID;
         wrong += used != bool(e >> (24 + i) & 1u);
         if (!used) continue;
@@ -277,7 +277,7 @@ TEST_CASE("wide arrays from a file: forged nodes and packets are refused naming 
   WideTree w = b.wide();
   int inner = -1;
   for (int i = 0; i < RT_WIDTH; ++i)
-    if (w.nodes[0].child[i] != RT_INVALID && w.nodes[0].count[i] == 0) inner = i;
+    if (w.nodes[0].child[i] != RT_INVALID && leaf_size(w.nodes[0].meta[i]) == 0) inner = i;
   REQUIRE(inner >= 0);
   w.nodes[0].child[inner] = 0;  // the root its own child: a cycle
   refused(w, "child out of range");
@@ -294,8 +294,11 @@ TEST_CASE("wide arrays from a file: forged nodes and packets are refused naming 
   w = b.wide();
   for (RtWideNode& n : w.nodes)
     for (int i = 0; i < RT_WIDTH; ++i)
-      if (n.count[i] > 0) n.count[i] = uint32_t(w.packets.size()) + 1;
+      if (leaf_size(n.meta[i]) > 0) n.meta[i] = (n.meta[i] & ~RT_LEAF_MASK) | (uint32_t(w.packets.size()) + 1);
   refused(w, "outside the packet array");
+  w = b.wide();
+  w.nodes[0].meta[0] ^= 1u << RT_ORDER_SHIFT;  // two ranks name the same slot in one order row
+  refused(w, "not a permutation");
   refused(WideTree{}, "wide BVH missing");
 }
 

@@ -17,7 +17,7 @@
 namespace clrt {
 
 /// Version of the shared struct layouts (kernels/rt_types.h); bump on any change.
-constexpr uint32_t kLayoutVersion = 2;  // 2: RtWideNode, RtTriPacket, RtInstance.wide_root
+constexpr uint32_t kLayoutVersion = 3;  // 2: RtWideNode, RtTriPacket, RtInstance.wide_root; 3: RtWideNode.meta order rows
 
 void save_world(const World& world, const std::string& path);
 /// Loads a .clrt file; truncated, corrupt, foreign-endian or other-version files are

@@ -35,13 +35,37 @@ constexpr float kInf = std::numeric_limits<float>::infinity();
 /// the dragon and shadow rays 6.15 / 7.2-7.5 / 7.0 / 6.6; 8 also fills packets best.
 constexpr uint32_t kMergeTriangles = 2 * RT_PACKET;
 
+}  // namespace
+
+void order_lanes(RtWideNode& n) {
+  double key[RT_WIDTH];
+  for (int q = 0; q < 4; ++q) {
+    const double sy = q & 1 ? -1.0 : 1.0, sz = q & 2 ? -1.0 : 1.0;
+    for (int i = 0; i < RT_WIDTH; ++i) {
+      double k = double(n.min_x[i]) + double(n.max_x[i]) + sy * (double(n.min_y[i]) + double(n.max_y[i])) +
+                 sz * (double(n.min_z[i]) + double(n.max_z[i]));
+      key[i] = n.child[i] == RT_INVALID || !(k == k) ? std::numeric_limits<double>::infinity() : k;
+    }
+    uint32_t slot[RT_WIDTH];
+    for (int i = 0; i < RT_WIDTH; ++i) {  // insertion sort, stable
+      int j = i;
+      for (; j > 0 && key[slot[j - 1]] > key[i]; --j) slot[j] = slot[j - 1];
+      slot[j] = uint32_t(i);
+    }
+    const uint32_t shift = RT_ORDER_SHIFT + 3u * uint32_t(q);
+    for (int r = 0; r < RT_WIDTH; ++r) n.meta[r] = (n.meta[r] & ~(7u << shift)) | slot[r] << shift;
+  }
+}
+
+namespace {
+
 RtWideNode empty_wide_node() {
   RtWideNode n;
   for (int i = 0; i < RT_WIDTH; ++i) {
     n.min_x[i] = n.min_y[i] = n.min_z[i] = kInf;
     n.max_x[i] = n.max_y[i] = n.max_z[i] = -kInf;
     n.child[i] = RT_INVALID;
-    n.count[i] = 0;
+    n.meta[i] = uint32_t(i) * (1u | 1u << 3 | 1u << 6 | 1u << 9) << RT_ORDER_SHIFT;  // slot order
   }
   return n;
 }
@@ -56,6 +80,29 @@ Aabb lane_box(const RtWideNode& n, int i) {
   b.min = {n.min_x[i], n.min_y[i], n.min_z[i]};
   b.max = {n.max_x[i], n.max_y[i], n.max_z[i]};
   return b;
+}
+
+/// The greedy choice of a wide node's lanes under inner binary node b: its two children, then
+/// the inner lane of largest surface area opened until `width` lanes or none can be opened.
+template <typename LeafLike>
+void greedy_lanes(const std::vector<RtNode>& bin, int width, LeafLike leaf_like, uint32_t b,
+                  std::vector<uint32_t>& lanes) {
+  lanes.push_back(bin[b].left_first);
+  lanes.push_back(bin[b].left_first + 1);
+  while (int(lanes.size()) < width) {
+    int best = -1;
+    float best_area = -1;
+    for (size_t i = 0; i < lanes.size(); ++i) {
+      const RtNode& n = bin[lanes[i]];
+      if (n.count > 0 || leaf_like(lanes[i])) continue;
+      float a = node_box(n).half_area();
+      if (a > best_area) best_area = a, best = int(i);
+    }
+    if (best < 0) break;
+    uint32_t c = lanes[size_t(best)];
+    lanes[size_t(best)] = bin[c].left_first;
+    lanes.insert(lanes.begin() + best + 1, bin[c].left_first + 1);
+  }
 }
 
 /// The shared collapse. leaf_like(b): binary node b becomes one leaf; emit_leaf(b) returns
@@ -81,22 +128,7 @@ void collapse(const std::vector<RtNode>& bin, int width, LeafLike leaf_like, Emi
     if (root.count > 0 || leaf_like(p.binary)) {
       lanes.push_back(p.binary);  // only at the top: a tree that is one leaf
     } else {
-      lanes.push_back(root.left_first);
-      lanes.push_back(root.left_first + 1);
-    }
-    while (int(lanes.size()) < width) {
-      int best = -1;
-      float best_area = -1;
-      for (size_t i = 0; i < lanes.size(); ++i) {
-        const RtNode& n = bin[lanes[i]];
-        if (n.count > 0 || leaf_like(lanes[i])) continue;
-        float a = node_box(n).half_area();
-        if (a > best_area) best_area = a, best = int(i);
-      }
-      if (best < 0) break;
-      uint32_t b = lanes[size_t(best)];
-      lanes[size_t(best)] = bin[b].left_first;
-      lanes.insert(lanes.begin() + best + 1, bin[b].left_first + 1);
+      greedy_lanes(bin, width, leaf_like, p.binary, lanes);
     }
     for (size_t i = 0; i < lanes.size(); ++i) {
       uint32_t b = lanes[i];
@@ -104,16 +136,20 @@ void collapse(const std::vector<RtNode>& bin, int width, LeafLike leaf_like, Emi
       set_lane_box(out[p.wide], int(i), n);
       if (n.count > 0 || leaf_like(b)) {
         std::pair<uint32_t, uint32_t> leaf = emit_leaf(b);
+        if (leaf.second > RT_LEAF_MASK)
+          throw Error("wide layout", "a leaf of " + std::to_string(leaf.second) + " primitives is more than " +
+                                         std::to_string(RT_LEAF_MASK) + ", the most a wide node lane holds");
         out[p.wide].child[i] = leaf.first;
-        out[p.wide].count[i] = leaf.second;
+        out[p.wide].meta[i] = leaf.second;
       } else {
         uint32_t child = uint32_t(out.size());
         out[p.wide].child[i] = child;
-        out[p.wide].count[i] = 0;
+        out[p.wide].meta[i] = 0;
         out.push_back(empty_wide_node());
         todo.push_back({child, b});
       }
     }
+    order_lanes(out[p.wide]);
   }
 }
 
@@ -121,6 +157,7 @@ void collapse(const std::vector<RtNode>& bin, int width, LeafLike leaf_like, Emi
 
 WideTree collapse_blas(const std::vector<RtNode>& bin, const std::vector<RtTriangle>& tris, int width) {
   WideTree t;
+  if (width < 2 || width > RT_WIDTH) throw Error("wide layout", "width must be 2 to 8");
   // Triangles under each binary node (children follow their parents: one backward pass).
   std::vector<uint32_t> under(bin.size(), 0);
   for (size_t i = bin.size(); i-- > 0;)
@@ -147,9 +184,9 @@ WideTree collapse_blas(const std::vector<RtNode>& bin, const std::vector<RtTrian
         p.prim_id[l] = p.tri_index[l] = RT_INVALID;
         if (k + size_t(l) >= slots.size()) continue;
         const RtTriangle& tri = tris[slots[k + size_t(l)]];
-        p.v0_x[l] = tri.v0_x, p.v0_y[l] = tri.v0_y, p.v0_z[l] = tri.v0_z;
-        p.v1_x[l] = tri.v1_x, p.v1_y[l] = tri.v1_y, p.v1_z[l] = tri.v1_z;
-        p.v2_x[l] = tri.v2_x, p.v2_y[l] = tri.v2_y, p.v2_z[l] = tri.v2_z;
+        p.v0[0][l] = tri.v0_x, p.v0[1][l] = tri.v0_y, p.v0[2][l] = tri.v0_z;
+        p.v1[0][l] = tri.v1_x, p.v1[1][l] = tri.v1_y, p.v1[2][l] = tri.v1_z;
+        p.v2[0][l] = tri.v2_x, p.v2[1][l] = tri.v2_y, p.v2[2][l] = tri.v2_z;
         p.prim_id[l] = tri.prim_id;
         p.tri_index[l] = slots[k + size_t(l)];
       }
@@ -219,7 +256,7 @@ void quantize_wide(const std::vector<RtWideNode>& in, size_t first, size_t count
     for (int i = 0; i < RT_WIDTH; ++i) {
       lo[0][i] = n.min_x[i], lo[1][i] = n.min_y[i], lo[2][i] = n.min_z[i];
       hi[0][i] = n.max_x[i], hi[1][i] = n.max_y[i], hi[2][i] = n.max_z[i];
-      q.child[i] = n.child[i], q.count[i] = n.count[i];
+      q.child[i] = n.child[i], q.meta[i] = n.meta[i];
       if (n.child[i] == RT_INVALID) continue;
       lanes |= 1u << i;
       for (int a = 0; a < 3; ++a) o[a] = std::min(o[a], lo[a][i]);
@@ -240,9 +277,9 @@ void refit_wide(WideTree& t, const std::vector<RtTriangle>& tris) {
     for (int l = 0; l < RT_PACKET; ++l) {
       if (p.tri_index[l] == RT_INVALID) continue;
       const RtTriangle& tri = tris[p.tri_index[l]];
-      p.v0_x[l] = tri.v0_x, p.v0_y[l] = tri.v0_y, p.v0_z[l] = tri.v0_z;
-      p.v1_x[l] = tri.v1_x, p.v1_y[l] = tri.v1_y, p.v1_z[l] = tri.v1_z;
-      p.v2_x[l] = tri.v2_x, p.v2_y[l] = tri.v2_y, p.v2_z[l] = tri.v2_z;
+      p.v0[0][l] = tri.v0_x, p.v0[1][l] = tri.v0_y, p.v0[2][l] = tri.v0_z;
+      p.v1[0][l] = tri.v1_x, p.v1[1][l] = tri.v1_y, p.v1[2][l] = tri.v1_z;
+      p.v2[0][l] = tri.v2_x, p.v2[1][l] = tri.v2_y, p.v2[2][l] = tri.v2_z;
       packet_box[k].grow(Vec3{tri.v0_x, tri.v0_y, tri.v0_z});
       packet_box[k].grow(Vec3{tri.v1_x, tri.v1_y, tri.v1_z});
       packet_box[k].grow(Vec3{tri.v2_x, tri.v2_y, tri.v2_z});
@@ -253,14 +290,15 @@ void refit_wide(WideTree& t, const std::vector<RtTriangle>& tris) {
     for (int i = 0; i < RT_WIDTH; ++i) {
       if (n.child[i] == RT_INVALID) continue;
       Aabb b;
-      if (n.count[i] > 0) {
-        for (uint32_t p = n.child[i]; p < n.child[i] + n.count[i]; ++p) b.grow(packet_box[p]);
+      if (uint32_t size = leaf_size(n.meta[i])) {
+        for (uint32_t p = n.child[i]; p < n.child[i] + size; ++p) b.grow(packet_box[p]);
       } else {
         for (int j = 0; j < RT_WIDTH; ++j) b.grow(lane_box(t.nodes[n.child[i]], j));
       }
       n.min_x[i] = b.min.x, n.min_y[i] = b.min.y, n.min_z[i] = b.min.z;
       n.max_x[i] = b.max.x, n.max_y[i] = b.max.y, n.max_z[i] = b.max.z;
     }
+    order_lanes(n);
   }
 }
 
@@ -280,10 +318,10 @@ WideStats wide_stats(const std::vector<RtWideNode>& nodes) {
       if (n.child[i] == RT_INVALID) continue;
       s.lanes_used++;
       double a = lane_box(n, i).half_area();
-      if (n.count[i] > 0) {
+      if (uint32_t size = leaf_size(n.meta[i])) {
         s.leaves++;
-        s.packets += n.count[i];
-        cost += a * n.count[i] * double(kIntersectCost);
+        s.packets += size;
+        cost += a * size * double(kIntersectCost);
       } else {
         depth[n.child[i]] = depth[k] + 1;
         cost += a * double(kTraversalCost);
@@ -302,14 +340,19 @@ void validate_wide(const WideTree& t, size_t tri_count, size_t mesh_triangles, c
     std::string node = "wide BVH node " + std::to_string(k);
     if (depth[k] == 0) throw Error(where, node + " is not reachable from the root");
     if (depth[k] > RT_MAX_DEPTH) throw Error(where, "wide BVH deeper than the traversal stack");
+    for (int q = 0; q < 4; ++q) {
+      uint32_t slots = 0;
+      for (int r = 0; r < RT_WIDTH; ++r) slots |= 1u << (n.meta[r] >> (RT_ORDER_SHIFT + 3 * q) & 7u);
+      if (slots != (1u << RT_WIDTH) - 1u) throw Error(where, node + " has an order row that is not a permutation");
+    }
     for (int i = 0; i < RT_WIDTH; ++i) {
-      uint32_t c = n.child[i];
+      uint32_t c = n.child[i], size = leaf_size(n.meta[i]);
       if (c == RT_INVALID) {
-        if (n.count[i] != 0 || !(n.min_x[i] == kInf && n.min_y[i] == kInf && n.min_z[i] == kInf &&
+        if (size != 0 || !(n.min_x[i] == kInf && n.min_y[i] == kInf && n.min_z[i] == kInf &&
                                  n.max_x[i] == -kInf && n.max_y[i] == -kInf && n.max_z[i] == -kInf))
           throw Error(where, node + " has an empty lane that is not empty");
-      } else if (n.count[i] > 0) {
-        if (size_t(c) + n.count[i] > t.packets.size()) throw Error(where, node + " has a leaf outside the packet array");
+      } else if (size > 0) {
+        if (size_t(c) + size > t.packets.size()) throw Error(where, node + " has a leaf outside the packet array");
       } else {
         if (c <= k || c >= t.nodes.size()) throw Error(where, node + " has a child out of range");
         if (depth[c]) throw Error(where, "wide BVH node " + std::to_string(c) + " has more than one parent");

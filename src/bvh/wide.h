@@ -23,6 +23,13 @@ struct WideTree {
   std::vector<RtTriPacket> packets;
 };
 
+/// The leaf size in a lane's meta word (0: an inner child).
+inline uint32_t leaf_size(uint32_t meta) { return meta & RT_LEAF_MASK; }
+
+/// Writes a node's order rows (RtWideNode.meta) from its lane boxes: per octant, the used
+/// lanes sorted by box centre along the octant's diagonal, empty lanes last.
+void order_lanes(RtWideNode& node);
+
 /// Figures of a wide tree (the collapse's product).
 struct WideStats {
   size_t nodes = 0, leaves = 0, packets = 0, lanes_used = 0;
@@ -49,7 +56,7 @@ void refit_wide(WideTree& tree, const std::vector<RtTriangle>& tris);
 
 /// The compressed layout: each wide node's child boxes quantised to 8 bits per plane, rounded
 /// outwards so that the box the walk decodes (o + step * q, in float) contains the child's;
-/// children, counts and packets are the wide node's. Writes nodes [first, first + count) of
+/// children, meta words and packets are the wide node's. Writes nodes [first, first + count) of
 /// `in` into the same places of `out` (sized like `in`).
 void quantize_wide(const std::vector<RtWideNode>& in, size_t first, size_t count, std::vector<RtQuantNode>& out);
 

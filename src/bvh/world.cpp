@@ -104,7 +104,7 @@ void World::flatten_mesh(size_t mesh) {
   for (size_t k = 0; k < b.wide().nodes.size(); ++k) {
     RtWideNode n = b.wide().nodes[k];
     for (int i = 0; i < RT_WIDTH; ++i)
-      if (n.child[i] != RT_INVALID) n.child[i] += n.count[i] > 0 ? po : wo;
+      if (n.child[i] != RT_INVALID) n.child[i] += leaf_size(n.meta[i]) > 0 ? po : wo;
     buffers_.wide_nodes[wo + k] = n;
   }
   for (size_t k = 0; k < b.wide().packets.size(); ++k) {

@@ -41,8 +41,8 @@ struct Query;
   template <>                                                                               \
   struct Query<NS::RtSceneView> {                                                           \
     using HitR = NS::RtHitR;                                                                \
-    static int run(const SceneBuffers& s, const NS::RtSceneView& v, const RtRay& r,         \
-                   HitR& h, int any) {                                                      \
+    template <int any>                                                                      \
+    static int run(const SceneBuffers& s, const NS::RtSceneView& v, const RtRay& r, HitR& h) { \
       h = NS::rt_hit_init(REAL(r.tmax));                                                    \
       NS::RtVec o = NS::rt_vec(REAL(r.o_x), REAL(r.o_y), REAL(r.o_z));                      \
       NS::RtVec d = NS::rt_vec(REAL(r.d_x), REAL(r.d_y), REAL(r.d_z));                      \
@@ -61,7 +61,8 @@ CLRT_QUERY(rt_plain, float)
   template <>                                                                                            \
   struct Query<NS::RtWideView> {                                                                         \
     using HitR = NS::RtHitR;                                                                             \
-    static int run(const SceneBuffers& s, const NS::RtWideView& v, const RtRay& r, HitR& h, int any) {   \
+    template <int any> /* a constant: the walk is inlined and specialised per query kind */             \
+    static int run(const SceneBuffers& s, const NS::RtWideView& v, const RtRay& r, HitR& h) {            \
       h = NS::rt_hit_init(r.tmax);                                                                       \
       NS::RtVec o = NS::rt_vec(r.o_x, r.o_y, r.o_z);                                                     \
       NS::RtVec d = NS::rt_vec(r.d_x, r.d_y, r.d_z);                                                     \
@@ -93,7 +94,7 @@ template <typename View>
 RtHit closest_one(const SceneBuffers& s, const View& v, const RtRay& ray) {
   typename Query<View>::HitR h;
   RtHit out{};
-  if (Query<View>::run(s, v, ray, h, 0)) {
+  if (Query<View>::template run<0>(s, v, ray, h)) {
     out.t = float(h.t);
     out.u = float(h.u);
     out.v = float(h.v);
@@ -113,14 +114,14 @@ template <typename View>
 ExactHit exact_one(const SceneBuffers& s, const View& v, const RtRay& ray) {
   typename Query<View>::HitR h;
   ExactHit out;
-  if (Query<View>::run(s, v, ray, h, 0)) out = {double(h.t), double(h.u), double(h.v), h.instance_id, h.prim_id};
+  if (Query<View>::template run<0>(s, v, ray, h)) out = {double(h.t), double(h.u), double(h.v), h.instance_id, h.prim_id};
   return out;
 }
 
 template <typename View>
 bool occluded_one(const SceneBuffers& s, const View& v, const RtRay& ray) {
   typename Query<View>::HitR h;
-  return Query<View>::run(s, v, ray, h, 1) != 0;
+  return Query<View>::template run<1>(s, v, ray, h) != 0;
 }
 
 }  // namespace
@@ -156,8 +157,12 @@ bool HostTracer::occluded(const RtRay& ray) const {
 void HostTracer::closest(const std::vector<RtRay>& rays, std::vector<RtHit>& hits) {
   hits.resize(rays.size());  // before the clock: first touch of fresh pages is not tracing
   Timer timer;
+  if (!scene_) throw Error("host tracer", "no scene set");
   parallel_for(rays.size(), threads_, [&](size_t b, size_t e) {
-    for (size_t i = b; i < e; ++i) hits[i] = closest(rays[i]);
+    with_view(precision_, layout_, *scene_, [&](const auto& v) {
+      for (size_t i = b; i < e; ++i) hits[i] = closest_one(*scene_, v, rays[i]);
+      return 0;
+    });
   });
   timings_ = {timer.ms(), 0};
 }
@@ -178,8 +183,12 @@ void HostTracer::closest_exact(const std::vector<RtRay>& rays, std::vector<Exact
 void HostTracer::occluded(const std::vector<RtRay>& rays, std::vector<uint8_t>& occ) {
   occ.resize(rays.size());
   Timer timer;
+  if (!scene_) throw Error("host tracer", "no scene set");
   parallel_for(rays.size(), threads_, [&](size_t b, size_t e) {
-    for (size_t i = b; i < e; ++i) occ[i] = occluded(rays[i]) ? 1 : 0;
+    with_view(precision_, layout_, *scene_, [&](const auto& v) {
+      for (size_t i = b; i < e; ++i) occ[i] = occluded_one(*scene_, v, rays[i]) ? 1 : 0;
+      return 0;
+    });
   });
   timings_ = {timer.ms(), 0};
 }
