@@ -5,13 +5,15 @@
 #include "rt_camera.h"
 #include "rt_shade.h"
 
-/// Camera ray of sample `sample` for every pixel; all slots active with weight 1/spp.
+/// Camera ray of sample `sample` for every pixel of a tile (first_x, first_y, tile_width wide,
+/// pixel_count pixels; the whole image when it is one tile); all slots active with weight 1/spp.
 __kernel void rt_camera_kernel(__global const RtCamera* camera, uint sample, uint spp, uint seed,
-                               __global RtRay* rays, __global float* weight, float w) {
+                               __global RtRay* rays, __global float* weight, float w, uint first_x,
+                               uint first_y, uint tile_width, uint pixel_count) {
   uint i = (uint)get_global_id(0);
   RtCamera cam = camera[0];
-  if (i >= cam.width * cam.height) return;
-  rays[i] = rt_camera_ray(&cam, i % cam.width, i / cam.width, sample, spp, seed);
+  if (i >= pixel_count) return;
+  rays[i] = rt_camera_ray(&cam, first_x + i % tile_width, first_y + i / tile_width, sample, spp, seed);
   weight[4 * i] = w;
   weight[4 * i + 1] = w;
   weight[4 * i + 2] = w;

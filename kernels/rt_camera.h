@@ -1,6 +1,7 @@
 /// Primary ray generation, shared by the host renderer and the device kernels: pixel centres
 /// for one sample per pixel, otherwise stratified jitter on a k x k grid (k = ceil(sqrt(spp)))
-/// from a counter-based hash of (pixel, sample, seed), so reruns give identical images.
+/// from a counter-based hash of (pixel, sample, seed), so reruns give identical images; the pixel is
+/// x + width y in the whole image, so a tile rendered alone gets the same samples.
 #ifndef RT_CAMERA_H
 #define RT_CAMERA_H
 #include "rt_types.h"

@@ -46,16 +46,14 @@ void DeviceArgs::add(CLI::App* cmd) {
       ->capture_default_str();
 }
 
+Layout DeviceArgs::resolved_layout() const { return layout == "auto" ? Layout::wide : parse_layout(layout); }
+
 std::unique_ptr<Tracer> DeviceArgs::make(bool occlusion, bool announce) const {
   std::unique_ptr<Tracer> t;
   std::string why;
   std::string layout_why = "as asked";
-  Layout lay = Layout::wide;
-  if (layout == "auto") {
-    layout_why = default_layout_reason();
-  } else {
-    lay = parse_layout(layout);
-  }
+  Layout lay = resolved_layout();
+  if (layout == "auto") layout_why = default_layout_reason();
   if (device == "host") {
     why = "as asked";
   } else if (device == "auto") {

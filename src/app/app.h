@@ -33,6 +33,8 @@ struct DeviceArgs {
   /// The layout is the one asked for, or for auto the one measured faster (see
   /// default_layout); printed with the reason.
   std::unique_ptr<Tracer> make(bool occlusion, bool announce = true) const;
+  /// The layout make() uses (auto resolved).
+  Layout resolved_layout() const;
 };
 
 void add_info(CLI::App& app);
@@ -42,5 +44,6 @@ void add_devices(CLI::App& app);
 void add_rays(CLI::App& app);
 void add_build(CLI::App& app);
 void add_bench(CLI::App& app);
+void add_stitch(CLI::App& app);
 
 }  // namespace clrt

@@ -1,14 +1,57 @@
+#include <algorithm>
 #include <cstdio>
+#include <utility>
 
 #include "app.h"
+#include "bvh/serialize.h"
 #include "core/error.h"
 #include "core/file_util.h"
 #include "core/format.h"
 #include "core/timer.h"
 #include "render/render.h"
 #include "render/shade_buffers.h"
+#include "render/tiles.h"
 
 namespace clrt {
+
+namespace {
+
+/// A whole number 0..max written with digits only, or -1.
+long long parse_count(const std::string& s, long long max) {
+  if (s.empty() || s.size() > 12 || s.find_first_not_of("0123456789") != std::string::npos) return -1;
+  long long v = std::stoll(s);
+  return v <= max ? v : -1;
+}
+
+/// --frames N (frames 0..N-1) or A:B (frames A..B-1): {first, end}.
+std::pair<int, int> parse_frames(const std::string& text) {
+  const long long kMax = 100000;
+  size_t colon = text.find(':');
+  long long a = 0, b = parse_count(text, kMax);
+  if (colon != std::string::npos)
+    a = parse_count(text.substr(0, colon), kMax), b = parse_count(text.substr(colon + 1), kMax);
+  if (a < 0 || b < 0 || b <= a)
+    throw Error("--frames " + text, "expected N (frames 0..N-1) or A:B (frames A..B-1) with A < B <= 100000");
+  return {int(a), int(b)};
+}
+
+/// --tile X,Y,W,H: a rectangle inside the width x height image.
+PixelRect parse_tile(const std::string& text, int width, int height) {
+  long long v[4];
+  size_t start = 0;
+  for (int i = 0; i < 4; ++i) {
+    size_t end = i < 3 ? text.find(',', start) : text.size();
+    v[i] = end == std::string::npos ? -1 : parse_count(text.substr(start, end - start), 16384);
+    if (v[i] < 0) throw Error("--tile " + text, "expected X,Y,W,H: four whole numbers up to 16384");
+    start = end + 1;
+  }
+  PixelRect r{int(v[0]), int(v[1]), int(v[2]), int(v[3])};
+  std::string problem = tile_problem(r, width, height);
+  if (!problem.empty()) throw Error("--tile " + text, problem);
+  return r;
+}
+
+}  // namespace
 
 void add_render(CLI::App& app) {
   auto* cmd = app.add_subcommand("render", "render a scene to PNG (or a numbered sequence)");
@@ -16,7 +59,8 @@ void add_render(CLI::App& app) {
   auto dev = std::make_shared<DeviceArgs>();
   auto opt = std::make_shared<RenderOptions>();
   auto out = std::make_shared<std::string>();
-  auto frames = std::make_shared<int>(1);
+  auto frames_text = std::make_shared<std::string>("1");
+  auto tile_text = std::make_shared<std::string>();
   args->add(cmd);
   dev->add(cmd);
   cmd->add_option("-o,--output", *out, "output PNG; with --frames a printf pattern like out/frame_%03d.png")->required();
@@ -25,28 +69,60 @@ void add_render(CLI::App& app) {
   cmd->add_option("--spp", opt->spp, "samples per pixel")->capture_default_str()->check(CLI::Range(1, 4096));
   cmd->add_option("--seed", opt->seed, "jitter seed")->capture_default_str();
   cmd->add_option("--depth", opt->max_depth, "mirror bounces")->capture_default_str()->check(CLI::Range(0, 16));
-  cmd->add_option("--frames", *frames, "frames to render (animated scenes)")->check(CLI::Range(1, 100000));
+  cmd->add_option("--frames", *frames_text, "frames to render: N (0..N-1) or A:B (A..B-1; the pattern numbers frames from 0)");
+  cmd->add_option("--tile", *tile_text,
+                  "render only the rectangle X,Y,W,H of the --width x --height image, to a PNG of W x H and "
+                  "OUT.tile.json for clrt stitch");
   cmd->callback([=] {
+    auto [first, end] = parse_frames(*frames_text);
+    const bool tiled = !tile_text->empty();
+    if (tiled) opt->tile = parse_tile(*tile_text, opt->width, opt->height);
     // Output paths are checked before the work (write_png checks again when writing).
-    bool sequence = *frames > 1 || out->find('%') != std::string::npos;
+    bool sequence = end - first > 1 || out->find('%') != std::string::npos;
     if (sequence) check_frame_pattern(*out, "-o " + *out);
-    for (int f = 0; f < *frames; ++f) check_writable(sequence ? frame_path(*out, f) : *out);
+    auto path_of = [&](int f) { return sequence ? frame_path(*out, f) : *out; };
+    for (int f = first; f < end; ++f) {
+      check_writable(path_of(f));
+      if (tiled) check_writable(tile_sidecar_path(path_of(f)));
+    }
     Timer total;
     auto world = args->load();
     double build_ms = total.ms();
+    TileInfo info;
+    if (tiled) {
+      total.reset();
+      info.scene = args->scene, info.scene_hash = scene_hash(world->scene());
+      info.width = opt->width, info.height = opt->height, info.spp = opt->spp, info.seed = opt->seed;
+      info.depth = opt->max_depth, info.tile = opt->tile;
+      info.layout = layout_name(dev->resolved_layout());
+      info.tlas = tlas_builder_name(parse_tlas_builder(args->tlas));
+      if (args->verbose) std::printf("scene hash %s in %.1f ms\n", info.scene_hash.c_str(), total.ms());
+    }
     auto tracer = dev->make(!world->scene().lights.empty());
+    info.device = tracer->name();
     if (args->verbose) std::printf("render shading: %s\n", make_shade_buffers(*world).describe().c_str());
+    // A range that starts late first replays the earlier frames of meshes with per-frame
+    // files (load and refit, no render): whether a frame's BLAS is refit or rebuilt depends on
+    // the frames before it, and the tree decides which of two triangles an edge ray hits.
+    const Scene& scene = world->scene();
+    bool deforming = std::any_of(scene.frame_patterns.begin(), scene.frame_patterns.end(),
+                                 [](const std::string& p) { return !p.empty(); });
+    if (deforming && first > 1) {
+      total.reset();
+      for (int f = 1; f < first; ++f) world->set_time(f / scene.fps);
+      if (args->verbose) std::printf("replayed mesh frames 1..%d in %.1f ms\n", first - 1, total.ms());
+    }
     Renderer renderer(*tracer);
-    for (int f = 0; f < *frames; ++f) {
-      std::string path = sequence ? frame_path(*out, f) : *out;
+    for (int f = first; f < end; ++f) {
+      std::string path = path_of(f);
       FrameTimings ft;
-      if (f > 0) ft = world->set_time(f / world->scene().fps);
+      if (f > 0) ft = world->set_time(f / scene.fps);
       RenderStats st;
       Timer t;
       RenderOptions o = *opt;
-      o.progress = [&t, f, frames = *frames](int done, int all) {
+      o.progress = [&t, f, first, count = end - first](int done, int all) {
         if (t.ms() > 1000 && done < all) {
-          std::printf("\rframe %d/%d: sample %d/%d, %.1f s", f + 1, frames, done, all, t.ms() / 1000);
+          std::printf("\rframe %d/%d: sample %d/%d, %.1f s", f - first + 1, count, done, all, t.ms() / 1000);
           std::fflush(stdout);
         }
       };
@@ -55,16 +131,24 @@ void add_render(CLI::App& app) {
       double render_ms = t.ms();
       t.reset();
       write_png(img, path);
+      if (tiled) {
+        info.frame = f;
+        write_file_atomic(tile_sidecar_path(path), tile_info_json(info));
+      }
       double write_ms = t.ms();
       size_t rays = st.primary_rays + st.shadow_rays + st.secondary_rays;
       if (sequence)
         std::printf("frame %d: TLAS %.3f ms, refit %zu (%.2f ms), rebuild %zu (%.2f ms), upload %.1f ms, trace %.1f ms, "
                     "render %.1f ms, %s\n", f, ft.tlas_ms, ft.refits, ft.refit_ms, ft.rebuilds, ft.rebuild_ms, st.upload_ms,
                     st.trace_ms, render_ms, path.c_str());
-      if (!sequence || f + 1 == *frames)
-        std::printf("%s\nvariant: %s\n%dx%d, %d spp: %zu primary + %zu shadow + %zu mirror rays; build %.1f ms, kernel compile %.1f ms, upload %.1f ms, "
+      std::string size = std::to_string(opt->width) + "x" + std::to_string(opt->height);
+      if (tiled)
+        size = "tile " + std::to_string(opt->tile.width) + "x" + std::to_string(opt->tile.height) + " at (" +
+               std::to_string(opt->tile.x) + ", " + std::to_string(opt->tile.y) + ") of " + size;
+      if (!sequence || f + 1 == end)
+        std::printf("%s\nvariant: %s\n%s, %d spp: %zu primary + %zu shadow + %zu mirror rays; build %.1f ms, kernel compile %.1f ms, upload %.1f ms, "
                     "trace %.1f ms, shade %.1f ms, write %.1f ms; %s Mrays/s (trace time)\nwrote %s\n",
-                    tracer->name().c_str(), st.variant.c_str(), opt->width, opt->height, opt->spp, st.primary_rays,
+                    tracer->name().c_str(), st.variant.c_str(), size.c_str(), opt->spp, st.primary_rays,
                     st.shadow_rays, st.secondary_rays, build_ms, st.compile_ms, st.upload_ms, st.trace_ms, st.shade_ms, write_ms,
                     format_significant(st.trace_ms > 0 ? rays / (st.trace_ms * 1e3) : 0.0).c_str(), path.c_str());
     }

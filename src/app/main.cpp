@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   clrt::add_rays(app);
   clrt::add_build(app);
   clrt::add_bench(app);
+  clrt::add_stitch(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -4,7 +4,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cstdio>
 #include <cstring>
+#include <filesystem>
 
 #include "core/error.h"
 #include "core/file_util.h"
@@ -29,8 +31,7 @@ static_assert(sizeof(Header) == 56, "header layout");
 
 enum Tag : uint32_t { scene_json = 1, positions, indices, normals, uvs, nodes, triangles, wide_nodes, packets };
 
-uint64_t fnv1a(const char* p, size_t n) {
-  uint64_t h = 1469598103934665603ull;
+uint64_t fnv1a(const char* p, size_t n, uint64_t h = 1469598103934665603ull) {
   for (size_t i = 0; i < n; ++i) h = (h ^ uint8_t(p[i])) * 1099511628211ull;
   return h;
 }
@@ -191,6 +192,27 @@ void reseal_clrt(std::string& bytes) {
   h.payload_bytes = bytes.size() - sizeof h;
   h.checksum = fnv1a(bytes.data() + sizeof h, bytes.size() - sizeof h);
   std::memcpy(&bytes[0], &h, sizeof h);
+}
+
+std::string scene_hash(const Scene& s) {
+  json j = scene_to_json(s);
+  j.erase("path");
+  for (json& m : j["meshes"]) {
+    m.erase("file");
+    m["texture"] = std::filesystem::path(m["texture"].get<std::string>()).filename().string();
+  }
+  std::string text = j.dump();
+  uint64_t h = fnv1a(text.data(), text.size());
+  auto add = [&h](const auto& v) { h = fnv1a(reinterpret_cast<const char*>(v.data()), v.size() * sizeof v[0], h); };
+  for (const Mesh& mesh : s.meshes) {
+    add(mesh.positions);
+    add(mesh.indices);
+    add(mesh.corner_normals);
+    add(mesh.corner_uvs);
+  }
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", (unsigned long long)h);
+  return hex;
 }
 
 void save_world(const World& world, const std::string& path) {

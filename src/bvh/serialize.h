@@ -27,6 +27,12 @@ void save_world(const World& world, const std::string& path);
 /// ones about the loaded scene (its Scene::path becomes `path`).
 std::unique_ptr<World> load_world(const std::string& path, const WorldOptions& options = {});
 
+/// What a scene renders, as 16 hex digits independent of where its files lie: FNV-1a 64 over
+/// the scene section of a .clrt file less its paths (a texture counts by file name), then each
+/// mesh's positions, indices, corner normals and uvs. A scene file, its copy in another
+/// directory and its .clrt file hash alike; tile renders record it so stitching can compare.
+std::string scene_hash(const Scene& scene);
+
 /// Rewrites the header of .clrt file bytes so that its payload size and checksum match the
 /// payload that follows it (bytes shorter than the header are left alone). For tests and the
 /// fuzz harness: after editing a section (say the scene JSON), reseal so the loader gets past

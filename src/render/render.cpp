@@ -1,8 +1,10 @@
 #include "render.h"
 
+#include <stb/stb_image.h>
 #include <stb/stb_image_write.h>
 
 #include <algorithm>
+#include <climits>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -157,9 +159,10 @@ Image Renderer::render_host(const World& world, const ShadeBuffers& sb, const Re
   Tracer& tracer = tracer_;
   const Scene& scene = world.scene();
   RtCamera cam = make_camera(scene.camera, opt.width, opt.height);
-  const size_t n = size_t(opt.width) * opt.height, L = sb.lights.size();
+  const PixelRect r = opt.region();
+  const size_t n = r.pixel_count(), L = sb.lights.size();
   RtShade sh = shade_params(scene, sb, n, opt.spp);
-  sh.width = uint32_t(opt.width);
+  sh.width = uint32_t(r.width);
   const SceneBuffers& bufs = world.buffers();
   RtShadeView v{bufs.tris.data(), bufs.instances.data(), sb.world_from_object.data(), data_or_null(sb.attribs),
                 sb.materials.data(), data_or_null(sb.lights), data_or_null(sb.texels)};
@@ -175,7 +178,8 @@ Image Renderer::render_host(const World& world, const ShadeBuffers& sb, const Re
     t.reset();
     parallel_for(n, 0, [&](size_t b, size_t e) {
       for (size_t i = b; i < e; ++i) {
-        rays[i] = rt_camera_ray(&cam, uint32_t(i % opt.width), uint32_t(i / opt.width), uint32_t(s), uint32_t(opt.spp), opt.seed);
+        rays[i] = rt_camera_ray(&cam, uint32_t(r.x + i % r.width), uint32_t(r.y + i / r.width), uint32_t(s),
+                                uint32_t(opt.spp), opt.seed);
         weight[4 * i] = weight[4 * i + 1] = weight[4 * i + 2] = sh.weight;
         weight[4 * i + 3] = 1.0f;
       }
@@ -211,7 +215,7 @@ Image Renderer::render_host(const World& world, const ShadeBuffers& sb, const Re
     }
     if (opt.progress) opt.progress(s + 1, opt.spp);
   }
-  return to_image(accum, opt.width, opt.height);
+  return to_image(accum, r.width, r.height);
 }
 
 /// Sets kernel arguments first, first + 1, ... to the buffers.
@@ -242,9 +246,10 @@ Image Renderer::Device::render(const World& world, const ShadeBuffers& sb, ClTra
     tracer = std::make_unique<ClTracer>(base.context_ptr(), !sb.lights.empty(), "render.cl", defines, base.layout());
   }
   ClContext& cl = tracer->context();
-  const size_t n = size_t(opt.width) * opt.height, L = sb.lights.size();
+  const PixelRect r = opt.region();
+  const size_t n = r.pixel_count(), L = sb.lights.size();
   RtShade sh = shade_params(scene, sb, n, opt.spp);
-  sh.width = uint32_t(opt.width);
+  sh.width = uint32_t(r.width);
   RtCamera cam = make_camera(scene.camera, opt.width, opt.height);
   Timer t;
   tracer->set_scene(world.buffers());
@@ -300,6 +305,10 @@ Image Renderer::Device::render(const World& world, const ShadeBuffers& sb, ClTra
     camera_k.setArg(4, rays);
     camera_k.setArg(5, weight);
     camera_k.setArg(6, sh.weight);
+    camera_k.setArg(7, cl_uint(r.x));
+    camera_k.setArg(8, cl_uint(r.y));
+    camera_k.setArg(9, cl_uint(r.width));
+    camera_k.setArg(10, cl_uint(n));
     return 0;
   });
   for (int s = 0; s < opt.spp; ++s) {
@@ -323,7 +332,7 @@ Image Renderer::Device::render(const World& world, const ShadeBuffers& sb, ClTra
   cl.guard("clEnqueueReadBuffer", [&] { return q.enqueueReadBuffer(counters, CL_TRUE, 0, sizeof counts, counts); });
   st.shadow_rays += counts[0];
   st.secondary_rays += counts[1];
-  return to_image(image, opt.width, opt.height);
+  return to_image(image, r.width, r.height);
 }
 
 Renderer::Renderer(Tracer& tracer) : tracer_(tracer) {}
@@ -351,7 +360,10 @@ size_t render_host_bytes(size_t pixels, size_t lights, bool device) {
 Image Renderer::render(const World& world, const RenderOptions& opt, RenderStats& st) {
   const ShadeBuffers& sb = shade_buffers(world);
   bool device = dynamic_cast<ClTracer*>(&tracer_) != nullptr;
-  size_t need = render_host_bytes(size_t(opt.width) * size_t(opt.height), sb.lights.size(), device);
+  const PixelRect r = opt.region();
+  std::string problem = tile_problem(r, opt.width, opt.height);
+  if (!problem.empty()) throw Error("render tile", problem);
+  size_t need = render_host_bytes(r.pixel_count(), sb.lights.size(), device);
   size_t have = available_host_memory();
   if (have && need > have) {
     std::ostringstream m;
@@ -368,24 +380,50 @@ Image Renderer::render(const World& world, const RenderOptions& opt, RenderStats
   return render_host(world, sb, opt, st);
 }
 
+std::string tile_problem(const PixelRect& t, int width, int height) {
+  auto size = [](int w, int h) { return std::to_string(w) + "x" + std::to_string(h); };
+  if (t.width <= 0 || t.height <= 0) return "the tile is " + size(t.width, t.height) + ", which holds no pixels";
+  if (t.x < 0 || t.y < 0 || t.width > width - t.x || t.height > height - t.y)
+    return "the " + size(t.width, t.height) + " tile at (" + std::to_string(t.x) + ", " + std::to_string(t.y) +
+           ") is not inside the " + size(width, height) + " image";
+  return "";
+}
+
 Image render(const World& world, Tracer& tracer, const RenderOptions& opt, RenderStats& st) {
   Renderer r(tracer);
   return r.render(world, opt, st);
 }
 
-void write_png(const Image& image, const std::string& path) {
-  std::vector<unsigned char> bytes(image.rgb.size());
-  for (size_t i = 0; i < bytes.size(); ++i)
-    bytes[i] = (unsigned char)std::lround(255.0f * srgb_encode(image.rgb[i]));
+Image8 to_srgb8(const Image& image) {
+  Image8 out{image.width, image.height, std::vector<uint8_t>(image.rgb.size())};
+  for (size_t i = 0; i < out.rgb.size(); ++i) out.rgb[i] = uint8_t(std::lround(255.0f * srgb_encode(image.rgb[i])));
+  return out;
+}
+
+void write_png(const Image& image, const std::string& path) { write_png(to_srgb8(image), path); }
+
+void write_png(const Image8& image, const std::string& path) {
   struct Sink {
     std::string data;
   } sink;
   auto write = [](void* ctx, void* data, int size) {
     static_cast<Sink*>(ctx)->data.append(static_cast<char*>(data), size_t(size));
   };
-  if (!stbi_write_png_to_func(write, &sink, image.width, image.height, 3, bytes.data(), image.width * 3))
+  if (!stbi_write_png_to_func(write, &sink, image.width, image.height, 3, image.rgb.data(), image.width * 3))
     throw Error(path, "PNG encoding failed");
   write_file_atomic(path, sink.data);
+}
+
+Image8 read_png(const std::string& path) {
+  std::string file = read_file(path, SIZE_MAX, Pipes::accepted, "an image");
+  if (file.size() > size_t(INT_MAX)) throw Error(path, "is too large for an image");
+  int w = 0, h = 0, n = 0;
+  unsigned char* px =
+      stbi_load_from_memory(reinterpret_cast<const unsigned char*>(file.data()), int(file.size()), &w, &h, &n, 3);
+  if (!px) throw Error(path, std::string("cannot read the image: ") + stbi_failure_reason());
+  Image8 out{w, h, std::vector<uint8_t>(px, px + size_t(w) * size_t(h) * 3)};
+  stbi_image_free(px);
+  return out;
 }
 
 double psnr(const Image& a, const Image& b) {

@@ -12,13 +12,27 @@
 
 namespace clrt {
 
+/// A rectangle of pixels, x to the right and y down from the image's top-left corner.
+struct PixelRect {
+  int x = 0, y = 0, width = 0, height = 0;
+  size_t pixel_count() const { return size_t(width) * size_t(height); }
+};
+
 struct RenderOptions {
-  int width = 640, height = 360;
+  int width = 640, height = 360;  ///< the whole image, which the camera frames
+  /// The part of the image to render (the returned Image has its size); empty: all of it.
+  /// A pixel's samples depend only on the scene, its position in the whole image, spp, seed
+  /// and depth, so tiles rendered apart assemble into the image of one render, bit for bit.
+  PixelRect tile;
   int spp = 1;
   uint32_t seed = 1;
   int max_depth = 3;  ///< mirror bounces
   /// Called after each sample pass with (done, total), e.g. for a progress line.
   std::function<void(int, int)> progress;
+  /// The tile, or the whole image when the tile is left at {0, 0, 0, 0}.
+  PixelRect region() const {
+    return tile.x || tile.y || tile.width || tile.height ? tile : PixelRect{0, 0, width, height};
+  }
 };
 
 /// Linear RGB image, row-major, y down.
@@ -88,11 +102,27 @@ size_t render_host_bytes(size_t pixels, size_t lights, bool device);
 /// MemAvailable of /proc/meminfo in bytes, or 0 where it cannot be read.
 size_t available_host_memory();
 
+/// Why `tile` is not a non-empty rectangle inside a width x height image, or "" when it is.
+std::string tile_problem(const PixelRect& tile, int width, int height);
+
 /// One image with a fresh Renderer.
 Image render(const World& world, Tracer& tracer, const RenderOptions& options, RenderStats& stats);
 
+/// 8-bit sRGB pixels, RGB, row-major, y down: what a PNG of the renderer holds.
+struct Image8 {
+  int width = 0, height = 0;
+  std::vector<uint8_t> rgb;
+};
+
+/// The 8-bit sRGB encoding of an image (what write_png stores).
+Image8 to_srgb8(const Image& image);
+
 /// Writes 8-bit sRGB PNG via stb_image_write, atomically (temporary + rename).
 void write_png(const Image& image, const std::string& path);
+/// The same for pixels already encoded.
+void write_png(const Image8& image, const std::string& path);
+/// Reads a PNG (or any image stb_image reads) as 8-bit RGB; Error(path, what) when it cannot.
+Image8 read_png(const std::string& path);
 
 /// Peak signal-to-noise ratio (dB) of two images of the same size, on sRGB 8-bit values.
 double psnr(const Image& a, const Image& b);
