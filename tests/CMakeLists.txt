@@ -16,6 +16,14 @@ foreach(src ${CLRT_TEST_SOURCES})
   doctest_discover_tests(${name} TEST_PREFIX "${name}: " PROPERTIES SKIP_RETURN_CODE 77)
 endforeach()
 
+# The scheduler recipes of a split render (scripts/), checked where a Debian tool can: the
+# shell scripts with bash -n, the Slurm script for its array task id, the Kubernetes manifests
+# with python3-yaml (an Indexed Job whose completions match clrt_task.sh count).
+set(clrt_scripts ${CMAKE_SOURCE_DIR}/scripts)
+add_test(NAME "recipes:shell_scripts" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_recipes.sh ${clrt_scripts})
+add_test(NAME "recipes:k8s_indexed_job" COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_k8s_job.py
+  ${clrt_scripts}/k8s_render_job.yaml ${clrt_scripts}/k8s_stitch_job.yaml ${clrt_scripts}/clrt_task.sh)
+
 # The kernels as a strict OpenCL C 1.2 compiler sees them (syntax only, warnings are errors),
 # one run per kernel variant, so NVIDIA, AMD and Intel drivers will take them.
 find_program(CLRT_CLANG NAMES clang-15 clang-14 clang)

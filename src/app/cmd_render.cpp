@@ -70,12 +70,12 @@ void add_render(CLI::App& app) {
   cmd->add_option("--seed", opt->seed, "jitter seed")->capture_default_str();
   cmd->add_option("--depth", opt->max_depth, "mirror bounces")->capture_default_str()->check(CLI::Range(0, 16));
   cmd->add_option("--frames", *frames_text, "frames to render: N (0..N-1) or A:B (A..B-1; the pattern numbers frames from 0)");
-  cmd->add_option("--tile", *tile_text,
+  auto* tile_option = cmd->add_option("--tile", *tile_text,
                   "render only the rectangle X,Y,W,H of the --width x --height image, to a PNG of W x H and "
                   "OUT.tile.json for clrt stitch");
   cmd->callback([=] {
     auto [first, end] = parse_frames(*frames_text);
-    const bool tiled = !tile_text->empty();
+    const bool tiled = tile_option->count() > 0;
     if (tiled) opt->tile = parse_tile(*tile_text, opt->width, opt->height);
     // Output paths are checked before the work (write_png checks again when writing).
     bool sequence = end - first > 1 || out->find('%') != std::string::npos;
