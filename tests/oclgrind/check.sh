@@ -48,6 +48,7 @@ CASES=(
   "render_dark|render {S}/dark.json -o {O}/dark.png --width 16 --height 12 --spp 1"
   "render_empty|render {S}/empty.json -o {O}/empty.png --width 8 --height 6 --spp 1"
   "render_frames|render {S}/full.json -o {O}/frame_%d.png --frames 2 --width 8 --height 6 --spp 2 --depth 1"
+  "render_tile|render {S}/full.json -o {O}/tile_%d.png --frames 1:3 --tile 5,3,7,6 --width 16 --height 12 --spp 2"
 )
 
 fail() { echo "oclgrind check: FAILED: $*"; exit 1; }
@@ -188,7 +189,8 @@ for layout in $layouts; do
     fi
     for f in "$out"/host/*; do
       name="$(basename "$f")"
-      [ "$name" = stdout.txt ] || cmp -s "$f" "$out/$name" ||
+      # a tile's sidecar names the device that rendered it
+      [ "$name" = stdout.txt ] || [[ "$name" == *.tile.json ]] || cmp -s "$f" "$out/$name" ||
         { echo "oclgrind check: FAILED: $label: $name differs from the host tracer's ($f)"; same=0; }
     done
   fi
