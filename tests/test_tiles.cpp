@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "bvh/serialize.h"
 #include "cli_util.h"
 #include "core/file_util.h"
 #include "device_util.h"
@@ -178,6 +179,19 @@ TEST_CASE("tiles: the renderer's tiles hold the whole image's values, whatever t
       CHECK_MESSAGE(differ == 0, differ << " values differ from the whole image's");
     }
   }
+}
+
+TEST_CASE("tiles: the scene hash follows what renders, not where the files lie") {
+  test::TempDir dir("clrt_test_tiles"), copy("clrt_test_tiles"), other("clrt_test_tiles");
+  std::string scene = write_scene(dir), moved = write_scene(copy), changed = write_scene(other, "[0.8, 0.6, 0.31]");
+  World world(load_scene(scene));
+  save_world(world, dir.path() + "/scene.clrt");
+  std::string h = scene_hash(world.scene());
+  CHECK(h.size() == 16);
+  CHECK(scene_hash(load_scene(scene)) == h);
+  CHECK(scene_hash(load_scene(moved)) == h);
+  CHECK(scene_hash(load_world(dir.path() + "/scene.clrt")->scene()) == h);
+  CHECK(scene_hash(load_scene(changed)) != h);
 }
 
 TEST_CASE("tiles: clrt stitch refuses gaps, overlaps, other settings, frames or scenes: one line, nothing written") {

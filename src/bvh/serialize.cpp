@@ -199,7 +199,8 @@ std::string scene_hash(const Scene& s) {
   j.erase("path");
   for (json& m : j["meshes"]) {
     m.erase("file");
-    m["texture"] = std::filesystem::path(m["texture"].get<std::string>()).filename().string();
+    for (const char* key : {"texture", "frames"})
+      m[key] = std::filesystem::path(m[key].get<std::string>()).filename().string();
   }
   std::string text = j.dump();
   uint64_t h = fnv1a(text.data(), text.size());

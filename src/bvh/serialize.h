@@ -28,8 +28,8 @@ void save_world(const World& world, const std::string& path);
 std::unique_ptr<World> load_world(const std::string& path, const WorldOptions& options = {});
 
 /// What a scene renders, as 16 hex digits independent of where its files lie: FNV-1a 64 over
-/// the scene section of a .clrt file less its paths (a texture counts by file name), then each
-/// mesh's positions, indices, corner normals and uvs. A scene file, its copy in another
+/// the scene section of a .clrt file less its paths (a texture and a per-frame file pattern
+/// count by file name), then each mesh's positions, indices, corner normals and uvs as loaded. A scene file, its copy in another
 /// directory and its .clrt file hash alike; tile renders record it so stitching can compare.
 std::string scene_hash(const Scene& scene);
 
