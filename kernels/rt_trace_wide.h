@@ -8,11 +8,13 @@
 /// Order: the children a node's slab test hits are visited front to back in the node's order
 /// row for the ray's octant (RtWideNode.meta: box centres sorted along the octant's diagonal,
 /// made by the collapse); the first is entered at once, the others pushed, so no walk sorts
-/// anything. Any-hit queries take the same order: it costs a few vector operations per node,
-/// and slot order or back-to-front measured no faster on shadow rays. Popped entries whose
-/// entry distance is past the current hit are skipped. The structure of Embree's BVH8 single-ray traversal (Wald et al., "Embree: a kernel
-/// framework for efficient CPU ray tracing", 2014) with tinybvh's octant order rows in place of
-/// its distance sort.
+/// anything. Any-hit queries go in descending slot order instead (the collapse's lane order:
+/// right binary subtrees first), which tests fewer nodes and packets on the shadow rays of the
+/// dragon, the armadillos and the swarm than front to back, back to front or largest box first
+/// (callgrind instructions on the dragon's: 32.0M, 35.8M, 34.8M, 36.7M). Popped entries whose
+/// entry distance is past the current hit are skipped. The structure of Embree's BVH8
+/// single-ray traversal (Wald et al., "Embree: a kernel framework for efficient CPU ray
+/// tracing", 2014) with tinybvh's octant order rows in place of its distance sort.
 
 /* The node type: RtWideNode, or with RT_QUANT the compressed RtQuantNode (same children). */
 #ifdef RT_QUANT
@@ -139,10 +141,10 @@ RT_FN void rt_wide_begin(RtWideWalk* k, uint root) {
 /// Advances the walk to the next leaf the ray enters before tmax; its start and size go to
 /// *first and *count. Returns 0 when the walk is done. One walk serves the TLAS and the BLAS.
 /// A node whose slab test hits one child goes on to it without the stack; one that hits
-/// several goes on to the first of them in the ray's order row and pushes the others behind
-/// it, the next in order on top.
+/// several goes on to the first of them (in the ray's order row when `ordered`, else the
+/// highest slot) and pushes the others behind it, the next in order on top.
 RT_HOT int rt_wide_next(RtWideWalk* k, RT_GLOBAL const RT_WNODE* nodes, const RtWideRay* w, float tmin,
-                       float tmax, uint* steps, uint* first, uint* count) {
+                       float tmax, int ordered, uint* steps, uint* first, uint* count) {
   while (k->sp > 0) {
     k->sp--;
     if (!(k->t[k->sp] < tmax)) continue;
@@ -163,10 +165,15 @@ RT_HOT int rt_wide_next(RtWideWalk* k, RT_GLOBAL const RT_WNODE* nodes, const Rt
       RT_STORE8(entry, et);
       /* rank r's slot in the ray's order row, and bit r of `bits` set where that child is hit */
       int slot[RT_WIDTH];
-      rt_int8 rank = (rt_load8u(n->meta) >> rt_isplat8(w->order_shift)) & rt_isplat8(7);
-      RT_STORE8I(rank, slot);
-      bits = rt_bits8(((rt_isplat8((int)bits) >> rank) & rt_isplat8(1)) != rt_isplat8(0));
-      const int back = w->order_back;
+      int back = 1;
+      if (ordered) {
+        rt_int8 rank = (rt_load8u(n->meta) >> rt_isplat8(w->order_shift)) & rt_isplat8(7);
+        RT_STORE8I(rank, slot);
+        bits = rt_bits8(((rt_isplat8((int)bits) >> rank) & rt_isplat8(1)) != rt_isplat8(0));
+        back = w->order_back;
+      } else {
+        for (int q = 0; q < RT_WIDTH; ++q) slot[q] = q;
+      }
       uint r = back ? rt_msb(bits) : rt_ctz(bits);
       bits ^= 1u << r;
       uint i = (uint)slot[r];
@@ -244,7 +251,7 @@ RT_HOT int rt_wide_blas(RtWideView s, uint root, const RtRaySetup* r, RtHitR* hi
   rt_wide_begin(&k, root);
   uint first, count, steps = 0;
   int found = 0;
-  while (rt_wide_next(&k, s.nodes, &w, r->tmin, hit->t, &steps, &first, &count)) {
+  while (rt_wide_next(&k, s.nodes, &w, r->tmin, hit->t, !any, &steps, &first, &count)) {
     for (uint i = 0; i < count; ++i) {
       if (rt_packet(r, s.packets + first + i, hit, any)) {
         found = 1;
@@ -266,7 +273,7 @@ RT_HOT int rt_wide_query_tlas(RtWideView s, RtVec o, RtVec d, float tmin, RtHitR
   rt_wide_begin(&k, s.tlas_root);
   uint first, count, steps = 0;
   int found = 0;
-  while (rt_wide_next(&k, s.tlas, &w, tmin, hit->t, &steps, &first, &count)) {
+  while (rt_wide_next(&k, s.tlas, &w, tmin, hit->t, !any, &steps, &first, &count)) {
     for (uint i = 0; i < count; ++i) {
       RT_GLOBAL const RtInstance* in = s.instances + first + i;
       RtRaySetup orr = rt_instance_ray(in, o, d, tmin);
