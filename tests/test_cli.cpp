@@ -488,6 +488,11 @@ TEST_CASE("cli: rays --kind diffuse and shadow leave the camera rays' hits, one 
     }
     CHECK_MESSAGE(far == 0, far << " of " << n << " " << kind << " rays leave no camera hit point");
   }
+  // A built scene gives the same camera rays as its source.
+  const std::string built = dir.path() + "/bunny.clrt", from_built = dir.path() + "/camera_built.bin";
+  ok(run(dir, {"build", mesh, "-o", built}));
+  ok(run(dir, {"rays", built, "-o", from_built, "--width", "40", "--height", "30"}));
+  CHECK_MESSAGE(slurp(from_built) == c, "clrt rays on the .clrt wrote other camera rays than on the .obj");
   Result bad = run(dir, {"rays", mesh, "-o", dir.path() + "/x.bin", "--kind", "sideways"});
   CHECK_MESSAGE((bad.status != 0 && bad.err.find("--kind") != std::string::npos), bad.command << ": " << bad.err);
 }

@@ -28,7 +28,9 @@ void add_rays(CLI::App& app) {
   cmd->callback([=] {
     check_writable(*out);  // before the work; write_file_atomic checks again
     if (*kind == "camera") {
-      std::vector<RtRay> rays = camera_rays(load_scene(args->scene), *width, *height);
+      // A .clrt holds a built world (its scene inside); other scenes need no build for this.
+      std::vector<RtRay> rays = ends_with(args->scene, ".clrt") ? camera_rays(args->load()->scene(), *width, *height)
+                                                                : camera_rays(load_scene(args->scene), *width, *height);
       write_rays(*out, rays);
       std::printf("wrote %zu camera rays (%dx%d, pixel centres) to %s\n", rays.size(), *width, *height, out->c_str());
       return;
