@@ -43,10 +43,11 @@ RT_FN uint rt_bits8(int8 m) {
 }
 /// Index of the lowest set bit of x != 0 (OpenCL C 1.2 has clz, ctz came in 2.0).
 RT_FN uint rt_ctz(uint x) { return 31u - clz(x & (0u - x)); }
-/// Index of the highest set bit of x != 0.
-RT_FN uint rt_msb(uint x) { return 31u - clz(x); }
 RT_FN uint rt_popcount(uint x) { return popcount(x); }
 RT_FN int8 rt_isplat8(int x) { return (int8)(x); }
+RT_FN int8 rt_iset8(int a, int b, int c, int d, int e, int f, int g, int h) { return (int8)(a, b, c, d, e, f, g, h); }
+/// The lanes in reverse order.
+RT_FN int8 rt_reverse8(int8 v) { return shuffle(v, (uint8)(7, 6, 5, 4, 3, 2, 1, 0)); }
 /// Eight 32-bit words of a node as an int vector.
 RT_FN int8 rt_load8u(RT_GLOBAL const uint* p) { return as_int8(vload8(0, p)); }
 #define RT_STORE8I(v, p) vstore8((v), 0, (p))
@@ -106,9 +107,18 @@ RT_FN uint rt_bits8(rt_int8 m) {
 #endif
 }
 RT_FN uint rt_ctz(uint x) { return uint(__builtin_ctz(x)); }
-RT_FN uint rt_msb(uint x) { return 31u - uint(__builtin_clz(x)); }
 RT_FN uint rt_popcount(uint x) { return uint(__builtin_popcount(x)); }
 RT_FN rt_int8 rt_isplat8(int x) { return rt_int8{x, x, x, x, x, x, x, x}; }
+RT_FN rt_int8 rt_iset8(int a, int b, int c, int d, int e, int f, int g, int h) {
+  return rt_int8{a, b, c, d, e, f, g, h};
+}
+RT_FN rt_int8 rt_reverse8(rt_int8 v) {
+#if defined(__clang__)
+  return __builtin_shufflevector(v, v, 7, 6, 5, 4, 3, 2, 1, 0);
+#else
+  return __builtin_shuffle(v, rt_int8{7, 6, 5, 4, 3, 2, 1, 0});
+#endif
+}
 RT_FN rt_int8 rt_load8u(const uint* p) {
   rt_int8 v;
   std::memcpy(&v, p, sizeof v);

@@ -163,26 +163,25 @@ RT_HOT int rt_wide_next(RtWideWalk* k, RT_GLOBAL const RT_WNODE* nodes, const Rt
       }
       float et[RT_WIDTH];
       RT_STORE8(entry, et);
-      /* rank r's slot in the ray's order row, and bit r of `bits` set where that child is hit */
-      int slot[RT_WIDTH];
-      int back = 1;
+      /* rank r's slot: the ray's order row (read from the back for d.x < 0) or, for any hit,
+         the slots from the highest down; then bit r of `bits` set where that child is hit */
+      rt_int8 rank = rt_iset8(7, 6, 5, 4, 3, 2, 1, 0);
       if (ordered) {
-        rt_int8 rank = (rt_load8u(n->meta) >> rt_isplat8(w->order_shift)) & rt_isplat8(7);
-        RT_STORE8I(rank, slot);
-        bits = rt_bits8(((rt_isplat8((int)bits) >> rank) & rt_isplat8(1)) != rt_isplat8(0));
-        back = w->order_back;
-      } else {
-        for (int q = 0; q < RT_WIDTH; ++q) slot[q] = q;
+        rank = (rt_load8u(n->meta) >> rt_isplat8(w->order_shift)) & rt_isplat8(7);
+        if (w->order_back) rank = rt_reverse8(rank);
       }
-      uint r = back ? rt_msb(bits) : rt_ctz(bits);
-      bits ^= 1u << r;
+      int slot[RT_WIDTH];
+      RT_STORE8I(rank, slot);
+      bits = rt_bits8(((rt_isplat8((int)bits) >> rank) & rt_isplat8(1)) != rt_isplat8(0));
+      uint r = rt_ctz(bits);
+      bits &= bits - 1u;
       uint i = (uint)slot[r];
       /* the nearest remaining child goes on top: entries [sp, sp + pending) far to near */
       uint j = k->sp + rt_popcount(bits);
       k->sp = j;
       while (bits) {
-        r = back ? rt_msb(bits) : rt_ctz(bits);
-        bits ^= 1u << r;
+        r = rt_ctz(bits);
+        bits &= bits - 1u;
         uint s = (uint)slot[r];
         rt_wide_put(k, --j, n->child[s], n->meta[s], et[s]);
       }
