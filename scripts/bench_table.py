@@ -1,0 +1,62 @@
+#!/usr/bin/env python3
+"""Prints the README's performance table (Markdown) from `clrt bench --json` output.
+
+Usage: scripts/bench_table.py out/bench.json
+Rates are the medians of the run; (x E) is the rate over Embree's on the same rays, shown for
+the wide layout (the default); the error columns are the camera rays' and the shadow rays'.
+"""
+import json
+import sys
+
+KINDS = ("camera", "shadow", "diffuse")
+NAMES = {"host float (2 threads)": "host, binary", "host float, wide (2 threads)": "host, wide",
+         "host float, compressed (2 threads)": "host, compressed"}
+
+
+def label(name):
+    if name in NAMES:
+        return NAMES[name]
+    if name.startswith("embree"):
+        return "Embree " + name.split()[1].split(".")[0]
+    if name.startswith("cl:"):
+        parts = name.split()
+        layout = parts[1] if parts[1] in ("wide", "compressed") else "binary"
+        return "PoCL, " + layout
+    return name
+
+
+def rate(x):
+    return f"{x:.2f}" if x < 10 else f"{x:.1f}"
+
+
+def sci(x):
+    return "0" if x == 0 else f"{x:.1e}"
+
+
+def main(path):
+    doc = json.load(open(path))
+    print("| scene | tracer | camera Mrays/s | shadow | diffuse | camera hit/miss differs | id differs | occl. flips |")
+    print("|---|---|---|---|---|---|---|---|")
+    for scene in doc["scenes"]:
+        tracers = [t for t in scene["tracers"] if not t["name"].startswith("host double")]
+        embree = next((t for t in tracers if t["name"].startswith("embree")), None)
+        first = True
+        for t in tracers:
+            cells = []
+            for k in KINDS:
+                r = t["kinds"][k]["mrays_median"]
+                cell = rate(r)
+                if embree and "wide" in t["name"] and "compressed" not in t["name"]:
+                    cell += f" ({r / embree['kinds'][k]['mrays_median']:.2f}x E)"
+                cells.append(cell)
+            cam, sh = t["kinds"]["camera"]["error"], t["kinds"]["shadow"]["error"]
+            b = scene["build"]
+            n = b["instances"]
+            title = f"{scene['scene'].split('/')[-1]} ({n} instance{'s' if n != 1 else ''})" if first else ""
+            first = False
+            print(f"| {title} | {label(t['name'])} | " + " | ".join(cells) +
+                  f" | {sci(cam['hit_miss_differs'])} | {sci(cam['id_differs'])} | {sci(sh['occlusion_flips'])} |")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])
