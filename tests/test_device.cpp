@@ -103,6 +103,21 @@ TEST_CASE("kernels vs host: real meshes (single variant)") {
   }
 }
 
+TEST_CASE("kernels vs host: real meshes and an anchor scene built at the fast and high qualities (wide layout)") {
+  for (const char* f : {"bunny.obj", "dragon_48k.obj", "armadillos.json"}) {
+    std::string path = std::string(f).find(".json") != std::string::npos
+                           ? std::string(CLRT_ASSET_DIR) + "/scenes/" + f : test::cached_mesh(f);
+    for (BuildQuality q : {BuildQuality::fast, BuildQuality::high}) {
+      WorldOptions o;
+      o.blas.quality = q;
+      World world(load_scene(path), o);
+      const std::string what = std::string(f) + " " + quality_name(q);
+      compare_device_host(world, test::mixed_rays(world, 50000, 11), what.c_str(), world.buffers().single, true,
+                          Layout::wide);
+    }
+  }
+}
+
 TEST_CASE("kernels vs host: anchor scenes (tlas variant)") {
   for (const char* f : {"armadillos.json", "swarm.json", "mixed.json"}) {
     World world(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/" + f));

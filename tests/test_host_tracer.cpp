@@ -1,4 +1,4 @@
-// The host tracer, in both layouts, against the brute-force double-precision oracle on the real meshes.
+// The host tracer, in every layout and build quality, against the brute-force double-precision oracle on the real meshes.
 #include <doctest/doctest.h>
 
 #include "oracle.h"
@@ -9,18 +9,27 @@ using namespace clrt;
 namespace {
 
 void check_mesh(const char* file, size_t ray_count) {
-  Scene scene = load_scene(test::cached_mesh(file));
-  World world(std::move(scene));
+  const Scene scene = load_scene(test::cached_mesh(file));
+  for (BuildQuality quality : {BuildQuality::fast, BuildQuality::medium, BuildQuality::high}) {
+  WorldOptions options;
+  options.blas.quality = quality;
+  World world(scene, options);
   REQUIRE(world.buffers().single);
   test::Oracle oracle(world);
   std::vector<RtRay> rays = test::test_rays(world.scene().meshes[0], oracle.bounds(), ray_count, 1234);
+  // the layouts on every build quality; the spatial splits of high duplicate references
+  const size_t refs = world.buffers().tris.size(), tris = world.scene().meshes[0].triangle_count();
+  MESSAGE(std::string(file) << " (" << std::string(quality_name(quality)) << " build): " << refs << " references for " << tris << " triangles");
+  if (quality == BuildQuality::high) CHECK_MESSAGE(refs > tris, "no reference split: the high build made no spatial split");
+  CHECK(refs <= size_t(1.5 * double(tris)));
   for (Layout layout : {Layout::binary, Layout::wide, Layout::compressed}) {
+  if (quality != BuildQuality::medium && layout == Layout::compressed) continue;
   HostTracer tracer(Precision::single, 0, layout);
   tracer.set_scene(world.buffers());
   std::vector<RtHit> hits;
   tracer.closest(rays, hits);
   test::Comparison c = test::compare_with_oracle(oracle, rays, hits);
-  MESSAGE(std::string(file) << " (" << layout_name(layout) << " layout): " << c.summary());
+  MESSAGE(std::string(file) << " (" << std::string(quality_name(quality)) << " build, " << std::string(layout_name(layout)) << " layout): " << c.summary());
   CHECK_MESSAGE(c.ok(), c.summary());
   // Any-hit agrees with closest-hit on every ray.
   std::vector<uint8_t> occ;
@@ -28,6 +37,7 @@ void check_mesh(const char* file, size_t ray_count) {
   size_t disagree = 0;
   for (size_t i = 0; i < rays.size(); ++i) disagree += (occ[i] != 0) != (hits[i].instance_id != RT_INVALID);
   CHECK_MESSAGE(disagree == 0, disagree << " rays where any-hit and closest-hit disagree");
+  }
   }
 }
 

@@ -31,10 +31,12 @@ namespace {
 
 /// The runners of the shared traversal over one world, in every layout: the host tracer
 /// (float) and the OpenCL kernels (PoCL on the test machines, with the any-hit kernel built),
-/// each walking the binary, the wide and the compressed layout.
+/// each walking the binary, the wide and the compressed layout; then both walking the wide
+/// layout of the same scene built at the high quality (spatial splits, so triangles in
+/// several leaves, and reinsertion), at the world's time.
 class Runners {
  public:
-  static constexpr size_t count = 6;
+  static constexpr size_t count = 8;
   explicit Runners(const World& world) {
     for (Layout l : {Layout::binary, Layout::wide, Layout::compressed}) {
       tracers_.push_back(std::make_unique<HostTracer>(Precision::single, 0, l));
@@ -42,15 +44,27 @@ class Runners {
                                                     std::vector<std::string>{}, l));
     }
     for (auto& t : tracers_) t->set_scene(world.buffers());
+    WorldOptions high;
+    high.blas.quality = BuildQuality::high;
+    high_ = std::make_unique<World>(world.scene(), high);
+    high_->set_time(world.time());
+    for (int k = 0; k < 2; ++k) {
+      tracers_.push_back(k == 0 ? std::unique_ptr<Tracer>(std::make_unique<HostTracer>(Precision::single, 0, Layout::wide))
+                                : std::make_unique<ClTracer>(test::cl_context_or_skip(), true, "trace.cl",
+                                                             std::vector<std::string>{}, Layout::wide));
+      tracers_.back()->set_scene(high_->buffers());
+    }
   }
   Tracer& operator[](size_t i) { return *tracers_[i]; }
   static std::string label(size_t i) {
-    const char* names[count] = {"host", "opencl", "host wide", "opencl wide", "host compressed", "opencl compressed"};
+    const char* names[count] = {"host", "opencl", "host wide", "opencl wide", "host compressed", "opencl compressed",
+                                "host wide, high build", "opencl wide, high build"};
     return names[i];
   }
 
  private:
   std::vector<std::unique_ptr<Tracer>> tracers_;
+  std::unique_ptr<World> high_;
 };
 
 /// "o=(x,y,z) d=(x,y,z) [tmin,tmax]" with every digit of each float (and the sign of zeros).

@@ -15,12 +15,17 @@ namespace clrt {
 void SceneArgs::add(CLI::App* cmd) {
   cmd->add_option("scene", scene, "scene file (.json), mesh (.obj) or built scene (.clrt)")->required();
   cmd->add_option("--tlas", tlas, "TLAS builder: sah or ploc")->capture_default_str();
+  cmd->add_option("--quality", quality,
+                  "BLAS build quality fast|medium|high (default: a mesh's \"quality\" in the scene file, else " +
+                      std::string(quality_name(default_quality)) + ")");
   cmd->add_flag("--verbose,-v", verbose, "print build details");
 }
 
 std::unique_ptr<World> SceneArgs::load() const {
   WorldOptions options;
   options.tlas_builder = parse_tlas_builder(tlas);
+  options.blas.quality = quality.empty() ? default_quality : parse_quality(quality, "--quality");
+  options.quality_override = !quality.empty();
   Timer t;
   if (ends_with(scene, ".clrt")) {
     auto world = load_world(scene, options);

@@ -14,6 +14,8 @@ namespace clrt {
 struct SceneArgs {
   std::string scene;
   std::string tlas = "sah";
+  std::string quality;  ///< --quality; empty: the scene file's per mesh, else default_quality
+  BuildQuality default_quality = BuildQuality::medium;
   bool verbose = false;
   void add(CLI::App* cmd);
   /// Loads and builds the world (scene JSON or .obj).

@@ -32,6 +32,7 @@ struct BenchOptions {
   std::string layout = "all";
   int width = 1280, height = 720, reps = 5, threads = 0;
   bool scaling = false, convergence = false, embree = true, methods = false;
+  std::vector<std::string> qualities;  ///< --quality levels to compare (the build-quality sweep)
   int conv_width = 320, conv_height = 180;
 };
 
@@ -243,6 +244,147 @@ json bench_scene(const BenchOptions& o, const std::string& path) {
   return out;
 }
 
+/// The build-quality sweep of one scene: per level, the BLAS build (median of builds), its SAH
+/// cost and references per triangle, and the wide layout's camera and shadow rays on the host
+/// and the OpenCL devices, beside Embree's medium and high builds, all timed in the same
+/// rounds; then the rays after which each slower build has paid for itself.
+json quality_scene(const BenchOptions& o, const std::string& path) {
+  json out;
+  out["scene"] = path;
+  if (ends_with(path, ".clrt")) throw Error(path, "the quality sweep builds the BLASes itself: give the scene file");
+  const Scene scene = load_scene(path);
+  const int builds = std::max(3, o.reps);
+  struct Level {
+    std::string name;
+    std::unique_ptr<World> world;
+    std::vector<double> build_ms;
+  };
+  std::vector<Level> levels;
+  for (const std::string& q : o.qualities) levels.push_back({q, nullptr, {}});
+  // builds of every level take turns, so a drifting load falls on all alike
+  for (int r = 0; r < builds; ++r)
+    for (Level& l : levels) {
+      WorldOptions wo;
+      wo.blas.quality = parse_quality(l.name, "--quality");
+      wo.quality_override = true;
+      l.world = std::make_unique<World>(scene, wo);
+      l.build_ms.push_back(l.world->blas_build_ms());
+    }
+  const World& base = *levels[0].world;
+  HostTracer reference(Precision::dual, o.threads);
+  reference.set_scene(base.buffers());
+  std::vector<RaySet> sets(1);
+  sets[0].kind = "camera";
+  sets[0].rays = camera_rays(scene, o.width, o.height);
+  reference.closest_exact(sets[0].rays, sets[0].ref);
+  Secondary sec = secondary_rays(base, sets[0], false);
+  reference.occluded(sec.shadow.rays, sec.shadow.ref_occ);
+  sets.push_back(std::move(sec.shadow));
+
+  std::vector<std::unique_ptr<Tracer>> tracers;
+  std::vector<std::string> owner;  // the level or Embree build each tracer traces
+  std::vector<std::shared_ptr<ClContext>> contexts;
+  if (o.device == "all" || o.device == "cl" || o.device.rfind("cl:", 0) == 0) {
+    if (o.device == "all")
+      for (const ClDeviceInfo& d : list_cl_devices()) contexts.push_back(std::make_shared<ClContext>(d.spec()));
+    else
+      contexts.push_back(std::make_shared<ClContext>(o.device));
+  }
+  for (Level& l : levels) {
+    tracers.push_back(std::make_unique<HostTracer>(Precision::single, o.threads, Layout::wide));
+    owner.push_back(l.name);
+    for (auto& c : contexts) {
+      tracers.push_back(std::make_unique<ClTracer>(c, true, "trace.cl", std::vector<std::string>{}, Layout::wide));
+      owner.push_back(l.name);
+    }
+    for (size_t i = tracers.size() - 1 - contexts.size(); i < tracers.size(); ++i) tracers[i]->set_scene(l.world->buffers());
+  }
+  json embree = json::array();
+  if (o.embree && embree_available()) {
+#ifdef CLRT_HAVE_EMBREE
+    for (bool high : {false, true}) {
+      std::vector<double> ms;
+      std::unique_ptr<Tracer> t;
+      for (int r = 0; r < builds; ++r) {
+        t = make_embree_tracer(base, o.threads, high);
+        ms.push_back(static_cast<EmbreeTracer&>(*t).blas_build_ms());
+      }
+      embree.push_back({{"name", t->name()}, {"build_ms_median", median(ms)}});
+      tracers.push_back(std::move(t));
+      owner.push_back(high ? "embree high" : "embree medium");
+    }
+#endif
+  }
+  std::vector<json> tj(tracers.size());
+  for (size_t i = 0; i < tracers.size(); ++i) tj[i] = {{"name", tracers[i]->name()}, {"build", owner[i]}};
+  for (const RaySet& set : sets) {
+    if (set.rays.empty()) continue;
+    std::vector<json> k = time_tracers(tracers, set, o.reps);
+    for (size_t i = 0; i < tracers.size(); ++i) tj[i]["kinds"][set.kind] = std::move(k[i]);
+  }
+  for (Level& l : levels) {
+    size_t refs = 0, tris = 0;
+    double sah = 0, wide_sah = 0, binary_ms = 0;
+    for (size_t m = 0; m < l.world->blases().size(); ++m) {
+      const Blas& b = l.world->blases()[m];
+      refs += b.triangles().size(), tris += l.world->scene().meshes[m].triangle_count();
+      sah = std::max(sah, b.stats().sah_cost), binary_ms += b.stats().build_ms;
+      wide_sah = std::max(wide_sah, wide_stats(b.wide().nodes).sah_cost);
+    }
+    json j = {{"quality", l.name}, {"build_ms_median", median(l.build_ms)}, {"binary_build_ms", binary_ms},
+              {"sah", sah}, {"wide_sah", wide_sah}, {"references_per_triangle", tris ? double(refs) / tris : 0.0},
+              {"wide_memory_bytes", l.world->buffers().memory_bytes(Layout::wide)}};
+    for (size_t i = 0; i < tracers.size(); ++i)
+      if (owner[i] == l.name) j["tracers"].push_back(tj[i]);
+    out["levels"].push_back(j);
+  }
+  for (size_t e = 0; e < embree.size(); ++e) {
+    for (size_t i = 0; i < tracers.size(); ++i)
+      if (owner[i] == (e ? "embree high" : "embree medium")) embree[e]["kinds"] = tj[i]["kinds"];
+  }
+  out["embree"] = embree;
+  // rays after which level b's build has paid for itself against level a's, on the host's
+  // camera rays: (build_b - build_a) / (1 / rate_a - 1 / rate_b)
+  auto host_rate = [](const json& level) { return level["tracers"][0]["kinds"]["camera"]["mrays_median"].get<double>(); };
+  const json& lv = out["levels"];
+  for (size_t a = 0; a < lv.size(); ++a)
+    for (size_t b = 0; b < lv.size(); ++b) {
+      double dt = (lv[b]["build_ms_median"].get<double>() - lv[a]["build_ms_median"].get<double>()) * 1e-3;
+      double ra = host_rate(lv[a]) * 1e6, rb = host_rate(lv[b]) * 1e6;
+      if (a == b || dt <= 0) continue;
+      json be = {{"from", lv[a]["quality"]}, {"to", lv[b]["quality"]}};
+      be["rays"] = rb > ra ? json(dt / (1 / ra - 1 / rb)) : json(nullptr);
+      out["break_even"].push_back(be);
+    }
+  return out;
+}
+
+void print_quality(const json& s) {
+  std::printf("\n== %s: build quality (wide layout; host camera / shadow, then each device's)\n",
+              s["scene"].get<std::string>().c_str());
+  std::printf("%-8s %10s %10s %8s %8s %8s  %s\n", "quality", "build ms", "binary ms", "SAH", "wide SAH", "refs/tri",
+              "Mrays/s camera / shadow per tracer");
+  for (const json& l : s["levels"]) {
+    std::printf("%-8s %10.1f %10.1f %8.2f %8.2f %8.3f ", l["quality"].get<std::string>().c_str(),
+                l["build_ms_median"].get<double>(), l["binary_build_ms"].get<double>(), l["sah"].get<double>(),
+                l["wide_sah"].get<double>(), l["references_per_triangle"].get<double>());
+    for (const json& t : l["tracers"])
+      std::printf(" %s %s / %s;", t["name"].get<std::string>().substr(0, 14).c_str(),
+                  format_significant(t["kinds"]["camera"]["mrays_median"].get<double>()).c_str(),
+                  t["kinds"].contains("shadow") ? format_significant(t["kinds"]["shadow"]["mrays_median"].get<double>()).c_str() : "-");
+    std::printf("\n");
+  }
+  for (const json& e : s["embree"])
+    std::printf("%-24s build %10.1f ms, camera %s, shadow %s Mrays/s\n", e["name"].get<std::string>().c_str(),
+                e["build_ms_median"].get<double>(), format_significant(e["kinds"]["camera"]["mrays_median"].get<double>()).c_str(),
+                e["kinds"].contains("shadow") ? format_significant(e["kinds"]["shadow"]["mrays_median"].get<double>()).c_str() : "-");
+  if (s.contains("break_even"))
+    for (const json& b : s["break_even"])
+      std::printf("break-even %s -> %s: %s\n", b["from"].get<std::string>().c_str(), b["to"].get<std::string>().c_str(),
+                  b["rays"].is_null() ? "never (no faster on camera rays)"
+                                      : (format_significant(b["rays"].get<double>() / 1e6) + " M camera rays").c_str());
+}
+
 void print_scene(const json& s) {
   const json& b = s["build"];
   std::printf("\n== %s: %zu instances, %zu unique / %zu instanced triangles, %s variant\n",
@@ -405,6 +547,10 @@ void add_bench(CLI::App& app) {
   cmd->add_flag("--scaling", o->scaling, "also measure scaling over dragon resolutions and instance counts");
   cmd->add_flag("--convergence", o->convergence, "also render the default scene at 1..64 spp against 256 spp");
   cmd->add_flag("!--no-embree", o->embree, "leave Embree out");
+  cmd->add_option("--quality", o->qualities,
+                  "build-quality sweep instead of the tracer comparison: the levels to compare (fast medium high), "
+                  "each scene's BLASes built at each, Embree medium and high beside them")
+      ->check(CLI::IsMember({"fast", "medium", "high"}));
   cmd->add_flag("--methods", o->methods,
                 "robustness cost: also trace with the plain slab test, Moeller-Trumbore, and both (host and "
                 "OpenCL), and the secondary rays without the origin offset");
@@ -421,6 +567,12 @@ void add_bench(CLI::App& app) {
                 "fraction of occlusion answers that differ; self hits = fraction of closest hits on the triangle the "
                 "ray leaves\n");
     for (const std::string& s : o->scenes) {
+      if (!o->qualities.empty()) {
+        json r = quality_scene(*o, s);
+        print_quality(r);
+        all["quality"].push_back(r);
+        continue;
+      }
       json r = bench_scene(*o, s);
       print_scene(r);
       all["scenes"].push_back(r);

@@ -3,6 +3,8 @@
 
 #include "core/error.h"
 #include "core/timer.h"
+#include "reinsert.h"
+#include "sbvh_builder.h"
 
 namespace clrt {
 
@@ -33,22 +35,41 @@ bool has_area(const Vec3& a, const Vec3& b, const Vec3& c) {
   return finite(n) && (n.x != 0 || n.y != 0 || n.z != 0);
 }
 
+/// The fast quality's binned SAH: fewer bins, and nodes of 4 triangles or fewer are leaves
+/// (one packet of the wide layout): 575k nodes instead of 958k on the 871k dragon, SAH 51.00
+/// against 49.10.
+constexpr int kFastBins = 8, kFastMinLeaf = 4;
+
 }  // namespace
 
 Blas Blas::build(const Mesh& mesh, const BuildOptions& options) {
   Timer timer;
   size_t n = mesh.triangle_count();
   if (n > kMaxBlasTriangles) throw Error(mesh.file, "too many triangles for 32-bit indices");
-  // The builder asks for each box once, from its threads; nothing is stored per triangle.
-  BuiltTree tree = build_binned_sah(
-      n,
-      [&](size_t i) {
-        Vec3 a = mesh.vertex(i, 0), b = mesh.vertex(i, 1), c = mesh.vertex(i, 2);
-        Aabb box;
-        if (has_area(a, b, c)) box.grow(a), box.grow(b), box.grow(c);
-        return box;
-      },
-      options);
+  BuiltTree tree;
+  if (options.quality == BuildQuality::high) {
+    tree = build_spatial_sah(
+        n,
+        [&](size_t i, Vec3* v) {
+          for (int k = 0; k < 3; ++k) v[k] = mesh.vertex(i, k);
+          return has_area(v[0], v[1], v[2]);
+        },
+        options);
+    reinsert_optimize(tree);
+  } else {
+    BuildOptions o = options;
+    if (o.quality == BuildQuality::fast) o.bins = kFastBins, o.min_leaf = kFastMinLeaf;
+    // The builder asks for each box once, from its threads; nothing is stored per triangle.
+    tree = build_binned_sah(
+        n,
+        [&](size_t i) {
+          Vec3 a = mesh.vertex(i, 0), b = mesh.vertex(i, 1), c = mesh.vertex(i, 2);
+          Aabb box;
+          if (has_area(a, b, c)) box.grow(a), box.grow(b), box.grow(c);
+          return box;
+        },
+        o);
+  }
   Blas blas;
   blas.nodes_ = std::move(tree.nodes);
   reserve_huge(blas.tris_, tree.order.size());
@@ -58,6 +79,7 @@ Blas Blas::build(const Mesh& mesh, const BuildOptions& options) {
   });
   blas.stats_ = tree_stats(blas.nodes_);
   blas.stats_.build_ms = timer.ms();
+  blas.quality_ = options.quality;
   blas.collapse();
   return blas;
 }
@@ -69,7 +91,7 @@ void Blas::collapse() {
 }
 
 Blas Blas::from_arrays(std::vector<RtNode> nodes, std::vector<RtTriangle> tris, WideTree wide,
-                       size_t mesh_triangles, const std::string& where) {
+                       size_t mesh_triangles, const std::string& where, BuildQuality quality) {
   for (const RtTriangle& t : tris)
     if (t.prim_id >= mesh_triangles) throw Error(where, "triangle refers to a primitive outside its mesh");
   std::vector<int> depth(nodes.size(), 0);
@@ -98,6 +120,7 @@ Blas Blas::from_arrays(std::vector<RtNode> nodes, std::vector<RtTriangle> tris, 
   b.tris_ = std::move(tris);
   b.wide_ = std::move(wide);
   b.stats_ = tree_stats(b.nodes_);
+  b.quality_ = quality;
   return b;
 }
 

@@ -19,7 +19,8 @@ class Blas {
   /// prim ids below mesh_triangles, depth within RT_MAX_DEPTH. Throws Error(where, ...).
   /// The wide arrays are checked by validate_wide.
   static Blas from_arrays(std::vector<RtNode> nodes, std::vector<RtTriangle> tris, WideTree wide,
-                          size_t mesh_triangles, const std::string& where);
+                          size_t mesh_triangles, const std::string& where,
+                          BuildQuality quality = BuildQuality::medium);
 
   /// Recomputes all boxes and triangle vertices from new positions of the same topology
   /// (series part 4); the shapes of the binary tree and of the wide layout are kept.
@@ -30,6 +31,8 @@ class Blas {
   /// The wide layout collapsed from the binary tree (collapse_blas).
   const WideTree& wide() const { return wide_; }
   const BuildStats& stats() const { return stats_; }
+  /// The quality the tree was built at.
+  BuildQuality quality() const { return quality_; }
   /// Time of the last collapse into the wide layout.
   double collapse_ms() const { return collapse_ms_; }
   bool empty() const { return nodes_.empty(); }
@@ -43,6 +46,7 @@ class Blas {
   std::vector<RtTriangle> tris_;
   WideTree wide_;
   BuildStats stats_;
+  BuildQuality quality_ = BuildQuality::medium;
   double collapse_ms_ = 0;
   void collapse();
 };

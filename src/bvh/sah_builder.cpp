@@ -18,7 +18,7 @@
 #endif
 
 #include "core/error.h"
-#include "rt_simd.h"
+#include "simd4.h"
 
 namespace clrt {
 
@@ -36,40 +36,7 @@ void advise_huge_pages(const void* p, size_t bytes) {
 
 namespace {
 
-/// Four floats of the project's SIMD layer (kernels/rt_simd.h: GCC/Clang vector extensions,
-/// SSE on x86, whatever the target has elsewhere), with the few operations the builder needs;
-/// the fourth lane is ignored by every result that matters. Masks are rt_int4 (-1 / 0).
-typedef rt_float4 F4;
-typedef rt_int4 M4;
-inline F4 load4(const float* p) { return rt_load4(p); }
-inline F4 splat4(float x) { return rt_splat4(x); }
-inline F4 make4(float x, float y, float z, float w) { return rt_set4(x, y, z, w); }
-/// Lane-wise a < b ? a : b and a > b ? a : b (so a NaN in a gives b).
-inline F4 vmin(F4 a, F4 b) { return RT_SELECT4(b, a, a < b); }
-inline F4 vmax(F4 a, F4 b) { return RT_SELECT4(b, a, a > b); }
-/// Zeroes the fourth lane.
-inline F4 xyz0(F4 a) { return RT_SELECT4(splat4(0.0f), a, rt_iset4(-1, -1, -1, 0)); }
-inline void store4(float* p, F4 a) { RT_STORE4(a, p); }
-/// out[i] = 16 * int(k[i]) + 4 * i (k[i] in [0, 2^27)): the byte offset of entry [k[i]][i] of
-/// a uint32_t[][4] table, and an eighth of that of a 32-byte [][4] table.
-inline void bin_offsets4(F4 k, uint32_t* out) {
-  rt_int4 o = (__builtin_convertvector(k, rt_int4) << 4) + rt_iset4(0, 4, 8, 12);
-  std::memcpy(out, &o, sizeof o);
-}
-/// Four counts (each below 2^31) as floats.
-inline F4 counts4(const uint32_t* c) {
-  return __builtin_convertvector(rt_load4i(reinterpret_cast<const int*>(c)), F4);
-}
-/// Lane-wise a < b and a == b (false for NaN), and the selection m ? a : b.
-inline M4 less4(F4 a, F4 b) { return a < b; }
-inline M4 equal4(F4 a, F4 b) { return a == b; }
-inline F4 select4(M4 m, F4 a, F4 b) { return RT_SELECT4(b, a, m); }
-/// Half areas of three boxes given as extents (lanes x, y, z), in lanes 0-2: the extents are
-/// transposed so that one x*y + y*z + z*x serves all three.
-inline F4 half_areas3(F4 a, F4 b, F4 c) {
-  F4 x = make4(a[0], b[0], c[0], 0.0f), y = make4(a[1], b[1], c[1], 0.0f), z = make4(a[2], b[2], c[2], 0.0f);
-  return x * y + y * z + z * x;
-}
+using namespace simd4;
 
 /// A primitive as the builder moves it: box and index in 32 bytes (Embree's PrimRef). The
 /// fourth float of hi stays 0 so that centroid arithmetic never meets the id's bits.
@@ -302,7 +269,7 @@ struct Task {
 
 /// Build parameters after clamping.
 struct Params {
-  int bins, max_leaf, max_depth;
+  int bins, max_leaf, max_depth, min_leaf;
 };
 
 void write_node(RtNode& n, const Box4& b, uint32_t left_first, uint32_t count) {
@@ -369,7 +336,7 @@ class SubtreeBuilder {
   /// returns false for a leaf.
   bool split(const Task& t, Task& left, Task& right) {
     const uint32_t count = t.end - t.begin;
-    if (count <= 1 || t.depth >= p_.max_depth) return false;
+    if (count <= uint32_t(p_.min_leaf) || t.depth >= p_.max_depth) return false;
     uint32_t mid;
     if (count <= kSweepMax) {
       if (!sweep(t, left.bounds, right.bounds, mid)) return false;
@@ -662,6 +629,10 @@ BuiltTree build_binned_sah(size_t count, const std::function<Aabb(size_t)>& box_
   return build(count, nullptr, &box_of, options);
 }
 
+void parallel_tasks(size_t count, int threads, size_t work, const std::function<void(size_t)>& body) {
+  run_jobs(build_threads(work, threads), count, [&](size_t j, unsigned) { body(j); });
+}
+
 void parallel_ranges(size_t count, int threads, const std::function<void(size_t, size_t)>& body) {
   const size_t pieces = piece_count_for(count);
   run_jobs(build_threads(count, threads), pieces,
@@ -677,7 +648,7 @@ BuiltTree build(size_t input, const Aabb* boxes, const std::function<Aabb(size_t
   if (input == 0) return tree;
   if (input >= size_t(RT_INVALID) / 2 - 2) throw Error("BVH build", "too many primitives");
   const Params params{std::clamp(options.bins, 2, kMaxBins), std::max(1, options.max_leaf),
-                      std::max(1, options.max_depth)};
+                      std::max(1, options.max_depth), std::clamp(options.min_leaf, 1, std::max(1, options.max_leaf))};
   const unsigned threads = build_threads(input, options.threads);
   // Work over every primitive at once is only worth waking threads for in large builds.
   const unsigned bulk_threads = input >= kBulkMin ? threads : 1;

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/aabb.h"
+#include "core/build_quality.h"
 #include "rt_types.h"
 
 namespace clrt {
@@ -19,12 +20,16 @@ constexpr float kTraversalCost = 1.0f;
 constexpr float kIntersectCost = 1.0f;
 
 struct BuildOptions {
+  BuildQuality quality = BuildQuality::medium;  ///< read by Blas::build (the TLAS is binned)
   int bins = 16;                 ///< bins per axis (2 to 64)
   int max_leaf = 8;              ///< split even when SAH prefers a leaf above this many primitives
+  int min_leaf = 1;              ///< never split nodes of this many primitives or fewer
   int max_depth = RT_MAX_DEPTH;  ///< root is depth 1; never deeper than the traversal stack
   /// Threads to build with: 0 for all cores; builds of fewer than 8192 primitives use one. The
   /// tree does not depend on it.
   int threads = 0;
+  /// High quality: the references (leaf slots) never exceed this many times the triangles.
+  double max_references = 1.5;
 };
 
 /// Statistics of a built tree (tree_stats computes them from the nodes).
@@ -59,6 +64,10 @@ BuiltTree build_binned_sah(size_t count, const std::function<Aabb(size_t)>& box_
 /// Runs body(begin, end) over consecutive pieces of [0, count) on the threads the builder
 /// would use for count primitives (options.threads; one thread for small counts).
 void parallel_ranges(size_t count, int threads, const std::function<void(size_t, size_t)>& body);
+
+/// Runs body(i) for i in [0, count) on the threads a build over `work` primitives would use
+/// (options.threads); the caller's thread takes part.
+void parallel_tasks(size_t count, int threads, size_t work, const std::function<void(size_t)>& body);
 
 /// Asks the kernel to back [p, p + bytes) with transparent huge pages (Linux; a no-op
 /// elsewhere and for small ranges). Call it before the memory is first touched: where a

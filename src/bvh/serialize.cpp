@@ -44,7 +44,8 @@ json scene_to_json(const Scene& s) {
   j["path"] = s.path;
   for (size_t m = 0; m < s.meshes.size(); ++m)
     j["meshes"].push_back({{"name", s.meshes[m].name}, {"file", s.meshes[m].file},
-                           {"texture", s.meshes[m].diffuse_texture}, {"frames", s.frame_patterns[m]}});
+                           {"texture", s.meshes[m].diffuse_texture}, {"frames", s.frame_patterns[m]},
+                           {"quality", m < s.mesh_quality.size() ? s.mesh_quality[m] : ""}});
   for (const Instance& i : s.instances)
     j["instances"].push_back({{"mesh", i.mesh}, {"matrix", i.world_from_object.m}, {"color", vec(i.color)},
                               {"mirror", i.mirror},
@@ -72,6 +73,7 @@ Scene scene_from_json(const json& j) {
     mesh.diffuse_texture = m.at("texture").get<std::string>();
     s.meshes.push_back(std::move(mesh));
     s.frame_patterns.push_back(m.at("frames").get<std::string>());
+    s.mesh_quality.push_back(m.value("quality", std::string()));
   }
   if (j.contains("instances"))
     for (const json& i : j.at("instances")) {
@@ -114,6 +116,8 @@ void check_scene(Scene& s, const std::string& path) {
   for (size_t m = 0; m < s.meshes.size(); ++m)
     if (!s.frame_patterns[m].empty())
       check_frame_pattern(s.frame_patterns[m], path + ": meshes[" + std::to_string(m) + "].frames");
+  for (size_t m = 0; m < s.mesh_quality.size(); ++m)
+    if (!s.mesh_quality[m].empty()) parse_quality(s.mesh_quality[m], path + ": meshes[" + std::to_string(m) + "].quality");
   for (size_t i = 0; i < s.instances.size(); ++i) {
     const Instance& inst = s.instances[i];
     std::string where = "instances[" + std::to_string(i) + "]";
@@ -199,6 +203,7 @@ std::string scene_hash(const Scene& s) {
   j.erase("path");
   for (json& m : j["meshes"]) {
     m.erase("file");
+    m.erase("quality");  // the tree, not the scene: the same image up to exact ties
     for (const char* key : {"texture", "frames"})
       m[key] = std::filesystem::path(m[key].get<std::string>()).filename().string();
   }
@@ -219,7 +224,10 @@ std::string scene_hash(const Scene& s) {
 void save_world(const World& world, const std::string& path) {
   const Scene& s = world.scene();
   Writer w;
-  std::string j = scene_to_json(s).dump();
+  json sj = scene_to_json(s);
+  // the quality each BLAS was built at, for rebuilds of deforming meshes and for info
+  for (size_t m = 0; m < s.meshes.size(); ++m) sj["meshes"][m]["quality"] = quality_name(world.blases()[m].quality());
+  std::string j = sj.dump();
   w.section(scene_json, j.data(), j.size());
   for (size_t m = 0; m < s.meshes.size(); ++m) {
     const Mesh& mesh = s.meshes[m];
@@ -294,7 +302,8 @@ std::unique_ptr<World> load_world(const std::string& path, const WorldOptions& o
     WideTree wide;
     wide.nodes = r.section<RtWideNode>(wide_nodes, "wide BVH nodes");
     wide.packets = r.section<RtTriPacket>(packets, "triangle packets");
-    blases.push_back(Blas::from_arrays(std::move(n), std::move(t), std::move(wide), mesh.triangle_count(), path));
+    const BuildQuality q = scene.mesh_quality[m].empty() ? BuildQuality::medium : parse_quality(scene.mesh_quality[m], path);
+    blases.push_back(Blas::from_arrays(std::move(n), std::move(t), std::move(wide), mesh.triangle_count(), path, q));
   }
   return std::make_unique<World>(std::move(scene), std::move(blases), options);
 }

@@ -46,7 +46,7 @@ std::string frame_path(const std::string& pattern, int frame) {
 World::World(Scene scene, const WorldOptions& options) : scene_(std::move(scene)), options_(options) {
   Timer timer;
   blas_.reserve(scene_.meshes.size());
-  for (const Mesh& m : scene_.meshes) blas_.push_back(Blas::build(m, options_.blas));
+  for (size_t m = 0; m < scene_.meshes.size(); ++m) blas_.push_back(Blas::build(scene_.meshes[m], build_options(m)));
   blas_build_ms_ = timer.ms();
   init();
 }
@@ -55,6 +55,13 @@ World::World(Scene scene, std::vector<Blas> blases, const WorldOptions& options)
     : scene_(std::move(scene)), options_(options), blas_(std::move(blases)) {
   if (blas_.size() != scene_.meshes.size()) throw Error(scene_.path, "one BLAS per mesh expected");
   init();
+}
+
+BuildOptions World::build_options(size_t mesh) const {
+  BuildOptions o = options_.blas;
+  if (!options_.quality_override && mesh < scene_.mesh_quality.size() && !scene_.mesh_quality[mesh].empty())
+    o.quality = parse_quality(scene_.mesh_quality[mesh], scene_.path);
+  return o;
 }
 
 void World::init() {
@@ -130,6 +137,7 @@ void World::update_instances(double t) {
 }
 
 FrameTimings World::set_time(double t) {
+  time_ = t;
   FrameTimings ft;
   bool resized = false;
   for (size_t m = 0; m < scene_.meshes.size(); ++m) {
@@ -148,17 +156,17 @@ FrameTimings World::set_time(double t) {
     ft.refits++;
     if (blas_[m].stats().sah_cost > options_.rebuild_threshold * rebuild_sah_[m]) {
       timer.reset();
-      Blas rebuilt = Blas::build(scene_.meshes[m], options_.blas);
-      // The same triangles (their slots carry the shading attributes); trees of another size
-      // move the arrays of the meshes after this one (lay_out below).
-      if (rebuilt.triangles().size() == blas_[m].triangles().size()) {
-        resized = resized || rebuilt.nodes().size() != blas_[m].nodes().size() ||
-                  rebuilt.wide().nodes.size() != blas_[m].wide().nodes.size() ||
-                  rebuilt.wide().packets.size() != blas_[m].wide().packets.size();
-        blas_[m] = std::move(rebuilt);
-        rebuild_sah_[m] = blas_[m].stats().sah_cost;
-        ft.rebuilds++;
-      }
+      Blas rebuilt = Blas::build(scene_.meshes[m], build_options(m));
+      // Trees of another size (spatial splits make the triangle slots vary, and so may
+      // triangles that lost their area) move the arrays of the meshes after this one (lay_out
+      // below); the shading attributes follow the slots' primitive ids on the version bump.
+      resized = resized || rebuilt.nodes().size() != blas_[m].nodes().size() ||
+                rebuilt.triangles().size() != blas_[m].triangles().size() ||
+                rebuilt.wide().nodes.size() != blas_[m].wide().nodes.size() ||
+                rebuilt.wide().packets.size() != blas_[m].wide().packets.size();
+      blas_[m] = std::move(rebuilt);
+      rebuild_sah_[m] = blas_[m].stats().sah_cost;
+      ft.rebuilds++;
       ft.rebuild_ms += timer.ms();
     }
     if (!resized) flatten_mesh(m);

@@ -86,6 +86,8 @@ struct FrameTimings {
 struct WorldOptions {
   TlasBuilder tlas_builder = TlasBuilder::binned_sah;
   BuildOptions blas;
+  /// blas.quality was asked for (--quality): it overrides the scene file's per-mesh quality.
+  bool quality_override = false;
   /// A refit deforming mesh is rebuilt when its SAH cost exceeds the cost of its last
   /// rebuild by this factor.
   double rebuild_threshold = 1.3;
@@ -101,8 +103,13 @@ class World {
   /// floor(t * fps) of each "frames" sequence: refit, or rebuilt past the threshold),
   /// then a TLAS rebuild.
   FrameTimings set_time(double t);
+  /// The time of the last set_time (0 after construction).
+  double time() const { return time_; }
 
   const Scene& scene() const { return scene_; }
+  /// The BLAS build options of mesh m: the world's, with the scene file's per-mesh quality
+  /// unless the world's quality was asked for.
+  BuildOptions build_options(size_t mesh) const;
   const SceneBuffers& buffers() const { return buffers_; }
   const std::vector<Blas>& blases() const { return blas_; }
   const Tlas& tlas() const { return tlas_; }
@@ -112,6 +119,7 @@ class World {
   double blas_build_ms() const { return blas_build_ms_; }
 
  private:
+  double time_ = 0;
   void init();
   /// Places every mesh's arrays in the flattened buffers (offsets, sizes) and fills them.
   void lay_out();

@@ -1,6 +1,7 @@
 #include "scene.h"
 
 #include "json_parse.h"
+#include "core/build_quality.h"
 
 #include <nlohmann/json.hpp>
 
@@ -402,7 +403,7 @@ Scene parse_scene(const std::string& text, const std::string& path) {
   for (size_t i = 0; i < meshes.size(); ++i) {
     std::string where = "meshes[" + std::to_string(i) + "]";
     Reader m(meshes[i], path, where);
-    m.allow({"name", "file", "frames"});
+    m.allow({"name", "file", "frames", "quality"});
     if (!m.has("name") || !m.has("file")) m.fail("needs 'name' and 'file'");
     std::string name = m.string("name");
     if (by_name.count(name)) m.fail("duplicate mesh name '" + name + "'");
@@ -420,9 +421,15 @@ Scene parse_scene(const std::string& text, const std::string& path) {
       check_frame_pattern(frames, path + ": " + m.key("frames"));
       frames = join_path(escape_percent(dir), frames);
     }
+    std::string quality;
+    if (m.has("quality")) {
+      quality = m.string("quality");
+      parse_quality(quality, path + ": " + m.key("quality"));
+    }
     by_name[name] = uint32_t(scene.meshes.size());
     scene.meshes.push_back(std::move(mesh));
     scene.frame_patterns.push_back(frames);
+    scene.mesh_quality.push_back(quality);
   }
   if (!top.has("instances")) top.fail("missing key 'instances'");
   const json& instances = top.array("instances");

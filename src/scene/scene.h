@@ -69,6 +69,8 @@ struct Scene {
   std::string path;                         ///< file the scene came from
   std::vector<Mesh> meshes;                 ///< unique meshes, one BLAS each
   std::vector<std::string> frame_patterns;  ///< per mesh: printf pattern of per-frame OBJ files or ""
+  /// Per mesh: the scene file's build "quality" (fast, medium, high) or "" for the command's.
+  std::vector<std::string> mesh_quality;
   std::vector<Instance> instances;
   Camera camera;
   std::vector<Light> lights;

@@ -13,7 +13,7 @@ namespace clrt {
 
 bool embree_available() { return false; }
 
-std::unique_ptr<Tracer> make_embree_tracer(const World&, int) {
+std::unique_ptr<Tracer> make_embree_tracer(const World&, int, bool) {
   throw Error("embree", "clrt was built without Embree (CMake did not find libembree-dev 3)");
 }
 
@@ -21,8 +21,8 @@ std::unique_ptr<Tracer> make_embree_tracer(const World&, int) {
 
 bool embree_available() { return true; }
 
-std::unique_ptr<Tracer> make_embree_tracer(const World& world, int threads) {
-  return std::make_unique<EmbreeTracer>(world, threads);
+std::unique_ptr<Tracer> make_embree_tracer(const World& world, int threads, bool high) {
+  return std::make_unique<EmbreeTracer>(world, threads, high);
 }
 
 namespace {
@@ -63,8 +63,8 @@ RTCRay embree_ray(const RtRay& r) {
 
 }  // namespace
 
-EmbreeTracer::EmbreeTracer(const World& world, int threads)
-    : threads_(threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()))) {
+EmbreeTracer::EmbreeTracer(const World& world, int threads, bool high)
+    : threads_(threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()))), high_(high) {
   try {
     build(world);
   } catch (...) {
@@ -123,7 +123,7 @@ void EmbreeTracer::attach_mesh(RTCScene scene, const Mesh& mesh, size_t m) {
                              3 * sizeof(float), mesh.positions.size());
   rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, indices_[m].data(), 0,
                              3 * sizeof(uint32_t), mesh.triangle_count());
-  rtcSetGeometryBuildQuality(g, RTC_BUILD_QUALITY_MEDIUM);
+  rtcSetGeometryBuildQuality(g, high_ ? RTC_BUILD_QUALITY_HIGH : RTC_BUILD_QUALITY_MEDIUM);
   rtcCommitGeometry(g);
   rtcAttachGeometryByID(scene, g, 0);
   rtcReleaseGeometry(g);
@@ -136,7 +136,8 @@ void EmbreeTracer::build(const World& world) {
   rtcSetDeviceErrorFunction(device_, &EmbreeTracer::on_error, this);
   top_ = rtcNewScene(device_);
   check("rtcNewScene");
-  rtcSetSceneBuildQuality(top_, RTC_BUILD_QUALITY_MEDIUM);
+  // the top scene holds the triangles of a single-instance world
+  rtcSetSceneBuildQuality(top_, high_ && world.buffers().single ? RTC_BUILD_QUALITY_HIGH : RTC_BUILD_QUALITY_MEDIUM);
   const Scene& scene = world.scene();
   size_t mesh_count = world.buffers().single ? 1 : scene.meshes.size();
   vertices_.resize(mesh_count);
@@ -156,7 +157,7 @@ void EmbreeTracer::build(const World& world) {
     if (scene.meshes[m].triangle_count() == 0) continue;
     mesh_scenes_[m] = rtcNewScene(device_);
     check("rtcNewScene");
-    rtcSetSceneBuildQuality(mesh_scenes_[m], RTC_BUILD_QUALITY_MEDIUM);
+    rtcSetSceneBuildQuality(mesh_scenes_[m], high_ ? RTC_BUILD_QUALITY_HIGH : RTC_BUILD_QUALITY_MEDIUM);
     attach_mesh(mesh_scenes_[m], scene.meshes[m], m);
     rtcCommitScene(mesh_scenes_[m]);
     check(("rtcCommitScene for mesh " + scene.meshes[m].name).c_str());
@@ -184,7 +185,7 @@ void EmbreeTracer::build(const World& world) {
 }
 
 std::string EmbreeTracer::name() const {
-  return std::string("embree ") + RTC_VERSION_STRING + " (" + std::to_string(threads_) +
+  return std::string("embree ") + RTC_VERSION_STRING + (high_ ? " high" : "") + " (" + std::to_string(threads_) +
          (threads_ == 1 ? " thread)" : " threads)");
 }
 

@@ -21,7 +21,9 @@ bool embree_available();
 /// An EmbreeTracer for the world's meshes and current instance transforms on the given
 /// number of threads (0 = hardware). Throws Error("embree", ...) when clrt was built without
 /// Embree or Embree fails.
-std::unique_ptr<Tracer> make_embree_tracer(const World& world, int threads = 0);
+/// With `high`, Embree's BLASes are built at RTC_BUILD_QUALITY_HIGH (spatial splits) instead of
+/// its default, medium.
+std::unique_ptr<Tracer> make_embree_tracer(const World& world, int threads = 0, bool high = false);
 
 #ifdef CLRT_HAVE_EMBREE
 
@@ -34,7 +36,7 @@ std::unique_ptr<Tracer> make_embree_tracer(const World& world, int threads = 0);
 /// the vertices and indices and does not refer to the World after construction.
 class EmbreeTracer : public Tracer {
  public:
-  explicit EmbreeTracer(const World& world, int threads = 0);
+  explicit EmbreeTracer(const World& world, int threads = 0, bool high = false);
   ~EmbreeTracer() override;
   EmbreeTracer(const EmbreeTracer&) = delete;
   EmbreeTracer& operator=(const EmbreeTracer&) = delete;
@@ -68,6 +70,7 @@ class EmbreeTracer : public Tracer {
   static void on_error(void* self, RTCError code, const char* message);
 
   int threads_;
+  bool high_;
   RTCDevice device_ = nullptr;
   RTCScene top_ = nullptr;
   std::vector<RTCScene> mesh_scenes_;           ///< per mesh; null when single or empty
