@@ -21,6 +21,21 @@ void SceneArgs::add(CLI::App* cmd) {
   cmd->add_flag("--verbose,-v", verbose, "print build details");
 }
 
+void SceneArgs::announce_quality(const World& world, const WorldOptions& options) const {
+  std::string levels;
+  bool from_file = false;
+  for (size_t m = 0; m < world.blases().size(); ++m) {
+    const std::string q = quality_name(world.blases()[m].quality());
+    if (levels.find(q) == std::string::npos) levels += (levels.empty() ? "" : ", ") + q;
+    from_file = from_file || (m < world.scene().mesh_quality.size() && !world.scene().mesh_quality[m].empty());
+  }
+  if (levels.empty()) return;
+  const std::string why = options.quality_override ? "--quality"
+                          : from_file             ? "the meshes' \"quality\" in the scene file, else " + default_reason
+                                                  : default_reason;
+  std::printf("BLAS build quality: %s (%s)\n", levels.c_str(), why.c_str());
+}
+
 std::unique_ptr<World> SceneArgs::load() const {
   WorldOptions options;
   options.tlas_builder = parse_tlas_builder(tlas);
@@ -35,6 +50,7 @@ std::unique_ptr<World> SceneArgs::load() const {
   Scene s = load_scene(scene);
   double load_ms = t.ms();
   auto world = std::make_unique<World>(std::move(s), options);
+  announce_quality(*world, options);
   if (verbose)
     std::printf("loaded %s in %.1f ms, BLAS build %.1f ms, TLAS %.3f ms\n", scene.c_str(), load_ms,
                 world->blas_build_ms(), world->tlas().stats.build_ms);

@@ -16,10 +16,14 @@ struct SceneArgs {
   std::string tlas = "sah";
   std::string quality;  ///< --quality; empty: the scene file's per mesh, else default_quality
   BuildQuality default_quality = BuildQuality::medium;
+  /// Why default_quality is this command's default (printed with the choice).
+  std::string default_reason = "the default: the binned SAH builds fast, and the high build pays for itself only "
+                               "after hundreds of millions of rays (README, Build quality)";
   bool verbose = false;
   void add(CLI::App* cmd);
-  /// Loads and builds the world (scene JSON or .obj).
+  /// Loads and builds the world (scene JSON or .obj), printing the build quality and why.
   std::unique_ptr<World> load() const;
+  void announce_quality(const World& world, const WorldOptions& options) const;
 };
 
 /// --device host|cl|cl:P:D|auto, --threads, --layout binary|wide|auto.

@@ -10,6 +10,8 @@ namespace clrt {
 void add_build(CLI::App& app) {
   auto* cmd = app.add_subcommand("build", "build a scene's BVHs once and write them to a .clrt file");
   auto args = std::make_shared<SceneArgs>();
+  args->default_quality = BuildQuality::high;
+  args->default_reason = "the default for build: a .clrt file is built once and traced many times";
   auto out = std::make_shared<std::string>();
   args->add(cmd);
   cmd->add_option("-o,--output", *out, "output .clrt file")->required();

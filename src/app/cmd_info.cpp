@@ -24,8 +24,9 @@ void add_info(CLI::App& app) {
     for (size_t i = 0; i < s.meshes.size(); ++i) {
       const Mesh& m = s.meshes[i];
       const Blas& b = world->blases()[i];
-      std::printf("mesh %s (%s): %zu triangles (%zu in BVH), %zu vertices%s%s\n", m.name.c_str(),
-                  m.file.c_str(), m.triangle_count(), b.triangles().size(), m.positions.size(),
+      std::printf("mesh %s (%s): %zu triangles (%zu references in the BVH, %s quality), %zu vertices%s%s\n",
+                  m.name.c_str(), m.file.c_str(), m.triangle_count(), b.triangles().size(), quality_name(b.quality()),
+                  m.positions.size(),
                   m.corner_normals.empty() ? "" : ", normals", m.corner_uvs.empty() ? "" : ", uvs");
       print_stats("BLAS", b.stats());
     }
