@@ -1,6 +1,8 @@
 #!/usr/bin/python3
 """Plots a `clrt bench --json` file: error against run time (one point per tracer and ray
-kind) and Mrays/s per tracer. Uses Debian's python3-matplotlib (hence /usr/bin/python3).
+kind) and Mrays/s per tracer; for a `clrt bench --quality ...` file, build time against
+camera Mrays/s per build quality and scene, Embree medium and high beside them. Uses
+Debian's python3-matplotlib (hence /usr/bin/python3).
 Usage: scripts/plot_bench.py bench.json out.png"""
 import json
 import sys
@@ -10,9 +12,36 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 
+def plot_quality(data, out):
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5))
+    for scene in data["quality"]:
+        name = scene["scene"].split("/")[-1].replace(".obj", "")
+        for col, kind in enumerate(("camera", "shadow")):
+            xs = [l["build_ms_median"] for l in scene["levels"]]
+            ys = [l["tracers"][0]["kinds"][kind]["mrays_median"] for l in scene["levels"]]
+            line = axes[col].plot(xs, ys, "o-", label=name)[0]
+            for l, x, y in zip(scene["levels"], xs, ys):
+                axes[col].annotate(l["quality"][0], (x, y), fontsize=7, xytext=(3, 3), textcoords="offset points")
+            ex = [e["build_ms_median"] for e in scene["embree"]]
+            ey = [e["kinds"][kind]["mrays_median"] for e in scene["embree"]]
+            axes[col].plot(ex, ey, "x--", color=line.get_color(), alpha=0.6)
+    for col, kind in enumerate(("camera", "shadow")):
+        axes[col].set_xscale("log")
+        axes[col].set_xlabel("BLAS build ms (median; collapse included)")
+        axes[col].set_ylabel(f"host wide {kind} Mrays/s (median)")
+        axes[col].set_title(f"build quality f/m/h (o) and Embree medium/high (x): {kind} rays")
+        axes[col].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    print("wrote", out)
+
+
 def main():
     data = json.load(open(sys.argv[1]))
     out = sys.argv[2]
+    if "quality" in data:
+        plot_quality(data, out)
+        return
     scenes = data["scenes"]
     fig, axes = plt.subplots(len(scenes), 2, figsize=(13, 4.2 * len(scenes)), squeeze=False)
     markers = {"camera": "o", "shadow": "s", "diffuse": "^"}

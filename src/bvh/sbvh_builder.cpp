@@ -18,6 +18,9 @@ constexpr int kObjectBins = 32, kSpatialBins = 16;
 /// reinsertion after) SAH 42.77 against 42.75 with 16 slabs everywhere, for two thirds of the
 /// CPU time (1.01 against 1.48 s for the process).
 constexpr size_t kSmallNode = 256, kMinSpatial = 16;
+/// Nodes of fewer references than this bin their centroids into kSmallObjectBins.
+constexpr size_t kSmallObjectNode = 32;
+constexpr int kSmallObjectBins = 8;
 constexpr int kSmallSpatialBins = 8;
 /// Spatial splits are tried where the object split's children overlap by more than this
 /// fraction of the root's area (Stich et al.'s alpha).
@@ -120,6 +123,7 @@ struct Split {
   Box left, right;
   size_t left_count = 0, right_count = 0;
   float bin_lo = 0, bin_scale = 0;  ///< the object split's centroid binning on its axis
+  int bins = 0;                     ///< and its bin count
   float plane = 0;                  ///< the spatial split's plane
 };
 
@@ -213,32 +217,36 @@ class SpatialBuilder {
   /// cheapest boundary; keeps it in best when cheaper.
   static void sweep(const Box* bins, const size_t* enter, const size_t* exit, int nb, int axis, bool spatial,
                     Split& best) {
-    Box right[kObjectBins];
+    float right_area[kObjectBins];
     size_t right_n[kObjectBins];
     Box acc;
     size_t cnt = 0;
     for (int i = nb - 1; i > 0; --i) {
       acc.grow(bins[i]);
       cnt += exit[i];
-      right[i] = acc;
+      right_area[i] = acc.half_area();
       right_n[i] = cnt;
     }
     acc = Box{};
     cnt = 0;
+    int found = 0;
+    size_t found_left = 0;
     for (int i = 1; i < nb; ++i) {
       acc.grow(bins[i - 1]);
       cnt += enter[i - 1];
       if (cnt == 0 || right_n[i] == 0) continue;
-      const float c = acc.half_area() * float(cnt) + right[i].half_area() * float(right_n[i]);
-      if (c < best.cost) {
-        best.cost = c, best.axis = axis, best.bin = i, best.spatial = spatial;
-        best.left = acc, best.right = right[i], best.left_count = cnt, best.right_count = right_n[i];
-      }
+      const float c = acc.half_area() * float(cnt) + right_area[i] * float(right_n[i]);
+      if (c < best.cost) best.cost = c, found = i, found_left = cnt;
     }
+    if (found == 0) return;
+    best.axis = axis, best.bin = found, best.spatial = spatial;
+    best.left = Box{}, best.right = Box{};
+    for (int i = 0; i < nb; ++i) (i < found ? best.left : best.right).grow(bins[i]);
+    best.left_count = found_left, best.right_count = right_n[found];
   }
 
-  static int object_bin(float c2, float lo, float scale) {
-    return std::clamp(int((c2 - lo) * scale), 0, kObjectBins - 1);
+  static int object_bin(float c2, float lo, float scale, int nb) {
+    return std::clamp(int((c2 - lo) * scale), 0, nb - 1);
   }
 
   static Box centroid_box(const Task& t) {
@@ -253,24 +261,31 @@ class SpatialBuilder {
   /// Bins the twice-centroids along the three axes in one pass over the references.
   Split object_split(const Task& t, const Box& centroids) const {
     Split best;
+    const int nb = t.refs.size() < kSmallObjectNode ? kSmallObjectBins : kObjectBins;
     const F4 ext = centroids.hi - centroids.lo;
     float scale[4] = {0, 0, 0, 0};
-    for (int a = 0; a < 3; ++a) scale[a] = ext[a] > 0 ? float(kObjectBins) * (1.0f - 1e-6f) / ext[a] : 0.0f;
+    for (int a = 0; a < 3; ++a) scale[a] = ext[a] > 0 ? float(nb) * (1.0f - 1e-6f) / ext[a] : 0.0f;
     const F4 scale4 = load4(scale);
-    Box bins[3][kObjectBins];
-    size_t count[3][kObjectBins] = {};
+    // per-thread bins, cleared as far as used (a node of a few references would otherwise
+    // spend more on clearing 96 boxes than on binning)
+    thread_local Box bins[3][kObjectBins];
+    thread_local size_t count[3][kObjectBins];
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < nb; ++b) bins[a][b] = Box{}, count[a][b] = 0;
+    const rt_int4 top = rt_isplat4(nb - 1);
     for (const Ref& r : t.refs) {
-      const F4 k = (r.box.centroid2() - centroids.lo) * scale4;
+      rt_int4 k = __builtin_convertvector((r.box.centroid2() - centroids.lo) * scale4, rt_int4);
+      k = RT_SELECT4(k, top, k > top);
+      k = RT_SELECT4(k, rt_isplat4(0), k < rt_isplat4(0));
       for (int a = 0; a < 3; ++a) {
-        const int b = std::clamp(int(k[a]), 0, kObjectBins - 1);
-        bins[a][b].grow(r.box);
-        count[a][b]++;
+        bins[a][k[a]].grow(r.box);
+        count[a][k[a]]++;
       }
     }
     for (int a = 0; a < 3; ++a) {
       if (!(ext[a] > 0)) continue;
-      sweep(bins[a], count[a], count[a], kObjectBins, a, false, best);
-      if (best.axis == a) best.bin_lo = centroids.lo[a], best.bin_scale = scale[a];
+      sweep(bins[a], count[a], count[a], nb, a, false, best);
+      if (best.axis == a) best.bin_lo = centroids.lo[a], best.bin_scale = scale[a], best.bins = nb;
     }
     return best;
   }
@@ -297,8 +312,8 @@ class SpatialBuilder {
       float planes[kSpatialBins + 1];
       planes_of(t.box, a, nb, planes);
       const float inv = float(nb) / (t.box.hi[a] - t.box.lo[a]);
-      Box bins[kObjectBins];
-      size_t enter[kObjectBins] = {}, exit[kObjectBins] = {};
+      Box bins[kSpatialBins];
+      size_t enter[kSpatialBins] = {}, exit[kSpatialBins] = {};
       for (const Ref& r : t.refs) {
         const int b0 = slab_of(r.box.lo[a], planes, nb, inv), b1 = slab_of(r.box.hi[a], planes, nb, inv);
         enter[b0]++;
@@ -341,7 +356,7 @@ class SpatialBuilder {
     l.refs.reserve(s.left_count);
     r.refs.reserve(s.right_count);
     for (const Ref& q : t.refs)
-      (object_bin(q.box.centroid2()[s.axis], s.bin_lo, s.bin_scale) < s.bin ? l : r).refs.push_back(q);
+      (object_bin(q.box.centroid2()[s.axis], s.bin_lo, s.bin_scale, s.bins) < s.bin ? l : r).refs.push_back(q);
   }
 
   void partition_spatial(Task& t, const Split& s, Task& l, Task& r) const {
