@@ -3,6 +3,7 @@
 // its override and its round trip through a .clrt file.
 #include <doctest/doctest.h>
 
+#include <cmath>
 #include <map>
 #include <random>
 
@@ -63,6 +64,16 @@ void check_against_oracle(const World& world, const std::string& what) {
     MESSAGE(what << " (" << std::string(layout_name(layout)) << "): " << c.summary());
     CHECK_MESSAGE(c.ok(), what << ": " << c.summary());
   }
+}
+
+/// OBJ text of a mesh (positions and faces).
+std::string obj_text(const Mesh& m) {
+  std::string obj;
+  for (const Vec3& p : m.positions) obj += "v " + std::to_string(p.x) + " " + std::to_string(p.y) + " " + std::to_string(p.z) + "\n";
+  for (size_t i = 0; i < m.indices.size(); i += 3)
+    obj += "f " + std::to_string(m.indices[i] + 1) + " " + std::to_string(m.indices[i + 1] + 1) + " " +
+           std::to_string(m.indices[i + 2] + 1) + "\n";
+  return obj;
 }
 
 }  // namespace
@@ -166,12 +177,7 @@ TEST_CASE("quality: high-quality trees answer like the oracle, before and after 
 
 TEST_CASE("quality: a mesh's scene-file quality, the --quality override and the .clrt round trip") {
   test::TempDir dir("clrt_test_quality");
-  std::string obj;
-  Mesh s = test::uv_sphere({0, 0, 0}, 1.0, 24, 12);
-  for (const Vec3& p : s.positions) obj += "v " + std::to_string(p.x) + " " + std::to_string(p.y) + " " + std::to_string(p.z) + "\n";
-  for (size_t i = 0; i < s.indices.size(); i += 3)
-    obj += "f " + std::to_string(s.indices[i] + 1) + " " + std::to_string(s.indices[i + 1] + 1) + " " + std::to_string(s.indices[i + 2] + 1) + "\n";
-  dir.write("s.obj", obj);
+  dir.write("s.obj", obj_text(test::uv_sphere({0, 0, 0}, 1.0, 24, 12)));
   std::string scene = dir.write("scene.json", R"({"meshes": [{"name": "a", "file": "s.obj", "quality": "high"},
                                                            {"name": "b", "file": "s.obj", "quality": "fast"},
                                                            {"name": "c", "file": "s.obj"}],
@@ -200,4 +206,31 @@ TEST_CASE("quality: a mesh's scene-file quality, the --quality override and the 
   CHECK(r.status != 0);
   r = test::run(dir, {"info", scene, "--quality", "fast"});
   CHECK_MESSAGE(r.status == 0, r.err);
+}
+
+TEST_CASE("quality: a deforming high-quality mesh refits, then rebuilds past the SAH threshold, and answers like the oracle") {
+  test::TempDir dir("clrt_test_quality");
+  Mesh m = test::uv_sphere({0, 0, 0}, 1.0, 48, 24);
+  dir.write("f_000.obj", obj_text(m));
+  Mesh wavy = m, scrambled = m;
+  for (Vec3& p : wavy.positions) p.y += 0.02f * std::sin(5.0f * p.x);
+  // the same topology over scrambled positions: triangles across the sphere, the refit
+  // tree's SAH far past the threshold
+  for (size_t i = 0; i < m.positions.size(); ++i) scrambled.positions[i] = m.positions[(i * 7919) % m.positions.size()];
+  dir.write("f_001.obj", obj_text(wavy));
+  dir.write("f_002.obj", obj_text(scrambled));
+  std::string scene = dir.write("scene.json", R"({"meshes": [{"name": "s", "file": "f_000.obj", "frames": "f_%03d.obj",
+                                                               "quality": "high"}],
+                                                  "instances": [{"mesh": "s"}], "fps": 1})");
+  World world(load_scene(scene));
+  REQUIRE(world.blases()[0].quality() == BuildQuality::high);
+  FrameTimings refit = world.set_time(1.0);
+  CHECK(refit.refits == 1);
+  CHECK(refit.rebuilds == 0);
+  check_against_oracle(world, "wavy frame, refitted");
+  FrameTimings rebuilt = world.set_time(2.0);
+  CHECK(rebuilt.rebuilds == 1);
+  CHECK(world.blases()[0].quality() == BuildQuality::high);
+  CHECK(world.buffers().tris.size() == world.blases()[0].triangles().size());  // the arrays follow the new tree
+  check_against_oracle(world, "scrambled frame, rebuilt");
 }
