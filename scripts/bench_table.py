@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Prints the README's performance table (Markdown) from `clrt bench --json` output.
+"""Prints the README's performance table (Markdown) from `clrt bench --json` output, or its
+build-quality table from `clrt bench --quality ... --json` output.
 
 Usage: scripts/bench_table.py out/bench.json
 Rates are the medians of the run; (x E) is the rate over Embree's on the same rays, shown for
@@ -33,8 +34,41 @@ def sci(x):
     return "0" if x == 0 else f"{x:.1e}"
 
 
+def quality_table(doc):
+    print("| mesh | build | build ms | SAH | wide SAH | refs/tri | host camera | host shadow | PoCL camera | PoCL shadow |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for scene in doc["quality"]:
+        name = scene["scene"].split("/")[-1].replace(".obj", "")
+        first = True
+        for l in scene["levels"]:
+            t = l["tracers"]
+            host = t[0]["kinds"]
+            cl = t[1]["kinds"] if len(t) > 1 else None
+            cells = [rate(host["camera"]["mrays_median"]), rate(host["shadow"]["mrays_median"])]
+            cells += [rate(cl["camera"]["mrays_median"]), rate(cl["shadow"]["mrays_median"])] if cl else ["-", "-"]
+            print(f"| {name if first else ''} | {l['quality']} | {l['build_ms_median']:.1f} | {l['sah']:.2f} | "
+                  f"{l['wide_sah']:.2f} | {l['references_per_triangle']:.3f} | " + " | ".join(cells) + " |")
+            first = False
+        for e in scene["embree"]:
+            label = "Embree high" if " high" in e["name"] else "Embree medium"
+            print(f"|  | {label} | {e['build_ms_median']:.1f} | | | | {rate(e['kinds']['camera']['mrays_median'])} | "
+                  f"{rate(e['kinds']['shadow']['mrays_median'])} | | |")
+    print()
+    for scene in doc["quality"]:
+        name = scene["scene"].split("/")[-1].replace(".obj", "")
+        parts = []
+        for b in scene.get("break_even", []):
+            if b["from"] == "medium" or (b["from"] == "fast" and b["to"] == "medium"):
+                r = "never" if b["rays"] is None else f"{b['rays'] / 1e6:.3g} M rays"
+                parts.append(f"{b['from']} to {b['to']} {r}")
+        print(f"- {name}: " + "; ".join(parts))
+
+
 def main(path):
     doc = json.load(open(path))
+    if "quality" in doc:
+        quality_table(doc)
+        return
     print("| scene | tracer | camera Mrays/s | shadow | diffuse | camera hit/miss differs | id differs | occl. flips |")
     print("|---|---|---|---|---|---|---|---|")
     for scene in doc["scenes"]:
