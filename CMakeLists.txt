@@ -24,6 +24,9 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(TINYOBJ REQUIRED IMPORTED_TARGET tinyobjloader)
 pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
 find_path(CLHPP_INCLUDE CL/opencl.hpp REQUIRED)
+# Debian's libtinygltf-dev: the header is compiled into clrt (src/scene/tiny_gltf.cpp), so the
+# sanitizer and fuzzer builds instrument it too.
+find_path(TINYGLTF_INCLUDE tiny_gltf.h REQUIRED)
 find_package(embree 3 QUIET)
 
 # Floating-point contraction off everywhere: the host tracer must do exactly the kernels'
@@ -45,6 +48,10 @@ file(GLOB CLRT_LIB_SOURCES CONFIGURE_DEPENDS
   src/core/*.cpp src/scene/*.cpp src/bvh/*.cpp src/trace/*.cpp src/render/*.cpp)
 add_library(clrt_lib STATIC ${CLRT_LIB_SOURCES})
 target_include_directories(clrt_lib PUBLIC src kernels ${CLHPP_INCLUDE})
+target_include_directories(clrt_lib PRIVATE ${TINYGLTF_INCLUDE})
+# Every file that includes tiny_gltf.h must see the same configuration: no image writer, and
+# external images left to clrt (read and checked as OBJ textures are).
+target_compile_definitions(clrt_lib PRIVATE TINYGLTF_NO_STB_IMAGE_WRITE TINYGLTF_NO_EXTERNAL_IMAGE)
 target_compile_definitions(clrt_lib PUBLIC
   CLRT_KERNEL_DIR="${CMAKE_SOURCE_DIR}/kernels"
   CL_HPP_TARGET_OPENCL_VERSION=120 CL_HPP_MINIMUM_OPENCL_VERSION=120 CL_HPP_ENABLE_EXCEPTIONS)

@@ -13,7 +13,11 @@
 namespace clrt {
 
 void SceneArgs::add(CLI::App* cmd) {
-  cmd->add_option("scene", scene, "scene file (.json), mesh (.obj) or built scene (.clrt)")->required();
+  cmd->add_option("scene", scene, "scene file (.json), mesh (.obj), glTF (.gltf, .glb) or built scene (.clrt)")->required();
+  cmd->add_option("--camera", camera,
+                  "camera N of a glTF file: its N-th perspective camera in a depth-first walk of the scene's nodes "
+                  "(default: the first; without cameras the bounds are framed)")
+      ->check(CLI::Range(0, 1 << 20));
   cmd->add_option("--tlas", tlas, "TLAS builder: sah or ploc")->capture_default_str();
   cmd->add_flag("--verbose,-v", verbose, "print build details");
 }
@@ -23,11 +27,12 @@ std::unique_ptr<World> SceneArgs::load() const {
   options.tlas_builder = parse_tlas_builder(tlas);
   Timer t;
   if (ends_with(scene, ".clrt")) {
+    if (camera > 0) throw Error(scene, "--camera " + std::to_string(camera) + ": a .clrt file holds one camera (--camera 0)");
     auto world = load_world(scene, options);
     if (verbose) std::printf("loaded prebuilt %s in %.1f ms (no BLAS build)\n", scene.c_str(), t.ms());
     return world;
   }
-  Scene s = load_scene(scene);
+  Scene s = load_scene(scene, camera);
   double load_ms = t.ms();
   auto world = std::make_unique<World>(std::move(s), options);
   if (verbose)
@@ -35,6 +40,8 @@ std::unique_ptr<World> SceneArgs::load() const {
                 world->blas_build_ms(), world->tlas().stats.build_ms);
   return world;
 }
+
+Scene SceneArgs::load_scene_only() const { return load_scene(scene, camera); }
 
 void DeviceArgs::add(CLI::App* cmd) {
   cmd->add_option("--device", device,

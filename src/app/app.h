@@ -15,9 +15,12 @@ struct SceneArgs {
   std::string scene;
   std::string tlas = "sah";
   bool verbose = false;
+  int camera = -1;  ///< --camera N: a glTF file's N-th perspective camera (-1: the first)
   void add(CLI::App* cmd);
-  /// Loads and builds the world (scene JSON or .obj).
+  /// Loads and builds the world (scene JSON, .obj, glTF or .clrt).
   std::unique_ptr<World> load() const;
+  /// Loads the scene without building it (not for .clrt files).
+  Scene load_scene_only() const;
 };
 
 /// --device host|cl|cl:P:D|auto, --threads, --layout binary|wide|auto.

@@ -30,6 +30,7 @@ void add_info(CLI::App& app) {
       print_stats("BLAS", b.stats());
     }
     std::printf("instances %zu, lights %zu\n", s.instances.size(), s.lights.size());
+    if (s.camera_count > 1) std::printf("cameras %zu (--camera 0 .. %zu)\n", s.camera_count, s.camera_count - 1);
     std::printf("triangles: %zu unique, %zu instanced\n", s.unique_triangle_count(),
                 s.instanced_triangle_count());
     if (!world->tlas().nodes.empty()) print_stats("TLAS", world->tlas().stats);

@@ -30,7 +30,7 @@ void add_rays(CLI::App& app) {
     if (*kind == "camera") {
       // A .clrt holds a built world (its scene inside); other scenes need no build for this.
       std::vector<RtRay> rays = ends_with(args->scene, ".clrt") ? camera_rays(args->load()->scene(), *width, *height)
-                                                                : camera_rays(load_scene(args->scene), *width, *height);
+                                                                : camera_rays(args->load_scene_only(), *width, *height);
       write_rays(*out, rays);
       std::printf("wrote %zu camera rays (%dx%d, pixel centres) to %s\n", rays.size(), *width, *height, out->c_str());
       return;

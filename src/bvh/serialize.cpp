@@ -218,6 +218,12 @@ std::string scene_hash(const Scene& s) {
 
 void save_world(const World& world, const std::string& path) {
   const Scene& s = world.scene();
+  // The scene section has no place for these yet; refused rather than dropped.
+  for (const Instance& i : s.instances)
+    if (i.node_chain) throw Error(s.path, "glTF node animation cannot be stored in a .clrt file (yet)");
+  for (const Mesh& m : s.meshes)
+    if (m.texture_data)
+      throw Error(s.path, "texture " + m.diffuse_texture + " is embedded in the file; a .clrt file stores textures by path only");
   Writer w;
   std::string j = scene_to_json(s).dump();
   w.section(scene_json, j.data(), j.size());

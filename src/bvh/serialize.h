@@ -19,6 +19,8 @@ namespace clrt {
 /// Version of the shared struct layouts (kernels/rt_types.h); bump on any change.
 constexpr uint32_t kLayoutVersion = 3;  // 2: RtWideNode, RtTriPacket, RtInstance.wide_root; 3: RtWideNode.meta order rows
 
+/// Writes a built world; throws Error for glTF scenes with node animation or embedded textures,
+/// which the format does not hold.
 void save_world(const World& world, const std::string& path);
 /// Loads a .clrt file; truncated, corrupt, foreign-endian or other-version files are
 /// rejected with Error(path, what).

@@ -123,7 +123,7 @@ void World::update_instances(double t) {
   for (size_t i = 0; i < n; ++i) {
     const Instance& inst = scene_.instances[i];
     Mat4 m = inst.world_from_object_at(t);
-    if (inst.motion.active()) check_transform(m, scene_.path + ": instances[" + std::to_string(i) + "] at t=" + std::to_string(t));
+    if (inst.motion.active() || inst.node_chain) check_transform(m, scene_.path + ": instances[" + std::to_string(i) + "] at t=" + std::to_string(t));
     world_from_object_[i] = m;
     object_from_world_[i] = m.inverse();
   }

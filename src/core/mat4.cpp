@@ -36,6 +36,22 @@ Mat4 Mat4::rotate(const Vec3d& axis, double degrees) {
   return r;
 }
 
+Mat4 Mat4::quaternion(double x, double y, double z, double w) {
+  double n = std::sqrt(x * x + y * y + z * z + w * w);
+  x /= n, y /= n, z /= n, w /= n;
+  Mat4 r;
+  r(0, 0) = 1 - 2 * (y * y + z * z);
+  r(0, 1) = 2 * (x * y - z * w);
+  r(0, 2) = 2 * (x * z + y * w);
+  r(1, 0) = 2 * (x * y + z * w);
+  r(1, 1) = 1 - 2 * (x * x + z * z);
+  r(1, 2) = 2 * (y * z - x * w);
+  r(2, 0) = 2 * (x * z - y * w);
+  r(2, 1) = 2 * (y * z + x * w);
+  r(2, 2) = 1 - 2 * (x * x + y * y);
+  return r;
+}
+
 Mat4 Mat4::operator*(const Mat4& b) const {
   Mat4 r;
   for (int i = 0; i < 4; ++i)

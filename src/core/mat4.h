@@ -17,6 +17,8 @@ struct Mat4 {
   static Mat4 scale(const Vec3d& s);
   /// Rotation by degrees about an axis (normalised here; must be non-zero).
   static Mat4 rotate(const Vec3d& axis, double degrees);
+  /// Rotation by the quaternion (x, y, z, w), normalised here (must be non-zero).
+  static Mat4 quaternion(double x, double y, double z, double w);
 
   Mat4 operator*(const Mat4& b) const;
   Vec3d point(const Vec3d& p) const;

@@ -83,7 +83,8 @@ void update_shade_buffers(const World& world, ShadeBuffers& sb) {
         int w, h, n;
         // Read through read_file (regular files only, size-capped) rather than stbi_load's own
         // fopen, so a texture swapped for a device or FIFO since load_obj checked it is refused.
-        std::string file = read_file(m.diffuse_texture, kMaxTextureBytes, Pipes::refused, "a texture");
+        std::string file = m.texture_data ? *m.texture_data
+                                          : read_file(m.diffuse_texture, kMaxTextureBytes, Pipes::refused, "a texture");
         if (file.size() > size_t(INT_MAX)) throw Error(m.diffuse_texture, "is too large for a texture");
         unsigned char* px = stbi_load_from_memory(reinterpret_cast<const unsigned char*>(file.data()),
                                                   int(file.size()), &w, &h, &n, 4);

@@ -1,6 +1,7 @@
 #pragma once
-/// Triangle meshes as loaded from OBJ files.
+/// Triangle meshes as loaded from OBJ files (or glTF primitives, gltf.h).
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -19,6 +20,9 @@ struct Mesh {
   std::vector<Vec3> corner_normals;  ///< 3 per triangle when the OBJ has normals, else empty
   std::vector<float> corner_uvs;     ///< 6 per triangle when the OBJ has texcoords, else empty
   std::string diffuse_texture;       ///< map_Kd of the first material, resolved path, or ""
+  /// Encoded image bytes of a texture embedded in the scene file (glTF), or null; diffuse_texture
+  /// then names it ("scene.glb#images[0]") instead of being a path.
+  std::shared_ptr<const std::string> texture_data;
 
   size_t triangle_count() const { return indices.size() / 3; }
   Vec3 vertex(size_t tri, int corner) const { return positions[indices[3 * tri + corner]]; }

@@ -8,18 +8,63 @@
 #include <cctype>
 #include <cfloat>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <set>
 #include <unordered_set>
 
 #include "core/error.h"
 #include "core/file_util.h"
+#include "gltf.h"
 
 namespace clrt {
 
 using nlohmann::json;
 
+void KeyTrack::sample(double t, double* out) const {
+  const size_t n = times.size(), w = size_t(width);
+  size_t k = size_t(std::upper_bound(times.begin(), times.end(), t) - times.begin());
+  if (k == 0 || k == n || step) {
+    const double* v = &values[w * (k == 0 ? 0 : k - 1)];
+    std::copy(v, v + w, out);
+    return;
+  }
+  const double* a = &values[w * (k - 1)];
+  const double* b = &values[w * k];
+  double s = (t - times[k - 1]) / (times[k] - times[k - 1]);
+  if (width != 4) {
+    for (size_t i = 0; i < w; ++i) out[i] = a[i] + s * (b[i] - a[i]);
+    return;
+  }
+  // Slerp on the shorter arc; nearly parallel quaternions interpolate linearly (then normalised
+  // by Mat4::quaternion).
+  double d = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
+  double sign = d < 0 ? -1 : 1;
+  d = std::fabs(d);
+  double wa = 1 - s, wb = s;
+  if (d < 0.9995) {
+    double theta = std::acos(std::min(1.0, d)), sn = std::sin(theta);
+    wa = std::sin((1 - s) * theta) / sn, wb = std::sin(s * theta) / sn;
+  }
+  for (size_t i = 0; i < 4; ++i) out[i] = wa * a[i] + sign * wb * b[i];
+}
+
+Mat4 NodeTransform::at(double t) const {
+  if (!animated) return fixed;
+  Vec3d tr = translation, sc = scale;
+  std::array<double, 4> q = rotation;
+  if (!translation_keys.empty()) translation_keys.sample(t, &tr.x);
+  if (!rotation_keys.empty()) rotation_keys.sample(t, q.data());
+  if (!scale_keys.empty()) scale_keys.sample(t, &sc.x);
+  return Mat4::translate(tr) * Mat4::quaternion(q[0], q[1], q[2], q[3]) * Mat4::scale(sc);
+}
+
 Mat4 Instance::world_from_object_at(double t) const {
+  if (node_chain) {
+    Mat4 m;
+    for (const NodeTransform& n : *node_chain) m = m * n.at(t);
+    return m;
+  }
   if (!motion.active()) return world_from_object;
   double tt = t + motion.phase;
   Mat4 spin = Mat4::rotate(motion.spin_axis, motion.spin_deg_per_s * tt);
@@ -41,7 +86,7 @@ size_t Scene::unique_triangle_count() const {
 
 bool Scene::animated() const {
   for (const Instance& i : instances)
-    if (i.motion.active()) return true;
+    if (i.motion.active() || i.node_chain) return true;
   for (const std::string& p : frame_patterns)
     if (!p.empty()) return true;
   return false;
@@ -136,6 +181,14 @@ Camera frame_bounds(const Aabb& b) {
   double dist = radius / std::sin(c.fov_y * 0.5 * M_PI / 180.0);
   c.eye = center + Vec3d{0.0, 0.35, 1.0} * (dist / length(Vec3d{0.0, 0.35, 1.0}));
   return c;
+}
+
+Light default_light(const Aabb& b) {
+  Light light;
+  Vec3d c{b.center()};
+  double r = b.empty() ? 1.0 : length(Vec3d{b.extent()});
+  light.position = c + Vec3d{0.6, 1.0, 0.8} * r;
+  return light;
 }
 
 namespace {
@@ -509,9 +562,15 @@ Scene parse_scene(const std::string& text, const std::string& path) {
   return scene;
 }
 
-Scene load_scene(const std::string& path) {
+Scene load_scene(const std::string& path, int camera) {
   std::string lower = path;
   for (char& c : lower) c = char(std::tolower(static_cast<unsigned char>(c)));
+  if (ends_with(lower, ".gltf") || ends_with(lower, ".glb")) {
+    Scene scene = load_gltf(path, camera);
+    if (!scene.load_note.empty()) std::fprintf(stderr, "%s\n", scene.load_note.c_str());
+    return scene;
+  }
+  if (camera > 0) throw Error(path, "--camera " + std::to_string(camera) + ": the scene has one camera (--camera 0)");
   if (ends_with(lower, ".obj")) {
     Scene scene;
     scene.path = path;
@@ -520,11 +579,7 @@ Scene load_scene(const std::string& path) {
     scene.instances.push_back(Instance{});
     Aabb b = scene.world_bounds();
     scene.camera = frame_bounds(b);
-    Light light;
-    Vec3d c{b.center()};
-    double r = b.empty() ? 1.0 : length(Vec3d{b.extent()});
-    light.position = c + Vec3d{0.6, 1.0, 0.8} * r;
-    scene.lights.push_back(light);
+    scene.lights.push_back(default_light(b));
     return scene;
   }
   return parse_scene(read_file(path, kMaxSceneBytes, Pipes::accepted, "a scene file"), path);

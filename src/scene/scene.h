@@ -1,6 +1,8 @@
 #pragma once
 /// Scenes: meshes, placed instances, camera, lights, animation. Loaded from the JSON scene
 /// format (README "Scene format") or from a bare .obj file.
+#include <array>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -35,6 +37,31 @@ struct Motion {
   bool active() const { return spin_deg_per_s != 0 || bounce.x != 0 || bounce.y != 0 || bounce.z != 0; }
 };
 
+/// A keyframed animation channel (glTF): increasing key times in seconds and `width` values
+/// per key (3: translation or scale; 4: rotation quaternion x y z w). Before the first key and
+/// after the last the end value holds; between keys STEP keeps the earlier value, LINEAR
+/// interpolates (rotations by slerp along the shorter arc).
+struct KeyTrack {
+  std::vector<double> times, values;
+  int width = 3;
+  bool step = false;
+  bool empty() const { return times.empty(); }
+  /// The value at time t into out[0 .. width).
+  void sample(double t, double* out) const;
+};
+
+/// The local transform of one node of an instance's node chain: a fixed matrix, or T R S whose
+/// parts are rest values or keyframed tracks.
+struct NodeTransform {
+  Mat4 fixed;
+  bool animated = false;  ///< false: `fixed` is the transform
+  Vec3d translation{0, 0, 0}, scale{1, 1, 1};
+  std::array<double, 4> rotation{0, 0, 0, 1};  ///< quaternion x y z w
+  KeyTrack translation_keys, rotation_keys, scale_keys;
+  /// T R S at time t (or `fixed`).
+  Mat4 at(double t) const;
+};
+
 /// A placed mesh. world_from_object = T R S (or the given matrix); the inverse is derived.
 struct Instance {
   uint32_t mesh = 0;
@@ -42,7 +69,10 @@ struct Instance {
   Vec3d color{0.8, 0.8, 0.8};
   double mirror = 0;
   Motion motion;
-  /// Transform at time t (seconds): world_from_object with the motion applied.
+  /// Keyframed node chain (glTF animation), root first, or null: when set, the transform at t
+  /// is the product of its nodes' transforms at t, composed in double, and `motion` is unused.
+  std::shared_ptr<const std::vector<NodeTransform>> node_chain;
+  /// Transform at time t (seconds): world_from_object with the motion (or node chain) applied.
   Mat4 world_from_object_at(double t) const;
 };
 
@@ -74,6 +104,10 @@ struct Scene {
   std::vector<Light> lights;
   Vec3d sky_top{0.55, 0.7, 0.95}, sky_bottom{0.95, 0.95, 0.95};
   double fps = 24;
+  /// What the loader left out, in one line ("" when nothing): glTF features clrt ignores.
+  std::string load_note;
+  /// Cameras the file defines (--camera picks one of 0 .. camera_count-1); camera is the one chosen.
+  size_t camera_count = 1;
   /// Triangles over all instances (a mesh counts once per instance).
   size_t instanced_triangle_count() const;
   /// Triangles over the unique meshes.
@@ -84,9 +118,11 @@ struct Scene {
   Aabb world_bounds() const;
 };
 
-/// Loads a JSON scene or a bare .obj, by its suffix in any case (one identity instance, a
-/// framing camera, one light). Throws Error naming the file and the offending key.
-Scene load_scene(const std::string& path);
+/// Loads a JSON scene, a bare .obj (one identity instance, a framing camera, one light) or a
+/// glTF file (.gltf, .glb; see gltf.h), by its suffix in any case; `camera` picks one of a glTF
+/// file's cameras (-1: the first; other scenes have camera 0 only). A glTF load_note is
+/// printed to stderr. Throws Error naming the file and the offending key.
+Scene load_scene(const std::string& path, int camera = -1);
 
 /// Parses scene JSON text as if read from `path`, whose directory resolves mesh paths. Throws
 /// Error("path: key: what") on unknown or duplicate keys, wrong types, missing or bad mesh
@@ -118,5 +154,9 @@ void check_fps(double fps, const std::string& file);
 
 /// Camera looking at the bounds from the front, a little above.
 Camera frame_bounds(const Aabb& b);
+
+/// The light a scene without lights gets (a bare .obj, a glTF file without lights): a point
+/// light above, right and in front of the bounds.
+Light default_light(const Aabb& b);
 
 }  // namespace clrt

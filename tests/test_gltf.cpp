@@ -1,0 +1,371 @@
+// glTF scenes: files exported by assimp from the scanned and committed OBJ meshes trace and
+// render as their OBJ sources do; a small hand-written glTF gives the documented transforms,
+// instancing, materials, camera, lights and animation; every kind of bad file is refused with
+// one line naming the file and the glTF path.
+#include <doctest/doctest.h>
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "bvh/world.h"
+#include "cli_util.h"
+#include "core/error.h"
+#include "oracle.h"
+#include "render/render.h"
+#include "scene/gltf.h"
+#include "trace/host_tracer.h"
+
+using namespace clrt;
+using clrt::test::TempDir;
+using nlohmann::json;
+
+namespace {
+
+std::string base64(const std::string& bytes) {
+  static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  for (size_t i = 0; i < bytes.size(); i += 3) {
+    uint32_t v = uint32_t(uint8_t(bytes[i])) << 16;
+    if (i + 1 < bytes.size()) v |= uint32_t(uint8_t(bytes[i + 1])) << 8;
+    if (i + 2 < bytes.size()) v |= uint32_t(uint8_t(bytes[i + 2]));
+    out += k[v >> 18 & 63];
+    out += k[v >> 12 & 63];
+    out += i + 1 < bytes.size() ? k[v >> 6 & 63] : '=';
+    out += i + 2 < bytes.size() ? k[v & 63] : '=';
+  }
+  return out;
+}
+
+template <class T>
+void append(std::string& buf, std::initializer_list<T> values) {
+  for (T v : values) buf.append(reinterpret_cast<const char*>(&v), sizeof v);
+}
+
+/// The minimal scene the tests corrupt: a unit square (4 vertices, 6 uint16 indices) drawn by
+/// two nodes under a translated root (instancing), a camera node, a point light, a material,
+/// and a translation track (2 keys) on the first mesh node. Buffer layout in bytes: positions
+/// 0..48, indices 48..60, key times 60..68, translations 68..92.
+struct Minimal {
+  std::string bin;
+  json doc;
+  Minimal() {
+    append<float>(bin, {0, 0, 0, 1, 0, 0, 0, 1, 0, 1, 1, 0});
+    append<uint16_t>(bin, {0, 1, 2, 2, 1, 3});
+    append<float>(bin, {0, 1});
+    append<float>(bin, {0, 2, 0, 0, 4, 0});
+    doc = json::parse(R"({
+      "asset": {"version": "2.0"},
+      "scene": 0,
+      "scenes": [{"nodes": [0, 3]}],
+      "nodes": [
+        {"children": [1, 2], "translation": [1, 0, 0]},
+        {"mesh": 0, "translation": [0, 2, 0], "rotation": [0, 0, 0.7071067811865476, 0.7071067811865476], "scale": [2, 2, 2]},
+        {"mesh": 0, "matrix": [1,0,0,0, 0,1,0,0, 0,0,1,0, 5,6,7,1]},
+        {"camera": 0, "translation": [0, 1, 10], "extensions": {"KHR_lights_punctual": {"light": 0}}}
+      ],
+      "cameras": [{"type": "perspective", "perspective": {"yfov": 0.8, "znear": 0.1}}],
+      "extensionsUsed": ["KHR_lights_punctual"],
+      "extensions": {"KHR_lights_punctual": {"lights": [{"type": "point", "color": [1, 0.5, 0.25], "intensity": 20}]}},
+      "meshes": [{"name": "square", "primitives": [{"attributes": {"POSITION": 0}, "indices": 1, "material": 0}]}],
+      "materials": [{"pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.25, 1, 1], "metallicFactor": 0.5, "roughnessFactor": 0.5}}],
+      "accessors": [
+        {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3", "min": [0,0,0], "max": [1,1,0]},
+        {"bufferView": 1, "componentType": 5123, "count": 6, "type": "SCALAR"},
+        {"bufferView": 2, "componentType": 5126, "count": 2, "type": "SCALAR", "min": [0], "max": [1]},
+        {"bufferView": 3, "componentType": 5126, "count": 2, "type": "VEC3"}
+      ],
+      "bufferViews": [
+        {"buffer": 0, "byteOffset": 0, "byteLength": 48},
+        {"buffer": 0, "byteOffset": 48, "byteLength": 12},
+        {"buffer": 0, "byteOffset": 60, "byteLength": 8},
+        {"buffer": 0, "byteOffset": 68, "byteLength": 24}
+      ],
+      "buffers": [{"byteLength": 92}],
+      "animations": [{"channels": [{"sampler": 0, "target": {"node": 1, "path": "translation"}}],
+                      "samplers": [{"input": 2, "output": 3, "interpolation": "LINEAR"}]}]
+    })");
+  }
+  /// The .gltf text, buffer embedded as a base64 data URI.
+  std::string gltf() const {
+    json d = doc;
+    d["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64(bin);
+    return d.dump();
+  }
+  /// The .glb bytes: header, JSON chunk (space-padded), BIN chunk (zero-padded).
+  std::string glb() const {
+    std::string j = doc.dump(), b = bin;
+    while (j.size() % 4) j += ' ';
+    while (b.size() % 4) b += '\0';
+    std::string out;
+    append<uint32_t>(out, {0x46546C67u, 2u, uint32_t(12 + 8 + j.size() + 8 + b.size())});
+    append<uint32_t>(out, {uint32_t(j.size()), 0x4E4F534Au});
+    out += j;
+    append<uint32_t>(out, {uint32_t(b.size()), 0x004E4942u});
+    return out + b;
+  }
+  void set_float(size_t offset, float v) { std::memcpy(&bin[offset], &v, 4); }
+  void set_u16(size_t offset, uint16_t v) { std::memcpy(&bin[offset], &v, 2); }
+};
+
+/// Expects parse_gltf of `data` (as file `name`) to throw exactly "name: what".
+void expect_refused(const std::string& label, const std::string& data, const std::string& name, const std::string& what,
+                    int camera = -1) {
+  std::string msg;
+  try {
+    parse_gltf(data, name, camera);
+  } catch (const Error& e) {
+    msg = e.what();
+  } catch (const std::exception& e) {
+    FAIL_CHECK(label << ": threw a non-clrt exception: " << e.what());
+    return;
+  }
+  CHECK_MESSAGE(msg == name + ": " + what, label << ": got \"" << msg << "\", expected \"" << name << ": " << what << "\"");
+}
+
+void check_matrix(const std::string& label, const Mat4& got, const Mat4& want, double tol = 1e-12) {
+  for (int i = 0; i < 16; ++i)
+    CHECK_MESSAGE(std::fabs(got.m[i] - want.m[i]) <= tol, label << ": entry (" << i / 4 << ", " << i % 4 << ") is "
+                                                                << got.m[i] << ", expected " << want.m[i]);
+}
+
+/// Runs `assimp export` and requires it to succeed.
+void assimp_export(const std::string& in, const std::string& out, const char* format) {
+  std::string cmd = "assimp export " + test::quote(in) + " " + test::quote(out) + " -f " + format + " >/dev/null 2>&1";
+  REQUIRE_MESSAGE(std::system(cmd.c_str()) == 0, "failed: " << cmd);
+}
+
+}  // namespace
+
+TEST_CASE("gltf: nodes, instancing, material, camera and light of a hand-written file") {
+  Minimal m;
+  for (const char* kind : {"gltf", "glb"}) {
+    INFO(kind);
+    Scene s = parse_gltf(std::string(kind) == "gltf" ? m.gltf() : m.glb(), std::string("min.") + kind);
+    // One BLAS for the mesh, two instances of it (nodes 1 and 2).
+    REQUIRE(s.meshes.size() == 1);
+    REQUIRE(s.instances.size() == 2);
+    CHECK(s.meshes[0].triangle_count() == 2);
+    CHECK(s.meshes[0].indices == std::vector<uint32_t>{0, 1, 2, 2, 1, 3});
+    Mat4 root = Mat4::translate({1, 0, 0});
+    check_matrix("node 1", s.instances[0].world_from_object,
+                 root * Mat4::translate({0, 2, 0}) * Mat4::rotate({0, 0, 1}, 90) * Mat4::scale({2, 2, 2}));
+    check_matrix("node 2 (column-major matrix)", s.instances[1].world_from_object, root * Mat4::translate({5, 6, 7}));
+    CHECK(s.instances[0].mesh == 0);
+    CHECK(s.instances[1].mesh == 0);
+    CHECK(s.instances[0].color.x == 0.5);
+    CHECK(s.instances[0].color.y == 0.25);
+    CHECK(s.instances[0].color.z == 1.0);
+    CHECK(s.instances[0].mirror == 0.25);  // metallic 0.5 * (1 - roughness 0.5)
+    CHECK(s.camera.eye.x == 0);
+    CHECK(s.camera.eye.y == 1);
+    CHECK(s.camera.eye.z == 10);
+    CHECK(s.camera.target.z == 9);
+    CHECK(s.camera.fov_y == doctest::Approx(0.8 * 180 / M_PI).epsilon(1e-15));
+    REQUIRE(s.lights.size() == 1);
+    CHECK(s.lights[0].type == Light::Type::point);
+    CHECK(s.lights[0].position.z == 10);
+    CHECK(s.lights[0].intensity.x == 20);
+    CHECK(s.lights[0].intensity.y == 10);
+    CHECK(s.lights[0].intensity.z == 5);
+    CHECK(s.animated());
+    CHECK(s.load_note.empty());
+  }
+}
+
+TEST_CASE("gltf: node animation, LINEAR, STEP and slerp, drives World::set_time") {
+  Minimal m;
+  Scene s = parse_gltf(m.gltf(), "anim.gltf");
+  World world(s);
+  Mat4 rest = Mat4::rotate({0, 0, 1}, 90) * Mat4::scale({2, 2, 2});
+  for (double t : {0.0, 0.25, 0.5, 1.0, 3.0}) {
+    world.set_time(t);
+    double y = 2 + 2 * std::min(t, 1.0);  // keys (0, 2, 0) at 0 s and (0, 4, 0) at 1 s, held after
+    check_matrix("linear at t=" + std::to_string(t), world.world_from_object(0),
+                 Mat4::translate({1, 0, 0}) * Mat4::translate({0, y, 0}) * rest);
+    check_matrix("unanimated node at t=" + std::to_string(t), world.world_from_object(1),
+                 Mat4::translate({1, 0, 0}) * Mat4::translate({5, 6, 7}));
+  }
+  m.doc["animations"][0]["samplers"][0]["interpolation"] = "STEP";
+  World step(parse_gltf(m.gltf(), "step.gltf"));
+  step.set_time(0.75);
+  check_matrix("step at t=0.75", step.world_from_object(0), Mat4::translate({1, 2, 0}) * rest);
+  step.set_time(1.0);
+  check_matrix("step at t=1", step.world_from_object(0), Mat4::translate({1, 4, 0}) * rest);
+  // Rotation keys: identity, then 90 degrees about z; the slerp at a quarter is 22.5 degrees.
+  Minimal r;
+  r.bin.resize(68);
+  r.set_float(60, 0), r.set_float(64, 1);
+  append<float>(r.bin, {0, 0, 0, 1, 0, 0, float(std::sqrt(0.5)), float(std::sqrt(0.5))});
+  r.doc["bufferViews"][3]["byteLength"] = 32;
+  r.doc["buffers"][0]["byteLength"] = 100;
+  r.doc["accessors"][3]["type"] = "VEC4";
+  r.doc["animations"][0]["channels"][0]["target"]["path"] = "rotation";
+  World rot(parse_gltf(r.gltf(), "rot.gltf"));
+  rot.set_time(0.25);
+  check_matrix("slerp at t=0.25", rot.world_from_object(0),
+               Mat4::translate({1, 2, 0}) * Mat4::rotate({0, 0, 1}, 22.5) * Mat4::scale({2, 2, 2}), 1e-7);
+}
+
+TEST_CASE("gltf: --camera picks a camera, without one the bounds are framed, and ignored features are named") {
+  Minimal m;
+  m.doc["nodes"].push_back(json::parse(R"({"camera": 0, "translation": [0, 0, -4]})"));
+  m.doc["nodes"][0]["children"].push_back(4);
+  // Depth-first: node 4 (under node 0) comes before node 3 (the second root).
+  CHECK(parse_gltf(m.gltf(), "c.gltf", 0).camera.eye.z == -4);
+  CHECK(parse_gltf(m.gltf(), "c.gltf", 1).camera.eye.z == 10);
+  CHECK(parse_gltf(m.gltf(), "c.gltf").camera_count == 2);
+  expect_refused("--camera 2", m.gltf(), "c.gltf", "--camera 2: the scene has 2 perspective cameras (0 .. 1)", 2);
+  Minimal bare;
+  bare.doc["nodes"][3].erase("camera");
+  bare.doc["nodes"][3].erase("extensions");
+  Scene s = parse_gltf(bare.gltf(), "bare.gltf");
+  Camera framed = frame_bounds(s.world_bounds());
+  CHECK(s.camera.eye.x == framed.eye.x);
+  CHECK(s.camera.eye.z == framed.eye.z);
+  REQUIRE(s.lights.size() == 1);  // the default light, as for a bare .obj
+  CHECK(s.lights[0].position.x == default_light(s.world_bounds()).position.x);
+  Minimal extra;
+  extra.doc["skins"] = json::parse(R"([{"joints": [1], "inverseBindMatrices": 0}])");
+  extra.doc["nodes"][1]["skin"] = 0;
+  extra.doc["meshes"][0]["primitives"][0]["targets"] = json::parse(R"([{"POSITION": 0}, {"POSITION": 0}])");
+  extra.doc["meshes"][0]["primitives"].push_back(json::parse(R"({"attributes": {"POSITION": 0}, "mode": 1})"));
+  extra.doc["extensions"]["KHR_lights_punctual"]["lights"][0]["type"] = "spot";
+  extra.doc["extensions"]["KHR_lights_punctual"]["lights"][0]["spot"] = json::object();
+  extra.doc["extensionsUsed"].push_back("KHR_texture_transform");
+  Scene e = parse_gltf(extra.gltf(), "extra.gltf");
+  CHECK(e.load_note ==
+        "extra.gltf: ignored: extension KHR_texture_transform (1), morph targets (2), non-triangle primitives "
+        "(points, lines, strips, fans) (1), skins (1), spot light cones (lit as point lights) (1)");
+}
+
+TEST_CASE("gltf: bad files are refused naming the file and the glTF path") {
+  struct Case {
+    const char* label;
+    std::function<void(Minimal&)> corrupt;
+    std::string what;
+  };
+  const std::vector<Case> cases = {
+      {"index past the vertex count", [](Minimal& m) { m.set_u16(48 + 2 * 4, 9); },
+       "meshes[0].primitives[0].indices: index 9 past the vertex count 4"},
+      {"accessor past its view", [](Minimal& m) { m.doc["accessors"][0]["count"] = 5; },
+       "meshes[0].primitives[0].attributes.POSITION (accessors[0]): 5 elements from byteOffset 0 need 60 bytes of "
+       "bufferViews[0], which has 48"},
+      {"accessor offset past its view", [](Minimal& m) { m.doc["accessors"][1]["byteOffset"] = 4; },
+       "meshes[0].primitives[0].indices (accessors[1]): 6 elements from byteOffset 4 need 16 bytes of bufferViews[1], "
+       "which has 12"},
+      {"view past its buffer", [](Minimal& m) { m.doc["bufferViews"][1]["byteLength"] = 100; },
+       "bufferViews[1]: bytes 48 + 100 lie past the end of buffers[0] (92 bytes)"},
+      {"stride smaller than the element", [](Minimal& m) { m.doc["bufferViews"][0]["byteStride"] = 4; },
+       "bufferViews[0]: byteStride 4 is smaller than the element of 12 bytes of accessors[0]"},
+      {"count that overflows", [](Minimal& m) { m.doc["accessors"][0]["count"] = 4294967297ull; },
+       "meshes[0].primitives[0].attributes.POSITION (accessors[0]): count 4294967297 is past 2^32"},
+      {"offset that overflows", [](Minimal& m) { m.doc["accessors"][0]["byteOffset"] = 18446744073709551612ull; },
+       "meshes[0].primitives[0].attributes.POSITION (accessors[0]): 4 elements from byteOffset 18446744073709551612 "
+       "need more than 2^64 bytes of bufferViews[0], which has 48"},
+      {"largest stride and count", [](Minimal& m) {
+         m.doc["bufferViews"][0]["byteStride"] = 252;
+         m.doc["accessors"][0]["count"] = 4294967295ull;
+       },
+       "meshes[0].primitives[0].attributes.POSITION (accessors[0]): 4294967295 elements from byteOffset 0 need "
+       "1082331758100 bytes of bufferViews[0], which has 48"},
+      {"unknown accessor", [](Minimal& m) { m.doc["meshes"][0]["primitives"][0]["indices"] = 7; },
+       "primitive indices accessor out of bounds"},  // TinyGLTF's own check
+      {"indices not triangles", [](Minimal& m) { m.doc["accessors"][1]["count"] = 5; },
+       "meshes[0].primitives[0].indices: 5 corners is not a whole number of triangles"},
+      {"NaN position", [](Minimal& m) { m.set_float(4 * 4, std::nanf("")); },
+       "meshes[0].primitives[0].attributes.POSITION: element 1 of accessors[0] is not finite"},
+      {"infinite key value", [](Minimal& m) { m.set_float(68 + 4 * 4, INFINITY); },
+       "animations[0].samplers[0].output: element 1 of accessors[3] is not finite"},
+      {"non-increasing key times", [](Minimal& m) { m.set_float(64, 0); },
+       "animations[0].samplers[0].input: key times must increase (key 1)"},
+      {"positions not float", [](Minimal& m) { m.doc["accessors"][0]["componentType"] = 5123; },
+       "meshes[0].primitives[0].attributes.POSITION (accessors[0]): has components of type UNSIGNED_SHORT, expected FLOAT"},
+      {"positions not VEC3", [](Minimal& m) { m.doc["accessors"][0]["type"] = "VEC2"; },
+       "meshes[0].primitives[0].attributes.POSITION (accessors[0]): is VEC2, expected VEC3"},
+      {"node cycle", [](Minimal& m) { m.doc["nodes"][1]["children"] = json::array({0}); },
+       "nodes[0]: is its own ancestor (the node graph has a cycle)"},
+      {"node with two parents", [](Minimal& m) { m.doc["nodes"][2]["children"] = json::array({1}); },
+       "nodes[1]: has more than one parent (glTF nodes form trees)"},
+      {"unknown child", [](Minimal& m) { m.doc["nodes"][0]["children"][1] = 40; },
+       "nodes[0].children[1]: node 40 does not exist (the file has 4)"},
+      {"singular node", [](Minimal& m) { m.doc["nodes"][1]["scale"] = json::array({0, 1, 1}); },
+       "nodes[1]: transform is singular or nearly so (condition number inf, limit 1e7)"},
+      {"zero quaternion", [](Minimal& m) { m.doc["nodes"][1]["rotation"] = json::array({0, 0, 0, 0}); },
+       "nodes[1].rotation: is not a rotation (zero quaternion)"},
+      {"required extension", [](Minimal& m) { m.doc["extensionsRequired"] = json::array({"KHR_draco_mesh_compression"}); },
+       "extensionsRequired: KHR_draco_mesh_compression is not supported by clrt"},
+      {"sparse accessor",
+       [](Minimal& m) {
+         m.doc["accessors"][0]["sparse"] = json::parse(
+             R"({"count": 1, "indices": {"bufferView": 1, "componentType": 5123}, "values": {"bufferView": 0}})");
+       },
+       "accessors[0]: sparse accessors are not supported"},
+      {"unknown material", [](Minimal& m) { m.doc["meshes"][0]["primitives"][0]["material"] = 3; },
+       "meshes[0].primitives[0].material: material 3 does not exist (the file has 1)"},
+      {"metallic out of range", [](Minimal& m) { m.doc["materials"][0]["pbrMetallicRoughness"]["metallicFactor"] = 2; },
+       "materials[0].pbrMetallicRoughness.metallicFactor: must be in 0..1"},
+      {"negative colour",
+       [](Minimal& m) { m.doc["materials"][0]["pbrMetallicRoughness"]["baseColorFactor"][1] = -1; },
+       "materials[0].pbrMetallicRoughness.baseColorFactor: must not be negative"},
+      {"bad camera", [](Minimal& m) { m.doc["cameras"][0]["perspective"]["yfov"] = 4; },
+       "cameras[0].perspective.yfov: must be in (0, pi)"},
+      {"unknown light", [](Minimal& m) { m.doc["nodes"][3]["extensions"]["KHR_lights_punctual"]["light"] = 2; },
+       "nodes[3].extensions.KHR_lights_punctual.light: light 2 does not exist (the file has 1)"},
+      {"animated matrix node", [](Minimal& m) { m.doc["animations"][0]["channels"][0]["target"]["node"] = 2; },
+       "nodes[2]: is animated but has a matrix (glTF animates TRS nodes only)"},
+      {"missing texture image",
+       [](Minimal& m) {
+         m.doc["images"] = json::parse(R"([{"uri": "missing.png"}])");
+         m.doc["textures"] = json::parse(R"([{"source": 0}])");
+         m.doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = json::parse(R"({"index": 0})");
+         m.doc["accessors"].push_back(json::parse(R"({"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC2"})"));
+         m.doc["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"] = 4;
+       },
+       "images[0].uri: missing.png: No such file or directory"},
+  };
+  for (const Case& c : cases) {
+    Minimal m;
+    c.corrupt(m);
+    expect_refused(std::string(c.label) + " (.gltf)", m.gltf(), "bad.gltf", c.what);
+    expect_refused(std::string(c.label) + " (.glb)", m.glb(), "bad.glb", c.what);
+  }
+  Minimal m;
+  std::string glb = m.glb();
+  expect_refused("truncated GLB", glb.substr(0, glb.size() - 10), "t.glb",
+                 "GLB header says " + std::to_string(glb.size()) + " bytes, the file has " + std::to_string(glb.size() - 10) +
+                     " (truncated?)");
+  expect_refused("GLB shorter than its header", glb.substr(0, 16), "t.glb",
+                 "GLB file of 16 bytes is shorter than its 20-byte header (truncated?)");
+  std::string bad_chunk = glb;
+  uint32_t huge = 1u << 30;
+  std::memcpy(&bad_chunk[12], &huge, 4);
+  expect_refused("bad chunk length", bad_chunk, "c.glb",
+                 "GLB chunk 0: length 1073741824 runs past the end of the file (" + std::to_string(glb.size() - 20) +
+                     " bytes left)");
+  Minimal short_buffer;
+  short_buffer.bin.resize(88);  // buffers[0].byteLength says 92
+  // TinyGLTF's messages; a data URI in one is shortened.
+  expect_refused("buffer shorter than its byteLength (.gltf)", short_buffer.gltf(), "s.gltf",
+                 "Failed to decode 'uri' : data:application/octet-stream;base64,AAAAAAAAAAAAAAAA... in Buffer");
+  expect_refused("buffer shorter than its byteLength (.glb)", short_buffer.glb(), "s.glb",
+                 "Invalid `byteLength'. Must be equal or less than binary size: `byteLength' = 92, binary size = 88");
+  json missing = json::parse(m.gltf());
+  missing["buffers"][0]["uri"] = "missing.bin";
+  TempDir dir;
+  std::string missing_path = dir.write("missing_buffer.gltf", missing.dump());
+  std::string msg;
+  try {
+    load_gltf(missing_path);
+  } catch (const Error& e) {
+    msg = e.what();
+  }
+  CHECK_MESSAGE(msg.rfind(missing_path + ": ", 0) == 0, msg);
+  CHECK_MESSAGE(msg.find("missing.bin") != std::string::npos, msg);
+  CHECK_MESSAGE(msg.find('\n') == std::string::npos, msg);
+}
