@@ -369,3 +369,76 @@ TEST_CASE("gltf: bad files are refused naming the file and the glTF path") {
   CHECK_MESSAGE(msg.find("missing.bin") != std::string::npos, msg);
   CHECK_MESSAGE(msg.find('\n') == std::string::npos, msg);
 }
+
+TEST_CASE("gltf: assimp exports of the OBJ meshes trace and render as their sources") {
+  // assimp (another implementation) writes the glTF; the OBJ source, loaded by the OBJ path,
+  // is the oracle. Sources: two scanned meshes and the committed textured box and ground.
+  const std::string assets = CLRT_ASSET_DIR;
+  // Second: whether the OBJ has only triangles. assimp triangulates the box's quads itself, so
+  // a ray may meet the other triangle of a planar quad there.
+  const std::vector<std::pair<std::string, bool>> sources = {{test::cached_mesh("bunny.obj"), true},
+                                                             {test::cached_mesh("armadillo.obj"), true},
+                                                             {assets + "/textured_box.obj", false},
+                                                             {assets + "/ground.obj", true}};
+  TempDir dir("clrt_gltf");
+  std::filesystem::copy_file(assets + "/checker.png", dir.path() + "/checker.png");
+  for (const auto& [obj_path, triangles_only] : sources) {
+    std::string stem = std::filesystem::path(obj_path).stem();
+    Scene obj = load_scene(obj_path);
+    World obj_world(obj);
+    std::vector<RtRay> rays = camera_rays(obj, 320, 180);
+    HostTracer host;
+    host.set_scene(obj_world.buffers());
+    std::vector<RtHit> want;
+    host.closest(rays, want);
+    RenderOptions ro;
+    ro.width = 160, ro.height = 90;
+    RenderStats st;
+    for (const char* format : {"gltf2", "glb2"}) {
+      std::string out = dir.path() + "/" + stem + (std::string(format) == "gltf2" ? ".gltf" : ".glb");
+      INFO(out);
+      assimp_export(obj_path, out, format);
+      Scene g = load_scene(out);
+      CHECK(g.unique_triangle_count() == obj.unique_triangle_count());
+      CHECK(g.instanced_triangle_count() == obj.instanced_triangle_count());
+      World g_world(g);
+      host.set_scene(g_world.buffers());
+      std::vector<RtHit> got;
+      host.closest(rays, got);
+      size_t differ = 0, hits = 0, not_identical = 0;
+      double max_rel = 0;
+      for (size_t i = 0; i < rays.size(); ++i) {
+        bool a = want[i].instance_id != RT_INVALID, b = got[i].instance_id != RT_INVALID;
+        hits += a;
+        not_identical += std::memcmp(&want[i], &got[i], sizeof(RtHit)) != 0;
+        if (a != b) {
+          ++differ;
+          continue;
+        }
+        if (a) max_rel = std::max(max_rel, double(std::fabs(got[i].t - want[i].t)) / double(want[i].t));
+      }
+      // Materials aside (clrt gives OBJ instances colour 0.8; assimp writes its own factors), the
+      // images must agree: the OBJ scene rendered with the glTF's colours is the reference.
+      Scene obj_coloured = obj;
+      for (Instance& i : obj_coloured.instances) i.color = g.instances[0].color, i.mirror = g.instances[0].mirror;
+      World oc(obj_coloured);
+      host.set_scene(oc.buffers());
+      Image ref = render(oc, host, ro, st);
+      host.set_scene(g_world.buffers());
+      Image img = render(g_world, host, ro, st);
+      double p = psnr(ref, img);
+      MESSAGE(out << ": " << hits << " of " << rays.size() << " camera rays hit, " << differ
+                  << " differ in hit/miss, " << not_identical << " in any bit, max relative t difference " << max_rel
+                  << "; render PSNR " << p << " dB");
+      CHECK(differ == 0);
+      // assimp writes the OBJ's float vertices unchanged and keeps the triangle order: the same
+      // triangles give bit-identical hits (t, u, v, ids). Another diagonal of a planar quad may
+      // round t differently in its last bits: 4 float ulps.
+      if (triangles_only) CHECK(not_identical == 0);
+      CHECK(max_rel <= 4 * 1.2e-7);
+      // Identical up to those rounding differences (an 8-bit step off in one channel value of
+      // the 160x90 image is 88 dB).
+      CHECK(p >= 80);
+    }
+  }
+}
