@@ -442,3 +442,72 @@ TEST_CASE("gltf: assimp exports of the OBJ meshes trace and render as their sour
     }
   }
 }
+
+TEST_CASE("gltf: the command line refuses bad glTF in one line, exit 1, writing nothing") {
+  TempDir dir("clrt_gltf_cli");
+  const float ray[8] = {0.5f, 0.5f, 5, 0, 0, 0, -1, 1e30f};
+  std::string rays = dir.write("rays.bin", std::string(reinterpret_cast<const char*>(ray), sizeof ray));
+  std::vector<std::pair<std::string, std::string>> files;  // path, what the line must say
+  Minimal index;
+  index.set_u16(48 + 2 * 4, 9);
+  files.emplace_back(dir.write("index.gltf", index.gltf()), "meshes[0].primitives[0].indices: index 9 past the vertex count 4");
+  Minimal cycle;
+  cycle.doc["nodes"][1]["children"] = json::array({0});
+  files.emplace_back(dir.write("cycle.glb", cycle.glb()), "nodes[0]: is its own ancestor");
+  std::string glb = Minimal().glb();
+  files.emplace_back(dir.write("truncated.glb", glb.substr(0, glb.size() / 2)), "(truncated?)");
+  json missing = json::parse(Minimal().gltf());
+  missing["buffers"][0]["uri"] = "missing.bin";
+  files.emplace_back(dir.write("missing.gltf", missing.dump()), "missing.bin");
+  for (const auto& [path, what] : files) {
+    std::string png = dir.path() + "/out.png", hits = dir.path() + "/hits.bin", out_rays = dir.path() + "/r.bin";
+    test::check_refused(test::run(dir, {"info", path}), path, {what});
+    test::check_refused(test::run(dir, {"render", path, "-o", png, "--width", "8", "--height", "8", "--device", "host"}),
+                        path, {what});
+    test::check_refused(test::run(dir, {"trace", path, "--rays", rays, "--hits", hits, "--device", "host"}), path, {what});
+    test::check_refused(test::run(dir, {"rays", path, "-o", out_rays}), path, {what});
+    test::check_refused(test::run(dir, {"build", path, "-o", dir.path() + "/s.clrt"}), path, {what});
+    for (const char* out : {"out.png", "hits.bin", "r.bin", "s.clrt"})
+      CHECK_MESSAGE(!std::filesystem::exists(dir.path() + "/" + out), path << " left " << out << " behind");
+  }
+}
+
+TEST_CASE("gltf: render --camera and --frames on a glTF scene; .clrt refuses what it cannot hold") {
+  TempDir dir("clrt_gltf_cli");
+  Minimal m;
+  m.doc["nodes"].push_back(json::parse(R"({"camera": 0, "translation": [0.5, 2.5, 6]})"));
+  m.doc["scenes"][0]["nodes"].push_back(4);
+  std::string scene = dir.write("anim.gltf", m.gltf());
+  // Camera 1 (node 4) sees the squares from another place than camera 0: other rays.
+  test::Result r0 = test::run(dir, {"rays", scene, "-o", dir.path() + "/c0.bin", "--width", "4", "--height", "4"});
+  test::Result r1 =
+      test::run(dir, {"rays", scene, "--camera", "1", "-o", dir.path() + "/c1.bin", "--width", "4", "--height", "4"});
+  REQUIRE_MESSAGE(r0.status == 0, r0.err);
+  REQUIRE_MESSAGE(r1.status == 0, r1.err);
+  std::string c0 = test::slurp(dir.path() + "/c0.bin"), c1 = test::slurp(dir.path() + "/c1.bin");
+  float origin[3];
+  std::memcpy(origin, c1.data(), sizeof origin);
+  CHECK(c0 != c1);
+  CHECK(origin[0] == 0.5f);
+  CHECK(origin[1] == 2.5f);
+  CHECK(origin[2] == 6.0f);
+  test::check_refused(test::run(dir, {"rays", scene, "--camera", "2", "-o", dir.path() + "/c2.bin"}), scene,
+                      {"--camera 2: the scene has 2 perspective cameras (0 .. 1)"});
+  // The animation moves node 1's square up by 2 over the first second: frames 0 and 24 differ.
+  test::Result f = test::run(dir, {"render", scene, "--frames", "0:25", "-o", dir.path() + "/f_%02d.png", "--width",
+                                   "32", "--height", "24", "--device", "host"});
+  REQUIRE_MESSAGE(f.status == 0, f.err);
+  CHECK(test::slurp(dir.path() + "/f_00.png") != test::slurp(dir.path() + "/f_24.png"));
+  CHECK(test::slurp(dir.path() + "/f_24.png") != test::slurp(dir.path() + "/f_23.png"));
+  test::check_refused(test::run(dir, {"build", scene, "-o", dir.path() + "/a.clrt"}), scene,
+                      {"glTF node animation cannot be stored in a .clrt file"});
+  CHECK(!std::filesystem::exists(dir.path() + "/a.clrt"));
+  // Without the animation it builds, and the .clrt gives the glTF's camera rays.
+  m.doc.erase("animations");
+  std::string still = dir.write("still.gltf", m.gltf());
+  test::Result b = test::run(dir, {"build", still, "-o", dir.path() + "/s.clrt"});
+  REQUIRE_MESSAGE(b.status == 0, b.err);
+  test::Result rs = test::run(dir, {"rays", dir.path() + "/s.clrt", "-o", dir.path() + "/s.bin", "--width", "4", "--height", "4"});
+  REQUIRE_MESSAGE(rs.status == 0, rs.err);
+  CHECK(test::slurp(dir.path() + "/s.bin") == c0);
+}
