@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds clrt and its tests with clang under AddressSanitizer + UndefinedBehaviorSanitizer
 # (build-san/), runs the test suites there, then fuzzes the input paths (scene JSON,
-# OBJ, .clrt) with libFuzzer for a seeded minute, starting from the committed corpus.
+# OBJ, .clrt, glTF) with libFuzzer for a seeded minute, starting from the committed corpus.
 # Called by test.sh; skipped with a message where clang or its runtime is missing.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
@@ -30,13 +30,14 @@ export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 (cd build-san && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 ctest --output-on-failure -j2 -E "opencl_c|$opencl_suites")
 (cd build-san && ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 ctest --output-on-failure -j2 -R "$opencl_suites")
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1
-# Fuzzing: seeds are the corpus files, each prefixed by the byte that selects its parser.
+# Fuzzing: seeds are the corpus files, each prefixed by the byte that selects its parser; the
+# glTF seeds (tests/fuzz/seeds/gltf_*, byte 4) share the same seeded minute.
 corpus=build-san/fuzz-corpus
 rm -rf "$corpus" && mkdir -p "$corpus"
 for f in tests/corpus/*.json; do { printf '\x00'; cat "$f"; } > "$corpus/json_$(basename "$f")"; done
 for f in tests/corpus/*.obj; do { printf '\x01'; cat "$f"; } > "$corpus/obj_$(basename "$f")"; done
 for f in tests/fuzz/seeds/*; do [ -f "$f" ] && cp "$f" "$corpus/"; done
-echo "sanitize_and_fuzz: fuzzing scene JSON / OBJ / .clrt loaders for 60 s (seed 1)"
+echo "sanitize_and_fuzz: fuzzing scene JSON / OBJ / .clrt / glTF loaders for 60 s (seed 1)"
 status=0
 build-san/fuzz_inputs -seed=1 -max_total_time=60 -max_len=65536 -rss_limit_mb=4096 -print_final_stats=1 \
   "$corpus" > build-san/fuzz.log 2>&1 || status=$?

@@ -7,7 +7,9 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
+#include <fstream>
 #include <filesystem>
 #include <functional>
 #include <string>
@@ -144,6 +146,14 @@ void assimp_export(const std::string& in, const std::string& out, const char* fo
 
 TEST_CASE("gltf: nodes, instancing, material, camera and light of a hand-written file") {
   Minimal m;
+  if (std::getenv("CLRT_UPDATE_FUZZ_SEEDS")) {
+    // The fuzzer's glTF seeds (scripts/sanitize_and_fuzz.sh): byte 4 selects the glTF loader.
+    std::string seeds = std::string(CLRT_SOURCE_DIR) + "/tests/fuzz/seeds/";
+    for (const auto& [name, data] : {std::pair<std::string, std::string>{"gltf_minimal", m.gltf()}, {"gltf_minimal_glb", m.glb()}}) {
+      std::ofstream out(seeds + name, std::ios::binary);
+      out << '\x04' << data;
+    }
+  }
   for (const char* kind : {"gltf", "glb"}) {
     INFO(kind);
     Scene s = parse_gltf(std::string(kind) == "gltf" ? m.gltf() : m.glb(), std::string("min.") + kind);
@@ -510,4 +520,66 @@ TEST_CASE("gltf: render --camera and --frames on a glTF scene; .clrt refuses wha
   test::Result rs = test::run(dir, {"rays", dir.path() + "/s.clrt", "-o", dir.path() + "/s.bin", "--width", "4", "--height", "4"});
   REQUIRE_MESSAGE(rs.status == 0, rs.err);
   CHECK(test::slurp(dir.path() + "/s.bin") == c0);
+}
+
+TEST_CASE("gltf: an embedded base colour texture (data URI, GLB bufferView) renders as the same image file") {
+  const std::string png = test::slurp(std::string(CLRT_ASSET_DIR) + "/checker.png");
+  TempDir dir("clrt_gltf_tex");
+  dir.write("checker.png", png);
+  // The square with texture coordinates (reusing the positions' x, y as u, v through a stride).
+  auto textured = [](Minimal& m, const json& image) {
+    m.doc["images"] = json::array({image});
+    m.doc["textures"] = json::parse(R"([{"source": 0, "sampler": 0}])");
+    m.doc["samplers"] = json::parse(R"([{"wrapS": 10497, "wrapT": 10497}])");
+    m.doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = json::parse(R"({"index": 0})");
+    m.doc["materials"][0]["pbrMetallicRoughness"]["metallicFactor"] = 0;
+    m.doc["bufferViews"].push_back(json::parse(R"({"buffer": 0, "byteOffset": 0, "byteLength": 48, "byteStride": 12})"));
+    m.doc["accessors"].push_back(json::parse(R"({"bufferView": 4, "componentType": 5126, "count": 4, "type": "VEC2"})"));
+    m.doc["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"] = 4;
+    m.doc.erase("animations");
+  };
+  Minimal file, uri, view;
+  textured(file, json{{"uri", "checker.png"}});
+  textured(uri, json{{"uri", "data:image/png;base64," + base64(png)}});
+  textured(view, json{{"bufferView", 5}, {"mimeType", "image/png"}});
+  view.doc["bufferViews"].push_back(json{{"buffer", 0}, {"byteOffset", 92}, {"byteLength", png.size()}});
+  view.bin += png;
+  view.doc["buffers"][0]["byteLength"] = view.bin.size();
+  Scene ref = load_gltf(dir.write("file.gltf", file.gltf()));
+  CHECK(ref.meshes[0].diffuse_texture == dir.path() + "/checker.png");
+  CHECK(!ref.meshes[0].texture_data);
+  // u, v = x, y: glTF's v runs down the image, clrt's up, so the corners' v are flipped.
+  CHECK(ref.meshes[0].corner_uvs[1] == 1.0f);
+  CHECK(ref.meshes[0].corner_uvs[5] == 0.0f);
+  RenderOptions ro;
+  ro.width = 64, ro.height = 48;
+  RenderStats st;
+  HostTracer host;
+  World ref_world(ref);
+  Image want = render(ref_world, host, ro, st);
+  Minimal plain;
+  textured(plain, json{{"uri", "checker.png"}});
+  plain.doc["materials"][0]["pbrMetallicRoughness"].erase("baseColorTexture");
+  World plain_world(load_gltf(dir.write("plain.gltf", plain.gltf())));
+  CHECK_MESSAGE(render(plain_world, host, ro, st).rgb != want.rgb, "the texture does not show in the reference render");
+  for (const auto& [name, data] : {std::pair<std::string, std::string>{"uri.gltf", uri.gltf()}, {"view.glb", view.glb()}}) {
+    Scene s = load_gltf(dir.write(name, data));
+    REQUIRE(s.meshes[0].texture_data);
+    CHECK(*s.meshes[0].texture_data == png);
+    CHECK(s.meshes[0].diffuse_texture == dir.path() + "/" + name + "#images[0]");
+    World w(s);
+    Image got = render(w, host, ro, st);
+    CHECK_MESSAGE(got.rgb == want.rgb, name << ": differs from the render with the image file; PSNR " << psnr(got, want));
+    test::check_refused(test::run(dir, {"build", dir.path() + "/" + name, "-o", dir.path() + "/t.clrt"}), name,
+                        {"is embedded in the file; a .clrt file stores textures by path only"});
+  }
+  Minimal bad_image;
+  textured(bad_image, json{{"uri", "data:image/png;base64," + base64("not a png")}});
+  std::string msg;
+  try {
+    parse_gltf(bad_image.gltf(), "bad_image.gltf");
+  } catch (const Error& e) {
+    msg = e.what();
+  }
+  CHECK(msg == "bad_image.gltf: images[0]: cannot read the image: unknown image type");
 }
