@@ -7,7 +7,7 @@ cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
 PKGS=(cmake g++ make pocl-opencl-icd ocl-icd-opencl-dev opencl-clhpp-headers
       libstb-dev libtinyobjloader-dev libtinygltf-dev doctest-dev nlohmann-json3-dev libcli11-dev
-      assimp-utils libembree-dev clang-14 libclang-rt-14-dev clinfo python3-matplotlib python3-yaml
+      assimp-utils gltfpack libembree-dev clang-14 libclang-rt-14-dev clinfo python3-matplotlib python3-yaml
       oclgrind)
 
 # ---- 1. Debian packages ------------------------------------------------------

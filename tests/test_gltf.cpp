@@ -18,6 +18,7 @@
 #include "bvh/world.h"
 #include "cli_util.h"
 #include "core/error.h"
+#include "core/file_util.h"
 #include "oracle.h"
 #include "render/render.h"
 #include "scene/gltf.h"
@@ -136,10 +137,9 @@ void check_matrix(const std::string& label, const Mat4& got, const Mat4& want, d
                                                                 << got.m[i] << ", expected " << want.m[i]);
 }
 
-/// Runs `assimp export` and requires it to succeed.
-void assimp_export(const std::string& in, const std::string& out, const char* format) {
-  std::string cmd = "assimp export " + test::quote(in) + " " + test::quote(out) + " -f " + format + " >/dev/null 2>&1";
-  REQUIRE_MESSAGE(std::system(cmd.c_str()) == 0, "failed: " << cmd);
+/// Runs an exporter command line and requires it to succeed.
+void export_with(const std::string& cmd) {
+  REQUIRE_MESSAGE(std::system((cmd + " >/dev/null 2>&1").c_str()) == 0, "failed: " << cmd);
 }
 
 }  // namespace
@@ -380,9 +380,11 @@ TEST_CASE("gltf: bad files are refused naming the file and the glTF path") {
   CHECK_MESSAGE(msg.find('\n') == std::string::npos, msg);
 }
 
-TEST_CASE("gltf: assimp exports of the OBJ meshes trace and render as their sources") {
-  // assimp (another implementation) writes the glTF; the OBJ source, loaded by the OBJ path,
-  // is the oracle. Sources: two scanned meshes and the committed textured box and ground.
+TEST_CASE("gltf: assimp and gltfpack exports of the OBJ meshes trace and render as their sources") {
+  // Two other implementations write the glTF: assimp (.gltf and .glb) and meshoptimizer's
+  // gltfpack (.glb, -noq: float attributes; it reorders triangles and vertices for the GPU's
+  // caches). The OBJ source, loaded by the OBJ path, is the oracle. Sources: two scanned meshes
+  // and the committed textured box and ground.
   const std::string assets = CLRT_ASSET_DIR;
   // Second: whether the OBJ has only triangles. assimp triangulates the box's quads itself, so
   // a ray may meet the other triangle of a planar quad there.
@@ -404,10 +406,15 @@ TEST_CASE("gltf: assimp exports of the OBJ meshes trace and render as their sour
     RenderOptions ro;
     ro.width = 160, ro.height = 90;
     RenderStats st;
-    for (const char* format : {"gltf2", "glb2"}) {
-      std::string out = dir.path() + "/" + stem + (std::string(format) == "gltf2" ? ".gltf" : ".glb");
+    for (const char* exporter : {"assimp.gltf", "assimp.glb", "gltfpack.glb"}) {
+      std::string tool = exporter, out = dir.path() + "/" + stem + "_" + tool;
       INFO(out);
-      assimp_export(obj_path, out, format);
+      bool assimp = tool.rfind("assimp", 0) == 0;
+      if (assimp)
+        export_with("assimp export " + test::quote(obj_path) + " " + test::quote(out) + " -f " +
+                    (ends_with(tool, ".gltf") ? "gltf2" : "glb2"));
+      else
+        export_with("gltfpack -noq -i " + test::quote(obj_path) + " -o " + test::quote(out));
       Scene g = load_scene(out);
       CHECK(g.unique_triangle_count() == obj.unique_triangle_count());
       CHECK(g.instanced_triangle_count() == obj.instanced_triangle_count());
@@ -442,9 +449,10 @@ TEST_CASE("gltf: assimp exports of the OBJ meshes trace and render as their sour
                   << "; render PSNR " << p << " dB");
       CHECK(differ == 0);
       // assimp writes the OBJ's float vertices unchanged and keeps the triangle order: the same
-      // triangles give bit-identical hits (t, u, v, ids). Another diagonal of a planar quad may
+      // triangles give bit-identical hits (t, u, v, ids). Another diagonal of a planar quad, or
+      // gltfpack's reordering (another BVH, so another of two triangles at a shared edge) may
       // round t differently in its last bits: 4 float ulps.
-      if (triangles_only) CHECK(not_identical == 0);
+      if (triangles_only && assimp) CHECK(not_identical == 0);
       CHECK(max_rel <= 4 * 1.2e-7);
       // Identical up to those rounding differences (an 8-bit step off in one channel value of
       // the 160x90 image is 88 dB).
