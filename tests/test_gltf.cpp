@@ -284,6 +284,13 @@ TEST_CASE("gltf: bad files are refused naming the file and the glTF path") {
        },
        "meshes[0].primitives[0].attributes.POSITION (accessors[0]): 4294967295 elements from byteOffset 0 need "
        "1082331758100 bytes of bufferViews[0], which has 48"},
+      {"zeros past the file size",
+       [](Minimal& m) {
+         m.doc["accessors"][0].erase("bufferView");
+         m.doc["accessors"][0]["count"] = 4000000000ull;
+       },
+       "meshes[0].primitives[0].attributes.POSITION (accessors[0]): count 4000000000 without a bufferView is more "
+       "elements than the file has bytes"},
       {"unknown accessor", [](Minimal& m) { m.doc["meshes"][0]["primitives"][0]["indices"] = 7; },
        "primitive indices accessor out of bounds"},  // TinyGLTF's own check
       {"indices not triangles", [](Minimal& m) { m.doc["accessors"][1]["count"] = 5; },

@@ -195,7 +195,8 @@ double component(const AccessorData& a, size_t i, int c) {
 /// The glTF reader: validates what clrt uses, converts it, and counts what it leaves out.
 class Loader {
  public:
-  Loader(const std::string& path, tinygltf::Model& model) : path_(path), dir_(parent_dir(path)), model_(model) {}
+  Loader(const std::string& path, tinygltf::Model& model, size_t file_bytes)
+      : path_(path), dir_(parent_dir(path)), model_(model), file_bytes_(file_bytes) {}
 
   Scene load(int camera);
 
@@ -233,6 +234,7 @@ class Loader {
 
   std::string path_, dir_;
   tinygltf::Model& model_;
+  size_t file_bytes_;
   Scene scene_;
   std::vector<std::pair<std::string, size_t>> ignored_;
   /// Per glTF mesh: its clrt meshes (one per triangle primitive) with their colour and mirror.
@@ -243,7 +245,7 @@ class Loader {
   };
   std::vector<std::vector<Part>> parts_;
   /// Per node: translation, rotation, scale tracks from the animations.
-  std::map<int, std::array<KeyTrack, 3>> tracks_;
+  std::map<int, std::shared_ptr<std::array<KeyTrack, 3>>> tracks_;
   std::vector<uint8_t> state_;  ///< per node: 0 unvisited, 1 on the walk's path, 2 done
   std::vector<std::pair<Mat4, int>> cameras_;  ///< world transform and camera index, walk order
   bool camera_animated_ = false;
@@ -267,8 +269,12 @@ AccessorData Loader::accessor(int index, const std::string& where, int type, std
   const size_t element = component_bytes(a.componentType) * size_t(d.components);
   if (a.count > size_t(UINT32_MAX)) fail(at, "count " + std::to_string(a.count) + " is past 2^32");
   if (a.bufferView < 0) {
+    // No data: all zeros (sparse accessors are refused before this). Bounded by the file's
+    // size, so that a few bytes of JSON cannot ask for gigabytes.
+    if (a.count > file_bytes_)
+      fail(at, "count " + std::to_string(a.count) + " without a bufferView is more elements than the file has bytes");
     d.stride = element;
-    return d;  // no data: all zeros (sparse accessors are refused before this)
+    return d;
   }
   check_index(a.bufferView, model_.bufferViews, "bufferView", at);
   const tinygltf::BufferView& v = model_.bufferViews[size_t(a.bufferView)];
@@ -462,6 +468,8 @@ void Loader::load_meshes() {
              std::to_string(mesh.indices.size()) + " corners is not a whole number of triangles");
       if (mesh.triangle_count() > kMaxBlasTriangles)
         fail(where, std::to_string(mesh.triangle_count()) + " triangles is past the limit of one mesh");
+      if (!normals.empty()) mesh.corner_normals.reserve(mesh.indices.size());
+      if (!uvs.empty()) mesh.corner_uvs.reserve(2 * mesh.indices.size());
       for (uint32_t c : mesh.indices) {
         if (!normals.empty())
           mesh.corner_normals.push_back(Vec3{float(normals[3 * c]), float(normals[3 * c + 1]), float(normals[3 * c + 2])});
@@ -531,7 +539,9 @@ void Loader::load_animations() {
                     values[4 * k + 3] * values[4 * k + 3] > 0))
             fail(sw + ".output", "rotation key " + std::to_string(k) + " is not a rotation (zero quaternion)");
       track.values = std::move(values);
-      KeyTrack& target = tracks_[ch.target_node][size_t(slot)];
+      auto& node_tracks = tracks_[ch.target_node];
+      if (!node_tracks) node_tracks = std::make_shared<std::array<KeyTrack, 3>>();
+      KeyTrack& target = (*node_tracks)[size_t(slot)];
       if (!target.empty()) ignore("animation channels overridden by a later one");
       target = std::move(track);
     }
@@ -570,9 +580,7 @@ NodeTransform Loader::local_transform(int index) {
   if (it != tracks_.end()) {
     if (n.matrix.size() == 16) fail(where, "is animated but has a matrix (glTF animates TRS nodes only)");
     t.animated = true;
-    t.translation_keys = it->second[0];
-    t.rotation_keys = it->second[1];
-    t.scale_keys = it->second[2];
+    t.keys = it->second;
   }
   if (n.matrix.size() != 16)
     t.fixed = Mat4::translate(t.translation) * Mat4::quaternion(t.rotation[0], t.rotation[1], t.rotation[2], t.rotation[3]) *
@@ -788,7 +796,7 @@ Scene parse_gltf(const std::string& data, const std::string& path, int camera) {
     if (!access.error.empty()) what += " (" + access.error + ")";
     throw Error(path, what.empty() ? "TinyGLTF cannot read the file" : what);
   }
-  return Loader(path, model).load(camera);
+  return Loader(path, model, data.size()).load(camera);
 }
 
 Scene load_gltf(const std::string& path, int camera) {

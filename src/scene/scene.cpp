@@ -53,9 +53,10 @@ Mat4 NodeTransform::at(double t) const {
   if (!animated) return fixed;
   Vec3d tr = translation, sc = scale;
   std::array<double, 4> q = rotation;
-  if (!translation_keys.empty()) translation_keys.sample(t, &tr.x);
-  if (!rotation_keys.empty()) rotation_keys.sample(t, q.data());
-  if (!scale_keys.empty()) scale_keys.sample(t, &sc.x);
+  const std::array<KeyTrack, 3>& k = *keys;
+  if (!k[0].empty()) k[0].sample(t, &tr.x);
+  if (!k[1].empty()) k[1].sample(t, q.data());
+  if (!k[2].empty()) k[2].sample(t, &sc.x);
   return Mat4::translate(tr) * Mat4::quaternion(q[0], q[1], q[2], q[3]) * Mat4::scale(sc);
 }
 

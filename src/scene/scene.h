@@ -57,7 +57,9 @@ struct NodeTransform {
   bool animated = false;  ///< false: `fixed` is the transform
   Vec3d translation{0, 0, 0}, scale{1, 1, 1};
   std::array<double, 4> rotation{0, 0, 0, 1};  ///< quaternion x y z w
-  KeyTrack translation_keys, rotation_keys, scale_keys;
+  /// Translation, rotation and scale tracks (empty ones keep the rest value), shared by every
+  /// instance below the node; null when not animated.
+  std::shared_ptr<const std::array<KeyTrack, 3>> keys;
   /// T R S at time t (or `fixed`).
   Mat4 at(double t) const;
 };
