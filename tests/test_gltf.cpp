@@ -484,7 +484,10 @@ TEST_CASE("gltf: the command line refuses bad glTF in one line, exit 1, writing 
   json missing = json::parse(Minimal().gltf());
   missing["buffers"][0]["uri"] = "missing.bin";
   files.emplace_back(dir.write("missing.gltf", missing.dump()), "missing.bin");
-  for (const auto& [path, what] : files) {
+  for (const auto& file : files) {
+    // (Named copies: clang 14 cannot capture structured bindings in doctest's message lambdas.)
+    const std::string& path = file.first;
+    const std::string& what = file.second;
     std::string png = dir.path() + "/out.png", hits = dir.path() + "/hits.bin", out_rays = dir.path() + "/r.bin";
     test::check_refused(test::run(dir, {"info", path}), path, {what});
     test::check_refused(test::run(dir, {"render", path, "-o", png, "--width", "8", "--height", "8", "--device", "host"}),
@@ -577,7 +580,9 @@ TEST_CASE("gltf: an embedded base colour texture (data URI, GLB bufferView) rend
   plain.doc["materials"][0]["pbrMetallicRoughness"].erase("baseColorTexture");
   World plain_world(load_gltf(dir.write("plain.gltf", plain.gltf())));
   CHECK_MESSAGE(render(plain_world, host, ro, st).rgb != want.rgb, "the texture does not show in the reference render");
-  for (const auto& [name, data] : {std::pair<std::string, std::string>{"uri.gltf", uri.gltf()}, {"view.glb", view.glb()}}) {
+  for (const auto& entry : {std::pair<std::string, std::string>{"uri.gltf", uri.gltf()}, {"view.glb", view.glb()}}) {
+    const std::string& name = entry.first;
+    const std::string& data = entry.second;
     Scene s = load_gltf(dir.write(name, data));
     REQUIRE(s.meshes[0].texture_data);
     CHECK(*s.meshes[0].texture_data == png);
