@@ -500,7 +500,7 @@ TEST_CASE("gltf: the command line refuses bad glTF in one line, exit 1, writing 
   }
 }
 
-TEST_CASE("gltf: render --camera and --frames on a glTF scene; .clrt refuses what it cannot hold") {
+TEST_CASE("gltf: render --camera and --frames on a glTF scene, and .clrt refuses what it cannot hold") {
   TempDir dir("clrt_gltf_cli");
   Minimal m;
   m.doc["nodes"].push_back(json::parse(R"({"camera": 0, "translation": [0.5, 2.5, 6]})"));
