@@ -4,14 +4,13 @@
 // one line naming the file and the glTF path.
 #include <doctest/doctest.h>
 
-#include <nlohmann/json.hpp>
-
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
-#include <fstream>
 #include <filesystem>
+#include <fstream>
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -117,8 +116,8 @@ struct Minimal {
 };
 
 /// Expects parse_gltf of `data` (as file `name`) to throw exactly "name: what".
-void expect_refused(const std::string& label, const std::string& data, const std::string& name, const std::string& what,
-                    int camera = -1) {
+void expect_refused(const std::string& label, const std::string& data, const std::string& name,
+                    const std::string& what, int camera = -1) {
   std::string msg;
   try {
     parse_gltf(data, name, camera);
@@ -128,13 +127,15 @@ void expect_refused(const std::string& label, const std::string& data, const std
     FAIL_CHECK(label << ": threw a non-clrt exception: " << e.what());
     return;
   }
-  CHECK_MESSAGE(msg == name + ": " + what, label << ": got \"" << msg << "\", expected \"" << name << ": " << what << "\"");
+  CHECK_MESSAGE(msg == name + ": " + what,
+                label << ": got \"" << msg << "\", expected \"" << name << ": " << what << "\"");
 }
 
 void check_matrix(const std::string& label, const Mat4& got, const Mat4& want, double tol = 1e-12) {
   for (int i = 0; i < 16; ++i)
-    CHECK_MESSAGE(std::fabs(got.m[i] - want.m[i]) <= tol, label << ": entry (" << i / 4 << ", " << i % 4 << ") is "
-                                                                << got.m[i] << ", expected " << want.m[i]);
+    CHECK_MESSAGE(std::fabs(got.m[i] - want.m[i]) <= tol, label << ": entry (" << i / 4 << ", " << i % 4
+                                                                << ") is " << got.m[i] << ", expected "
+                                                                << want.m[i]);
 }
 
 /// Runs an exporter command line and requires it to succeed.
@@ -149,7 +150,8 @@ TEST_CASE("gltf: nodes, instancing, material, camera and light of a hand-written
   if (std::getenv("CLRT_UPDATE_FUZZ_SEEDS")) {
     // The fuzzer's glTF seeds (scripts/sanitize_and_fuzz.sh): byte 4 selects the glTF loader.
     std::string seeds = std::string(CLRT_SOURCE_DIR) + "/tests/fuzz/seeds/";
-    for (const auto& [name, data] : {std::pair<std::string, std::string>{"gltf_minimal", m.gltf()}, {"gltf_minimal_glb", m.glb()}}) {
+    for (const auto& [name, data] :
+         {std::pair<std::string, std::string>{"gltf_minimal", m.gltf()}, {"gltf_minimal_glb", m.glb()}}) {
       std::ofstream out(seeds + name, std::ios::binary);
       out << '\x04' << data;
     }
@@ -165,7 +167,8 @@ TEST_CASE("gltf: nodes, instancing, material, camera and light of a hand-written
     Mat4 root = Mat4::translate({1, 0, 0});
     check_matrix("node 1", s.instances[0].world_from_object,
                  root * Mat4::translate({0, 2, 0}) * Mat4::rotate({0, 0, 1}, 90) * Mat4::scale({2, 2, 2}));
-    check_matrix("node 2 (column-major matrix)", s.instances[1].world_from_object, root * Mat4::translate({5, 6, 7}));
+    check_matrix("node 2 (column-major matrix)", s.instances[1].world_from_object,
+                 root * Mat4::translate({5, 6, 7}));
     CHECK(s.instances[0].mesh == 0);
     CHECK(s.instances[1].mesh == 0);
     CHECK(s.instances[0].color.x == 0.5);
@@ -222,7 +225,8 @@ TEST_CASE("gltf: node animation, LINEAR, STEP and slerp, drives World::set_time"
                Mat4::translate({1, 2, 0}) * Mat4::rotate({0, 0, 1}, 22.5) * Mat4::scale({2, 2, 2}), 1e-7);
 }
 
-TEST_CASE("gltf: --camera picks a camera, without one the bounds are framed, and ignored features are named") {
+TEST_CASE(
+    "gltf: --camera picks a camera, without one the bounds are framed, and ignored features are named") {
   Minimal m;
   m.doc["nodes"].push_back(json::parse(R"({"camera": 0, "translation": [0, 0, -4]})"));
   m.doc["nodes"][0]["children"].push_back(4);
@@ -230,7 +234,8 @@ TEST_CASE("gltf: --camera picks a camera, without one the bounds are framed, and
   CHECK(parse_gltf(m.gltf(), "c.gltf", 0).camera.eye.z == -4);
   CHECK(parse_gltf(m.gltf(), "c.gltf", 1).camera.eye.z == 10);
   CHECK(parse_gltf(m.gltf(), "c.gltf").camera_count == 2);
-  expect_refused("--camera 2", m.gltf(), "c.gltf", "--camera 2: the scene has 2 perspective cameras (0 .. 1)", 2);
+  expect_refused("--camera 2", m.gltf(), "c.gltf", "--camera 2: the scene has 2 perspective cameras (0 .. 1)",
+                 2);
   Minimal bare;
   bare.doc["nodes"][3].erase("camera");
   bare.doc["nodes"][3].erase("extensions");
@@ -244,14 +249,16 @@ TEST_CASE("gltf: --camera picks a camera, without one the bounds are framed, and
   extra.doc["skins"] = json::parse(R"([{"joints": [1], "inverseBindMatrices": 0}])");
   extra.doc["nodes"][1]["skin"] = 0;
   extra.doc["meshes"][0]["primitives"][0]["targets"] = json::parse(R"([{"POSITION": 0}, {"POSITION": 0}])");
-  extra.doc["meshes"][0]["primitives"].push_back(json::parse(R"({"attributes": {"POSITION": 0}, "mode": 1})"));
+  extra.doc["meshes"][0]["primitives"].push_back(
+      json::parse(R"({"attributes": {"POSITION": 0}, "mode": 1})"));
   extra.doc["extensions"]["KHR_lights_punctual"]["lights"][0]["type"] = "spot";
   extra.doc["extensions"]["KHR_lights_punctual"]["lights"][0]["spot"] = json::object();
   extra.doc["extensionsUsed"].push_back("KHR_texture_transform");
   Scene e = parse_gltf(extra.gltf(), "extra.gltf");
-  CHECK(e.load_note ==
-        "extra.gltf: ignored: extension KHR_texture_transform (1), morph targets (2), non-triangle primitives "
-        "(points, lines, strips, fans) (1), skins (1), spot light cones (lit as point lights) (1)");
+  CHECK(
+      e.load_note ==
+      "extra.gltf: ignored: extension KHR_texture_transform (1), morph targets (2), non-triangle primitives "
+      "(points, lines, strips, fans) (1), skins (1), spot light cones (lit as point lights) (1)");
 }
 
 TEST_CASE("gltf: bad files are refused naming the file and the glTF path") {
@@ -264,10 +271,12 @@ TEST_CASE("gltf: bad files are refused naming the file and the glTF path") {
       {"index past the vertex count", [](Minimal& m) { m.set_u16(48 + 2 * 4, 9); },
        "meshes[0].primitives[0].indices: index 9 past the vertex count 4"},
       {"accessor past its view", [](Minimal& m) { m.doc["accessors"][0]["count"] = 5; },
-       "meshes[0].primitives[0].attributes.POSITION (accessors[0]): 5 elements from byteOffset 0 need 60 bytes of "
+       "meshes[0].primitives[0].attributes.POSITION (accessors[0]): 5 elements from byteOffset 0 need 60 "
+       "bytes of "
        "bufferViews[0], which has 48"},
       {"accessor offset past its view", [](Minimal& m) { m.doc["accessors"][1]["byteOffset"] = 4; },
-       "meshes[0].primitives[0].indices (accessors[1]): 6 elements from byteOffset 4 need 16 bytes of bufferViews[1], "
+       "meshes[0].primitives[0].indices (accessors[1]): 6 elements from byteOffset 4 need 16 bytes of "
+       "bufferViews[1], "
        "which has 12"},
       {"view past its buffer", [](Minimal& m) { m.doc["bufferViews"][1]["byteLength"] = 100; },
        "bufferViews[1]: bytes 48 + 100 lie past the end of buffers[0] (92 bytes)"},
@@ -275,21 +284,26 @@ TEST_CASE("gltf: bad files are refused naming the file and the glTF path") {
        "bufferViews[0]: byteStride 4 is smaller than the element of 12 bytes of accessors[0]"},
       {"count that overflows", [](Minimal& m) { m.doc["accessors"][0]["count"] = 4294967297ull; },
        "meshes[0].primitives[0].attributes.POSITION (accessors[0]): count 4294967297 is past 2^32"},
-      {"offset that overflows", [](Minimal& m) { m.doc["accessors"][0]["byteOffset"] = 18446744073709551612ull; },
-       "meshes[0].primitives[0].attributes.POSITION (accessors[0]): 4 elements from byteOffset 18446744073709551612 "
+      {"offset that overflows",
+       [](Minimal& m) { m.doc["accessors"][0]["byteOffset"] = 18446744073709551612ull; },
+       "meshes[0].primitives[0].attributes.POSITION (accessors[0]): 4 elements from byteOffset "
+       "18446744073709551612 "
        "need more than 2^64 bytes of bufferViews[0], which has 48"},
-      {"largest stride and count", [](Minimal& m) {
+      {"largest stride and count",
+       [](Minimal& m) {
          m.doc["bufferViews"][0]["byteStride"] = 252;
          m.doc["accessors"][0]["count"] = 4294967295ull;
        },
-       "meshes[0].primitives[0].attributes.POSITION (accessors[0]): 4294967295 elements from byteOffset 0 need "
+       "meshes[0].primitives[0].attributes.POSITION (accessors[0]): 4294967295 elements from byteOffset 0 "
+       "need "
        "1082331758100 bytes of bufferViews[0], which has 48"},
       {"zeros past the file size",
        [](Minimal& m) {
          m.doc["accessors"][0].erase("bufferView");
          m.doc["accessors"][0]["count"] = 4000000000ull;
        },
-       "meshes[0].primitives[0].attributes.POSITION (accessors[0]): count 4000000000 without a bufferView is more "
+       "meshes[0].primitives[0].attributes.POSITION (accessors[0]): count 4000000000 without a bufferView is "
+       "more "
        "elements than the file has bytes"},
       {"unknown accessor", [](Minimal& m) { m.doc["meshes"][0]["primitives"][0]["indices"] = 7; },
        "primitive indices accessor out of bounds"},  // TinyGLTF's own check
@@ -302,7 +316,8 @@ TEST_CASE("gltf: bad files are refused naming the file and the glTF path") {
       {"non-increasing key times", [](Minimal& m) { m.set_float(64, 0); },
        "animations[0].samplers[0].input: key times must increase (key 1)"},
       {"positions not float", [](Minimal& m) { m.doc["accessors"][0]["componentType"] = 5123; },
-       "meshes[0].primitives[0].attributes.POSITION (accessors[0]): has components of type UNSIGNED_SHORT, expected FLOAT"},
+       "meshes[0].primitives[0].attributes.POSITION (accessors[0]): has components of type UNSIGNED_SHORT, "
+       "expected FLOAT"},
       {"positions not VEC3", [](Minimal& m) { m.doc["accessors"][0]["type"] = "VEC2"; },
        "meshes[0].primitives[0].attributes.POSITION (accessors[0]): is VEC2, expected VEC3"},
       {"node cycle", [](Minimal& m) { m.doc["nodes"][1]["children"] = json::array({0}); },
@@ -311,11 +326,18 @@ TEST_CASE("gltf: bad files are refused naming the file and the glTF path") {
        "nodes[1]: has more than one parent (glTF nodes form trees)"},
       {"unknown child", [](Minimal& m) { m.doc["nodes"][0]["children"][1] = 40; },
        "nodes[0].children[1]: node 40 does not exist (the file has 4)"},
-      {"singular node", [](Minimal& m) { m.doc["nodes"][1]["scale"] = json::array({0, 1, 1}); },
+      {"singular node",
+       [](Minimal& m) {
+         m.doc["nodes"][1]["scale"] = json::array({0, 1, 1});
+       },
        "nodes[1]: transform is singular or nearly so (condition number inf, limit 1e7)"},
-      {"zero quaternion", [](Minimal& m) { m.doc["nodes"][1]["rotation"] = json::array({0, 0, 0, 0}); },
+      {"zero quaternion",
+       [](Minimal& m) {
+         m.doc["nodes"][1]["rotation"] = json::array({0, 0, 0, 0});
+       },
        "nodes[1].rotation: is not a rotation (zero quaternion)"},
-      {"required extension", [](Minimal& m) { m.doc["extensionsRequired"] = json::array({"KHR_draco_mesh_compression"}); },
+      {"required extension",
+       [](Minimal& m) { m.doc["extensionsRequired"] = json::array({"KHR_draco_mesh_compression"}); },
        "extensionsRequired: KHR_draco_mesh_compression is not supported by clrt"},
       {"sparse accessor",
        [](Minimal& m) {
@@ -325,23 +347,27 @@ TEST_CASE("gltf: bad files are refused naming the file and the glTF path") {
        "accessors[0]: sparse accessors are not supported"},
       {"unknown material", [](Minimal& m) { m.doc["meshes"][0]["primitives"][0]["material"] = 3; },
        "meshes[0].primitives[0].material: material 3 does not exist (the file has 1)"},
-      {"metallic out of range", [](Minimal& m) { m.doc["materials"][0]["pbrMetallicRoughness"]["metallicFactor"] = 2; },
+      {"metallic out of range",
+       [](Minimal& m) { m.doc["materials"][0]["pbrMetallicRoughness"]["metallicFactor"] = 2; },
        "materials[0].pbrMetallicRoughness.metallicFactor: must be in 0..1"},
       {"negative colour",
        [](Minimal& m) { m.doc["materials"][0]["pbrMetallicRoughness"]["baseColorFactor"][1] = -1; },
        "materials[0].pbrMetallicRoughness.baseColorFactor: must not be negative"},
       {"bad camera", [](Minimal& m) { m.doc["cameras"][0]["perspective"]["yfov"] = 4; },
        "cameras[0].perspective.yfov: must be in (0, pi)"},
-      {"unknown light", [](Minimal& m) { m.doc["nodes"][3]["extensions"]["KHR_lights_punctual"]["light"] = 2; },
+      {"unknown light",
+       [](Minimal& m) { m.doc["nodes"][3]["extensions"]["KHR_lights_punctual"]["light"] = 2; },
        "nodes[3].extensions.KHR_lights_punctual.light: light 2 does not exist (the file has 1)"},
-      {"animated matrix node", [](Minimal& m) { m.doc["animations"][0]["channels"][0]["target"]["node"] = 2; },
+      {"animated matrix node",
+       [](Minimal& m) { m.doc["animations"][0]["channels"][0]["target"]["node"] = 2; },
        "nodes[2]: is animated but has a matrix (glTF animates TRS nodes only)"},
       {"missing texture image",
        [](Minimal& m) {
          m.doc["images"] = json::parse(R"([{"uri": "missing.png"}])");
          m.doc["textures"] = json::parse(R"([{"source": 0}])");
          m.doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = json::parse(R"({"index": 0})");
-         m.doc["accessors"].push_back(json::parse(R"({"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC2"})"));
+         m.doc["accessors"].push_back(
+             json::parse(R"({"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC2"})"));
          m.doc["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"] = 4;
        },
        "images[0].uri: missing.png: No such file or directory"},
@@ -355,23 +381,25 @@ TEST_CASE("gltf: bad files are refused naming the file and the glTF path") {
   Minimal m;
   std::string glb = m.glb();
   expect_refused("truncated GLB", glb.substr(0, glb.size() - 10), "t.glb",
-                 "GLB header says " + std::to_string(glb.size()) + " bytes, the file has " + std::to_string(glb.size() - 10) +
-                     " (truncated?)");
+                 "GLB header says " + std::to_string(glb.size()) + " bytes, the file has " +
+                     std::to_string(glb.size() - 10) + " (truncated?)");
   expect_refused("GLB shorter than its header", glb.substr(0, 16), "t.glb",
                  "GLB file of 16 bytes is shorter than its 20-byte header (truncated?)");
   std::string bad_chunk = glb;
   uint32_t huge = 1u << 30;
   std::memcpy(&bad_chunk[12], &huge, 4);
   expect_refused("bad chunk length", bad_chunk, "c.glb",
-                 "GLB chunk 0: length 1073741824 runs past the end of the file (" + std::to_string(glb.size() - 20) +
-                     " bytes left)");
+                 "GLB chunk 0: length 1073741824 runs past the end of the file (" +
+                     std::to_string(glb.size() - 20) + " bytes left)");
   Minimal short_buffer;
   short_buffer.bin.resize(88);  // buffers[0].byteLength says 92
   // TinyGLTF's messages; a data URI in one is shortened.
-  expect_refused("buffer shorter than its byteLength (.gltf)", short_buffer.gltf(), "s.gltf",
-                 "Failed to decode 'uri' : data:application/octet-stream;base64,AAAAAAAAAAAAAAAA... in Buffer");
-  expect_refused("buffer shorter than its byteLength (.glb)", short_buffer.glb(), "s.glb",
-                 "Invalid `byteLength'. Must be equal or less than binary size: `byteLength' = 92, binary size = 88");
+  expect_refused(
+      "buffer shorter than its byteLength (.gltf)", short_buffer.gltf(), "s.gltf",
+      "Failed to decode 'uri' : data:application/octet-stream;base64,AAAAAAAAAAAAAAAA... in Buffer");
+  expect_refused(
+      "buffer shorter than its byteLength (.glb)", short_buffer.glb(), "s.glb",
+      "Invalid `byteLength'. Must be equal or less than binary size: `byteLength' = 92, binary size = 88");
   json missing = json::parse(m.gltf());
   missing["buffers"][0]["uri"] = "missing.bin";
   TempDir dir;
@@ -422,7 +450,10 @@ TEST_CASE("gltf: assimp and gltfpack exports of the OBJ meshes trace and render 
                     (ends_with(tool, ".gltf") ? "gltf2" : "glb2"));
       else
         export_with("gltfpack -noq -i " + test::quote(obj_path) + " -o " + test::quote(out));
-      Scene g = load_scene(out);
+      Scene g = load_gltf(out);
+      // assimp writes the specular-glossiness extension beside the metallic-roughness values.
+      CHECK(g.load_note ==
+            (assimp ? out + ": ignored: extension KHR_materials_pbrSpecularGlossiness (1)" : ""));
       CHECK(g.unique_triangle_count() == obj.unique_triangle_count());
       CHECK(g.instanced_triangle_count() == obj.instanced_triangle_count());
       World g_world(g);
@@ -444,7 +475,8 @@ TEST_CASE("gltf: assimp and gltfpack exports of the OBJ meshes trace and render 
       // Materials aside (clrt gives OBJ instances colour 0.8; assimp writes its own factors), the
       // images must agree: the OBJ scene rendered with the glTF's colours is the reference.
       Scene obj_coloured = obj;
-      for (Instance& i : obj_coloured.instances) i.color = g.instances[0].color, i.mirror = g.instances[0].mirror;
+      for (Instance& i : obj_coloured.instances)
+        i.color = g.instances[0].color, i.mirror = g.instances[0].mirror;
       World oc(obj_coloured);
       host.set_scene(oc.buffers());
       Image ref = render(oc, host, ro, st);
@@ -452,8 +484,8 @@ TEST_CASE("gltf: assimp and gltfpack exports of the OBJ meshes trace and render 
       Image img = render(g_world, host, ro, st);
       double p = psnr(ref, img);
       MESSAGE(out << ": " << hits << " of " << rays.size() << " camera rays hit, " << differ
-                  << " differ in hit/miss, " << not_identical << " in any bit, max relative t difference " << max_rel
-                  << "; render PSNR " << p << " dB");
+                  << " differ in hit/miss, " << not_identical << " in any bit, max relative t difference "
+                  << max_rel << "; render PSNR " << p << " dB");
       CHECK(differ == 0);
       // assimp writes the OBJ's float vertices unchanged and keeps the triangle order: the same
       // triangles give bit-identical hits (t, u, v, ids). Another diagonal of a planar quad, or
@@ -475,7 +507,8 @@ TEST_CASE("gltf: the command line refuses bad glTF in one line, exit 1, writing 
   std::vector<std::pair<std::string, std::string>> files;  // path, what the line must say
   Minimal index;
   index.set_u16(48 + 2 * 4, 9);
-  files.emplace_back(dir.write("index.gltf", index.gltf()), "meshes[0].primitives[0].indices: index 9 past the vertex count 4");
+  files.emplace_back(dir.write("index.gltf", index.gltf()),
+                     "meshes[0].primitives[0].indices: index 9 past the vertex count 4");
   Minimal cycle;
   cycle.doc["nodes"][1]["children"] = json::array({0});
   files.emplace_back(dir.write("cycle.glb", cycle.glb()), "nodes[0]: is its own ancestor");
@@ -488,11 +521,14 @@ TEST_CASE("gltf: the command line refuses bad glTF in one line, exit 1, writing 
     // (Named copies: clang 14 cannot capture structured bindings in doctest's message lambdas.)
     const std::string& path = file.first;
     const std::string& what = file.second;
-    std::string png = dir.path() + "/out.png", hits = dir.path() + "/hits.bin", out_rays = dir.path() + "/r.bin";
+    std::string png = dir.path() + "/out.png", hits = dir.path() + "/hits.bin",
+                out_rays = dir.path() + "/r.bin";
     test::check_refused(test::run(dir, {"info", path}), path, {what});
-    test::check_refused(test::run(dir, {"render", path, "-o", png, "--width", "8", "--height", "8", "--device", "host"}),
+    test::check_refused(
+        test::run(dir, {"render", path, "-o", png, "--width", "8", "--height", "8", "--device", "host"}),
+        path, {what});
+    test::check_refused(test::run(dir, {"trace", path, "--rays", rays, "--hits", hits, "--device", "host"}),
                         path, {what});
-    test::check_refused(test::run(dir, {"trace", path, "--rays", rays, "--hits", hits, "--device", "host"}), path, {what});
     test::check_refused(test::run(dir, {"rays", path, "-o", out_rays}), path, {what});
     test::check_refused(test::run(dir, {"build", path, "-o", dir.path() + "/s.clrt"}), path, {what});
     for (const char* out : {"out.png", "hits.bin", "r.bin", "s.clrt"})
@@ -507,9 +543,10 @@ TEST_CASE("gltf: render --camera and --frames on a glTF scene, and .clrt refuses
   m.doc["scenes"][0]["nodes"].push_back(4);
   std::string scene = dir.write("anim.gltf", m.gltf());
   // Camera 1 (node 4) sees the squares from another place than camera 0: other rays.
-  test::Result r0 = test::run(dir, {"rays", scene, "-o", dir.path() + "/c0.bin", "--width", "4", "--height", "4"});
-  test::Result r1 =
-      test::run(dir, {"rays", scene, "--camera", "1", "-o", dir.path() + "/c1.bin", "--width", "4", "--height", "4"});
+  test::Result r0 =
+      test::run(dir, {"rays", scene, "-o", dir.path() + "/c0.bin", "--width", "4", "--height", "4"});
+  test::Result r1 = test::run(
+      dir, {"rays", scene, "--camera", "1", "-o", dir.path() + "/c1.bin", "--width", "4", "--height", "4"});
   REQUIRE_MESSAGE(r0.status == 0, r0.err);
   REQUIRE_MESSAGE(r1.status == 0, r1.err);
   std::string c0 = test::slurp(dir.path() + "/c0.bin"), c1 = test::slurp(dir.path() + "/c1.bin");
@@ -522,8 +559,8 @@ TEST_CASE("gltf: render --camera and --frames on a glTF scene, and .clrt refuses
   test::check_refused(test::run(dir, {"rays", scene, "--camera", "2", "-o", dir.path() + "/c2.bin"}), scene,
                       {"--camera 2: the scene has 2 perspective cameras (0 .. 1)"});
   // The animation moves node 1's square up by 2 over the first second: frames 0 and 24 differ.
-  test::Result f = test::run(dir, {"render", scene, "--frames", "0:25", "-o", dir.path() + "/f_%02d.png", "--width",
-                                   "32", "--height", "24", "--device", "host"});
+  test::Result f = test::run(dir, {"render", scene, "--frames", "0:25", "-o", dir.path() + "/f_%02d.png",
+                                   "--width", "32", "--height", "24", "--device", "host"});
   REQUIRE_MESSAGE(f.status == 0, f.err);
   CHECK(test::slurp(dir.path() + "/f_00.png") != test::slurp(dir.path() + "/f_24.png"));
   CHECK(test::slurp(dir.path() + "/f_24.png") != test::slurp(dir.path() + "/f_23.png"));
@@ -535,7 +572,8 @@ TEST_CASE("gltf: render --camera and --frames on a glTF scene, and .clrt refuses
   std::string still = dir.write("still.gltf", m.gltf());
   test::Result b = test::run(dir, {"build", still, "-o", dir.path() + "/s.clrt"});
   REQUIRE_MESSAGE(b.status == 0, b.err);
-  test::Result rs = test::run(dir, {"rays", dir.path() + "/s.clrt", "-o", dir.path() + "/s.bin", "--width", "4", "--height", "4"});
+  test::Result rs = test::run(
+      dir, {"rays", dir.path() + "/s.clrt", "-o", dir.path() + "/s.bin", "--width", "4", "--height", "4"});
   REQUIRE_MESSAGE(rs.status == 0, rs.err);
   CHECK(test::slurp(dir.path() + "/s.bin") == c0);
 }
@@ -551,8 +589,10 @@ TEST_CASE("gltf: an embedded base colour texture (data URI, GLB bufferView) rend
     m.doc["samplers"] = json::parse(R"([{"wrapS": 10497, "wrapT": 10497}])");
     m.doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = json::parse(R"({"index": 0})");
     m.doc["materials"][0]["pbrMetallicRoughness"]["metallicFactor"] = 0;
-    m.doc["bufferViews"].push_back(json::parse(R"({"buffer": 0, "byteOffset": 0, "byteLength": 48, "byteStride": 12})"));
-    m.doc["accessors"].push_back(json::parse(R"({"bufferView": 4, "componentType": 5126, "count": 4, "type": "VEC2"})"));
+    m.doc["bufferViews"].push_back(
+        json::parse(R"({"buffer": 0, "byteOffset": 0, "byteLength": 48, "byteStride": 12})"));
+    m.doc["accessors"].push_back(
+        json::parse(R"({"bufferView": 4, "componentType": 5126, "count": 4, "type": "VEC2"})"));
     m.doc["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"] = 4;
     m.doc.erase("animations");
   };
@@ -579,8 +619,10 @@ TEST_CASE("gltf: an embedded base colour texture (data URI, GLB bufferView) rend
   textured(plain, json{{"uri", "checker.png"}});
   plain.doc["materials"][0]["pbrMetallicRoughness"].erase("baseColorTexture");
   World plain_world(load_gltf(dir.write("plain.gltf", plain.gltf())));
-  CHECK_MESSAGE(render(plain_world, host, ro, st).rgb != want.rgb, "the texture does not show in the reference render");
-  for (const auto& entry : {std::pair<std::string, std::string>{"uri.gltf", uri.gltf()}, {"view.glb", view.glb()}}) {
+  CHECK_MESSAGE(render(plain_world, host, ro, st).rgb != want.rgb,
+                "the texture does not show in the reference render");
+  for (const auto& entry :
+       {std::pair<std::string, std::string>{"uri.gltf", uri.gltf()}, {"view.glb", view.glb()}}) {
     const std::string& name = entry.first;
     const std::string& data = entry.second;
     Scene s = load_gltf(dir.write(name, data));
@@ -589,9 +631,19 @@ TEST_CASE("gltf: an embedded base colour texture (data URI, GLB bufferView) rend
     CHECK(s.meshes[0].diffuse_texture == dir.path() + "/" + name + "#images[0]");
     World w(s);
     Image got = render(w, host, ro, st);
-    CHECK_MESSAGE(got.rgb == want.rgb, name << ": differs from the render with the image file; PSNR " << psnr(got, want));
-    test::check_refused(test::run(dir, {"build", dir.path() + "/" + name, "-o", dir.path() + "/t.clrt"}), name,
-                        {"is embedded in the file; a .clrt file stores textures by path only"});
+    CHECK_MESSAGE(got.rgb == want.rgb,
+                  name << ": differs from the render with the image file; PSNR " << psnr(got, want));
+    test::check_refused(test::run(dir, {"build", dir.path() + "/" + name, "-o", dir.path() + "/t.clrt"}),
+                        name, {"is embedded in the file; a .clrt file stores textures by path only"});
+  }
+  Minimal bad_view = view;
+  bad_view.doc["bufferViews"][5]["byteLength"] = 100000;
+  expect_refused("image view past its buffer", bad_view.glb(), "bad_view.glb",
+                 "images[0]: bufferViews[5] lies past the end of buffers[0]");
+  if (std::getenv("CLRT_UPDATE_FUZZ_SEEDS")) {
+    std::ofstream out(std::string(CLRT_SOURCE_DIR) + "/tests/fuzz/seeds/gltf_image_view_glb",
+                      std::ios::binary);
+    out << '\x04' << view.glb();
   }
   Minimal bad_image;
   textured(bad_image, json{{"uri", "data:image/png;base64," + base64("not a png")}});
