@@ -239,7 +239,9 @@ TEST_CASE(
   Minimal bare;
   bare.doc["nodes"][3].erase("camera");
   bare.doc["nodes"][3].erase("extensions");
-  Scene s = parse_gltf(bare.gltf(), "bare.gltf");
+  Scene s = parse_gltf(bare.gltf(), "bare.gltf", 0);
+  expect_refused("--camera 1 without cameras", bare.gltf(), "bare.gltf",
+                 "--camera 1: the scene has no perspective camera (--camera 0 frames the bounds)", 1);
   Camera framed = frame_bounds(s.world_bounds());
   CHECK(s.camera.eye.x == framed.eye.x);
   CHECK(s.camera.eye.z == framed.eye.z);

@@ -4,6 +4,7 @@
 #include <tiny_gltf.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cfloat>
 #include <climits>
 #include <cmath>
@@ -826,11 +827,15 @@ Scene Loader::load(int camera) {
   // Camera: the chosen perspective camera, else the bounds framed as for a bare .obj.
   Aabb bounds = scene_.world_bounds();
   scene_.camera_count = cameras_.size();
-  if (camera >= 0 && size_t(camera) >= cameras_.size())
-    throw Error(path_, "--camera " + std::to_string(camera) + ": the scene has " +
-                           std::to_string(cameras_.size()) + " perspective camera" +
-                           (cameras_.size() == 1 ? "" : "s") +
-                           (cameras_.empty() ? "" : " (0 .. " + std::to_string(cameras_.size() - 1) + ")"));
+  // Without cameras, camera 0 is the framing one (as for the other scene kinds).
+  if (camera > 0 && size_t(camera) >= std::max<size_t>(cameras_.size(), 1))
+    throw Error(path_,
+                "--camera " + std::to_string(camera) + ": the scene has " +
+                    (cameras_.empty() ? "no perspective camera (--camera 0 frames the bounds)"
+                                      : std::to_string(cameras_.size()) + " perspective camera" +
+                                            (cameras_.size() == 1
+                                                 ? " (--camera 0)"
+                                                 : "s (0 .. " + std::to_string(cameras_.size() - 1) + ")")));
   if (cameras_.empty()) {
     scene_.camera = frame_bounds(bounds);
     scene_.camera_count = 1;
