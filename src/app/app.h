@@ -20,10 +20,14 @@ struct SceneArgs {
   std::string default_reason = "the default: the binned SAH builds fast, and the high build pays for itself only "
                                "after hundreds of millions of rays (README, Build quality)";
   bool verbose = false;
+  int camera = -1;  ///< --camera N: a glTF file's N-th perspective camera (-1: the first)
   void add(CLI::App* cmd);
-  /// Loads and builds the world (scene JSON or .obj), printing the build quality and why.
+  /// Loads and builds the world (scene JSON, .obj, glTF or .clrt), printing the build quality
+  /// and why.
   std::unique_ptr<World> load() const;
   void announce_quality(const World& world, const WorldOptions& options) const;
+  /// Loads the scene without building it (not for .clrt files).
+  Scene load_scene_only() const;
 };
 
 /// --device host|cl|cl:P:D|auto, --threads, --layout binary|wide|auto.

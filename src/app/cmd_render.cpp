@@ -120,7 +120,7 @@ void add_render(CLI::App& app) {
       RenderStats st;
       Timer t;
       RenderOptions o = *opt;
-      o.progress = [&t, f, first, count = end - first](int done, int all) {
+      o.progress = [&t, f, first = first, count = end - first](int done, int all) {
         if (t.ms() > 1000 && done < all) {
           std::printf("\rframe %d/%d: sample %d/%d, %.1f s", f - first + 1, count, done, all, t.ms() / 1000);
           std::fflush(stdout);

@@ -223,6 +223,12 @@ std::string scene_hash(const Scene& s) {
 
 void save_world(const World& world, const std::string& path) {
   const Scene& s = world.scene();
+  // The scene section has no place for these yet; refused rather than dropped.
+  for (const Instance& i : s.instances)
+    if (i.node_chain) throw Error(s.path, "glTF node animation cannot be stored in a .clrt file (yet)");
+  for (const Mesh& m : s.meshes)
+    if (m.texture_data)
+      throw Error(s.path, "texture " + m.diffuse_texture + " is embedded in the file; a .clrt file stores textures by path only");
   Writer w;
   json sj = scene_to_json(s);
   // the quality each BLAS was built at, for rebuilds of deforming meshes and for info
