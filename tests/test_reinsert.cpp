@@ -50,7 +50,8 @@ void check_canonical(const BuiltTree& t) {
   reached[0] = 1;
   int depth = 0;
   while (!stack.empty()) {
-    const auto [i, d] = stack.back();
+    const uint32_t i = stack.back().first;
+    const int d = stack.back().second;
     stack.pop_back();
     depth = std::max(depth, d);
     const RtNode& n = t.nodes[i];
