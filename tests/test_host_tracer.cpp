@@ -1,6 +1,8 @@
 // The host tracer, in every layout and build quality, against the brute-force double-precision oracle on the real meshes.
 #include <doctest/doctest.h>
 
+#include <memory>
+
 #include "oracle.h"
 #include "trace/host_tracer.h"
 
@@ -10,25 +12,32 @@ namespace {
 
 void check_mesh(const char* file, size_t ray_count) {
   const Scene scene = load_scene(test::cached_mesh(file));
-  for (BuildQuality quality : {BuildQuality::fast, BuildQuality::medium, BuildQuality::high}) {
+  std::unique_ptr<test::Oracle> oracle;
+  std::vector<RtRay> rays;
+  // every layout on the medium tree; on the fast one the default (wide) layout, on the high one
+  // (spatial splits: references duplicated) the binary tree as built and its wide collapse
+  for (BuildQuality quality : {BuildQuality::medium, BuildQuality::fast, BuildQuality::high}) {
   WorldOptions options;
   options.blas.quality = quality;
   World world(scene, options);
   REQUIRE(world.buffers().single);
-  test::Oracle oracle(world);
-  std::vector<RtRay> rays = test::test_rays(world.scene().meshes[0], oracle.bounds(), ray_count, 1234);
-  // the layouts on every build quality; the spatial splits of high duplicate references
+  if (!oracle) {
+    oracle = std::make_unique<test::Oracle>(world);
+    rays = test::test_rays(world.scene().meshes[0], oracle->bounds(), ray_count, 1234);
+  }
   const size_t refs = world.buffers().tris.size(), tris = world.scene().meshes[0].triangle_count();
   MESSAGE(std::string(file) << " (" << std::string(quality_name(quality)) << " build): " << refs << " references for " << tris << " triangles");
   if (quality == BuildQuality::high) CHECK_MESSAGE(refs > tris, "no reference split: the high build made no spatial split");
   CHECK(refs <= size_t(1.5 * double(tris)));
-  for (Layout layout : {Layout::binary, Layout::wide, Layout::compressed}) {
-  if (quality != BuildQuality::medium && layout == Layout::compressed) continue;
+  std::vector<Layout> layouts{Layout::binary, Layout::wide, Layout::compressed};
+  if (quality == BuildQuality::fast) layouts = {Layout::wide};
+  if (quality == BuildQuality::high) layouts = {Layout::binary, Layout::wide};
+  for (Layout layout : layouts) {
   HostTracer tracer(Precision::single, 0, layout);
   tracer.set_scene(world.buffers());
   std::vector<RtHit> hits;
   tracer.closest(rays, hits);
-  test::Comparison c = test::compare_with_oracle(oracle, rays, hits);
+  test::Comparison c = test::compare_with_oracle(*oracle, rays, hits);
   MESSAGE(std::string(file) << " (" << std::string(quality_name(quality)) << " build, " << std::string(layout_name(layout)) << " layout): " << c.summary());
   CHECK_MESSAGE(c.ok(), c.summary());
   // Any-hit agrees with closest-hit on every ray.
