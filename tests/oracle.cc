@@ -1,5 +1,7 @@
 #include "oracle.h"
 
+#include "bvh/sah_builder.h"
+
 #include <doctest/doctest.h>
 
 #include <fstream>
@@ -173,8 +175,23 @@ std::string Comparison::summary() const {
   return s.str();
 }
 
+std::vector<OracleHit> oracle_hits(const Oracle& oracle, const std::vector<RtRay>& rays) {
+  std::vector<OracleHit> refs(rays.size());
+  parallel_ranges(rays.size(), 0, [&](size_t begin, size_t end) {
+    for (size_t i = begin; i < end; ++i) refs[i] = oracle.closest(rays[i]);
+  });
+  return refs;
+}
+
 Comparison compare_with_oracle(const Oracle& oracle, const std::vector<RtRay>& rays,
                                const std::vector<RtHit>& hits) {
+  std::vector<OracleHit> refs(rays.size());
+  for (size_t i = 0; i < rays.size(); ++i) refs[i] = oracle.closest(rays[i]);
+  return compare_with_oracle(oracle, rays, hits, refs);
+}
+
+Comparison compare_with_oracle(const Oracle& oracle, const std::vector<RtRay>& rays,
+                               const std::vector<RtHit>& hits, const std::vector<OracleHit>& refs) {
   Comparison c;
   c.rays = rays.size();
   auto fail = [&](size_t i, const std::string& what, const OracleHit& ref) {
@@ -190,7 +207,7 @@ Comparison compare_with_oracle(const Oracle& oracle, const std::vector<RtRay>& r
   };
   for (size_t i = 0; i < rays.size(); ++i) {
     const RtRay& r = rays[i];
-    OracleHit ref = oracle.closest(r);
+    const OracleHit& ref = refs[i];
     const RtHit& h = hits[i];
     bool tracer_hit = h.instance_id != RT_INVALID;
     if (ref.hit) c.hits++;

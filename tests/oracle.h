@@ -76,6 +76,12 @@ struct Comparison {
 /// within position_tolerance of a triangle edge, or two triangles at the same t within it.
 Comparison compare_with_oracle(const Oracle& oracle, const std::vector<RtRay>& rays,
                                const std::vector<RtHit>& hits);
+/// The oracle's closest hit of every ray (in parallel), for comparing several tracers' answers
+/// on the same rays without tracing them again.
+std::vector<OracleHit> oracle_hits(const Oracle& oracle, const std::vector<RtRay>& rays);
+/// The same comparison against the oracle hits of oracle_hits(oracle, rays).
+Comparison compare_with_oracle(const Oracle& oracle, const std::vector<RtRay>& rays,
+                               const std::vector<RtHit>& hits, const std::vector<OracleHit>& refs);
 
 /// The ray mix of the foundation tests: random, from inside the bounds, grazing, and
 /// axis-aligned with +0 and -0 components; seeded.

@@ -14,6 +14,7 @@ void check_mesh(const char* file, size_t ray_count) {
   const Scene scene = load_scene(test::cached_mesh(file));
   std::unique_ptr<test::Oracle> oracle;
   std::vector<RtRay> rays;
+  std::vector<test::OracleHit> expected;
   // every layout on the medium tree; on the fast one the default (wide) layout, on the high one
   // (spatial splits: references duplicated) the binary tree as built and its wide collapse
   for (BuildQuality quality : {BuildQuality::medium, BuildQuality::fast, BuildQuality::high}) {
@@ -24,6 +25,7 @@ void check_mesh(const char* file, size_t ray_count) {
   if (!oracle) {
     oracle = std::make_unique<test::Oracle>(world);
     rays = test::test_rays(world.scene().meshes[0], oracle->bounds(), ray_count, 1234);
+    expected = test::oracle_hits(*oracle, rays);
   }
   const size_t refs = world.buffers().tris.size(), tris = world.scene().meshes[0].triangle_count();
   MESSAGE(std::string(file) << " (" << std::string(quality_name(quality)) << " build): " << refs << " references for " << tris << " triangles");
@@ -37,7 +39,7 @@ void check_mesh(const char* file, size_t ray_count) {
   tracer.set_scene(world.buffers());
   std::vector<RtHit> hits;
   tracer.closest(rays, hits);
-  test::Comparison c = test::compare_with_oracle(*oracle, rays, hits);
+  test::Comparison c = test::compare_with_oracle(*oracle, rays, hits, expected);
   MESSAGE(std::string(file) << " (" << std::string(quality_name(quality)) << " build, " << std::string(layout_name(layout)) << " layout): " << c.summary());
   CHECK_MESSAGE(c.ok(), c.summary());
   // Any-hit agrees with closest-hit on every ray.
