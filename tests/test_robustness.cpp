@@ -141,10 +141,11 @@ std::array<Vec3d, 3> world_triangle(const World& world, uint32_t instance, uint3
 double check_with_oracle(const test::Oracle& oracle, Runners& runners, const std::vector<RtRay>& rays,
                          const std::string& what) {
   double max_rel = 0;
+  const std::vector<test::OracleHit> expected = test::oracle_hits(oracle, rays);
   for (size_t k = 0; k < Runners::count; ++k) {
     std::vector<RtHit> hits;
     runners[k].closest(rays, hits);
-    test::Comparison c = test::compare_with_oracle(oracle, rays, hits);
+    test::Comparison c = test::compare_with_oracle(oracle, rays, hits, expected);
     max_rel = std::max(max_rel, c.max_rel_t_error);
     MESSAGE(what << ", " << Runners::label(k) << ": " << c.summary());
     CHECK_MESSAGE(c.ok(), what << ", " << Runners::label(k) << ": " << c.summary());

@@ -66,13 +66,14 @@ std::vector<RtRay> scene_rays(const Aabb& b, size_t n, uint32_t seed) {
 
 void check_against_oracle(const World& world, const std::vector<RtRay>& rays, const char* what) {
   test::Oracle oracle(world);
+  const std::vector<test::OracleHit> expected = test::oracle_hits(oracle, rays);
   for (Layout layout : {Layout::binary, Layout::wide, Layout::compressed}) {
   INFO(std::string(layout_name(layout)));
   HostTracer tracer(Precision::single, 0, layout);
   tracer.set_scene(world.buffers());
   std::vector<RtHit> hits;
   tracer.closest(rays, hits);
-  test::Comparison c = test::compare_with_oracle(oracle, rays, hits);
+  test::Comparison c = test::compare_with_oracle(oracle, rays, hits, expected);
   MESSAGE(std::string(what) << ": " << c.summary());
   CHECK_MESSAGE(c.ok(), c.summary());
   std::vector<uint8_t> occ;
