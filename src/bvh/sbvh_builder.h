@@ -21,15 +21,16 @@ struct SpatialStats {
 
 /// Builds over count triangles; triangle_of(i, v) writes triangle i's corners to v[0..2] and
 /// returns false for a triangle to leave out (zero area, non-finite). Each node takes the
-/// cheapest of the binned object split (32 bins on the centroids), the spatial split (16
-/// equal slabs of the node box per axis, each straddling triangle clipped exactly to the slabs
-/// in double and its part's box rounded outwards, so the parts' boxes cover the triangle)
-/// and a leaf. Spatial splits are tried only where the object split's children overlap by
-/// more than 1e-5 of the root's area, references that gain nothing by splitting are kept
-/// whole (Stich's unsplitting), and the references never exceed options.max_references times
-/// the triangles (each subtree gets a share of the budget by its size, so the tree does not
-/// depend on the thread count). The top levels are split on the calling thread; the subtrees
-/// below them are built on the builder's pool.
+/// cheapest of the binned object split (32 bins on the centroids, 8 below 32 references), the
+/// spatial split (16 equal slabs of the node box per axis, 8 below 256 references, none below
+/// 16; a straddling triangle is split exactly at each plane, its edges' crossings computed in
+/// double and rounded outwards, so the parts' boxes cover the triangle) and a leaf. Spatial
+/// splits are tried only where the object split's children overlap by more than 1e-5 of the
+/// root's area, references that gain nothing by splitting are kept whole (Stich's
+/// unsplitting), and the references never exceed options.max_references times the triangles
+/// (each subtree gets a share of the budget by its size, so the tree does not depend on the
+/// thread count). The top levels are split level by level, each level's nodes at once on the
+/// builder's pool; the subtrees below them are built on the pool's threads.
 BuiltTree build_spatial_sah(size_t count, const std::function<bool(size_t, Vec3*)>& triangle_of,
                             const BuildOptions& options = {}, SpatialStats* stats = nullptr);
 
