@@ -27,6 +27,9 @@ cmake --build build-san -j2 > build-san/build.log 2>&1 || { tail -40 build-san/b
 # UBSan still on); the others run with it on.
 opencl_suites="test_device|test_render|test_serialize|test_bench|test_robustness"
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+# the ray-mix suites trace a quarter of their rays here (tests/oracle.cc test_rays); the
+# first pass of test.sh traces them all
+export CLRT_TEST_RAY_SCALE=0.25
 (cd build-san && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 ctest --output-on-failure -j2 -E "opencl_c|$opencl_suites")
 (cd build-san && ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 ctest --output-on-failure -j2 -R "$opencl_suites")
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1
