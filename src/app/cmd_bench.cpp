@@ -133,6 +133,16 @@ std::vector<json> time_tracers(const std::vector<std::unique_ptr<Tracer>>& trace
   return out;
 }
 
+/// One context per OpenCL device that --device asks for (all, cl, cl:P:D; none for none).
+std::vector<std::shared_ptr<ClContext>> bench_contexts(const BenchOptions& o) {
+  std::vector<std::shared_ptr<ClContext>> contexts;
+  if (o.device == "all")
+    for (const ClDeviceInfo& d : list_cl_devices()) contexts.push_back(std::make_shared<ClContext>(d.spec()));
+  else if (o.device == "cl" || o.device.rfind("cl:", 0) == 0)
+    contexts.push_back(std::make_shared<ClContext>(o.device));
+  return contexts;
+}
+
 /// The tracers to compare: host float, host double (reference), OpenCL devices, Embree.
 std::vector<std::unique_ptr<Tracer>> make_tracers(const BenchOptions& o, const World& world) {
   std::vector<std::unique_ptr<Tracer>> t;
@@ -144,21 +154,13 @@ std::vector<std::unique_ptr<Tracer>> make_tracers(const BenchOptions& o, const W
   if (o.methods)
     for (Precision p : {Precision::plain_slab, Precision::plain_triangle, Precision::plain})
       t.push_back(std::make_unique<HostTracer>(p, o.threads));
-  if (o.device == "all" || o.device == "cl" || o.device.rfind("cl:", 0) == 0) {
-    std::vector<std::string> specs;
-    if (o.device == "all")
-      for (const ClDeviceInfo& d : list_cl_devices()) specs.push_back(d.spec());
-    else
-      specs.push_back(o.device);
-    for (const std::string& s : specs) {
-      auto context = std::make_shared<ClContext>(s);
-      for (Layout l : layouts)
-        t.push_back(std::make_unique<ClTracer>(context, true, "trace.cl", std::vector<std::string>{}, l));
-      if (!o.methods) continue;
-      for (std::vector<std::string> d : {std::vector<std::string>{"RT_PLAIN_SLAB"}, {"RT_PLAIN_TRIANGLE"},
-                                         {"RT_PLAIN_SLAB", "RT_PLAIN_TRIANGLE"}})
-        t.push_back(std::make_unique<ClTracer>(context, true, "trace.cl", d, Layout::binary));
-    }
+  for (const std::shared_ptr<ClContext>& context : bench_contexts(o)) {
+    for (Layout l : layouts)
+      t.push_back(std::make_unique<ClTracer>(context, true, "trace.cl", std::vector<std::string>{}, l));
+    if (!o.methods) continue;
+    for (std::vector<std::string> d : {std::vector<std::string>{"RT_PLAIN_SLAB"}, {"RT_PLAIN_TRIANGLE"},
+                                       {"RT_PLAIN_SLAB", "RT_PLAIN_TRIANGLE"}})
+      t.push_back(std::make_unique<ClTracer>(context, true, "trace.cl", d, Layout::binary));
   }
   if (o.embree && embree_available()) t.push_back(make_embree_tracer(world, o.threads));
   return t;
@@ -283,13 +285,7 @@ json quality_scene(const BenchOptions& o, const std::string& path) {
 
   std::vector<std::unique_ptr<Tracer>> tracers;
   std::vector<std::string> owner;  // the level or Embree build each tracer traces
-  std::vector<std::shared_ptr<ClContext>> contexts;
-  if (o.device == "all" || o.device == "cl" || o.device.rfind("cl:", 0) == 0) {
-    if (o.device == "all")
-      for (const ClDeviceInfo& d : list_cl_devices()) contexts.push_back(std::make_shared<ClContext>(d.spec()));
-    else
-      contexts.push_back(std::make_shared<ClContext>(o.device));
-  }
+  const std::vector<std::shared_ptr<ClContext>> contexts = bench_contexts(o);
   for (Level& l : levels) {
     tracers.push_back(std::make_unique<HostTracer>(Precision::single, o.threads, Layout::wide));
     owner.push_back(l.name);
