@@ -45,9 +45,9 @@ if(CLRT_FUZZ)
 endif()
 
 file(GLOB CLRT_LIB_SOURCES CONFIGURE_DEPENDS
-  src/core/*.cpp src/scene/*.cpp src/bvh/*.cpp src/trace/*.cpp src/render/*.cpp)
+  src/api/*.cpp src/core/*.cpp src/scene/*.cpp src/bvh/*.cpp src/trace/*.cpp src/render/*.cpp)
 add_library(clrt_lib STATIC ${CLRT_LIB_SOURCES})
-target_include_directories(clrt_lib PUBLIC src kernels ${CLHPP_INCLUDE})
+target_include_directories(clrt_lib PUBLIC include src kernels ${CLHPP_INCLUDE})
 target_include_directories(clrt_lib PRIVATE ${TINYGLTF_INCLUDE})
 # Every file that includes tiny_gltf.h must see the same configuration: no image writer, and
 # external images left to clrt (read and checked as OBJ textures are).

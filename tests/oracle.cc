@@ -20,7 +20,7 @@ Oracle::Oracle(const World& world) : Oracle(world.scene(), [&] {
   return m;
 }()) {}
 
-Oracle::Oracle(const Scene& scene, const std::vector<Mat4>& wfo) {
+Oracle::Oracle(const SceneDesc& scene, const std::vector<Mat4>& wfo) {
   for (size_t i = 0; i < scene.instances.size(); ++i) {
     const Mesh& mesh = scene.meshes[scene.instances[i].mesh];
     first_tri_of_instance_.push_back(tris_.size());

@@ -20,7 +20,7 @@ struct OracleHit {
 class Oracle {
  public:
   /// World-space copy of the scene with the given instance transforms (world_from_object).
-  Oracle(const Scene& scene, const std::vector<Mat4>& world_from_object);
+  Oracle(const SceneDesc& scene, const std::vector<Mat4>& world_from_object);
   explicit Oracle(const World& world);
   OracleHit closest(const RtRay& ray) const;
   /// t where the ray meets triangle (instance, prim) when the point where it meets the

@@ -90,8 +90,8 @@ Mesh wave_grid(int n) {
 
 /// Two meshes, 50 instances: random rotations, non-uniform scales, about a third mirrored,
 /// overlapping in a box a few instances wide. Fixed seed.
-Scene instanced_scene() {
-  Scene s;
+SceneDesc instanced_scene() {
+  SceneDesc s;
   s.path = "embree test scene";
   s.meshes = {uv_sphere(16, 24), wave_grid(32)};
   s.frame_patterns.assign(s.meshes.size(), "");

@@ -158,7 +158,7 @@ TEST_CASE("gltf: nodes, instancing, material, camera and light of a hand-written
   }
   for (const char* kind : {"gltf", "glb"}) {
     INFO(kind);
-    Scene s = parse_gltf(std::string(kind) == "gltf" ? m.gltf() : m.glb(), std::string("min.") + kind);
+    SceneDesc s = parse_gltf(std::string(kind) == "gltf" ? m.gltf() : m.glb(), std::string("min.") + kind);
     // One BLAS for the mesh, two instances of it (nodes 1 and 2).
     REQUIRE(s.meshes.size() == 1);
     REQUIRE(s.instances.size() == 2);
@@ -193,7 +193,7 @@ TEST_CASE("gltf: nodes, instancing, material, camera and light of a hand-written
 
 TEST_CASE("gltf: node animation, LINEAR, STEP and slerp, drives World::set_time") {
   Minimal m;
-  Scene s = parse_gltf(m.gltf(), "anim.gltf");
+  SceneDesc s = parse_gltf(m.gltf(), "anim.gltf");
   World world(s);
   Mat4 rest = Mat4::rotate({0, 0, 1}, 90) * Mat4::scale({2, 2, 2});
   for (double t : {0.0, 0.25, 0.5, 1.0, 3.0}) {
@@ -239,7 +239,7 @@ TEST_CASE(
   Minimal bare;
   bare.doc["nodes"][3].erase("camera");
   bare.doc["nodes"][3].erase("extensions");
-  Scene s = parse_gltf(bare.gltf(), "bare.gltf", 0);
+  SceneDesc s = parse_gltf(bare.gltf(), "bare.gltf", 0);
   expect_refused("--camera 1 without cameras", bare.gltf(), "bare.gltf",
                  "--camera 1: the scene has no perspective camera (--camera 0 frames the bounds)", 1);
   Camera framed = frame_bounds(s.world_bounds());
@@ -256,7 +256,7 @@ TEST_CASE(
   extra.doc["extensions"]["KHR_lights_punctual"]["lights"][0]["type"] = "spot";
   extra.doc["extensions"]["KHR_lights_punctual"]["lights"][0]["spot"] = json::object();
   extra.doc["extensionsUsed"].push_back("KHR_texture_transform");
-  Scene e = parse_gltf(extra.gltf(), "extra.gltf");
+  SceneDesc e = parse_gltf(extra.gltf(), "extra.gltf");
   CHECK(
       e.load_note ==
       "extra.gltf: ignored: extension KHR_texture_transform (1), morph targets (2), non-triangle primitives "
@@ -433,7 +433,7 @@ TEST_CASE("gltf: assimp and gltfpack exports of the OBJ meshes trace and render 
   std::filesystem::copy_file(assets + "/checker.png", dir.path() + "/checker.png");
   for (const auto& [obj_path, triangles_only] : sources) {
     std::string stem = std::filesystem::path(obj_path).stem();
-    Scene obj = load_scene(obj_path);
+    SceneDesc obj = load_scene(obj_path);
     World obj_world(obj);
     std::vector<RtRay> rays = camera_rays(obj, 320, 180);
     HostTracer host;
@@ -452,7 +452,7 @@ TEST_CASE("gltf: assimp and gltfpack exports of the OBJ meshes trace and render 
                     (ends_with(tool, ".gltf") ? "gltf2" : "glb2"));
       else
         export_with("gltfpack -noq -i " + test::quote(obj_path) + " -o " + test::quote(out));
-      Scene g = load_gltf(out);
+      SceneDesc g = load_gltf(out);
       // assimp writes the specular-glossiness extension beside the metallic-roughness values.
       CHECK(g.load_note ==
             (assimp ? out + ": ignored: extension KHR_materials_pbrSpecularGlossiness (1)" : ""));
@@ -476,7 +476,7 @@ TEST_CASE("gltf: assimp and gltfpack exports of the OBJ meshes trace and render 
       }
       // Materials aside (clrt gives OBJ instances colour 0.8; assimp writes its own factors), the
       // images must agree: the OBJ scene rendered with the glTF's colours is the reference.
-      Scene obj_coloured = obj;
+      SceneDesc obj_coloured = obj;
       for (Instance& i : obj_coloured.instances)
         i.color = g.instances[0].color, i.mirror = g.instances[0].mirror;
       World oc(obj_coloured);
@@ -605,7 +605,7 @@ TEST_CASE("gltf: an embedded base colour texture (data URI, GLB bufferView) rend
   view.doc["bufferViews"].push_back(json{{"buffer", 0}, {"byteOffset", 92}, {"byteLength", png.size()}});
   view.bin += png;
   view.doc["buffers"][0]["byteLength"] = view.bin.size();
-  Scene ref = load_gltf(dir.write("file.gltf", file.gltf()));
+  SceneDesc ref = load_gltf(dir.write("file.gltf", file.gltf()));
   CHECK(ref.meshes[0].diffuse_texture == dir.path() + "/checker.png");
   CHECK(!ref.meshes[0].texture_data);
   // u, v = x, y: glTF's v runs down the image, clrt's up, so the corners' v are flipped.
@@ -627,7 +627,7 @@ TEST_CASE("gltf: an embedded base colour texture (data URI, GLB bufferView) rend
        {std::pair<std::string, std::string>{"uri.gltf", uri.gltf()}, {"view.glb", view.glb()}}) {
     const std::string& name = entry.first;
     const std::string& data = entry.second;
-    Scene s = load_gltf(dir.write(name, data));
+    SceneDesc s = load_gltf(dir.write(name, data));
     REQUIRE(s.meshes[0].texture_data);
     CHECK(*s.meshes[0].texture_data == png);
     CHECK(s.meshes[0].diffuse_texture == dir.path() + "/" + name + "#images[0]");

@@ -11,7 +11,7 @@ using namespace clrt;
 namespace {
 
 void check_mesh(const char* file, size_t ray_count) {
-  const Scene scene = load_scene(test::cached_mesh(file));
+  const SceneDesc scene = load_scene(test::cached_mesh(file));
   std::unique_ptr<test::Oracle> oracle;
   std::vector<RtRay> rays;
   std::vector<test::OracleHit> expected;

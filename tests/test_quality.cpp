@@ -19,8 +19,8 @@ using namespace clrt;
 
 namespace {
 
-Scene one_mesh_scene(Mesh mesh) {
-  Scene s;
+SceneDesc one_mesh_scene(Mesh mesh) {
+  SceneDesc s;
   s.path = "generated";
   s.meshes.push_back(std::move(mesh));
   s.frame_patterns.push_back("");

@@ -104,7 +104,7 @@ TEST_CASE("golden images: instanced, mirrored instance, textured, shadowed") {
 
 TEST_CASE("no shadow acne: a lit plane 1e5 units from the origin never shadows itself") {
   for (double offset : {0.0, 1e3, 1e5, 1e6}) {
-    Scene s;
+    SceneDesc s;
     s.path = "far plane";
     Mesh plane = test::height_grid(8, [](double, double) { return 0.0; }, "plane");
     s.meshes.push_back(plane);
@@ -147,7 +147,7 @@ TEST_CASE("no shadow acne on the device either: its far-plane images equal the h
   // mean the device's are too.
   auto ctx = test::cl_context_or_skip();
   for (double offset : {1e5, 1e6}) {
-    Scene s;
+    SceneDesc s;
     s.path = "far plane";
     s.meshes.push_back(test::height_grid(8, [](double, double) { return 0.0; }, "plane"));
     s.frame_patterns.push_back("");

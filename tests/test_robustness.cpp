@@ -90,9 +90,9 @@ RtRay make_ray(const Vec3& o, const Vec3& d, float tmin = 0.0f, float tmax = INF
 }
 
 /// A scene of the given meshes and (mesh, world_from_object) instances.
-Scene make_scene(std::vector<Mesh> meshes, const std::vector<std::pair<uint32_t, Mat4>>& instances,
+SceneDesc make_scene(std::vector<Mesh> meshes, const std::vector<std::pair<uint32_t, Mat4>>& instances,
                  const std::string& path) {
-  Scene s;
+  SceneDesc s;
   s.path = path;
   s.meshes = std::move(meshes);
   s.frame_patterns.assign(s.meshes.size(), "");
@@ -106,7 +106,7 @@ Scene make_scene(std::vector<Mesh> meshes, const std::vector<std::pair<uint32_t,
 }
 
 /// One mesh, one identity instance: the world takes the single-BLAS path.
-Scene single_scene(Mesh mesh, const std::string& path) {
+SceneDesc single_scene(Mesh mesh, const std::string& path) {
   std::vector<Mesh> meshes;
   meshes.push_back(std::move(mesh));
   return make_scene(std::move(meshes), {{0, Mat4{}}}, path);
@@ -456,7 +456,7 @@ TEST_CASE(
       double scale = std::pow(10.0, k);
       std::mt19937 rng(uint32_t(1000 + k));
       std::uniform_real_distribution<double> uni(0, 1);
-      Scene scene;
+      SceneDesc scene;
       if (instanced) {
         Vec3d offset{(1 + uni(rng)) * scale, -(1 + uni(rng)) * scale, (1 + 2 * uni(rng)) * scale};
         std::vector<Mesh> meshes{random_triangles(scale, true, rng)};
@@ -890,7 +890,7 @@ TEST_CASE("self-intersection: small triangles 10^4 times their size from the ori
       std::mt19937 rng(uint32_t(3000 + k + (instanced ? 100 : 0)));
       Vec3d where = random_unit(rng) * (1e4 * scale);
       Mesh m = random_triangles(scale, true, rng);
-      Scene scene = instanced ? make_scene({m}, {{0, Mat4::translate(where)}}, "far triangles")
+      SceneDesc scene = instanced ? make_scene({m}, {{0, Mat4::translate(where)}}, "far triangles")
                               : single_scene(baked(m, Mat4::translate(where)), "far triangles");
       World world(scene);
       std::vector<RtRay> primary = primary_rays(world, scale, rng);
@@ -928,7 +928,7 @@ uint32_t add_triangle(Mesh& m, Vec3 a, Vec3 b, Vec3 c) {
 
 /// The scene with every non-finite vertex replaced by a finite corner of its triangle (or
 /// the origin), so the oracle sees those triangles as zero-area ones it never hits.
-Scene finite_copy(Scene s) {
+SceneDesc finite_copy(SceneDesc s) {
   for (Mesh& m : s.meshes)
     for (size_t t = 0; t < m.triangle_count(); ++t) {
       Vec3 keep{0, 0, 0};
@@ -1368,7 +1368,7 @@ TEST_CASE("limits: 70000 instances report full 32-bit instance ids") {
   tri.name = "tri";
   add_triangle(tri, {0, 0, 0}, {1, 0, 0}, {0, 0, 1});
   const uint32_t columns = 280, count = 70000;
-  Scene scene = make_scene({tri}, {}, "70k");
+  SceneDesc scene = make_scene({tri}, {}, "70k");
   for (uint32_t i = 0; i < count; ++i) {
     Instance inst;
     inst.world_from_object = Mat4::translate({2.0 * (i % columns), 0, 2.0 * (i / columns)});

@@ -81,7 +81,7 @@ TEST_CASE("scene: instance transforms are T*R*S, or the matrix as given") {
   TempDir dir("clrt_test_scene");
   dir.write("tri.obj", kTriangle);
   std::string scene_path = dir.path() + "/scene.json";
-  Scene s = parse_scene(with_tri(R"("instances": [
+  SceneDesc s = parse_scene(with_tri(R"("instances": [
       {"mesh": "tri", "translate": [1, 2, 3], "rotate": [0, 0, 1, 90], "scale": [2, 3, 4]},
       {"mesh": "tri", "rotate": [0, 2, 0, 90], "scale": 2},
       {"mesh": "tri", "matrix": [0, 1, 0, 5,  -1, 0, 0, 6,  0, 0, 2, 7,  0, 0, 0, 1]},
@@ -108,7 +108,7 @@ TEST_CASE("scene: mesh paths are relative to the scene file and absolute ones ar
   dir.write("other/abs.obj", kSquare + "f 1 2 3 4\n");
   std::string abs = dir.path() + "/other/abs.obj";
   std::string scene_path = dir.write("scenes/s.json", "");
-  Scene s = parse_scene(R"({"meshes": [{"name": "a", "file": "../meshes/tri.obj"},
+  SceneDesc s = parse_scene(R"({"meshes": [{"name": "a", "file": "../meshes/tri.obj"},
                                        {"name": "b", "file": ")" +
                             abs + R"("}],
                             "instances": [{"mesh": "b"}, {"mesh": "a"}]})",
@@ -130,7 +130,7 @@ TEST_CASE("scene: frame patterns resolve like mesh paths, with '%' in the direct
   TempDir dir("clrt_test_scene");
   dir.write("100%/tri.obj", kTriangle);
   std::string scene_path = dir.path() + "/100%/s.json";
-  Scene s = parse_scene(R"({"meshes": [{"name": "tri", "file": "tri.obj", "frames": "f_%03d.obj"}],
+  SceneDesc s = parse_scene(R"({"meshes": [{"name": "tri", "file": "tri.obj", "frames": "f_%03d.obj"}],
                             "instances": [{"mesh": "tri"}]})",
                         scene_path);
   REQUIRE(s.frame_patterns.size() == 1);
@@ -143,7 +143,7 @@ TEST_CASE("scene: frame patterns resolve like mesh paths, with '%' in the direct
 TEST_CASE("scene: defaults") {
   TempDir dir("clrt_test_scene");
   dir.write("tri.obj", kTriangle);
-  Scene s = parse_scene(with_tri(R"("instances": [{"mesh": "tri", "translate": [0, 0, -3]}])"),
+  SceneDesc s = parse_scene(with_tri(R"("instances": [{"mesh": "tri", "translate": [0, 0, -3]}])"),
                         dir.path() + "/s.json");
   REQUIRE(s.instances.size() == 1);
   const Instance& i = s.instances[0];
@@ -166,7 +166,7 @@ TEST_CASE("scene: defaults") {
 TEST_CASE("scene: camera, lights, sky, colours and fps as given") {
   TempDir dir("clrt_test_scene");
   dir.write("tri.obj", kTriangle);
-  Scene s = parse_scene(with_tri(R"("instances": [{"mesh": "tri", "color": [0.1, 0.2, 0.3], "mirror": 0.5}],
+  SceneDesc s = parse_scene(with_tri(R"("instances": [{"mesh": "tri", "color": [0.1, 0.2, 0.3], "mirror": 0.5}],
       "camera": {"eye": [0, 1, 9], "target": [0, 1, 0], "up": [0, 1, 0], "fov_y": 30},
       "lights": [{"type": "point", "position": [1, 2, 3], "intensity": [10, 20, 30]},
                  {"type": "directional", "direction": [0, -2, 0]},
@@ -194,7 +194,7 @@ TEST_CASE("scene: camera, lights, sky, colours and fps as given") {
 TEST_CASE("scene: motion spins about the object origin, then bounces") {
   TempDir dir("clrt_test_scene");
   dir.write("tri.obj", kTriangle);
-  Scene s = parse_scene(with_tri(R"("instances": [{"mesh": "tri", "translate": [5, 0, 0],
+  SceneDesc s = parse_scene(with_tri(R"("instances": [{"mesh": "tri", "translate": [5, 0, 0],
       "motion": {"spin": [0, 1, 0, 90], "bounce": [0, 2, 0], "period": 2, "phase": 0.5}}])"),
                         dir.path() + "/s.json");
   REQUIRE(s.instances.size() == 1);
@@ -212,7 +212,7 @@ TEST_CASE("scene: a bare .obj is one identity instance with a framing camera and
   TempDir dir("clrt_test_scene");
   for (const char* name : {"mesh.obj", "MESH.OBJ"}) {
     std::string path = dir.write(name, kSquare + "f 1 2 4 3\n");
-    Scene s = load_scene(path);
+    SceneDesc s = load_scene(path);
     INFO("scene from " << path);
     CHECK(s.path == path);
     REQUIRE(s.meshes.size() == 1);
@@ -436,7 +436,7 @@ TEST_CASE("scene: parsing is linear: 300,000 instance objects parse, and a 100,0
   for (size_t i = 0; i < n; ++i) text += i ? R"(,{"mesh":"tri"})" : R"({"mesh":"tri"})";
   text += "]}";
   auto start = std::chrono::steady_clock::now();
-  Scene s = parse_scene(text, scene_path);
+  SceneDesc s = parse_scene(text, scene_path);
   double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   MESSAGE("parsing 300,000 instances took " << secs << " s (reported, not asserted)");
   CHECK(s.instances.size() == n);

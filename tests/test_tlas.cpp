@@ -29,9 +29,9 @@ Mat4 random_transform(std::mt19937& rng, double extent) {
   return Mat4::translate(t) * Mat4::rotate(axis, 360 * uni(rng)) * shear * Mat4::scale(s);
 }
 
-Scene random_scene(size_t instances, uint32_t seed) {
+SceneDesc random_scene(size_t instances, uint32_t seed) {
   std::mt19937 rng(seed);
-  Scene s;
+  SceneDesc s;
   s.path = "random";
   s.meshes.push_back(test::uv_sphere({0, 0, 0}, 1, 24, 12));
   s.meshes.push_back(test::torus(1, 0.3, 32, 12));
@@ -111,7 +111,7 @@ TEST_CASE("TLAS: instance world boxes contain their transformed BLAS") {
 }
 
 TEST_CASE("animation: set_time rebuilds the TLAS exactly as a fresh build of that frame") {
-  Scene s = random_scene(120, 9);
+  SceneDesc s = random_scene(120, 9);
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> uni(0, 1);
   for (Instance& i : s.instances) {
@@ -123,7 +123,7 @@ TEST_CASE("animation: set_time rebuilds the TLAS exactly as a fresh build of tha
   World animated(s);
   for (double t : {0.25, 1.0, 2.7}) {
     animated.set_time(t);
-    Scene baked = s;
+    SceneDesc baked = s;
     for (Instance& i : baked.instances) {
       i.world_from_object = i.world_from_object_at(t);
       i.motion = Motion{};

@@ -176,7 +176,7 @@ TEST_CASE("wide refit: new positions of the same topology keep the wide shape an
 
 TEST_CASE("wide collapse: every triangle in one packet lane, boxes contain their contents, bounded depth") {
   for (const char* f : {"bunny.obj", "armadillo.obj", "dragon_871k.obj"}) {
-    Scene s = load_scene(test::cached_mesh(f));
+    SceneDesc s = load_scene(test::cached_mesh(f));
     check_collapse(s.meshes[0], f);
   }
   check_collapse(test::height_grid(1, [](double, double) { return 0.0; }), "two-triangle grid");
@@ -187,7 +187,7 @@ TEST_CASE("wide collapse: every triangle in one packet lane, boxes contain their
 }
 
 TEST_CASE("wide collapse: narrower collapses leave the upper lanes empty and make more nodes") {
-  Scene s = load_scene(test::cached_mesh("bunny.obj"));
+  SceneDesc s = load_scene(test::cached_mesh("bunny.obj"));
   Blas b = Blas::build(s.meshes[0]);
   size_t prev_nodes = 0;
   for (int width : {8, 4, 2}) {
@@ -217,7 +217,7 @@ TEST_CASE("wide walk vs binary walk: real meshes (single) and anchor scenes (two
 
 TEST_CASE("compressed nodes: decoded child boxes contain the wide node's, same children, tight grid") {
   for (const char* f : {"bunny.obj", "dragon_871k.obj"}) {
-    Scene s = load_scene(test::cached_mesh(f));
+    SceneDesc s = load_scene(test::cached_mesh(f));
     Blas b = Blas::build(s.meshes[0]);
     const std::vector<RtWideNode>& w = b.wide().nodes;
     std::vector<RtQuantNode> q(w.size());

@@ -1,14 +1,10 @@
 #include "app.h"
 
+#include <algorithm>
 #include <cstdio>
 
-#include "core/timer.h"
-#include "bvh/serialize.h"
-#include "core/error.h"
 #include "core/file_util.h"
-#include "trace/cl_tracer.h"
-#include "trace/host_tracer.h"
-#include "trace/runner_choice.h"
+#include "core/timer.h"
 
 namespace clrt {
 
@@ -25,44 +21,47 @@ void SceneArgs::add(CLI::App* cmd) {
   cmd->add_flag("--verbose,-v", verbose, "print build details");
 }
 
-void SceneArgs::announce_quality(const World& world, const WorldOptions& options) const {
+void SceneArgs::announce_quality(const Scene& scene) const {
+  SceneInfo info = scene.info();
   std::string levels;
-  bool from_file = false;
-  for (size_t m = 0; m < world.blases().size(); ++m) {
-    const std::string q = quality_name(world.blases()[m].quality());
+  for (const MeshInfo& m : info.meshes) {
+    const std::string q = quality_name(m.quality);
     if (levels.find(q) == std::string::npos) levels += (levels.empty() ? "" : ", ") + q;
-    from_file = from_file || (m < world.scene().mesh_quality.size() && !world.scene().mesh_quality[m].empty());
   }
   if (levels.empty()) return;
-  const std::string why = options.quality_override ? "--quality"
-                          : from_file             ? "the meshes' \"quality\" in the scene file, else " + default_reason
-                                                  : default_reason;
+  const SceneDesc& s = scene.impl().world->scene();
+  bool from_file = std::any_of(s.mesh_quality.begin(), s.mesh_quality.end(), [](const std::string& q) { return !q.empty(); });
+  const std::string why = !quality.empty() ? "--quality"
+                          : from_file      ? "the meshes' \"quality\" in the scene file, else " + default_reason
+                                           : default_reason;
   std::printf("BLAS build quality: %s (%s)\n", levels.c_str(), why.c_str());
 }
 
-std::unique_ptr<World> SceneArgs::load() const {
-  WorldOptions options;
-  options.tlas_builder = parse_tlas_builder(tlas);
-  options.blas.quality = quality.empty() ? default_quality : parse_quality(quality, "--quality");
-  options.quality_override = !quality.empty();
-  Timer t;
-  if (ends_with(scene, ".clrt")) {
-    if (camera > 0) throw Error(scene, "--camera " + std::to_string(camera) + ": a .clrt file holds one camera (--camera 0)");
-    auto world = load_world(scene, options);
-    if (verbose) std::printf("loaded prebuilt %s in %.1f ms (no BLAS build)\n", scene.c_str(), t.ms());
-    return world;
-  }
-  Scene s = load_scene(scene, camera);
-  double load_ms = t.ms();
-  auto world = std::make_unique<World>(std::move(s), options);
-  announce_quality(*world, options);
-  if (verbose)
-    std::printf("loaded %s in %.1f ms, BLAS build %.1f ms, TLAS %.3f ms\n", scene.c_str(), load_ms,
-                world->blas_build_ms(), world->tlas().stats.build_ms);
-  return world;
+SceneOptions SceneArgs::options() const {
+  SceneOptions o;
+  o.tlas = parse_tlas_builder(tlas);
+  if (!quality.empty()) o.quality = parse_quality(quality, "--quality");
+  o.default_quality = default_quality;
+  o.camera = camera;
+  return o;
 }
 
-Scene SceneArgs::load_scene_only() const { return load_scene(scene, camera); }
+Scene SceneArgs::load() const {
+  SceneOptions o = options();
+  Timer t;
+  Scene s = Scene::load(scene, o);
+  if (ends_with(scene, ".clrt")) {
+    if (verbose) std::printf("loaded prebuilt %s in %.1f ms (no BLAS build)\n", scene.c_str(), t.ms());
+    return s;
+  }
+  announce_quality(s);
+  if (verbose) {
+    SceneInfo info = s.info();
+    std::printf("loaded %s in %.1f ms, BLAS build %.1f ms, TLAS %.3f ms\n", scene.c_str(), t.ms() - info.blas_build_ms,
+                info.blas_build_ms, info.tlas_build_ms);
+  }
+  return s;
+}
 
 void DeviceArgs::add(CLI::App* cmd) {
   cmd->add_option("--device", device,
@@ -76,34 +75,16 @@ void DeviceArgs::add(CLI::App* cmd) {
 
 Layout DeviceArgs::resolved_layout() const { return layout == "auto" ? Layout::wide : parse_layout(layout); }
 
-std::unique_ptr<Tracer> DeviceArgs::make(bool occlusion, bool announce) const {
-  std::unique_ptr<Tracer> t;
-  std::string why;
-  std::string layout_why = "as asked";
-  Layout lay = resolved_layout();
-  if (layout == "auto") layout_why = default_layout_reason();
-  if (device == "host") {
-    why = "as asked";
-  } else if (device == "auto") {
-    std::vector<ClDeviceInfo> devices = list_cl_devices();
-    RunnerChoice choice = choose_runner(devices);
-    why = choice.why;
-    if (!choice.host())
-      t = std::make_unique<ClTracer>(std::make_shared<ClContext>(devices[size_t(choice.index)].spec()), occlusion,
-                                     "trace.cl", std::vector<std::string>{}, lay);
-  } else if (device == "cl" || device.rfind("cl:", 0) == 0) {
-    auto context = std::make_shared<ClContext>(device);
-    why = context->why();
-    t = std::make_unique<ClTracer>(context, occlusion, "trace.cl", std::vector<std::string>{}, lay);
-  } else {
-    throw Error("--device", "'" + device + "' is not host, cl, cl:P:D or auto");
-  }
-  if (!t) t = std::make_unique<HostTracer>(Precision::single, threads, lay);
+Device DeviceArgs::make(bool announce) const {
+  DeviceOptions o;
+  o.threads = threads;
+  if (layout != "auto") o.layout = parse_layout(layout);
+  Device d(device, o);
   if (announce) {
-    std::printf("device: %s (%s)\n", t->name().c_str(), why.c_str());
-    std::printf("layout: %s (%s)\n", layout_name(lay), layout_why.c_str());
+    std::printf("device: %s (%s)\n", d.name().c_str(), d.why().c_str());
+    std::printf("layout: %s (%s)\n", layout_name(d.layout()), layout == "auto" ? default_layout_reason() : "as asked");
   }
-  return t;
+  return d;
 }
 
 }  // namespace clrt

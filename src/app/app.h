@@ -5,8 +5,7 @@
 #include <memory>
 #include <string>
 
-#include "bvh/world.h"
-#include "trace/tracer.h"
+#include "api/api_impl.h"
 
 namespace clrt {
 
@@ -22,12 +21,12 @@ struct SceneArgs {
   bool verbose = false;
   int camera = -1;  ///< --camera N: a glTF file's N-th perspective camera (-1: the first)
   void add(CLI::App* cmd);
-  /// Loads and builds the world (scene JSON, .obj, glTF or .clrt), printing the build quality
-  /// and why.
-  std::unique_ptr<World> load() const;
-  void announce_quality(const World& world, const WorldOptions& options) const;
-  /// Loads the scene without building it (not for .clrt files).
-  Scene load_scene_only() const;
+  /// The options of Scene::load these arguments ask for.
+  SceneOptions options() const;
+  /// Loads and builds the scene (scene JSON, .obj, glTF or .clrt) through the library,
+  /// printing the build quality and why.
+  Scene load() const;
+  void announce_quality(const Scene& scene) const;
 };
 
 /// --device host|cl|cl:P:D|auto, --threads, --layout binary|wide|auto.
@@ -36,13 +35,11 @@ struct DeviceArgs {
   std::string layout = "auto";
   int threads = 0;
   void add(CLI::App* cmd);
-  /// The tracer chosen: host, an OpenCL device, or for auto the one choose_runner ranks first
+  /// The device chosen: host, an OpenCL device, or for auto the one the library ranks first
   /// (a discrete GPU, else a large integrated GPU, else host); prints which one (and why)
-  /// when `announce`. `occlusion`:
-  /// the caller will trace any-hit rays (build that kernel up front).
-  /// The layout is the one asked for, or for auto the one measured faster (see
-  /// default_layout); printed with the reason.
-  std::unique_ptr<Tracer> make(bool occlusion, bool announce = true) const;
+  /// when `announce`. The layout is the one asked for, or for auto the one measured faster
+  /// (see default_layout); printed with the reason.
+  Device make(bool announce = true) const;
   /// The layout make() uses (auto resolved).
   Layout resolved_layout() const;
 };

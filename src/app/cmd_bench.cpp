@@ -170,7 +170,7 @@ json bench_scene(const BenchOptions& o, const std::string& path) {
   json out;
   out["scene"] = path;
   Timer load;
-  Scene scene = load_scene(path);
+  SceneDesc scene = load_scene(path);
   out["load_ms"] = load.ms();
   World world(std::move(scene));
   std::vector<double> tlas_ms, tlas_collapse_ms;
@@ -254,7 +254,7 @@ json quality_scene(const BenchOptions& o, const std::string& path) {
   json out;
   out["scene"] = path;
   if (ends_with(path, ".clrt")) throw Error(path, "the quality sweep builds the BLASes itself: give the scene file");
-  const Scene scene = load_scene(path);
+  const SceneDesc scene = load_scene(path);
   const int builds = std::max(3, o.reps);
   struct Level {
     std::string name;
@@ -469,12 +469,12 @@ json scaling(const BenchOptions& o) {
   out["mesh_ray_cost_exponent"] = fit_exponent(tris, inv);
   std::printf("fit: build ms ~ N^%.2f, time per ray ~ N^%.3f\n", out["mesh_build_exponent"].get<double>(),
               out["mesh_ray_cost_exponent"].get<double>());
-  Scene swarm = load_scene(kernel_dir() + "/../assets/scenes/swarm.json");
+  SceneDesc swarm = load_scene(kernel_dir() + "/../assets/scenes/swarm.json");
   std::vector<double> count, tlas, cost;
   std::printf("\n== scaling with instances (swarm.json prefixes, host float)\n%-10s %12s %10s %10s\n", "instances",
               "triangles", "TLAS ms", "Mrays/s");
   for (size_t n : {1u, 10u, 100u, 1000u, 10000u}) {
-    Scene s = swarm;
+    SceneDesc s = swarm;
     s.instances.resize(std::min(n, s.instances.size()));
     World w(s);
     std::vector<double> ms;
@@ -578,8 +578,8 @@ void add_bench(CLI::App& app) {
       DeviceArgs d;
       d.device = o->device == "all" ? "auto" : (o->device == "none" ? "host" : o->device);
       d.threads = o->threads;
-      auto tracer = d.make(true, true);
-      all["convergence"] = convergence(*o, *tracer);
+      Device device = d.make();
+      all["convergence"] = convergence(*o, *device.impl().tracer);
     }
     if (!o->json_path.empty()) {
       write_file_atomic(o->json_path, all.dump(1) + "\n");

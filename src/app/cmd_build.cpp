@@ -17,10 +17,10 @@ void add_build(CLI::App& app) {
   cmd->add_option("-o,--output", *out, "output .clrt file")->required();
   cmd->callback([=] {
     check_writable(*out);  // before the work; write_file_atomic checks again
-    auto world = args->load();
+    Scene scene = args->load();
     Timer t;
-    save_world(*world, *out);
-    std::printf("wrote %s (BLAS build %.1f ms, write %.1f ms)\n", out->c_str(), world->blas_build_ms(), t.ms());
+    scene.save(*out);
+    std::printf("wrote %s (BLAS build %.1f ms, write %.1f ms)\n", out->c_str(), scene.info().blas_build_ms, t.ms());
   });
 }
 

@@ -1,15 +1,13 @@
 #include <cstdio>
 
 #include "app.h"
-#include "render/shade_buffers.h"
-#include "trace/cl_tracer.h"
 
 namespace clrt {
 
 namespace {
-void print_stats(const char* what, const BuildStats& s) {
-  std::printf("  %-6s nodes %zu, leaves %zu, depth %d, max leaf %zu, SAH cost %.2f, build %.2f ms\n", what,
-              s.nodes, s.leaves, s.depth, s.max_leaf_size, s.sah_cost, s.build_ms);
+void print_stats(const char* what, size_t nodes, size_t leaves, int depth, size_t max_leaf, double sah, double ms) {
+  std::printf("  %-6s nodes %zu, leaves %zu, depth %d, max leaf %zu, SAH cost %.2f, build %.2f ms\n", what, nodes,
+              leaves, depth, max_leaf, sah, ms);
 }
 }  // namespace
 
@@ -18,31 +16,23 @@ void add_info(CLI::App& app) {
   auto args = std::make_shared<SceneArgs>();
   args->add(cmd);
   cmd->callback([args] {
-    auto world = args->load();
-    const Scene& s = world->scene();
+    SceneInfo s = args->load().info();
     std::printf("scene %s\n", s.path.c_str());
-    for (size_t i = 0; i < s.meshes.size(); ++i) {
-      const Mesh& m = s.meshes[i];
-      const Blas& b = world->blases()[i];
+    for (const MeshInfo& m : s.meshes) {
       std::printf("mesh %s (%s): %zu triangles (%zu references in the BVH, %s quality), %zu vertices%s%s\n",
-                  m.name.c_str(), m.file.c_str(), m.triangle_count(), b.triangles().size(), quality_name(b.quality()),
-                  m.positions.size(),
-                  m.corner_normals.empty() ? "" : ", normals", m.corner_uvs.empty() ? "" : ", uvs");
-      print_stats("BLAS", b.stats());
+                  m.name.c_str(), m.file.c_str(), m.triangles, m.references, quality_name(m.quality), m.vertices,
+                  m.normals ? ", normals" : "", m.uvs ? ", uvs" : "");
+      print_stats("BLAS", m.nodes, m.leaves, m.depth, m.max_leaf, m.sah_cost, m.build_ms);
     }
-    std::printf("instances %zu, lights %zu\n", s.instances.size(), s.lights.size());
-    if (s.camera_count > 1) std::printf("cameras %zu (--camera 0 .. %zu)\n", s.camera_count, s.camera_count - 1);
-    std::printf("triangles: %zu unique, %zu instanced\n", s.unique_triangle_count(),
-                s.instanced_triangle_count());
-    if (!world->tlas().nodes.empty()) print_stats("TLAS", world->tlas().stats);
-    const SceneBuffers& sb = world->buffers();
-    KernelVariant v = choose_variant(sb, !s.lights.empty(), Layout::wide);
-    std::printf("kernel variant: %s; render shading: %s\n", v.describe().c_str(),
-                make_shade_buffers(*world).describe().c_str());
+    std::printf("instances %zu, lights %zu\n", s.instances, s.lights);
+    if (s.cameras > 1) std::printf("cameras %zu (--camera 0 .. %zu)\n", s.cameras, s.cameras - 1);
+    std::printf("triangles: %zu unique, %zu instanced\n", s.unique_triangles, s.instanced_triangles);
+    if (s.tlas) print_stats("TLAS", s.tlas_nodes, s.tlas_leaves, s.tlas_depth, s.tlas_max_leaf, s.tlas_sah_cost, s.tlas_build_ms);
+    std::printf("kernel variant: %s; render shading: %s\n", s.kernel_variant.c_str(), s.shading.c_str());
+    const double mib = 1048576.0;
     std::printf("memory: %.2f MiB (BLAS nodes %.2f, triangles %.2f, TLAS %.3f, instances %.3f)\n",
-                sb.memory_bytes() / 1048576.0, sb.nodes.size() * sizeof(RtNode) / 1048576.0,
-                sb.tris.size() * sizeof(RtTriangle) / 1048576.0, sb.tlas.size() * sizeof(RtNode) / 1048576.0,
-                sb.instances.size() * sizeof(RtInstance) / 1048576.0);
+                s.memory_bytes[size_t(Layout::binary)] / mib, s.node_bytes / mib, s.triangle_bytes / mib,
+                s.tlas_bytes / mib, s.instance_bytes / mib);
   });
 }
 

@@ -29,13 +29,15 @@ void add_rays(CLI::App& app) {
     check_writable(*out);  // before the work; write_file_atomic checks again
     if (*kind == "camera") {
       // A .clrt holds a built world (its scene inside); other scenes need no build for this.
-      std::vector<RtRay> rays = ends_with(args->scene, ".clrt") ? camera_rays(args->load()->scene(), *width, *height)
-                                                                : camera_rays(args->load_scene_only(), *width, *height);
+      std::vector<RtRay> rays = ends_with(args->scene, ".clrt")
+                                    ? camera_rays(args->load().impl().world->scene(), *width, *height)
+                                    : camera_rays(load_scene(args->scene, args->camera), *width, *height);
       write_rays(*out, rays);
       std::printf("wrote %zu camera rays (%dx%d, pixel centres) to %s\n", rays.size(), *width, *height, out->c_str());
       return;
     }
-    std::unique_ptr<World> world = args->load();
+    Scene scene = args->load();
+    const World* world = scene.impl().world.get();
     RaySet camera;
     camera.rays = camera_rays(world->scene(), *width, *height);
     HostTracer reference(Precision::dual, 0);

@@ -86,37 +86,35 @@ void add_render(CLI::App& app) {
       if (tiled) check_writable(tile_sidecar_path(path_of(f)));
     }
     Timer total;
-    auto world = args->load();
+    Scene scene = args->load();
     double build_ms = total.ms();
     TileInfo info;
     if (tiled) {
       total.reset();
-      info.scene = args->scene, info.scene_hash = scene_hash(world->scene());
+      info.scene = args->scene, info.scene_hash = scene_hash(scene.impl().world->scene());
       info.width = opt->width, info.height = opt->height, info.spp = opt->spp, info.seed = opt->seed;
       info.depth = opt->max_depth, info.tile = opt->tile;
       info.layout = layout_name(dev->resolved_layout());
       info.tlas = tlas_builder_name(parse_tlas_builder(args->tlas));
       if (args->verbose) std::printf("scene hash %s in %.1f ms\n", info.scene_hash.c_str(), total.ms());
     }
-    auto tracer = dev->make(!world->scene().lights.empty());
-    info.device = tracer->name();
-    if (args->verbose) std::printf("render shading: %s\n", make_shade_buffers(*world).describe().c_str());
+    Device device = dev->make();
+    info.device = device.name();
+    if (args->verbose) std::printf("render shading: %s\n", scene.info().shading.c_str());
     // A range that starts late first replays the earlier frames of meshes with per-frame
     // files (load and refit, no render): whether a frame's BLAS is refit or rebuilt depends on
     // the frames before it, and the tree decides which of two triangles an edge ray hits.
-    const Scene& scene = world->scene();
-    bool deforming = std::any_of(scene.frame_patterns.begin(), scene.frame_patterns.end(),
-                                 [](const std::string& p) { return !p.empty(); });
+    const std::vector<std::string>& patterns = scene.impl().world->scene().frame_patterns;
+    bool deforming = std::any_of(patterns.begin(), patterns.end(), [](const std::string& p) { return !p.empty(); });
     if (deforming && first > 1) {
       total.reset();
-      for (int f = 1; f < first; ++f) world->set_time(f / scene.fps);
+      for (int f = 1; f < first; ++f) scene.set_time(f / scene.fps()), scene.update();
       if (args->verbose) std::printf("replayed mesh frames 1..%d in %.1f ms\n", first - 1, total.ms());
     }
-    Renderer renderer(*tracer);
     for (int f = first; f < end; ++f) {
       std::string path = path_of(f);
       FrameTimings ft;
-      if (f > 0) ft = world->set_time(f / scene.fps);
+      if (f > 0) scene.set_time(f / scene.fps()), ft = scene.update();
       RenderStats st;
       Timer t;
       RenderOptions o = *opt;
@@ -126,7 +124,10 @@ void add_render(CLI::App& app) {
           std::fflush(stdout);
         }
       };
-      Image img = renderer.render(*world, o, st);
+      Image img;
+      img.width = o.region().width, img.height = o.region().height;
+      img.rgb.resize(3 * o.region().pixel_count());
+      st = device.render(scene, o, img.rgb.data());
       if (t.ms() > 1000) std::printf("\r%60s\r", ""), std::fflush(stdout);
       double render_ms = t.ms();
       t.reset();
@@ -148,7 +149,7 @@ void add_render(CLI::App& app) {
       if (!sequence || f + 1 == end)
         std::printf("%s\nvariant: %s\n%s, %d spp: %zu primary + %zu shadow + %zu mirror rays; build %.1f ms, kernel compile %.1f ms, upload %.1f ms, "
                     "trace %.1f ms, shade %.1f ms, write %.1f ms; %s Mrays/s (trace time)\nwrote %s\n",
-                    tracer->name().c_str(), st.variant.c_str(), size.c_str(), opt->spp, st.primary_rays,
+                    device.name().c_str(), st.variant.c_str(), size.c_str(), opt->spp, st.primary_rays,
                     st.shadow_rays, st.secondary_rays, build_ms, st.compile_ms, st.upload_ms, st.trace_ms, st.shade_ms, write_ms,
                     format_significant(st.trace_ms > 0 ? rays / (st.trace_ms * 1e3) : 0.0).c_str(), path.c_str());
     }

@@ -6,23 +6,17 @@
 #include "core/error.h"
 #include "core/file_util.h"
 #include "core/format.h"
-#include "trace/cl_tracer.h"
-#include "trace/ray_io.h"
 
 namespace clrt {
 
 namespace {
 
-/// Bytes of a result that the output file holds (a hit's first 20 bytes: t, u, v and ids).
-size_t written_bytes(const RtHit&) { return kHitRecordBytes; }
-size_t written_bytes(const uint8_t&) { return 1; }
-
-/// Index of the first result whose written bytes differ, or -1.
+/// Index of the first result whose bytes differ, or -1.
 template <typename T>
 long first_difference(const std::vector<T>& a, const std::vector<T>& b) {
   if (a.size() != b.size()) return long(std::min(a.size(), b.size()));
   for (size_t i = 0; i < a.size(); ++i)
-    if (std::memcmp(&a[i], &b[i], written_bytes(a[i])) != 0) return long(i);
+    if (std::memcmp(&a[i], &b[i], sizeof(T)) != 0) return long(i);
   return -1;
 }
 
@@ -38,7 +32,7 @@ std::string mrays(size_t rays, double ms) { return format_significant(ms > 0 ? r
 /// the median, min and max of the others, checks that every pass gave the first one's answers
 /// and returns the last pass's.
 template <typename T, typename Query>
-std::vector<T> trace_passes(Tracer& tracer, const std::vector<RtRay>& rays, int reps, Query query) {
+std::vector<T> trace_passes(Device& device, const std::vector<Ray>& rays, int reps, Query query) {
   // Sized (and so touched) before the clock starts: the tracers' resize is then a no-op, and
   // the first pass times no page faults of its output.
   std::vector<T> first(rays.size()), out(reps ? rays.size() : 0);
@@ -46,7 +40,7 @@ std::vector<T> trace_passes(Tracer& tracer, const std::vector<RtRay>& rays, int 
   for (int pass = 0; pass <= reps; ++pass) {
     std::vector<T>& dest = pass == 0 ? first : out;
     query(dest);
-    const TraceTimings& t = tracer.timings();
+    const TraceTimings t = device.timings();
     if (pass == 0) {
       std::printf("%zu rays, %strace %.2f ms (transfers %.2f ms), %s Mrays/s\n", rays.size(),
                   reps ? "first pass: " : "", t.kernel_ms, t.transfer_ms, mrays(rays.size(), t.kernel_ms).c_str());
@@ -56,7 +50,7 @@ std::vector<T> trace_passes(Tracer& tracer, const std::vector<RtRay>& rays, int 
     transfer.push_back(t.transfer_ms);
     long at = first_difference(first, out);
     if (at >= 0)
-      throw Error(tracer.name(), "pass " + std::to_string(pass + 1) + " of the same rays gave another answer than the "
+      throw Error(device.name(), "pass " + std::to_string(pass + 1) + " of the same rays gave another answer than the "
                                  "first, at ray " + std::to_string(at));
   }
   if (reps == 0) return first;
@@ -91,21 +85,24 @@ void add_trace(CLI::App& app) {
       ->check(CLI::Range(0, 1000));
   cmd->callback([=] {
     check_writable(*hits_path);  // before the work; write_file_atomic checks again
-    auto world = args->load();
-    std::vector<RtRay> rays = read_rays(*rays_path);
-    auto tracer = dev->make(*occlusion);
-    tracer->set_scene(world->buffers());
-    if (auto* cl = dynamic_cast<ClTracer*>(tracer.get()))
-      std::printf("kernel variant %s: build %.1f ms, scene upload %.1f ms\n", cl->variant().describe().c_str(),
-                  cl->compile_ms(), cl->upload_ms());
-    if (*occlusion)
-      write_occlusion(*hits_path, trace_passes<uint8_t>(*tracer, rays, *reps, [&](std::vector<uint8_t>& o) {
-                        tracer->occluded(rays, o);
-                      }));
-    else
-      write_hits(*hits_path, trace_passes<RtHit>(*tracer, rays, *reps, [&](std::vector<RtHit>& h) {
-                   tracer->closest(rays, h);
-                 }));
+    Scene scene = args->load();
+    std::vector<Ray> rays = read_ray_file(*rays_path);
+    Device device = dev->make();
+    double upload_ms = device.prepare(scene);
+    if (!device.kernel_variant().empty())
+      std::printf("kernel variant %s: build %.1f ms, scene upload %.1f ms\n", device.kernel_variant().c_str(),
+                  device.compile_ms(), upload_ms);
+    if (*occlusion) {
+      std::vector<uint8_t> flags = trace_passes<uint8_t>(device, rays, *reps, [&](std::vector<uint8_t>& o) {
+        device.any(scene, rays.data(), rays.size(), o.data());
+      });
+      write_occlusion_file(*hits_path, flags.data(), flags.size());
+    } else {
+      std::vector<Hit> hits = trace_passes<Hit>(device, rays, *reps, [&](std::vector<Hit>& h) {
+        device.closest(scene, rays.data(), rays.size(), h.data());
+      });
+      write_hit_file(*hits_path, hits.data(), hits.size());
+    }
   });
 }
 

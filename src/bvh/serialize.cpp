@@ -39,7 +39,7 @@ uint64_t fnv1a(const char* p, size_t n, uint64_t h = 1469598103934665603ull) {
 json vec(const Vec3d& v) { return json::array({v.x, v.y, v.z}); }
 Vec3d vec(const json& j) { return {j.at(0).get<double>(), j.at(1).get<double>(), j.at(2).get<double>()}; }
 
-json scene_to_json(const Scene& s) {
+json scene_to_json(const SceneDesc& s) {
   json j;
   j["path"] = s.path;
   for (size_t m = 0; m < s.meshes.size(); ++m)
@@ -63,8 +63,8 @@ json scene_to_json(const Scene& s) {
   return j;
 }
 
-Scene scene_from_json(const json& j) {
-  Scene s;
+SceneDesc scene_from_json(const json& j) {
+  SceneDesc s;
   s.path = j.at("path").get<std::string>();
   for (const json& m : j.at("meshes")) {
     Mesh mesh;
@@ -108,7 +108,7 @@ Scene scene_from_json(const json& j) {
 
 /// The checks parse_scene makes on the values it reads (scene.h), here on the scene section of
 /// a .clrt file, which may have been edited or crafted: every error names the .clrt file.
-void check_scene(Scene& s, const std::string& path) {
+void check_scene(SceneDesc& s, const std::string& path) {
   if (s.meshes.size() > kMaxMeshes) throw Error(path, "meshes: too many meshes (limit " + std::to_string(kMaxMeshes) + ")");
   if (s.instances.size() > kMaxInstances)
     throw Error(path, "instances: too many instances (limit " + std::to_string(kMaxInstances) + ")");
@@ -198,7 +198,7 @@ void reseal_clrt(std::string& bytes) {
   std::memcpy(&bytes[0], &h, sizeof h);
 }
 
-std::string scene_hash(const Scene& s) {
+std::string scene_hash(const SceneDesc& s) {
   json j = scene_to_json(s);
   j.erase("path");
   for (json& m : j["meshes"]) {
@@ -222,7 +222,7 @@ std::string scene_hash(const Scene& s) {
 }
 
 void save_world(const World& world, const std::string& path) {
-  const Scene& s = world.scene();
+  const SceneDesc& s = world.scene();
   // The scene section has no place for these yet; refused rather than dropped.
   for (const Instance& i : s.instances)
     if (i.node_chain) throw Error(s.path, "glTF node animation cannot be stored in a .clrt file (yet)");
@@ -281,7 +281,7 @@ std::unique_ptr<World> load_world(const std::string& path, const WorldOptions& o
                           std::to_string(h.payload_bytes) + ")");
   if (fnv1a(data.data() + sizeof h, data.size() - sizeof h) != h.checksum) throw Error(path, "corrupt file (checksum mismatch)");
   Reader r(data, sizeof h, path);
-  Scene scene;
+  SceneDesc scene;
   try {
     scene = scene_from_json(parse_json(r.raw(scene_json, "scene"), path));
   } catch (const json::exception& e) {

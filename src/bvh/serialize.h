@@ -33,7 +33,7 @@ std::unique_ptr<World> load_world(const std::string& path, const WorldOptions& o
 /// the scene section of a .clrt file less its paths (a texture and a per-frame file pattern
 /// count by file name), then each mesh's positions, indices, corner normals and uvs as loaded. A scene file, its copy in another
 /// directory and its .clrt file hash alike; tile renders record it so stitching can compare.
-std::string scene_hash(const Scene& scene);
+std::string scene_hash(const SceneDesc& scene);
 
 /// Rewrites the header of .clrt file bytes so that its payload size and checksum match the
 /// payload that follows it (bytes shorter than the header are left alone). For tests and the

@@ -1,5 +1,6 @@
 #pragma once
 /// Top-level acceleration structure over instance world boxes, rebuilt whenever instances move.
+#include <clrt/types.h>
 #include <string>
 #include <vector>
 
@@ -7,12 +8,6 @@
 #include "sah_builder.h"
 
 namespace clrt {
-
-enum class TlasBuilder {
-  binned_sah,  ///< the shared top-down binned SAH builder
-  ploc,        ///< agglomerative clustering (series part 6, Walter et al. 2008) made fast by
-               ///< locally ordered clustering over Morton order (Meister & Bittner, PLOC, 2018)
-};
 
 TlasBuilder parse_tlas_builder(const std::string& name);
 const char* tlas_builder_name(TlasBuilder b);

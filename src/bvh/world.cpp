@@ -1,6 +1,7 @@
 #include "world.h"
 #include "index_limits.h"
 
+#include <cmath>
 #include <cstdio>
 
 #include "core/error.h"
@@ -43,7 +44,7 @@ std::string frame_path(const std::string& pattern, int frame) {
   return buf;
 }
 
-World::World(Scene scene, const WorldOptions& options) : scene_(std::move(scene)), options_(options) {
+World::World(SceneDesc scene, const WorldOptions& options) : scene_(std::move(scene)), options_(options) {
   Timer timer;
   blas_.reserve(scene_.meshes.size());
   for (size_t m = 0; m < scene_.meshes.size(); ++m) blas_.push_back(Blas::build(scene_.meshes[m], build_options(m)));
@@ -51,7 +52,7 @@ World::World(Scene scene, const WorldOptions& options) : scene_(std::move(scene)
   init();
 }
 
-World::World(Scene scene, std::vector<Blas> blases, const WorldOptions& options)
+World::World(SceneDesc scene, std::vector<Blas> blases, const WorldOptions& options)
     : scene_(std::move(scene)), options_(options), blas_(std::move(blases)) {
   if (blas_.size() != scene_.meshes.size()) throw Error(scene_.path, "one BLAS per mesh expected");
   init();
@@ -67,6 +68,7 @@ BuildOptions World::build_options(size_t mesh) const {
 void World::init() {
   for (const Blas& b : blas_) rebuild_sah_.push_back(b.stats().sah_cost);
   mesh_frame_.assign(scene_.meshes.size(), -1);
+  mesh_moved_.assign(scene_.meshes.size(), false);
   lay_out();
   if (scene_.instances.size() >= size_t(RT_INVALID))
     throw Error(scene_.path, "too many instances for 32-bit indices");
@@ -136,10 +138,35 @@ void World::update_instances(double t) {
   }
 }
 
+void World::set_transform(size_t i, const Mat4& world_from_object) {
+  const std::string where = (scene_.path.empty() ? std::string("scene") : scene_.path) + ": instances[" +
+                            std::to_string(i) + "]";
+  if (i >= scene_.instances.size())
+    throw Error(where, "no such instance (the scene has " + std::to_string(scene_.instances.size()) + ")");
+  check_transform(world_from_object, where);
+  Instance& inst = scene_.instances[i];
+  inst.world_from_object = world_from_object;
+  inst.motion = Motion{};
+  inst.node_chain.reset();
+}
+
+void World::set_positions(size_t m, std::vector<Vec3> positions) {
+  const std::string where = (scene_.path.empty() ? std::string("scene") : scene_.path) + ": meshes[" +
+                            std::to_string(m) + "]";
+  if (m >= scene_.meshes.size())
+    throw Error(where, "no such mesh (the scene has " + std::to_string(scene_.meshes.size()) + ")");
+  if (positions.size() != scene_.meshes[m].positions.size())
+    throw Error(where, std::to_string(positions.size()) + " vertices given, the mesh has " +
+                           std::to_string(scene_.meshes[m].positions.size()));
+  for (size_t v = 0; v < positions.size(); ++v)
+    if (!std::isfinite(positions[v].x) || !std::isfinite(positions[v].y) || !std::isfinite(positions[v].z))
+      throw Error(where, "vertex " + std::to_string(v) + " is not finite");
+  scene_.meshes[m].positions = std::move(positions);
+  mesh_moved_[m] = true;
+}
+
 FrameTimings World::set_time(double t) {
   time_ = t;
-  FrameTimings ft;
-  bool resized = false;
   for (size_t m = 0; m < scene_.meshes.size(); ++m) {
     const std::string& pattern = scene_.frame_patterns[m];
     if (pattern.empty()) continue;
@@ -150,6 +177,19 @@ FrameTimings World::set_time(double t) {
       throw Error(next.file, "frame topology differs from the mesh's first frame");
     scene_.meshes[m].positions = std::move(next.positions);
     scene_.meshes[m].corner_normals = std::move(next.corner_normals);
+    mesh_moved_[m] = true;
+    mesh_frame_[m] = frame;
+  }
+  return update();
+}
+
+FrameTimings World::update() {
+  const double t = time_;
+  FrameTimings ft;
+  bool resized = false;
+  for (size_t m = 0; m < scene_.meshes.size(); ++m) {
+    if (!mesh_moved_[m]) continue;
+    mesh_moved_[m] = false;
     Timer timer;
     blas_[m].refit(scene_.meshes[m]);
     ft.refit_ms += timer.ms();
@@ -170,7 +210,6 @@ FrameTimings World::set_time(double t) {
       ft.rebuild_ms += timer.ms();
     }
     if (!resized) flatten_mesh(m);
-    mesh_frame_[m] = frame;
   }
   if (resized) lay_out();
   update_instances(t);

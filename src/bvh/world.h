@@ -75,13 +75,6 @@ struct SceneBuffers {
   }
 };
 
-/// Time spent on one update of the world, in milliseconds.
-struct FrameTimings {
-  double tlas_ms = 0, refit_ms = 0, rebuild_ms = 0;
-  double tlas_collapse_ms = 0;  ///< the TLAS collapsed into the wide layout (part of tlas_ms)
-  size_t refits = 0, rebuilds = 0;
-};
-
 /// Options for building a world.
 struct WorldOptions {
   TlasBuilder tlas_builder = TlasBuilder::binned_sah;
@@ -95,18 +88,27 @@ struct WorldOptions {
 
 class World {
  public:
-  explicit World(Scene scene, const WorldOptions& options = {});
+  explicit World(SceneDesc scene, const WorldOptions& options = {});
   /// A world over BLASes built before (one per mesh, e.g. from a .clrt file).
-  World(Scene scene, std::vector<Blas> blases, const WorldOptions& options = {});
+  World(SceneDesc scene, std::vector<Blas> blases, const WorldOptions& options = {});
 
   /// Moves the world to time t seconds: instance motion, deforming meshes (frame
-  /// floor(t * fps) of each "frames" sequence: refit, or rebuilt past the threshold),
-  /// then a TLAS rebuild.
+  /// floor(t * fps) of each "frames" sequence), then update().
   FrameTimings set_time(double t);
+  /// Sets instance i's transform (checked as the scene file's are); its motion or node chain
+  /// stops. Applied by the next update() or set_time().
+  void set_transform(size_t i, const Mat4& world_from_object);
+  /// Replaces mesh m's positions (the same count, finite); applied by the next update() or
+  /// set_time().
+  void set_positions(size_t m, std::vector<Vec3> positions);
+  /// Applies the changes: meshes whose positions changed are refit, or rebuilt when their SAH
+  /// cost passes rebuild_threshold times the cost of their last build; then the instances at
+  /// time() and one TLAS rebuild.
+  FrameTimings update();
   /// The time of the last set_time (0 after construction).
   double time() const { return time_; }
 
-  const Scene& scene() const { return scene_; }
+  const SceneDesc& scene() const { return scene_; }
   /// The BLAS build options of mesh m: the world's, with the scene file's per-mesh quality
   /// unless the world's quality was asked for.
   BuildOptions build_options(size_t mesh) const;
@@ -126,11 +128,12 @@ class World {
   void flatten_mesh(size_t mesh);
   void update_instances(double t);
 
-  Scene scene_;
+  SceneDesc scene_;
   WorldOptions options_;
   std::vector<Blas> blas_;
   std::vector<double> rebuild_sah_;   ///< SAH cost at each mesh's last full build
   std::vector<int> mesh_frame_;       ///< frame index each deforming mesh shows
+  std::vector<bool> mesh_moved_;      ///< positions changed since the last update
   std::vector<uint32_t> node_offset_, tri_offset_, wide_offset_, packet_offset_;
   std::vector<Mat4> world_from_object_, object_from_world_;
   Tlas tlas_;

@@ -3,11 +3,10 @@
 /// (a per-mesh "quality" key), the builders and the commands' --quality option.
 #include <string>
 
+#include <clrt/types.h>
+
 namespace clrt {
 
-/// How much work a BLAS build spends on its tree: fast (the binned SAH with fewer bins and
-/// larger leaves), medium (the binned SAH), high (spatial splits, then reinsertion).
-enum class BuildQuality { fast, medium, high };
 
 /// "fast", "medium", "high".
 const char* quality_name(BuildQuality q);

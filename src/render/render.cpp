@@ -41,7 +41,7 @@ RtCamera make_camera(const Camera& c, int width, int height) {
   return r;
 }
 
-std::vector<RtRay> camera_rays(const Scene& scene, int width, int height) {
+std::vector<RtRay> camera_rays(const SceneDesc& scene, int width, int height) {
   RtCamera cam = make_camera(scene.camera, width, height);
   std::vector<RtRay> rays(size_t(width) * size_t(height));
   for (int y = 0; y < height; ++y)
@@ -109,7 +109,7 @@ float srgb_encode(float c) {
 
 namespace {
 
-RtShade shade_params(const Scene& scene, const ShadeBuffers& sb, size_t pixels, int spp) {
+RtShade shade_params(const SceneDesc& scene, const ShadeBuffers& sb, size_t pixels, int spp) {
   RtShade sh{};
   sh.light_count = uint32_t(sb.lights.size());
   sh.pixel_count = uint32_t(pixels);
@@ -157,7 +157,7 @@ const ShadeBuffers& Renderer::shade_buffers(const World& world) {
 /// Host path: the same stages as the kernels, as loops over slots, tracing with any tracer.
 Image Renderer::render_host(const World& world, const ShadeBuffers& sb, const RenderOptions& opt, RenderStats& st) {
   Tracer& tracer = tracer_;
-  const Scene& scene = world.scene();
+  const SceneDesc& scene = world.scene();
   RtCamera cam = make_camera(scene.camera, opt.width, opt.height);
   const PixelRect r = opt.region();
   const size_t n = r.pixel_count(), L = sb.lights.size();
@@ -240,7 +240,7 @@ struct Renderer::Device {
 
 Image Renderer::Device::render(const World& world, const ShadeBuffers& sb, ClTracer& base, const RenderOptions& opt,
                                RenderStats& st) {
-  const Scene& scene = world.scene();
+  const SceneDesc& scene = world.scene();
   if (!tracer || defines != sb.defines()) {
     defines = sb.defines();
     tracer = std::make_unique<ClTracer>(base.context_ptr(), !sb.lights.empty(), "render.cl", defines, base.layout());

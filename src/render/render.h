@@ -2,6 +2,7 @@
 /// The renderer: camera rays, closest hits, Lambert shading from point and directional lights
 /// with one shadow ray per light, Whitted mirror reflection to a bounded depth, sRGB PNG out.
 /// Rays are traced in batches through any Tracer, so host and device render the same image.
+#include <clrt/types.h>
 #include <functional>
 #include <memory>
 #include <string>
@@ -12,39 +13,10 @@
 
 namespace clrt {
 
-/// A rectangle of pixels, x to the right and y down from the image's top-left corner.
-struct PixelRect {
-  int x = 0, y = 0, width = 0, height = 0;
-  size_t pixel_count() const { return size_t(width) * size_t(height); }
-};
-
-struct RenderOptions {
-  int width = 640, height = 360;  ///< the whole image, which the camera frames
-  /// The part of the image to render (the returned Image has its size); empty: all of it.
-  /// A pixel's samples depend only on the scene, its position in the whole image, spp, seed
-  /// and depth, so tiles rendered apart assemble into the image of one render, bit for bit.
-  PixelRect tile;
-  int spp = 1;
-  uint32_t seed = 1;
-  int max_depth = 3;  ///< mirror bounces
-  /// Called after each sample pass with (done, total), e.g. for a progress line.
-  std::function<void(int, int)> progress;
-  /// The tile, or the whole image when the tile is left at {0, 0, 0, 0}.
-  PixelRect region() const {
-    return tile.x || tile.y || tile.width || tile.height ? tile : PixelRect{0, 0, width, height};
-  }
-};
-
 /// Linear RGB image, row-major, y down.
 struct Image {
   int width = 0, height = 0;
   std::vector<float> rgb;
-};
-
-struct RenderStats {
-  size_t primary_rays = 0, shadow_rays = 0, secondary_rays = 0;
-  double compile_ms = 0, upload_ms = 0, trace_ms = 0, shade_ms = 0;
-  std::string variant;  ///< kernel switches used (device) or "host"
 };
 
 /// What shading needs to know about a hit, in world space.
@@ -128,6 +100,6 @@ Image8 read_png(const std::string& path);
 double psnr(const Image& a, const Image& b);
 
 /// Camera rays of a scene (spp = 1, pixel centres), the rays of `clrt trace` and the benchmark.
-std::vector<RtRay> camera_rays(const Scene& scene, int width, int height);
+std::vector<RtRay> camera_rays(const SceneDesc& scene, int width, int height);
 
 }  // namespace clrt

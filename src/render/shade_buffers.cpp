@@ -29,7 +29,7 @@ std::string ShadeBuffers::describe() const {
 
 ShadeBuffers make_shade_buffers(const World& world) {
   ShadeBuffers sb;
-  const Scene& scene = world.scene();
+  const SceneDesc& scene = world.scene();
   for (const Mesh& m : scene.meshes) {
     sb.normals = sb.normals || !m.corner_normals.empty();
     sb.textures = sb.textures || (!m.diffuse_texture.empty() && !m.corner_uvs.empty());
@@ -70,7 +70,7 @@ ShadeBuffers make_shade_buffers(const World& world) {
 }
 
 void update_shade_buffers(const World& world, ShadeBuffers& sb) {
-  const Scene& scene = world.scene();
+  const SceneDesc& scene = world.scene();
   const SceneBuffers& bufs = world.buffers();
   std::map<uint32_t, std::array<uint32_t, 3>> texture_of_mesh;
   if (sb.textures && sb.texels.empty()) {

@@ -238,7 +238,7 @@ class Loader {
       : path_(path), dir_(parent_dir(path)), model_(model), file_bytes_(file_bytes) {}
 
   /// The scene: meshes, nodes walked into instances, camera `camera`, lights, load note.
-  Scene load(int camera);
+  SceneDesc load(int camera);
 
  private:
   /// Throws "file: where: what", `where` being the glTF path of the value.
@@ -291,7 +291,7 @@ class Loader {
   std::string path_, dir_;
   tinygltf::Model& model_;
   size_t file_bytes_;
-  Scene scene_;
+  SceneDesc scene_;
   std::vector<std::pair<std::string, size_t>> ignored_;
   /// Per glTF mesh: its clrt meshes (one per triangle primitive) with their colour and mirror.
   struct Part {
@@ -794,7 +794,7 @@ void Loader::walk(int index, const Mat4& parent, std::vector<int>& chain) {
   st = 2;
 }
 
-Scene Loader::load(int camera) {
+SceneDesc Loader::load(int camera) {
   scene_.path = path_;
   check_extensions();
   load_animations();
@@ -894,7 +894,7 @@ void check_glb(const std::string& d, const std::string& path) {
 
 }  // namespace
 
-Scene parse_gltf(const std::string& data, const std::string& path, int camera) {
+SceneDesc parse_gltf(const std::string& data, const std::string& path, int camera) {
   // GLB by its magic, whatever the suffix; TinyGLTF reads from memory and sees clrt's file
   // access for external buffers.
   bool binary = data.size() >= 4 && le32(data, 0) == kGlbMagic;
@@ -926,7 +926,7 @@ Scene parse_gltf(const std::string& data, const std::string& path, int camera) {
   return Loader(path, model, data.size()).load(camera);
 }
 
-Scene load_gltf(const std::string& path, int camera) {
+SceneDesc load_gltf(const std::string& path, int camera) {
   return parse_gltf(read_file(path, kMaxSceneBytes, Pipes::accepted, "a glTF file"), path, camera);
 }
 

@@ -15,10 +15,10 @@ namespace clrt {
 /// malformed: bad GLB chunks, accessors or views out of bounds, indices past the vertex count,
 /// sizes that overflow, non-finite values, node cycles, missing buffers or images, required
 /// extensions clrt does not support.
-Scene load_gltf(const std::string& path, int camera = -1);
+SceneDesc load_gltf(const std::string& path, int camera = -1);
 
 /// Parses glTF from memory as if read from `path` (binary when it starts with the GLB magic),
 /// external files resolved next to `path`. Exposed for tests and the fuzzer.
-Scene parse_gltf(const std::string& data, const std::string& path, int camera = -1);
+SceneDesc parse_gltf(const std::string& data, const std::string& path, int camera = -1);
 
 }  // namespace clrt

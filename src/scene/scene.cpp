@@ -74,19 +74,19 @@ Mat4 Instance::world_from_object_at(double t) const {
   return Mat4::translate(motion.bounce * h) * world_from_object * spin;
 }
 
-size_t Scene::instanced_triangle_count() const {
+size_t SceneDesc::instanced_triangle_count() const {
   size_t n = 0;
   for (const Instance& i : instances) n += meshes[i.mesh].triangle_count();
   return n;
 }
 
-size_t Scene::unique_triangle_count() const {
+size_t SceneDesc::unique_triangle_count() const {
   size_t n = 0;
   for (const Mesh& m : meshes) n += m.triangle_count();
   return n;
 }
 
-bool Scene::animated() const {
+bool SceneDesc::animated() const {
   for (const Instance& i : instances)
     if (i.motion.active() || i.node_chain) return true;
   for (const std::string& p : frame_patterns)
@@ -94,7 +94,7 @@ bool Scene::animated() const {
   return false;
 }
 
-Aabb Scene::world_bounds() const {
+Aabb SceneDesc::world_bounds() const {
   Aabb b;
   for (const Instance& i : instances) b.grow(i.world_from_object.transform_box(meshes[i.mesh].bounds()));
   return b;
@@ -440,11 +440,11 @@ std::string escape_percent(const std::string& s) {
 
 }  // namespace
 
-Scene parse_scene(const std::string& text, const std::string& path) {
+SceneDesc parse_scene(const std::string& text, const std::string& path) {
   json root = parse_json(text, path);
   Reader top(root, path, "");
   top.allow({"meshes", "instances", "camera", "lights", "sky", "fps"});
-  Scene scene;
+  SceneDesc scene;
   scene.path = path;
   std::string dir = parent_dir(path);
   std::map<std::string, uint32_t> by_name;
@@ -570,17 +570,17 @@ Scene parse_scene(const std::string& text, const std::string& path) {
   return scene;
 }
 
-Scene load_scene(const std::string& path, int camera) {
+SceneDesc load_scene(const std::string& path, int camera) {
   std::string lower = path;
   for (char& c : lower) c = char(std::tolower(static_cast<unsigned char>(c)));
   if (ends_with(lower, ".gltf") || ends_with(lower, ".glb")) {
-    Scene scene = load_gltf(path, camera);
+    SceneDesc scene = load_gltf(path, camera);
     if (!scene.load_note.empty()) std::fprintf(stderr, "%s\n", scene.load_note.c_str());
     return scene;
   }
   if (camera > 0) throw Error(path, "--camera " + std::to_string(camera) + ": the scene has one camera (--camera 0)");
   if (ends_with(lower, ".obj")) {
-    Scene scene;
+    SceneDesc scene;
     scene.path = path;
     scene.meshes.push_back(load_obj(path, "mesh"));
     scene.frame_patterns.push_back("");

@@ -97,7 +97,7 @@ constexpr size_t kMaxLights = 1024;
 constexpr size_t kMaxJsonDepth = 64;  ///< nesting of JSON arrays and objects
 
 /// A loaded scene: meshes, their placed instances, camera, lights, sky and animation rate.
-struct Scene {
+struct SceneDesc {
   std::string path;                         ///< file the scene came from
   std::vector<Mesh> meshes;                 ///< unique meshes, one BLAS each
   std::vector<std::string> frame_patterns;  ///< per mesh: printf pattern of per-frame OBJ files or ""
@@ -126,13 +126,13 @@ struct Scene {
 /// glTF file (.gltf, .glb; see gltf.h), by its suffix in any case; `camera` picks one of a glTF
 /// file's cameras (-1: the first; other scenes have camera 0 only). A glTF load_note is
 /// printed to stderr. Throws Error naming the file and the offending key.
-Scene load_scene(const std::string& path, int camera = -1);
+SceneDesc load_scene(const std::string& path, int camera = -1);
 
 /// Parses scene JSON text as if read from `path`, whose directory resolves mesh paths. Throws
 /// Error("path: key: what") on unknown or duplicate keys, wrong types, missing or bad mesh
 /// files, unknown mesh names, non-finite or out-of-range numbers, singular transforms and
 /// sizes past the limits above; JSON syntax errors give line and column. Exposed for tests.
-Scene parse_scene(const std::string& text, const std::string& path);
+SceneDesc parse_scene(const std::string& text, const std::string& path);
 
 /// Checks an instance transform: finite, last row 0 0 0 1, condition number below
 /// kMaxCondition, and it and its inverse representable in float (the tracers' precision).

@@ -107,7 +107,7 @@ void ClTracer::set_scene_args(cl::Kernel& k) {
   k.setArg(4, cl_uint(scene_->tlas_root()));
 }
 
-void ClTracer::upload_rays(const std::vector<RtRay>& rays) {
+void ClTracer::upload_rays(RaySpan rays) {
   size_t bytes = rays.size() * sizeof(RtRay);
   if (rays.size() > ray_capacity_) {
     rays_ = cl_->buffer(CL_MEM_READ_ONLY, bytes, "rays");
@@ -151,7 +151,7 @@ double ClTracer::occluded_on_device(const cl::Buffer& rays, const cl::Buffer& fl
 }
 
 template <typename T>
-void ClTracer::query(cl::Kernel& k, const std::vector<RtRay>& rays, std::vector<T>& out, const char* what) {
+void ClTracer::query(cl::Kernel& k, RaySpan rays, std::vector<T>& out, const char* what) {
   out.resize(rays.size());
   if (rays.empty()) return;
   Timer total;
@@ -184,12 +184,12 @@ void ClTracer::query(cl::Kernel& k, const std::vector<RtRay>& rays, std::vector<
   timings_.transfer_ms = total.ms() - kernel_ms;
 }
 
-void ClTracer::closest(const std::vector<RtRay>& rays, std::vector<RtHit>& hits) {
+void ClTracer::closest(RaySpan rays, std::vector<RtHit>& hits) {
   if (!scene_) throw Error(name(), "no scene set");
   query(closest_, rays, hits, "hits");
 }
 
-void ClTracer::occluded(const std::vector<RtRay>& rays, std::vector<uint8_t>& occ) {
+void ClTracer::occluded(RaySpan rays, std::vector<uint8_t>& occ) {
   if (!scene_) throw Error(name(), "no scene set");
   ensure_program(true);
   query(occluded_, rays, occ, "occlusion flags");

@@ -30,8 +30,8 @@ class ClTracer : public Tracer {
            std::vector<std::string> extra_defines = {}, Layout layout = Layout::wide);
   std::string name() const override;
   void set_scene(const SceneBuffers& scene) override;
-  void closest(const std::vector<RtRay>& rays, std::vector<RtHit>& hits) override;
-  void occluded(const std::vector<RtRay>& rays, std::vector<uint8_t>& occluded) override;
+  void closest(RaySpan rays, std::vector<RtHit>& hits) override;
+  void occluded(RaySpan rays, std::vector<uint8_t>& occluded) override;
 
   /// Closest hits of n rays already on the device; returns kernel ms.
   double closest_on_device(const cl::Buffer& rays, const cl::Buffer& hits, size_t n);
@@ -53,13 +53,13 @@ class ClTracer : public Tracer {
 
  private:
   void ensure_program(bool occlusion);
-  void upload_rays(const std::vector<RtRay>& rays);
+  void upload_rays(RaySpan rays);
   void set_scene_args(cl::Kernel& k);
   /// A trace kernel over n rays on the device into results; kernel ms.
   double launch(cl::Kernel& k, const cl::Buffer& rays, const cl::Buffer& results, size_t n);
   /// Rays up, the kernel, results (T per ray) back; `what` names the result buffer.
   template <typename T>
-  void query(cl::Kernel& k, const std::vector<RtRay>& rays, std::vector<T>& out, const char* what);
+  void query(cl::Kernel& k, RaySpan rays, std::vector<T>& out, const char* what);
 
   std::shared_ptr<ClContext> cl_;
   bool want_occlusion_;

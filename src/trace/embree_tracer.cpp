@@ -138,7 +138,7 @@ void EmbreeTracer::build(const World& world) {
   check("rtcNewScene");
   // the top scene holds the triangles of a single-instance world
   rtcSetSceneBuildQuality(top_, high_ && world.buffers().single ? RTC_BUILD_QUALITY_HIGH : RTC_BUILD_QUALITY_MEDIUM);
-  const Scene& scene = world.scene();
+  const SceneDesc& scene = world.scene();
   size_t mesh_count = world.buffers().single ? 1 : scene.meshes.size();
   vertices_.resize(mesh_count);
   indices_.resize(mesh_count);
@@ -221,7 +221,7 @@ bool EmbreeTracer::occluded(const RtRay& ray) const {
   return r.tfar == -INFINITY;
 }
 
-void EmbreeTracer::closest(const std::vector<RtRay>& rays, std::vector<RtHit>& hits) {
+void EmbreeTracer::closest(RaySpan rays, std::vector<RtHit>& hits) {
   Timer timer;
   hits.resize(rays.size());
   parallel_for(rays.size(), threads_, [&](size_t b, size_t e) {
@@ -230,7 +230,7 @@ void EmbreeTracer::closest(const std::vector<RtRay>& rays, std::vector<RtHit>& h
   timings_ = {timer.ms(), 0};
 }
 
-void EmbreeTracer::occluded(const std::vector<RtRay>& rays, std::vector<uint8_t>& occ) {
+void EmbreeTracer::occluded(RaySpan rays, std::vector<uint8_t>& occ) {
   Timer timer;
   occ.resize(rays.size());
   parallel_for(rays.size(), threads_, [&](size_t b, size_t e) {

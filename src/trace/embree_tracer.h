@@ -45,9 +45,9 @@ class EmbreeTracer : public Tracer {
   /// No-op: the Embree scene was built from the World in the constructor.
   void set_scene(const SceneBuffers&) override {}
   /// rtcIntersect1 per ray. u, v are Embree's barycentrics, which are clrt's; steps is 0.
-  void closest(const std::vector<RtRay>& rays, std::vector<RtHit>& hits) override;
+  void closest(RaySpan rays, std::vector<RtHit>& hits) override;
   /// rtcOccluded1 per ray.
-  void occluded(const std::vector<RtRay>& rays, std::vector<uint8_t>& occluded) override;
+  void occluded(RaySpan rays, std::vector<uint8_t>& occluded) override;
   /// Single-ray entry points (no threads).
   RtHit closest(const RtRay& ray) const;
   bool occluded(const RtRay& ray) const;

@@ -154,7 +154,7 @@ bool HostTracer::occluded(const RtRay& ray) const {
   return with_view(precision_, layout_, *scene_, [&](const auto& v) { return occluded_one(*scene_, v, ray); });
 }
 
-void HostTracer::closest(const std::vector<RtRay>& rays, std::vector<RtHit>& hits) {
+void HostTracer::closest(RaySpan rays, std::vector<RtHit>& hits) {
   hits.resize(rays.size());  // before the clock: first touch of fresh pages is not tracing
   Timer timer;
   if (!scene_) throw Error("host tracer", "no scene set");
@@ -167,7 +167,7 @@ void HostTracer::closest(const std::vector<RtRay>& rays, std::vector<RtHit>& hit
   timings_ = {timer.ms(), 0};
 }
 
-void HostTracer::closest_exact(const std::vector<RtRay>& rays, std::vector<ExactHit>& hits) {
+void HostTracer::closest_exact(RaySpan rays, std::vector<ExactHit>& hits) {
   if (!scene_) throw Error("host tracer", "no scene set");
   hits.resize(rays.size());
   Timer timer;
@@ -180,7 +180,7 @@ void HostTracer::closest_exact(const std::vector<RtRay>& rays, std::vector<Exact
   timings_ = {timer.ms(), 0};
 }
 
-void HostTracer::occluded(const std::vector<RtRay>& rays, std::vector<uint8_t>& occ) {
+void HostTracer::occluded(RaySpan rays, std::vector<uint8_t>& occ) {
   occ.resize(rays.size());
   Timer timer;
   if (!scene_) throw Error("host tracer", "no scene set");

@@ -30,10 +30,10 @@ class HostTracer : public Tracer {
     scene_ = &scene;
     if (layout_ == Layout::compressed) scene.ensure_compressed();
   }
-  void closest(const std::vector<RtRay>& rays, std::vector<RtHit>& hits) override;
-  void occluded(const std::vector<RtRay>& rays, std::vector<uint8_t>& occluded) override;
+  void closest(RaySpan rays, std::vector<RtHit>& hits) override;
+  void occluded(RaySpan rays, std::vector<uint8_t>& occluded) override;
   /// Closest hits with t kept in double (Precision::dual: the reference of the error reports).
-  void closest_exact(const std::vector<RtRay>& rays, std::vector<ExactHit>& hits);
+  void closest_exact(RaySpan rays, std::vector<ExactHit>& hits);
   /// Single-ray entry points (no threads), for tests and shading.
   RtHit closest(const RtRay& ray) const;
   bool occluded(const RtRay& ray) const;

@@ -1,6 +1,7 @@
 #pragma once
 /// The tracer interface: batches of rays in, hits or occlusion flags out. Implemented by the
 /// host tracer (float or double, the shared traversal on CPU threads) and the OpenCL tracer.
+#include <clrt/types.h>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -9,10 +10,22 @@
 
 namespace clrt {
 
-/// Times of the last batch, in milliseconds.
-struct TraceTimings {
-  double kernel_ms = 0;    ///< tracing proper
-  double transfer_ms = 0;  ///< ray upload + hit download (device tracers)
+/// A read-only view of rays in memory: a vector's, or a caller's array of the same records
+/// (clrt::Ray has RtRay's layout), so a batch is traced where it lies.
+class RaySpan {
+ public:
+  RaySpan(const std::vector<RtRay>& rays) : data_(rays.data()), size_(rays.size()) {}  // NOLINT: implicit by design
+  RaySpan(const RtRay* data, size_t size) : data_(data), size_(size) {}
+  const RtRay* data() const { return data_; }
+  size_t size() const { return size_; }
+  bool empty() const { return size_ == 0; }
+  const RtRay& operator[](size_t i) const { return data_[i]; }
+  const RtRay* begin() const { return data_; }
+  const RtRay* end() const { return data_ + size_; }
+
+ private:
+  const RtRay* data_;
+  size_t size_;
 };
 
 class Tracer {
@@ -24,9 +37,9 @@ class Tracer {
   /// the buffers change (a new frame).
   virtual void set_scene(const SceneBuffers& scene) = 0;
   /// Closest hit per ray. A miss is t = +inf with both ids RT_INVALID.
-  virtual void closest(const std::vector<RtRay>& rays, std::vector<RtHit>& hits) = 0;
+  virtual void closest(RaySpan rays, std::vector<RtHit>& hits) = 0;
   /// Any hit in (tmin, tmax) per ray: 1 = occluded.
-  virtual void occluded(const std::vector<RtRay>& rays, std::vector<uint8_t>& occluded) = 0;
+  virtual void occluded(RaySpan rays, std::vector<uint8_t>& occluded) = 0;
   const TraceTimings& timings() const { return timings_; }
 
  protected:

@@ -1,0 +1,179 @@
+// The public Device (include/clrt/clrt.h) over the internal tracers and renderer.
+#include <algorithm>
+#include <cstring>
+
+#include "api_impl.h"
+#include "trace/cl_tracer.h"
+#include "trace/host_tracer.h"
+#include "trace/runner_choice.h"
+
+namespace clrt {
+
+// A caller's Ray array is traced in place as RtRay records: the same floats at the same offsets.
+static_assert(sizeof(Ray) == sizeof(RtRay) && alignof(Ray) == alignof(RtRay), "Ray must have RtRay's layout");
+static_assert(offsetof(Ray, origin) == offsetof(RtRay, o_x) && offsetof(Ray, tmin) == offsetof(RtRay, tmin) &&
+                  offsetof(Ray, direction) == offsetof(RtRay, d_x) && offsetof(Ray, tmax) == offsetof(RtRay, tmax),
+              "Ray must have RtRay's layout");
+static_assert(sizeof(Hit) == 20, "Hit is the 20-byte hit file record");
+static_assert(kInvalidId == RT_INVALID, "one invalid id");
+
+std::unique_ptr<Tracer> make_tracer(const std::string& spec, int threads, Layout layout, bool occlusion,
+                                    std::string& why) {
+  if (threads < 0) throw Error("threads", std::to_string(threads) + " is negative (0: all cores)");
+  if (spec == "host") {
+    why = "as asked";
+  } else if (spec == "auto") {
+    std::vector<ClDeviceInfo> devices = list_cl_devices();
+    RunnerChoice choice = choose_runner(devices);
+    why = choice.why;
+    if (!choice.host())
+      return std::make_unique<ClTracer>(std::make_shared<ClContext>(devices[size_t(choice.index)].spec()), occlusion,
+                                        "trace.cl", std::vector<std::string>{}, layout);
+  } else if (spec == "cl" || spec.rfind("cl:", 0) == 0) {
+    auto context = std::make_shared<ClContext>(spec);
+    why = context->why();
+    return std::make_unique<ClTracer>(context, occlusion, "trace.cl", std::vector<std::string>{}, layout);
+  } else {
+    throw Error("--device", "'" + spec + "' is not host, cl, cl:P:D or auto");
+  }
+  return std::make_unique<HostTracer>(Precision::single, threads, layout);
+}
+
+std::vector<DeviceInfo> list_devices() {
+  std::vector<DeviceInfo> out;
+  for (const ClDeviceInfo& d : list_cl_devices()) {
+    DeviceInfo i;
+    i.spec = d.spec();
+    i.platform_name = d.platform_name, i.name = d.name, i.type = d.type, i.version = d.version;
+    i.c_version = d.c_version;
+    i.compute_units = d.compute_units, i.clock_mhz = d.clock_mhz;
+    i.global_mem = d.global_mem, i.max_alloc = d.max_alloc, i.local_mem = d.local_mem;
+    i.max_work_group = d.max_work_group;
+    i.fp64 = d.fp64, i.correctly_rounded_div = d.correctly_rounded_div, i.unified_memory = d.unified_memory;
+    i.rank = describe(classify(d));
+    out.push_back(i);
+  }
+  return out;
+}
+
+std::pair<std::string, std::string> auto_device() {
+  std::vector<ClDeviceInfo> devices = list_cl_devices();
+  RunnerChoice best = choose_runner(devices);
+  return {best.host() ? "host" : devices[size_t(best.index)].spec(), best.why};
+}
+
+const World& Device::Impl::bind(const Scene& scene, const char* what) {
+  const Scene::Impl& s = scene.impl();
+  const World& world = s.built(what);
+  const SceneBuffers& b = world.buffers();
+  if (&s != this->scene || s.generation != generation) {
+    // Another scene, or the same one rebuilt: the renderer's arrays belong to the old world.
+    renderer.reset();
+    blas_version = tlas_version = ~0ull;
+  }
+  if (b.blas_version != blas_version || b.tlas_version != tlas_version) {
+    tracer->set_scene(b);
+    this->scene = &s;
+    generation = s.generation;
+    blas_version = b.blas_version;
+    tlas_version = b.tlas_version;
+  }
+  return world;
+}
+
+Device::Device(const std::string& spec, const DeviceOptions& options) : impl_(std::make_unique<Impl>()) {
+  Impl& im = *impl_;
+  im.spec = spec;
+  im.options = options;
+  im.layout = options.layout.value_or(Layout::wide);
+  im.layout_why = options.layout ? "as asked" : default_layout_reason();
+  im.tracer = make_tracer(spec, options.threads, im.layout, false, im.why);
+}
+
+Device::~Device() = default;
+Device::Device(Device&&) noexcept = default;
+Device& Device::operator=(Device&&) noexcept = default;
+
+std::string Device::name() const { return impl_->tracer->name(); }
+std::string Device::why() const { return impl_->why; }
+Layout Device::layout() const { return impl_->layout; }
+TraceTimings Device::timings() const { return impl_->tracer->timings(); }
+
+void Device::closest(const Scene& scene, const Ray* rays, size_t count, Hit* hits) {
+  Impl& im = *impl_;
+  im.bind(scene, "closest");
+  if (count == 0) return;
+  if (!rays || !hits) throw Error("closest", "null ray or hit array");
+  im.tracer->closest(RaySpan(reinterpret_cast<const RtRay*>(rays), count), im.hits);
+  for (size_t i = 0; i < count; ++i) {
+    const RtHit& h = im.hits[i];
+    hits[i] = Hit{h.t, h.u, h.v, h.instance_id, h.prim_id};
+  }
+}
+
+void Device::any(const Scene& scene, const Ray* rays, size_t count, uint8_t* occluded) {
+  Impl& im = *impl_;
+  im.bind(scene, "any");
+  if (count == 0) return;
+  if (!rays || !occluded) throw Error("any", "null ray or result array");
+  im.tracer->occluded(RaySpan(reinterpret_cast<const RtRay*>(rays), count), im.flags);
+  std::memcpy(occluded, im.flags.data(), count);
+}
+
+double Device::prepare(const Scene& scene) {
+  impl_->bind(scene, "prepare");
+  auto* cl = dynamic_cast<ClTracer*>(impl_->tracer.get());
+  return cl ? cl->upload_ms() : 0;
+}
+
+std::string Device::kernel_variant() const {
+  auto* cl = dynamic_cast<const ClTracer*>(impl_->tracer.get());
+  return cl ? cl->variant().describe() : "";
+}
+
+double Device::compile_ms() const {
+  auto* cl = dynamic_cast<const ClTracer*>(impl_->tracer.get());
+  return cl ? cl->compile_ms() : 0;
+}
+
+std::vector<Hit> Device::closest(const Scene& scene, const std::vector<Ray>& rays) {
+  std::vector<Hit> hits(rays.size());
+  closest(scene, rays.data(), rays.size(), hits.data());
+  return hits;
+}
+
+std::vector<uint8_t> Device::any(const Scene& scene, const std::vector<Ray>& rays) {
+  std::vector<uint8_t> flags(rays.size());
+  any(scene, rays.data(), rays.size(), flags.data());
+  return flags;
+}
+
+namespace {
+
+Image render_image(Device::Impl& im, const Scene& scene, const RenderOptions& options, RenderStats& stats) {
+  const World& world = im.bind(scene, "render");
+  if (!im.renderer) im.renderer = std::make_unique<Renderer>(*im.tracer);
+  Image image = im.renderer->render(world, options, stats);
+  // The renderer set its own scene on the tracer (the device path uploads the render
+  // program's buffers): the next trace sets the scene again.
+  im.blas_version = im.tlas_version = ~0ull;
+  return image;
+}
+
+}  // namespace
+
+RenderStats Device::render(const Scene& scene, const RenderOptions& options, float* rgb) {
+  RenderStats stats;
+  Image image = render_image(*impl_, scene, options, stats);
+  std::copy(image.rgb.begin(), image.rgb.end(), rgb);
+  return stats;
+}
+
+RenderStats Device::render_srgb8(const Scene& scene, const RenderOptions& options, uint8_t* rgb) {
+  RenderStats stats;
+  Image8 image = to_srgb8(render_image(*impl_, scene, options, stats));
+  std::copy(image.rgb.begin(), image.rgb.end(), rgb);
+  return stats;
+}
+
+}  // namespace clrt

@@ -1,0 +1,60 @@
+// The public ray, hit and occlusion file functions and camera rays (include/clrt/clrt.h).
+#include <cstring>
+
+#include "api_impl.h"
+#include "core/file_util.h"
+#include "trace/ray_io.h"
+
+namespace clrt {
+
+namespace {
+bool little_endian() {
+  uint32_t one = 1;
+  unsigned char b;
+  std::memcpy(&b, &one, 1);
+  return b == 1;
+}
+void require_le(const std::string& path) {
+  if (!little_endian()) throw Error(path, "ray and hit files need a little-endian host");
+}
+
+template <typename Record>
+std::vector<Record> read_records(const std::string& path, const char* what) {
+  require_le(path);
+  std::string data = read_file(path);
+  if (data.size() % sizeof(Record) != 0)
+    throw Error(path, "size " + std::to_string(data.size()) + " is not a multiple of the " +
+                          std::to_string(sizeof(Record)) + "-byte " + what + " record");
+  std::vector<Record> out(data.size() / sizeof(Record));
+  if (!out.empty()) std::memcpy(out.data(), data.data(), data.size());
+  return out;
+}
+}  // namespace
+
+std::vector<Ray> read_ray_file(const std::string& path) { return read_records<Ray>(path, "ray"); }
+
+void write_ray_file(const std::string& path, const Ray* rays, size_t count) {
+  require_le(path);
+  write_file_atomic(path, rays, count * sizeof(Ray));
+}
+
+std::vector<Hit> read_hit_file(const std::string& path) { return read_records<Hit>(path, "hit"); }
+
+void write_hit_file(const std::string& path, const Hit* hits, size_t count) {
+  require_le(path);
+  write_file_atomic(path, hits, count * sizeof(Hit));
+}
+
+void write_occlusion_file(const std::string& path, const uint8_t* occluded, size_t count) {
+  write_file_atomic(path, occluded, count);
+}
+
+std::vector<Ray> camera_rays(const Scene& scene, int width, int height) {
+  const Scene::Impl& im = scene.impl();
+  std::vector<RtRay> rays = camera_rays(im.built("camera_rays").scene(), width, height);
+  std::vector<Ray> out(rays.size());
+  if (!out.empty()) std::memcpy(out.data(), rays.data(), rays.size() * sizeof(Ray));
+  return out;
+}
+
+}  // namespace clrt
