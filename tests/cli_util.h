@@ -1,7 +1,8 @@
 #pragma once
 /// Test helpers for files and the clrt command line: a self-removing temporary directory, and
-/// running clrt with its exit status, stdout and stderr captured, checked against the contract
-/// for refused input (status 1, exactly one line on stderr naming the file at fault).
+/// running clrt with its exit status, stdout and stderr captured, checked against the contracts
+/// for refused input (status 1, exactly one line on stderr naming the file at fault) and for
+/// usage errors (status 2, exactly one line on stderr).
 #include <doctest/doctest.h>
 #include <stdlib.h>
 #include <sys/wait.h>
@@ -90,18 +91,37 @@ inline Result run(const TempDir& dir, const std::vector<std::string>& args, cons
   return r;
 }
 
-/// Checks the contract for a refused input: status exactly 1, stderr exactly one line that
-/// contains `names` (the file at fault) and every part of `also`.
-inline void check_refused(const Result& r, const std::string& names, const std::vector<std::string>& also = {}) {
+/// Checks a failed run: status exactly `status`, stderr exactly one line that contains every
+/// part of `also`.
+inline void check_one_line(const Result& r, int status, const std::vector<std::string>& also) {
   INFO("command: " << r.command);
-  CHECK_MESSAGE(r.status == 1, "exit status " << r.status << ", expected 1; stderr: " << r.err);
+  CHECK_MESSAGE(r.status == status,
+                "exit status " << r.status << ", expected " << status << "; stderr: " << r.err);
   size_t lines = size_t(std::count(r.err.begin(), r.err.end(), '\n'));
   CHECK_MESSAGE((lines == 1 && !r.err.empty() && r.err.back() == '\n'),
                 "stderr is " << lines << " lines, expected exactly one: \"" << r.err << "\"");
-  CHECK_MESSAGE(r.err.find(names) != std::string::npos, "stderr \"" << r.err << "\" does not name " << names);
   for (const std::string& a : also)
     CHECK_MESSAGE(r.err.find(a) != std::string::npos,
                   "stderr \"" << r.err << "\" does not contain '" << a << "'");
+}
+
+/// Checks the contract for a refused input: status exactly 1, stderr exactly one line that
+/// contains `names` (the file at fault) and every part of `also`.
+inline void check_refused(const Result& r, const std::string& names,
+                          const std::vector<std::string>& also = {}) {
+  INFO("command: " << r.command);
+  CHECK_MESSAGE(r.err.find(names) != std::string::npos, "stderr \"" << r.err << "\" does not name " << names);
+  check_one_line(r, 1, also);
+}
+
+/// Checks the contract for a usage error (the command line itself is wrong: a bad option
+/// value, an unknown or missing option, no subcommand, an extra argument): status exactly 2,
+/// stderr exactly one line "clrt...: ..." that contains every part of `also`, stdout empty.
+inline void check_usage_error(const Result& r, const std::vector<std::string>& also = {}) {
+  INFO("command: " << r.command);
+  CHECK_MESSAGE(r.err.rfind("clrt", 0) == 0, "stderr \"" << r.err << "\" does not start with clrt");
+  CHECK_MESSAGE(r.out.empty(), "stdout is not empty: \"" << r.out << "\"");
+  check_one_line(r, 2, also);
 }
 
 }  // namespace clrt::test

@@ -1,10 +1,12 @@
 // The clrt command line on bad input: every bad scene, mesh, ray file or output path ends in
-// exit status 1 and exactly one line on stderr naming the file, and leaves no output behind.
+// exit status 1 and exactly one line on stderr naming the file, and leaves no output behind;
+// a bad command line (usage error) ends in status 2 and one line.
 #include <doctest/doctest.h>
 #include <sys/stat.h>
 #include <sys/sysmacros.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstring>
@@ -437,8 +439,8 @@ TEST_CASE("cli: trace --reps reports the first pass apart and the median of the 
     CHECK_MESSAGE((first != std::string::npos && (digits == 3 || (rate.find('.') == std::string::npos && digits > 3))),
                   "rate '" << rate << "' in: " << r->out);
   }
-  Result bad = run(dir, {"trace", mesh, "--rays", rays, "--hits", dir.path() + "/x.bin", "--reps", "-1"});
-  CHECK_MESSAGE((bad.status != 0 && bad.err.find("--reps") != std::string::npos), bad.command << ": " << bad.err);
+  check_usage_error(
+      run(dir, {"trace", mesh, "--rays", rays, "--hits", dir.path() + "/x.bin", "--reps", "-1"}), {"--reps"});
 }
 
 TEST_CASE("cli: rays --kind diffuse and shadow leave the camera rays' hits, one diffuse ray per hit") {
@@ -493,6 +495,38 @@ TEST_CASE("cli: rays --kind diffuse and shadow leave the camera rays' hits, one 
   ok(run(dir, {"build", mesh, "-o", built}));
   ok(run(dir, {"rays", built, "-o", from_built, "--width", "40", "--height", "30"}));
   CHECK_MESSAGE(slurp(from_built) == c, "clrt rays on the .clrt wrote other camera rays than on the .obj");
-  Result bad = run(dir, {"rays", mesh, "-o", dir.path() + "/x.bin", "--kind", "sideways"});
-  CHECK_MESSAGE((bad.status != 0 && bad.err.find("--kind") != std::string::npos), bad.command << ": " << bad.err);
+  check_usage_error(run(dir, {"rays", mesh, "-o", dir.path() + "/x.bin", "--kind", "sideways"}), {"--kind"});
+}
+
+TEST_CASE("cli: usage errors exit 2 with one line on stderr, --help exits 0, other errors stay 1") {
+  TempDir dir("clrt_test_cli");
+  std::string mesh = kCorpus + "ok_relative_indices.obj";
+  std::string png = dir.path() + "/out.png", rays = dir.path() + "/rays.bin", hits = dir.path() + "/hits.bin";
+  Result width0 = run(dir, {"render", mesh, "-o", png, "--width", "0"});
+  check_usage_error(width0, {"--width", "0"});
+  CHECK_MESSAGE(width0.err.rfind("clrt render: ", 0) == 0,
+                "the line does not name the subcommand: " << width0.err);
+  check_usage_error(run(dir, {"render", mesh, "-o", png, "--height", "tall"}), {"--height"});
+  check_usage_error(run(dir, {"render", mesh, "-o", png, "--no-such-option"}), {"--no-such-option"});
+  check_usage_error(run(dir, {"render", mesh}), {"--output"});
+  check_usage_error(run(dir, {"render", "-o", png}), {"scene"});
+  check_usage_error(run(dir, {"render", mesh, "-o", png, "extra.obj"}), {"extra.obj"});
+  check_usage_error(run(dir, {}), {"subcommand"});
+  check_usage_error(run(dir, {"frobnicate"}), {"frobnicate"});
+  check_usage_error(run(dir, {"stitch", "-o", png}), {"tiles"});
+  check_usage_error(run(dir, {"trace", mesh, "--rays", rays, "--hits", hits, "--reps", "-1"}), {"--reps"});
+  CHECK_MESSAGE(dir.list().empty(), "a usage error left files in " << dir.path());
+  for (const std::vector<std::string>& args :
+       std::vector<std::vector<std::string>>{{"--help"}, {"-h"}, {"render", "--help"}, {"stitch", "-h"}}) {
+    Result r = run(dir, args);
+    INFO("command: " << r.command);
+    CHECK_MESSAGE(r.status == 0, "exit status " << r.status << ", stderr: " << r.err);
+    CHECK_MESSAGE(r.out.find("Usage:") != std::string::npos, "no help on stdout: " << r.out);
+    CHECK_MESSAGE(r.err.empty(), "stderr is not empty: " << r.err);
+  }
+  // CLI11 runs a subcommand's work inside its parse: an error there is still a refused input.
+  check_refused(run(dir, {"render", dir.path() + "/missing.obj", "-o", png}), dir.path() + "/missing.obj");
+  check_refused(run(dir, {"render", mesh, "-o", png, "--frames", "0"}), "--frames 0");
+  check_refused(run(dir, {"render", mesh, "-o", png, "--device", "gpu9"}), "--device");
+  CHECK_MESSAGE(dir.list().empty(), "a refused render left files in " << dir.path());
 }

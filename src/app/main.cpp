@@ -1,12 +1,39 @@
-/// clrt: the command line. Each subcommand lives in its own cmd_*.cpp; errors of any kind end
-/// here as one line on stderr and exit status 1.
+/// clrt: the command line. Each subcommand lives in its own cmd_*.cpp. Every error ends here as
+/// one line on stderr: a usage error (CLI11 refusing the command line: a bad option value, an
+/// unknown option, a missing option or subcommand, an extra argument) exits with status 2, any
+/// other error with status 1. --help prints the help on stdout and exits 0.
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
 #include <exception>
+#include <string>
+#include <vector>
 
 #include "app.h"
 #include "core/error.h"
+
+namespace {
+
+/// "clrt[ subcommand]: CLI11's message", on one line.
+std::string usage_message(const CLI::App& app, const CLI::ParseError& e) {
+  std::string where = "clrt";
+  for (const CLI::App* sub = &app; !sub->get_subcommands().empty();) {
+    sub = sub->get_subcommands().front();
+    where += " " + sub->get_name();
+  }
+  std::string what = e.what();
+  // CLI11 says only "A subcommand is required" for `clrt frobnicate`: name the word it left.
+  const std::vector<std::string> left = app.remaining();
+  if (app.get_subcommands().empty() && !left.empty())
+    what = (left[0].rfind('-', 0) == 0 ? "unknown option '" : "unknown subcommand '") + left[0] +
+           "' (see clrt --help)";
+  for (char& c : what)
+    if (c == '\n' || c == '\r') c = ' ';
+  while (!what.empty() && what.back() == ' ') what.pop_back();
+  return where + ": " + what;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"clrt: an OpenCL ray tracer over instanced two-level BVHs"};
@@ -22,7 +49,10 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help (CLI::CallForHelp) and its kin are ParseErrors with exit code 0: CLI11 prints them.
+    if (e.get_exit_code() == static_cast<int>(CLI::ExitCodes::Success)) return app.exit(e);
+    std::fprintf(stderr, "%s\n", usage_message(app, e).c_str());
+    return 2;
   } catch (const std::bad_alloc&) {
     std::fprintf(stderr, "clrt: out of memory\n");
     return 1;
