@@ -1,24 +1,34 @@
 // The clrt command line on bad input: every bad scene, mesh, ray file or output path ends in
 // exit status 1 and exactly one line on stderr naming the file, and leaves no output behind;
-// a bad command line (usage error) ends in status 2 and one line.
+// a bad command line (usage error) ends in status 2 and one line. Output images in the format
+// of their extension.
 #include <doctest/doctest.h>
+#include <stb/stb_image.h>
 #include <sys/stat.h>
 #include <sys/sysmacros.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
+#include <map>
 #include <random>
 #include <string>
 #include <tuple>
 #include <vector>
 
+#include "bvh/world.h"
 #include "cli_util.h"
 #include "core/file_util.h"
+#include "mesh_gen.h"
 #include "oracle.h"
+#include "render/render.h"
 #include "rt_types.h"
+#include "scene/scene.h"
+#include "trace/host_tracer.h"
 
 using namespace std::string_literals;
 using namespace clrt::test;
@@ -507,6 +517,7 @@ TEST_CASE("cli: usage errors exit 2 with one line on stderr, --help exits 0, oth
   CHECK_MESSAGE(width0.err.rfind("clrt render: ", 0) == 0,
                 "the line does not name the subcommand: " << width0.err);
   check_usage_error(run(dir, {"render", mesh, "-o", png, "--height", "tall"}), {"--height"});
+  check_usage_error(run(dir, {"render", mesh, "-o", png, "--jpeg-quality", "101"}), {"--jpeg-quality"});
   check_usage_error(run(dir, {"render", mesh, "-o", png, "--no-such-option"}), {"--no-such-option"});
   check_usage_error(run(dir, {"render", mesh}), {"--output"});
   check_usage_error(run(dir, {"render", "-o", png}), {"scene"});
@@ -514,6 +525,7 @@ TEST_CASE("cli: usage errors exit 2 with one line on stderr, --help exits 0, oth
   check_usage_error(run(dir, {}), {"subcommand"});
   check_usage_error(run(dir, {"frobnicate"}), {"frobnicate"});
   check_usage_error(run(dir, {"stitch", "-o", png}), {"tiles"});
+  check_usage_error(run(dir, {"stitch", "-o", png, "--jpeg-quality", "0", "a.png"}), {"--jpeg-quality"});
   check_usage_error(run(dir, {"trace", mesh, "--rays", rays, "--hits", hits, "--reps", "-1"}), {"--reps"});
   CHECK_MESSAGE(dir.list().empty(), "a usage error left files in " << dir.path());
   for (const std::vector<std::string>& args :
@@ -529,4 +541,235 @@ TEST_CASE("cli: usage errors exit 2 with one line on stderr, --help exits 0, oth
   check_refused(run(dir, {"render", mesh, "-o", png, "--frames", "0"}), "--frames 0");
   check_refused(run(dir, {"render", mesh, "-o", png, "--device", "gpu9"}), "--device");
   CHECK_MESSAGE(dir.list().empty(), "a refused render left files in " << dir.path());
+}
+
+namespace {
+
+const int kImageWidth = 48, kImageHeight = 32;
+
+/// A sphere on a ground plane under a point light bright enough that the linear image passes
+/// 1 (what a .hdr keeps and an 8-bit format clamps). Returns the scene file.
+std::string write_bright_scene(const TempDir& dir) {
+  clrt::save_obj(uv_sphere({0, 0, 0}, 0.8, 24, 12), dir.path() + "/ball.obj");
+  clrt::save_obj(height_grid(4, [](double, double) { return 0.0; }), dir.path() + "/ground.obj");
+  return dir.write(
+      "scene.json",
+      R"({"meshes": [{"name": "ball", "file": "ball.obj"}, {"name": "ground", "file": "ground.obj"}],
+    "instances": [{"mesh": "ball", "translate": [0, 0.8, 0]}, {"mesh": "ground", "translate": [-3, 0, -3], "scale": 6}],
+    "camera": {"eye": [0, 2, 5], "target": [0, 0.6, 0], "fov_y": 45},
+    "lights": [{"type": "point", "position": [2, 4, 3], "intensity": [120, 120, 120]}]})");
+}
+
+/// clrt render arguments of a scene at the image tests' size, on the host.
+std::vector<std::string> image_render_args(const std::string& scene, const std::string& out) {
+  const std::string w = std::to_string(kImageWidth), h = std::to_string(kImageHeight);
+  return {"render", scene, "-o", out, "--width", w, "--height", h, "--device", "host"};
+}
+
+/// An image file decoded by stb_image as 8-bit RGB (empty when it cannot decode it).
+struct Decoded {
+  int width = 0, height = 0;
+  std::vector<uint8_t> rgb;
+};
+
+Decoded decode8(const std::string& path) {
+  Decoded d;
+  int n = 0;
+  unsigned char* px = stbi_load(path.c_str(), &d.width, &d.height, &n, 3);
+  if (px) d.rgb.assign(px, px + size_t(d.width) * size_t(d.height) * 3);
+  stbi_image_free(px);
+  return d;
+}
+
+/// PSNR in dB of two 8-bit images of one size.
+double psnr8(const std::vector<uint8_t>& a, const std::vector<uint8_t>& b) {
+  double se = 0;
+  for (size_t i = 0; i < a.size(); ++i) se += (double(a[i]) - b[i]) * (double(a[i]) - b[i]);
+  return se == 0 ? INFINITY : 10 * std::log10(255.0 * 255.0 * double(a.size()) / se);
+}
+
+/// Checks a decoded image has the size of `want` and the same bytes, naming the first pixel that differs.
+void check_same_pixels(const Decoded& got, const Decoded& want, const std::string& what) {
+  INFO(what);
+  REQUIRE_MESSAGE(!got.rgb.empty(), "stb_image cannot decode it: " << stbi_failure_reason());
+  REQUIRE(got.width == want.width);
+  REQUIRE(got.height == want.height);
+  size_t differ = 0, first = 0;
+  for (size_t i = 0; i < got.rgb.size(); ++i)
+    if (got.rgb[i] != want.rgb[i] && differ++ == 0) first = i / 3;
+  CHECK_MESSAGE(differ == 0, differ << " bytes differ, the first at pixel (" << first % size_t(want.width)
+                                    << ", " << first / size_t(want.width) << ")");
+}
+
+}  // namespace
+
+TEST_CASE("cli: render writes PNG, JPEG, BMP, TGA or Radiance HDR by the output's extension") {
+  TempDir dir("clrt_test_cli");
+  const std::string scene = write_bright_scene(dir);
+  auto render_to = [&](const std::string& name, const std::vector<std::string>& more = {}) {
+    std::string out = dir.path() + "/" + name;
+    std::vector<std::string> args = image_render_args(scene, out);
+    args.insert(args.end(), more.begin(), more.end());
+    Result r = run(dir, args);
+    INFO("command: " << r.command);
+    REQUIRE_MESSAGE(r.status == 0, "exit status " << r.status << ", stderr: " << r.err);
+    CHECK_MESSAGE(r.out.find("wrote " + out) != std::string::npos, r.out);
+    return out;
+  };
+  const std::string png = render_to("out.png");
+  CHECK(slurp(png).rfind("\x89PNG\r\n\x1a\n", 0) == 0);
+  const Decoded want = decode8(png);
+  REQUIRE(want.width == kImageWidth);
+  REQUIRE(want.height == kImageHeight);
+
+  SUBCASE("lossless: BMP and TGA hold the PNG's pixels") {
+    for (const std::string name : {"out.bmp", "out.BMP", "out.tga", "out.Tga"}) {
+      const std::string path = render_to(name);
+      const std::string bytes = slurp(path);
+      std::string lower = name;
+      for (char& c : lower) c = char(std::tolower(static_cast<unsigned char>(c)));
+      if (clrt::ends_with(lower, ".bmp"))
+        CHECK_MESSAGE(bytes.rfind("BM", 0) == 0, name << " does not start with BM");
+      int w = 0, h = 0, n = 0;
+      REQUIRE_MESSAGE(stbi_info(path.c_str(), &w, &h, &n),
+                      name << ": stb_image does not read it: " << stbi_failure_reason());
+      CHECK(w == kImageWidth);
+      CHECK(h == kImageHeight);
+      check_same_pixels(decode8(path), want, name);
+    }
+  }
+  SUBCASE("JPEG: close to the PNG, --jpeg-quality reaches the encoder") {
+    std::map<int, double> quality_psnr;
+    std::map<int, size_t> quality_bytes;
+    for (auto [name, quality] :
+         {std::pair<std::string, int>{"out.jpg", 90}, {"q95.JPEG", 95}, {"q20.jpeg", 20}}) {
+      const std::string path =
+          quality == 90 ? render_to(name) : render_to(name, {"--jpeg-quality", std::to_string(quality)});
+      const std::string bytes = slurp(path);
+      CHECK_MESSAGE(bytes.rfind("\xFF\xD8\xFF", 0) == 0, name << " does not start with the JPEG SOI marker");
+      Decoded got = decode8(path);
+      REQUIRE_MESSAGE(got.width == kImageWidth, name << ": " << stbi_failure_reason());
+      REQUIRE(got.height == kImageHeight);
+      quality_psnr[quality] = psnr8(got.rgb, want.rgb);
+      quality_bytes[quality] = bytes.size();
+      MESSAGE(name << ": quality " << quality << ", " << bytes.size() << " bytes, PSNR "
+                   << quality_psnr[quality] << " dB against the PNG");
+    }
+    CHECK(quality_psnr[90] > 30);  // the default
+    CHECK(quality_psnr[95] > quality_psnr[20]);
+    CHECK(quality_bytes[95] > quality_bytes[20]);
+  }
+  SUBCASE("HDR: the linear, unclamped image of the same render") {
+    const std::string path = render_to("out.hdr");
+    CHECK(slurp(path).rfind("#?RADIANCE\n", 0) == 0);
+    // The same render in this process: the CLI's defaults with --device host (wide layout).
+    clrt::World world(clrt::load_scene(scene));
+    clrt::HostTracer host(clrt::Precision::single, 0, clrt::Layout::wide);
+    clrt::RenderOptions options;
+    options.width = kImageWidth, options.height = kImageHeight;
+    clrt::RenderStats stats;
+    const clrt::Image linear = clrt::render(world, host, options, stats);
+    // It is the render the CLI made: its sRGB encoding is the PNG.
+    check_same_pixels(Decoded{linear.width, linear.height, clrt::to_srgb8(linear).rgb}, want,
+                      "in-process render");
+    int w = 0, h = 0, n = 0;
+    REQUIRE(stbi_is_hdr(path.c_str()));
+    float* px = stbi_loadf(path.c_str(), &w, &h, &n, 3);
+    REQUIRE_MESSAGE(px != nullptr, stbi_failure_reason());
+    std::vector<float> got(px, px + size_t(w) * size_t(h) * 3);
+    stbi_image_free(px);
+    REQUIRE(w == kImageWidth);
+    REQUIRE(h == kImageHeight);
+    // RGBE keeps 8 bits of the largest channel's mantissa (truncated): each channel is within
+    // 1/128 of the pixel's largest value.
+    size_t worse = 0, first = 0;
+    float brightest = 0, brightest_got = 0;
+    for (size_t p = 0; p < got.size() / 3; ++p) {
+      const float* l = &linear.rgb[3 * p];
+      const float largest = std::max({l[0], l[1], l[2]});
+      brightest = std::max(brightest, largest);
+      for (int c = 0; c < 3; ++c) {
+        brightest_got = std::max(brightest_got, got[3 * p + c]);
+        if (!(std::abs(got[3 * p + c] - l[c]) <= largest / 128 + 1e-30f) && worse++ == 0) first = p;
+      }
+    }
+    CHECK_MESSAGE(worse == 0, worse << " channel values are off, the first at pixel (" << first % size_t(w)
+                                    << ", " << first / size_t(w) << "): " << got[3 * first] << " "
+                                    << got[3 * first + 1] << " " << got[3 * first + 2] << " against "
+                                    << linear.rgb[3 * first] << " " << linear.rgb[3 * first + 1] << " "
+                                    << linear.rgb[3 * first + 2]);
+    REQUIRE_MESSAGE(brightest > 1.5f, "the scene is too dark to show the .hdr is unclamped: " << brightest);
+    CHECK_MESSAGE(brightest_got > 1.5f, "the .hdr is clamped: its brightest value is " << brightest_got);
+  }
+}
+
+TEST_CASE("cli: stitch writes the whole image in the format of its extension") {
+  TempDir dir("clrt_test_cli");
+  const std::string scene = write_bright_scene(dir);
+  auto render = [&](const std::string& out, const std::vector<std::string>& more = {}) {
+    std::vector<std::string> args = image_render_args(scene, out);
+    args.insert(args.end(), more.begin(), more.end());
+    Result r = run(dir, args);
+    REQUIRE_MESSAGE(r.status == 0, r.command << ": exit status " << r.status << ", stderr: " << r.err);
+  };
+  const std::string whole = dir.path() + "/whole.png", left = dir.path() + "/left.png",
+                    right = dir.path() + "/right.png";
+  render(whole);
+  render(left, {"--tile", "0,0,20," + std::to_string(kImageHeight)});
+  render(right, {"--tile", "20,0," + std::to_string(kImageWidth - 20) + "," + std::to_string(kImageHeight)});
+  const Decoded want = decode8(whole);
+  for (const std::string name : {"s.png", "s.bmp", "s.TGA"}) {
+    const std::string out = dir.path() + "/" + name;
+    Result r = run(dir, {"stitch", "-o", out, left, right});
+    REQUIRE_MESSAGE(r.status == 0, r.command << ": exit status " << r.status << ", stderr: " << r.err);
+    check_same_pixels(decode8(out), want, name);
+  }
+  const std::string jpg = dir.path() + "/s.jpg";
+  Result r = run(dir, {"stitch", "-o", jpg, "--jpeg-quality", "95", left, right});
+  REQUIRE_MESSAGE(r.status == 0, r.command << ": exit status " << r.status << ", stderr: " << r.err);
+  CHECK(slurp(jpg).rfind("\xFF\xD8\xFF", 0) == 0);
+  const Decoded got = decode8(jpg);
+  REQUIRE(got.width == kImageWidth);
+  REQUIRE(got.height == kImageHeight);
+  CHECK(psnr8(got.rgb, want.rgb) > 30);
+}
+
+TEST_CASE("cli: an unknown or missing image extension is refused in one line before the scene is loaded") {
+  TempDir dir("clrt_test_cli");
+  TempDir out_dir("clrt_test_cli_out");
+  // The scene does not exist: a refusal naming the output shows the output was checked first.
+  const std::string scene = dir.path() + "/no_such_scene.json";
+  auto render_to = [&](const std::string& out, const std::vector<std::string>& more = {}) {
+    std::vector<std::string> args = {"render", scene,      "-o", out,        "--width",
+                                     "8",      "--height", "8",  "--device", "host"};
+    args.insert(args.end(), more.begin(), more.end());
+    return run(dir, args);
+  };
+  for (const std::string name : {"out.xyz", "out.png.txt", "out", "out.", "frame_%03d", "dir.png/out"}) {
+    const std::string out = out_dir.path() + "/" + name;
+    if (name == "dir.png/out") std::filesystem::create_directories(out_dir.path() + "/dir.png");
+    for (const std::vector<std::string>& more : {std::vector<std::string>{}, {"--frames", "2"}}) {
+      if (name != "frame_%03d" && !more.empty()) continue;
+      Result r = render_to(out, more);
+      check_refused(r, out, {"image extension", "use .png, .jpg, .jpeg, .bmp, .tga or .hdr"});
+      CHECK_MESSAGE(r.err.find("no_such_scene") == std::string::npos, "the scene was read first: " << r.err);
+    }
+  }
+  // Tiles are PNG: clrt stitch reads them back losslessly.
+  for (const std::string name : {"tile.jpg", "tile.hdr", "tile.bmp"}) {
+    const std::string out = out_dir.path() + "/" + name;
+    Result r = render_to(out, {"--tile", "0,0,4,4"});
+    check_refused(r, out, {"--tile", "PNG"});
+    CHECK_MESSAGE(r.err.find("no_such_scene") == std::string::npos, "the scene was read first: " << r.err);
+  }
+  // clrt stitch checks its output before reading the tiles (which do not exist either).
+  const std::string tile = dir.path() + "/no_such_tile.png";
+  check_refused(run(dir, {"stitch", "-o", out_dir.path() + "/s.xyz", tile}), out_dir.path() + "/s.xyz",
+                {"unknown image extension"});
+  Result hdr = run(dir, {"stitch", "-o", out_dir.path() + "/s.hdr", tile});
+  check_refused(hdr, out_dir.path() + "/s.hdr", {"8-bit", ".hdr"});
+  CHECK_MESSAGE(hdr.err.find("no_such_tile") == std::string::npos, "the tiles were read first: " << hdr.err);
+  CHECK_MESSAGE(out_dir.list() == std::vector<std::string>{"dir.png"},
+                "files were left in " << out_dir.path());
+  CHECK_MESSAGE(out_dir.list("/dir.png").empty(), "files were left in " << out_dir.path() << "/dir.png");
 }

@@ -8,6 +8,7 @@
 #include "core/file_util.h"
 #include "core/format.h"
 #include "core/timer.h"
+#include "render/image_io.h"
 #include "render/render.h"
 #include "render/shade_buffers.h"
 #include "render/tiles.h"
@@ -54,16 +55,23 @@ PixelRect parse_tile(const std::string& text, int width, int height) {
 }  // namespace
 
 void add_render(CLI::App& app) {
-  auto* cmd = app.add_subcommand("render", "render a scene to PNG (or a numbered sequence)");
+  auto* cmd = app.add_subcommand("render", "render a scene to an image (or a numbered sequence)");
   auto args = std::make_shared<SceneArgs>();
   auto dev = std::make_shared<DeviceArgs>();
   auto opt = std::make_shared<RenderOptions>();
   auto out = std::make_shared<std::string>();
+  auto write_options = std::make_shared<ImageWriteOptions>();
   auto frames_text = std::make_shared<std::string>("1");
   auto tile_text = std::make_shared<std::string>();
   args->add(cmd);
   dev->add(cmd);
-  cmd->add_option("-o,--output", *out, "output PNG; with --frames a printf pattern like out/frame_%03d.png")->required();
+  cmd->add_option("-o,--output", *out,
+                  "output image, its format by extension: .png, .jpg/.jpeg, .bmp, .tga (8-bit sRGB) or .hdr "
+                  "(linear, unclamped); with --frames a printf pattern like out/frame_%03d.png")
+      ->required();
+  cmd->add_option("--jpeg-quality", write_options->jpeg_quality, "quality of a .jpg/.jpeg output, 1-100")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100));
   cmd->add_option("--width", opt->width, "image width")->capture_default_str()->check(CLI::Range(1, 16384));
   cmd->add_option("--height", opt->height, "image height")->capture_default_str()->check(CLI::Range(1, 16384));
   cmd->add_option("--spp", opt->spp, "samples per pixel")->capture_default_str()->check(CLI::Range(1, 4096));
@@ -77,7 +85,7 @@ void add_render(CLI::App& app) {
     auto [first, end] = parse_frames(*frames_text);
     const bool tiled = tile_option->count() > 0;
     if (tiled) opt->tile = parse_tile(*tile_text, opt->width, opt->height);
-    // Output paths are checked before the work (write_png checks again when writing).
+    // Output paths and formats are checked before the work (write_image checks again).
     bool sequence = end - first > 1 || out->find('%') != std::string::npos;
     if (sequence) check_frame_pattern(*out, "-o " + *out);
     auto path_of = [&](int f) { return sequence ? frame_path(*out, f) : *out; };
@@ -85,6 +93,11 @@ void add_render(CLI::App& app) {
       check_writable(path_of(f));
       if (tiled) check_writable(tile_sidecar_path(path_of(f)));
     }
+    const ImageFormat format = image_format(*out);
+    if (tiled && format != ImageFormat::png)
+      throw Error(*out, std::string("--tile writes PNG tiles, which clrt stitch reads losslessly, not ") +
+                            image_format_name(format) +
+                            "; name the tile .png and stitch to the format wanted");
     Timer total;
     auto world = args->load();
     double build_ms = total.ms();
@@ -130,7 +143,7 @@ void add_render(CLI::App& app) {
       if (t.ms() > 1000) std::printf("\r%60s\r", ""), std::fflush(stdout);
       double render_ms = t.ms();
       t.reset();
-      write_png(img, path);
+      write_image(img, path, *write_options);
       if (tiled) {
         info.frame = f;
         write_file_atomic(tile_sidecar_path(path), tile_info_json(info));
