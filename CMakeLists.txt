@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.18)
-project(clrt LANGUAGES CXX)
+project(clrt VERSION 0.9.0 LANGUAGES CXX)
 
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
@@ -46,7 +46,10 @@ endif()
 
 file(GLOB CLRT_LIB_SOURCES CONFIGURE_DEPENDS
   src/api/*.cpp src/core/*.cpp src/scene/*.cpp src/bvh/*.cpp src/trace/*.cpp src/render/*.cpp)
+# clrt_lib: everything, for the command line and the tests (which reach the internals). Position
+# independent, so the shared library and the Python module can take its objects.
 add_library(clrt_lib STATIC ${CLRT_LIB_SOURCES})
+set_target_properties(clrt_lib PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(clrt_lib PUBLIC include src kernels ${CLHPP_INCLUDE})
 target_include_directories(clrt_lib PRIVATE ${TINYGLTF_INCLUDE})
 # Every file that includes tiny_gltf.h must see the same configuration: no image writer, and
@@ -62,6 +65,20 @@ if(embree_FOUND)
   target_link_libraries(clrt_lib PUBLIC embree)
 endif()
 
+# libclrt.so: the public API (include/clrt/) and nothing else; the internals are linked in from
+# clrt_lib and hidden by a version script, so a program built against the installed package
+# needs only the public headers (the C++ standard library's) and this library.
+file(GLOB CLRT_API_SOURCES CONFIGURE_DEPENDS src/api/*.cpp)
+add_library(clrt_shared SHARED ${CLRT_API_SOURCES})
+set_target_properties(clrt_shared PROPERTIES OUTPUT_NAME clrt EXPORT_NAME clrt VERSION ${PROJECT_VERSION}
+  SOVERSION ${PROJECT_VERSION_MAJOR})
+target_link_libraries(clrt_shared PRIVATE clrt_lib)
+target_include_directories(clrt_shared INTERFACE $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_options(clrt_shared PRIVATE "-Wl,--version-script=${CMAKE_SOURCE_DIR}/cmake/clrt.map" -Wl,--no-undefined)
+set_property(TARGET clrt_shared APPEND PROPERTY LINK_DEPENDS ${CMAKE_SOURCE_DIR}/cmake/clrt.map)
+add_library(clrt::clrt ALIAS clrt_shared)
+
 file(GLOB CLRT_APP_SOURCES CONFIGURE_DEPENDS src/app/*.cpp)
 add_executable(clrt ${CLRT_APP_SOURCES})
 target_link_libraries(clrt PRIVATE clrt_lib CLI11::CLI11)
@@ -70,6 +87,20 @@ if(CLRT_FUZZ)
   add_executable(fuzz_inputs tests/fuzz/fuzz_inputs.cpp)
   target_link_libraries(fuzz_inputs PRIVATE clrt_lib -fsanitize=fuzzer)
 endif()
+
+# cmake --install build --prefix P: the clrt command, libclrt.so, the public headers and the
+# package config, for find_package(clrt CONFIG REQUIRED) and clrt::clrt.
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+install(TARGETS clrt RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS clrt_shared EXPORT clrtTargets LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/clrt DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT clrtTargets NAMESPACE clrt:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/clrt)
+configure_package_config_file(cmake/clrtConfig.cmake.in ${CMAKE_BINARY_DIR}/clrtConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/clrt)
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/clrtConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/clrtConfig.cmake ${CMAKE_BINARY_DIR}/clrtConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/clrt)
 
 enable_testing()
 add_subdirectory(tests)

@@ -81,3 +81,12 @@ if(NOT CLRT_SANITIZE)
     set_tests_properties("oclgrind:${case}" PROPERTIES FIXTURES_REQUIRED oclgrind_scenes)
   endforeach()
 endif()
+
+# The installed package as a user meets it (tests/check_install.sh): cmake --install into a
+# staging prefix, examples/consumer and the README's C++ example built against it with
+# find_package(clrt) and run; the README's Python example too where the module is built.
+if(NOT CLRT_SANITIZE)
+  add_test(NAME "install:consumer" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_install.sh
+    ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/install_check)
+  set_tests_properties("install:consumer" PROPERTIES TIMEOUT 600)
+endif()

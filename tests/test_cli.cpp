@@ -538,8 +538,15 @@ TEST_CASE("cli: usage errors exit 2 with one line on stderr, --help exits 0, oth
   }
   // CLI11 runs a subcommand's work inside its parse: an error there is still a refused input.
   check_refused(run(dir, {"render", dir.path() + "/missing.obj", "-o", png}), dir.path() + "/missing.obj");
-  check_refused(run(dir, {"render", mesh, "-o", png, "--frames", "0"}), "--frames 0");
-  check_refused(run(dir, {"render", mesh, "-o", png, "--device", "gpu9"}), "--device");
+  check_usage_error(run(dir, {"render", mesh, "-o", png, "--frames", "0"}), {"--frames 0"});
+  check_usage_error(run(dir, {"render", mesh, "-o", png, "--device", "gpu9"}), {"--device"});
+  check_usage_error(run(dir, {"render", mesh, "-o", png, "--device", "cl:0"}), {"--device"});
+  check_usage_error(run(dir, {"render", mesh, "-o", png, "--quality", "best"}), {"--quality"});
+  check_usage_error(run(dir, {"render", mesh, "-o", png, "--layout", "quad"}), {"--layout"});
+  check_usage_error(run(dir, {"render", mesh, "-o", png, "--tlas", "bvh"}), {"--tlas"});
+  check_usage_error(run(dir, {"render", mesh, "-o", png, "--tile", "0,0,9999,1"}), {"--tile"});
+  // A well-formed device that does not exist is not a usage error.
+  check_refused(run(dir, {"render", mesh, "-o", png, "--device", "cl:97:0"}), "cl:97:0");
   CHECK_MESSAGE(dir.list().empty(), "a refused render left files in " << dir.path());
 }
 

@@ -262,7 +262,7 @@ TEST_CASE("tiles: clrt stitch refuses gaps, overlaps, other settings, frames or 
   }
 }
 
-TEST_CASE("tiles: bad --tile and --frames values are refused in one line, exit 1, nothing written") {
+TEST_CASE("tiles: bad --tile and --frames values are usage errors: one line, exit 2, nothing written") {
   test::TempDir dir("clrt_test_tiles");
   std::string scene = write_scene(dir);
   test::TempDir out_dir("clrt_test_tiles_out");
@@ -271,13 +271,13 @@ TEST_CASE("tiles: bad --tile and --frames values are refused in one line, exit 1
                           "1,2,3,4,5", "-1,0,4,4", "a,0,4,4", "", "0,0,99999999999,1"}) {
     std::vector<std::string> args = render_args(scene, out);
     args.insert(args.end(), {"--tile", bad});
-    test::check_refused(test::run(dir, args), std::string("--tile ") + bad);
+    test::check_usage_error(test::run(dir, args), {std::string("--tile ") + bad});
     CHECK(out_dir.list().empty());
   }
   for (const char* bad : {"0", "3:3", "5:2", ":4", "2:", "a:b", "1:2:3", "-1:2", "100001", "0:100001"}) {
     std::vector<std::string> args = render_args(scene, out);
     args.insert(args.end(), {"--frames", bad});
-    test::check_refused(test::run(dir, args), std::string("--frames ") + bad);
+    test::check_usage_error(test::run(dir, args), {std::string("--frames ") + bad});
     CHECK(out_dir.list().empty());
   }
 }

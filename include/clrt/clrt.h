@@ -30,6 +30,11 @@ Matrix4 identity_matrix();
 
 /// A triangle mesh given by the caller's arrays, copied by Scene::add_mesh.
 struct MeshArrays {
+  MeshArrays() = default;
+  /// Positions (vertex_count x 3 floats) and triangles (triangle_count x 3 indices).
+  MeshArrays(const float* positions, size_t vertex_count, const uint32_t* indices, size_t triangle_count)
+      : positions(positions), vertex_count(vertex_count), indices(indices), triangle_count(triangle_count) {}
+
   const float* positions = nullptr;  ///< vertex_count x (x, y, z), object space
   size_t vertex_count = 0;
   const uint32_t* indices = nullptr;  ///< triangle_count x 3 vertex indices, counter-clockwise front

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <regex>
 
 #include "core/file_util.h"
 #include "core/timer.h"
@@ -14,10 +15,11 @@ void SceneArgs::add(CLI::App* cmd) {
                   "camera N of a glTF file: its N-th perspective camera in a depth-first walk of the scene's nodes "
                   "(default: the first; without cameras the bounds are framed)")
       ->check(CLI::Range(0, 1 << 20));
-  cmd->add_option("--tlas", tlas, "TLAS builder: sah or ploc")->capture_default_str();
+  cmd->add_option("--tlas", tlas, "TLAS builder: sah or ploc")->capture_default_str()->check(CLI::IsMember({"sah", "ploc"}));
   cmd->add_option("--quality", quality,
                   "BLAS build quality fast|medium|high (default: a mesh's \"quality\" in the scene file, else " +
-                      std::string(quality_name(default_quality)) + ")");
+                      std::string(quality_name(default_quality)) + ")")
+      ->check(CLI::IsMember({"fast", "medium", "high"}));
   cmd->add_flag("--verbose,-v", verbose, "print build details");
 }
 
@@ -67,10 +69,19 @@ void DeviceArgs::add(CLI::App* cmd) {
   cmd->add_option("--device", device,
                   "host, cl (the best OpenCL device, never a simulator), cl:P:D (any, see clrt devices) or auto "
                   "(a discrete GPU, else an integrated GPU with enough compute units, else host)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Validator(
+          [](std::string& s) {
+            // The form only: whether cl:P:D names a device is found out when it is opened.
+            bool indices = std::regex_match(s, std::regex("cl:[0-9]{1,9}:[0-9]{1,9}"));
+            return s == "host" || s == "auto" || s == "cl" || indices ? std::string()
+                                                                     : "'" + s + "' is not host, cl, cl:P:D or auto";
+          },
+          "host|cl|cl:P:D|auto"));
   cmd->add_option("--threads", threads, "host tracer threads (0 = all cores)");
   cmd->add_option("--layout", layout, "BVH layout binary|wide|compressed|auto (binary: the reference tree; wide: 8-wide nodes and 4-triangle packets; compressed: the wide nodes with 8-bit child boxes; auto: wide, measured faster)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::IsMember({"binary", "wide", "compressed", "auto"}));
 }
 
 Layout DeviceArgs::resolved_layout() const { return layout == "auto" ? Layout::wide : parse_layout(layout); }

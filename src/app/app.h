@@ -9,6 +9,13 @@
 
 namespace clrt {
 
+/// A command-line value that clrt checks itself (--frames, --tile) is wrong: a usage error,
+/// exit status 2 like the option parser's own (which checks --device, --quality, --layout and
+/// --tlas through validators, before any work).
+struct UsageError : Error {
+  using Error::Error;
+};
+
 /// Options every command that loads a scene shares.
 struct SceneArgs {
   std::string scene;

@@ -32,7 +32,7 @@ std::pair<int, int> parse_frames(const std::string& text) {
   if (colon != std::string::npos)
     a = parse_count(text.substr(0, colon), kMax), b = parse_count(text.substr(colon + 1), kMax);
   if (a < 0 || b < 0 || b <= a)
-    throw Error("--frames " + text, "expected N (frames 0..N-1) or A:B (frames A..B-1) with A < B <= 100000");
+    throw UsageError("--frames " + text, "expected N (frames 0..N-1) or A:B (frames A..B-1) with A < B <= 100000");
   return {int(a), int(b)};
 }
 
@@ -43,12 +43,12 @@ PixelRect parse_tile(const std::string& text, int width, int height) {
   for (int i = 0; i < 4; ++i) {
     size_t end = i < 3 ? text.find(',', start) : text.size();
     v[i] = end == std::string::npos ? -1 : parse_count(text.substr(start, end - start), 16384);
-    if (v[i] < 0) throw Error("--tile " + text, "expected X,Y,W,H: four whole numbers up to 16384");
+    if (v[i] < 0) throw UsageError("--tile " + text, "expected X,Y,W,H: four whole numbers up to 16384");
     start = end + 1;
   }
   PixelRect r{int(v[0]), int(v[1]), int(v[2]), int(v[3])};
   std::string problem = tile_problem(r, width, height);
-  if (!problem.empty()) throw Error("--tile " + text, problem);
+  if (!problem.empty()) throw UsageError("--tile " + text, problem);
   return r;
 }
 

@@ -1,7 +1,8 @@
 /// clrt: the command line. Each subcommand lives in its own cmd_*.cpp. Every error ends here as
 /// one line on stderr: a usage error (CLI11 refusing the command line: a bad option value, an
 /// unknown option, a missing option or subcommand, an extra argument) exits with status 2, any
-/// other error with status 1. --help prints the help on stdout and exits 0.
+/// other error with status 1. So does a value clrt checks itself (clrt::UsageError: --frames,
+/// --tile). --help prints the help on stdout and exits 0.
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
@@ -52,6 +53,9 @@ int main(int argc, char** argv) {
     // --help (CLI::CallForHelp) and its kin are ParseErrors with exit code 0: CLI11 prints them.
     if (e.get_exit_code() == static_cast<int>(CLI::ExitCodes::Success)) return app.exit(e);
     std::fprintf(stderr, "%s\n", usage_message(app, e).c_str());
+    return 2;
+  } catch (const clrt::UsageError& e) {
+    std::fprintf(stderr, "clrt: %s\n", e.what());
     return 2;
   } catch (const std::bad_alloc&) {
     std::fprintf(stderr, "clrt: out of memory\n");

@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# tests/check_install.sh BUILD SOURCE WORK - the installed package as a user meets it: installs
+# BUILD into WORK/prefix (cmake --install), builds examples/consumer and the README's C++
+# example against it with find_package(clrt), runs both on the bunny, and, where the Python
+# module was built, runs the README's Python example with only the installed files on its path.
+# Prints the install footprint (files, bytes) and the consumer's configure + build time.
+set -euo pipefail
+build=$1 source=$2 work=$3
+rm -rf "$work" && mkdir -p "$work"
+prefix=$work/prefix
+cmake --install "$build" --prefix "$prefix" > "$work/install.log"
+files=$(find "$prefix" -type f | wc -l)
+bytes=$(find "$prefix" -type f -printf '%s\n' | awk '{s += $1} END {print s}')
+echo "install footprint: $files files, $bytes bytes under $prefix"
+find "$prefix" -type f -printf '  %P %s\n' | sort
+
+# The README's examples: the fenced blocks after the marker comments.
+extract() {  # extract MARKER LANG OUT
+  awk -v marker="<!-- $1 -->" -v fence="\`\`\`$2" '
+    $0 == marker {found = 1; next}
+    found == 1 && $0 == fence {found = 2; next}
+    found == 2 && $0 == "```" {exit}
+    found == 2 {print}' "$source/README.md" > "$3"
+  if [ ! -s "$3" ]; then echo "check_install: README.md has no $2 block after <!-- $1 -->" >&2; exit 1; fi
+}
+extract readme-cpp-example cpp "$work/readme_example.cpp"
+
+bunny=$source/assets/cache/bunny.obj
+start=$(date +%s.%N)
+cmake -S "$source/examples/consumer" -B "$work/consumer" -DCMAKE_PREFIX_PATH="$prefix" \
+  -DCLRT_README_EXAMPLE="$work/readme_example.cpp" -DCMAKE_BUILD_TYPE=Release > "$work/configure.log"
+cmake --build "$work/consumer" -j2 > "$work/build.log"
+end=$(date +%s.%N)
+echo "consumer configure + build: $(echo "$end - $start" | bc) s"
+# Nothing of the build tree may be needed: the programs find libclrt.so through their RUNPATH
+# in the prefix, and the library carries its kernels.
+ldd "$work/consumer/consumer" | grep -q "$prefix/lib/libclrt.so" || { echo "consumer does not link $prefix/lib/libclrt.so" >&2; exit 1; }
+(cd "$work" && "$work/consumer/consumer" "$bunny")
+(cd "$work" && "$work/consumer/readme_example" "$bunny")
+
+if [ -n "$(find "$prefix" -name 'clrt*.so' -path '*python*' -print -quit)" ]; then
+  extract readme-python-example python "$work/readme_example.py"
+  pydir=$(dirname "$(find "$prefix" -name 'clrt*.so' -path '*python*' -print -quit)")
+  (cd "$work" && PYTHONPATH="$pydir" python3 "$work/readme_example.py" "$bunny")
+fi
+echo "check_install: OK"
