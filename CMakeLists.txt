@@ -44,16 +44,29 @@ if(CLRT_FUZZ)
   add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
+# Every file of kernels/ is built into the library (src/trace/kernel_source.h): an installed
+# clrt needs no kernel folder. Editing or adding a kernel file rewrites the generated source.
+file(GLOB CLRT_KERNEL_FILES CONFIGURE_DEPENDS RELATIVE ${CMAKE_SOURCE_DIR}/kernels
+  ${CMAKE_SOURCE_DIR}/kernels/*.cl ${CMAKE_SOURCE_DIR}/kernels/*.h)
+list(TRANSFORM CLRT_KERNEL_FILES PREPEND ${CMAKE_SOURCE_DIR}/kernels/ OUTPUT_VARIABLE CLRT_KERNEL_PATHS)
+string(REPLACE ";" "," CLRT_KERNEL_NAMES "${CLRT_KERNEL_FILES}")
+set(CLRT_EMBEDDED_KERNELS ${CMAKE_BINARY_DIR}/generated/embedded_kernels.cpp)
+add_custom_command(OUTPUT ${CLRT_EMBEDDED_KERNELS}
+  COMMAND ${CMAKE_COMMAND} -DKERNEL_DIR=${CMAKE_SOURCE_DIR}/kernels -DNAMES=${CLRT_KERNEL_NAMES}
+          -DOUTPUT=${CLRT_EMBEDDED_KERNELS} -P ${CMAKE_SOURCE_DIR}/cmake/embed_kernels.cmake
+  DEPENDS ${CLRT_KERNEL_PATHS} ${CMAKE_SOURCE_DIR}/cmake/embed_kernels.cmake
+  COMMENT "Building the kernel sources into the library"
+  VERBATIM)
+
 file(GLOB CLRT_LIB_SOURCES CONFIGURE_DEPENDS
   src/core/*.cpp src/scene/*.cpp src/bvh/*.cpp src/trace/*.cpp src/render/*.cpp)
-add_library(clrt_lib STATIC ${CLRT_LIB_SOURCES})
+add_library(clrt_lib STATIC ${CLRT_LIB_SOURCES} ${CLRT_EMBEDDED_KERNELS})
 target_include_directories(clrt_lib PUBLIC src kernels ${CLHPP_INCLUDE})
 target_include_directories(clrt_lib PRIVATE ${TINYGLTF_INCLUDE})
 # Every file that includes tiny_gltf.h must see the same configuration: no image writer, and
 # external images left to clrt (read and checked as OBJ textures are).
 target_compile_definitions(clrt_lib PRIVATE TINYGLTF_NO_STB_IMAGE_WRITE TINYGLTF_NO_EXTERNAL_IMAGE)
 target_compile_definitions(clrt_lib PUBLIC
-  CLRT_KERNEL_DIR="${CMAKE_SOURCE_DIR}/kernels"
   CL_HPP_TARGET_OPENCL_VERSION=120 CL_HPP_MINIMUM_OPENCL_VERSION=120 CL_HPP_ENABLE_EXCEPTIONS)
 target_link_libraries(clrt_lib PUBLIC OpenCL::OpenCL nlohmann_json::nlohmann_json
   PkgConfig::TINYOBJ PkgConfig::STB Threads::Threads)
@@ -65,6 +78,8 @@ endif()
 file(GLOB CLRT_APP_SOURCES CONFIGURE_DEPENDS src/app/*.cpp)
 add_executable(clrt ${CLRT_APP_SOURCES})
 target_link_libraries(clrt PRIVATE clrt_lib CLI11::CLI11)
+# Only `clrt bench --scaling` and `--convergence` read the source tree: its scenes and fetched meshes.
+target_compile_definitions(clrt PRIVATE CLRT_ASSET_DIR="${CMAKE_SOURCE_DIR}/assets")
 
 if(CLRT_FUZZ)
   add_executable(fuzz_inputs tests/fuzz/fuzz_inputs.cpp)

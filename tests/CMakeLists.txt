@@ -27,6 +27,10 @@ add_test(NAME "recipes:k8s_indexed_job" COMMAND python3 ${CMAKE_CURRENT_SOURCE_D
 # The kernels as a strict OpenCL C 1.2 compiler sees them (syntax only, warnings are errors),
 # one run per kernel variant, so NVIDIA, AMD and Intel drivers will take them.
 find_program(CLRT_CLANG NAMES clang-15 clang-14 clang)
+# The built-in kernels' include expansion is checked against clang's preprocessor.
+if(CLRT_CLANG)
+  target_compile_definitions(test_kernel_source PRIVATE CLRT_CLANG="${CLRT_CLANG}")
+endif()
 # Each entry is file:defines; render.cl includes trace.cl and the shading headers.
 foreach(entry "trace:" "trace:-DRT_SINGLE" "trace:-DRT_OCCLUSION" "trace:-DRT_SINGLE -DRT_OCCLUSION"
               "trace:-DRT_PLAIN_SLAB -DRT_PLAIN_TRIANGLE -DRT_OCCLUSION" "render:-DRT_OCCLUSION"

@@ -76,9 +76,11 @@ struct Result {
 /// Runs clrt with the arguments (each quoted) and captures its exit status, stdout and stderr
 /// in files of `dir`, which are removed again.
 /// `env`: VAR=value words put before the command (through env(1)), e.g. "POCL_MEMORY_LIMIT=1".
-inline Result run(const TempDir& dir, const std::vector<std::string>& args, const std::string& env = "") {
+/// `binary`: another clrt than the one built (e.g. a copy of it).
+inline Result run(const TempDir& dir, const std::vector<std::string>& args, const std::string& env = "",
+                  const std::string& binary = CLRT_BINARY) {
   Result r;
-  r.command = (env.empty() ? "" : "env " + env + " ") + CLRT_BINARY;
+  r.command = (env.empty() ? "" : "env " + env + " ") + quote(binary);
   for (const std::string& a : args) r.command += " " + quote(a);
   std::string out = dir.path() + "/.stdout", err = dir.path() + "/.stderr";
   int raw = std::system((r.command + " >" + quote(out) + " 2>" + quote(err) + " </dev/null").c_str());

@@ -14,6 +14,8 @@
 #include "render/render.h"
 #include "trace/cl_tracer.h"
 #include "trace/host_tracer.h"
+#include "trace/kernel_source.h"
+#include "trace/ray_io.h"
 
 using namespace clrt;
 
@@ -175,17 +177,78 @@ TEST_CASE("buffers over CL_DEVICE_MAX_MEM_ALLOC_SIZE fail with a clear message")
   }
 }
 
-TEST_CASE("a kernel that fails to build reports the build log in one line") {
-  auto ctx = test::cl_context_or_skip();
-  try {
-    ctx->program("trace.cl", {"RtRay=struct"});
-    FAIL("no error for a broken build");
-  } catch (const Error& e) {
-    std::string msg = e.what();
-    CHECK(msg.find("clBuildProgram failed") != std::string::npos);
-    CHECK(msg.find("build log") != std::string::npos);
-    CHECK(msg.find('\n') == std::string::npos);
+TEST_CASE("a kernel that fails to build reports the build log in one line, naming the file and the header at fault") {
+  test::cl_context_or_skip();
+  // The built-in sources (their includes expanded with #line) and the folder's (with -I).
+  for (const std::string& folder : {std::string(), std::string(CLRT_SOURCE_DIR) + "/kernels"}) {
+    ClContext ctx("cl");
+    ctx.set_kernel_folder(folder);
+    std::string file = folder.empty() ? "kernels/trace.cl (built in): " : folder + "/trace.cl: ";
+    try {
+      ctx.program("trace.cl", {"RtRay=struct"});
+      FAIL("no error for a broken build");
+    } catch (const Error& e) {
+      std::string msg = e.what();
+      INFO(msg);
+      CHECK(msg.rfind(file, 0) == 0);
+      CHECK(msg.find("clBuildProgram failed") != std::string::npos);
+      CHECK(msg.find("build log") != std::string::npos);
+      CHECK(msg.find("rt_types.h:") != std::string::npos);  // where RtRay is defined
+      CHECK(msg.find('\n') == std::string::npos);
+    }
   }
+}
+
+TEST_CASE("kernels built from the built-in sources give the hits and images of kernels built from the folder") {
+  test::cl_context_or_skip();
+  std::shared_ptr<ClContext> contexts[2] = {std::make_shared<ClContext>("cl"), std::make_shared<ClContext>("cl")};
+  contexts[0]->set_kernel_folder("");
+  contexts[1]->set_kernel_folder(std::string(CLRT_SOURCE_DIR) + "/kernels");
+  const std::string scenes = std::string(CLRT_ASSET_DIR) + "/scenes/";
+  for (const auto& [path, layout] : {std::pair<std::string, Layout>{test::cached_mesh("bunny.obj"), Layout::binary},
+                                     {test::cached_mesh("bunny.obj"), Layout::wide},
+                                     {test::cached_mesh("bunny.obj"), Layout::compressed},
+                                     {scenes + "mixed.json", Layout::wide}}) {
+    World world(load_scene(path));
+    std::vector<RtRay> rays = test::mixed_rays(world, 20000, 13);
+    std::vector<RtHit> hits[2];
+    std::vector<uint8_t> occluded[2];
+    std::string variant;
+    for (int k = 0; k < 2; ++k) {
+      ClTracer tracer(contexts[k], true, "trace.cl", {}, layout);
+      tracer.set_scene(world.buffers());
+      tracer.closest(rays, hits[k]);
+      tracer.occluded(rays, occluded[k]);
+      variant = tracer.variant().describe();
+    }
+    INFO(path << " [" << variant << "]");
+    REQUIRE(hits[0].size() == rays.size());
+    REQUIRE(hits[1].size() == rays.size());
+    size_t differ = 0, first = 0;
+    for (size_t i = 0; i < rays.size(); ++i)
+      if (std::memcmp(&hits[0][i], &hits[1][i], sizeof(RtHit)) != 0 && differ++ == 0) first = i;
+    CHECK_MESSAGE(differ == 0, differ << " hits differ, the first of ray " << first << ": built-in t=" << hits[0][first].t
+                                      << " prim " << hits[0][first].prim_id << ", folder t=" << hits[1][first].t
+                                      << " prim " << hits[1][first].prim_id);
+    CHECK(occluded[0] == occluded[1]);
+  }
+  // render.cl: trace.cl and the shading headers, rt_types.h included again by rt_camera.h.
+  World world(load_scene(scenes + "mixed.json"));
+  RenderOptions o;
+  o.width = 96;
+  o.height = 54;
+  o.spp = 2;
+  Image images[2];
+  for (int k = 0; k < 2; ++k) {
+    ClTracer tracer(contexts[k], true);
+    RenderStats st;
+    images[k] = render(world, tracer, o, st);
+  }
+  REQUIRE(images[0].rgb.size() == images[1].rgb.size());
+  size_t differ = 0;
+  for (size_t i = 0; i < images[0].rgb.size(); ++i)
+    differ += std::memcmp(&images[0].rgb[i], &images[1].rgb[i], sizeof(float)) != 0;
+  CHECK_MESSAGE(differ == 0, differ << " of " << images[0].rgb.size() << " channel values differ");
 }
 
 TEST_CASE("the context counts the bytes of its live buffers and refuses past CL_DEVICE_GLOBAL_MEM_SIZE") {
@@ -265,7 +328,10 @@ TEST_CASE("kernels that fail to build or cannot be read: one line naming the fil
   std::filesystem::create_directory(dir.path() + "/out");
   // A copy of the kernels with trace.cl broken, and an empty kernel directory.
   std::string broken = dir.path() + "/broken", empty = dir.path() + "/empty";
-  std::filesystem::copy(kernel_dir(), broken);
+  std::filesystem::create_directory(broken);
+  size_t count = 0;
+  const EmbeddedKernel* files = embedded_kernels(count);
+  for (size_t i = 0; i < count; ++i) std::ofstream(broken + "/" + files[i].name, std::ios::binary) << files[i].text();
   std::filesystem::create_directory(empty);
   std::ofstream(broken + "/trace.cl", std::ios::app) << "\nthis is not OpenCL C;\n";
   std::string rays = dir.write("out/rays.bin", std::string(reinterpret_cast<const char*>(std::array<float, 8>{0, 0, 3, 0, 0, 0, -1, INFINITY}.data()), 32));
@@ -282,3 +348,33 @@ TEST_CASE("kernels that fail to build or cannot be read: one line naming the fil
   }
 }
 
+
+TEST_CASE("a copy of the clrt binary alone traces on the device with the built-in kernels, as the host does") {
+  auto ctx = test::cl_context_or_skip();
+  test::TempDir dir("clrt_test_device");
+  std::string clrt = dir.path() + "/clrt";
+  std::filesystem::copy_file(CLRT_BINARY, clrt);
+  // Nothing in the binary names the source tree's kernel folder, so it cannot read from there.
+  std::string bytes = test::slurp(clrt), kernels = std::string(CLRT_SOURCE_DIR) + "/kernels";
+  CHECK_MESSAGE(bytes.find(kernels) == std::string::npos, "the binary holds the path " << kernels);
+  std::string scene = test::cached_mesh("bunny.obj");
+  World world(load_scene(scene));
+  std::string rays = dir.path() + "/rays.bin";
+  const size_t ray_count = test::mixed_rays(world, 5000, 21).size();  // and the camera's at 320x180
+  write_rays(rays, test::mixed_rays(world, 5000, 21));
+  for (bool occlusion : {false, true}) {
+    std::string answers[2];
+    for (int k = 0; k < 2; ++k) {
+      std::string out = dir.path() + "/out_" + std::to_string(k) + ".bin";
+      std::vector<std::string> args = {"trace", scene, "--rays", rays, "--hits", out, "--device", k ? "host" : "cl"};
+      if (occlusion) args.push_back("--occlusion");
+      test::Result r = test::run(dir, args, "-u CLRT_KERNEL_DIR", clrt);
+      INFO(r.command);
+      REQUIRE_MESSAGE(r.status == 0, "exit status " << r.status << ", stderr: " << r.err);
+      answers[k] = test::slurp(out);
+    }
+    CHECK(answers[0].size() == (occlusion ? ray_count : ray_count * kHitRecordBytes));
+    CHECK_MESSAGE(answers[0] == answers[1], std::string(occlusion ? "occlusion" : "closest hits")
+                                                << ": the device's output differs from the host's");
+  }
+}

@@ -449,7 +449,7 @@ double host_mrays(const World& w, const BenchOptions& o, int width, int height) 
 
 json scaling(const BenchOptions& o) {
   json out;
-  std::string cache = kernel_dir() + "/../assets/cache/";
+  std::string cache = std::string(CLRT_ASSET_DIR) + "/cache/";
   std::vector<double> tris, build, mrays;
   std::printf("\n== scaling with mesh size (host float, %dx%d camera rays)\n%-18s %10s %10s %10s\n", o.width, o.height,
               "mesh", "triangles", "build ms", "Mrays/s");
@@ -469,7 +469,7 @@ json scaling(const BenchOptions& o) {
   out["mesh_ray_cost_exponent"] = fit_exponent(tris, inv);
   std::printf("fit: build ms ~ N^%.2f, time per ray ~ N^%.3f\n", out["mesh_build_exponent"].get<double>(),
               out["mesh_ray_cost_exponent"].get<double>());
-  Scene swarm = load_scene(kernel_dir() + "/../assets/scenes/swarm.json");
+  Scene swarm = load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/swarm.json");
   std::vector<double> count, tlas, cost;
   std::printf("\n== scaling with instances (swarm.json prefixes, host float)\n%-10s %12s %10s %10s\n", "instances",
               "triangles", "TLAS ms", "Mrays/s");
@@ -502,7 +502,7 @@ double rmse(const Image& a, const Image& b) {
 
 json convergence(const BenchOptions& o, Tracer& tracer) {
   json out;
-  World world(load_scene(kernel_dir() + "/../assets/scenes/default.json"));
+  World world(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/default.json"));
   RenderOptions ro;
   ro.width = o.conv_width;
   ro.height = o.conv_height;

@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "core/file_util.h"
 #include "core/timer.h"
+#include "kernel_source.h"
 #include "runner_choice.h"
 
 namespace clrt {
@@ -80,10 +81,10 @@ std::vector<ClDeviceInfo> list_cl_devices() {
 
 std::string kernel_dir() {
   const char* env = std::getenv("CLRT_KERNEL_DIR");
-  return env && *env ? env : CLRT_KERNEL_DIR;
+  return env ? env : "";
 }
 
-ClContext::ClContext(const std::string& spec) {
+ClContext::ClContext(const std::string& spec) : kernel_folder_(kernel_dir()) {
   std::vector<ClDeviceInfo> devices = list_cl_devices();
   if (devices.empty()) throw Error(spec, "no OpenCL device found (is an ICD such as pocl-opencl-icd installed?)");
   const ClDeviceInfo* chosen = nullptr;
@@ -170,14 +171,17 @@ std::string one_line(const std::string& s) {
 }  // namespace
 
 cl::Program& ClContext::program(const std::string& file, const std::vector<std::string>& defines) {
-  std::string options = "-cl-std=CL1.2 -I " + kernel_dir();
+  bool built_in = kernel_folder_.empty();
+  std::string options = "-cl-std=CL1.2";
+  if (!built_in) options += " -I " + kernel_folder_;
   if (info_.correctly_rounded_div) options += " -cl-fp32-correctly-rounded-divide-sqrt";
   for (const std::string& d : defines) options += " -D" + d;
-  std::string key = file + "|" + options;
+  // The options hold the folder, if any; the built-in sources cannot change during a run.
+  std::string key = (built_in ? "built-in|" : "folder|") + file + "|" + options;
   auto it = programs_.find(key);
   if (it != programs_.end()) return it->second;
-  std::string path = kernel_dir() + "/" + file;
-  std::string source = read_file(path);
+  std::string path = built_in ? "kernels/" + file + " (built in)" : kernel_folder_ + "/" + file;
+  std::string source = built_in ? built_in_kernel_source(file) : read_file(path);
   Timer timer;
   cl::Program program;
   StderrCapture capture;

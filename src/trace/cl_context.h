@@ -1,7 +1,8 @@
 #pragma once
 /// OpenCL behind a small class: device discovery and choice, one context and in-order
-/// profiling queue, programs built from kernels/ (once per variant and run), and errors
-/// turned into clrt::Error with the failing call, the error name and any build log.
+/// profiling queue, programs built from the kernel sources (those built into the library, or
+/// a folder's: kernel_dir()) once per variant and run, and errors turned into clrt::Error with
+/// the failing call, the error name and any build log.
 #include <atomic>
 #include <map>
 #include <memory>
@@ -47,9 +48,17 @@ class ClContext {
   const cl::Device& device() const { return device_; }
 
   /// Program from a kernels/ file with -D defines (e.g. {"RT_SINGLE"}), built once per
-  /// (file, defines) during this run; records the build time of the first build.
+  /// (source, file, defines) during this run; records the build time of the first build.
+  /// The source is the built-in copy (built_in_kernel_source: includes expanded on the host)
+  /// or, when kernel_folder() is set, the folder's file, built with -I that folder. A failed
+  /// build throws Error naming the file ("kernels/trace.cl (built in)" or the folder's path).
   cl::Program& program(const std::string& file, const std::vector<std::string>& defines);
   double last_build_ms() const { return last_build_ms_; }
+  /// The folder program() reads the kernels from, empty for the built-in ones; kernel_dir()
+  /// when the context was made.
+  const std::string& kernel_folder() const { return kernel_folder_; }
+  /// Makes program() read the kernels from `folder` from now on ("": the built-in ones).
+  void set_kernel_folder(const std::string& folder) { kernel_folder_ = folder; }
 
   /// A device buffer for `bytes` bytes, checked against CL_DEVICE_MAX_MEM_ALLOC_SIZE and,
   /// with every buffer of this context still alive, against CL_DEVICE_GLOBAL_MEM_SIZE: past
@@ -90,13 +99,15 @@ class ClContext {
   cl::Device device_;
   cl::Context context_;
   cl::CommandQueue queue_;
+  std::string kernel_folder_;
   std::map<std::string, cl::Program> programs_;
   double last_build_ms_ = 0;
   /// Shared with the destructor callbacks, which may run after this object is gone.
   std::shared_ptr<std::atomic<size_t>> live_bytes_ = std::make_shared<std::atomic<size_t>>(0);
 };
 
-/// Directory the kernel sources are read from: $CLRT_KERNEL_DIR, else the source tree's.
+/// The folder to read the kernel sources from instead of the built-in copies: $CLRT_KERNEL_DIR
+/// (kernel development), else empty (the built-in kernels; no folder is read).
 std::string kernel_dir();
 
 }  // namespace clrt
