@@ -88,7 +88,11 @@ set_target_properties(clrt_shared PROPERTIES OUTPUT_NAME clrt EXPORT_NAME clrt V
 target_link_libraries(clrt_shared PRIVATE clrt_lib)
 target_include_directories(clrt_shared INTERFACE $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_options(clrt_shared PRIVATE "-Wl,--version-script=${CMAKE_SOURCE_DIR}/cmake/clrt.map" -Wl,--no-undefined)
+target_link_options(clrt_shared PRIVATE "-Wl,--version-script=${CMAKE_SOURCE_DIR}/cmake/clrt.map")
+if(NOT CLRT_SANITIZE)
+  # Every symbol resolved at link time (a sanitizer build leaves its runtime's to the program).
+  target_link_options(clrt_shared PRIVATE -Wl,--no-undefined)
+endif()
 set_property(TARGET clrt_shared APPEND PROPERTY LINK_DEPENDS ${CMAKE_SOURCE_DIR}/cmake/clrt.map)
 add_library(clrt::clrt ALIAS clrt_shared)
 

@@ -25,7 +25,7 @@ cmake --build build-san -j2 > build-san/build.log 2>&1 || { tail -40 build-san/b
 # compile a kernel, and LeakSanitizer's stop-the-world then sometimes crashes on PoCL's
 # threads, so the suites that open an OpenCL device run with leak checking off (ASan and
 # UBSan still on); the others run with it on.
-opencl_suites="test_device|test_render|test_serialize|test_bench|test_robustness"
+opencl_suites="test_device|test_render|test_serialize|test_bench|test_robustness|test_api|test_kernel_source"
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 # the ray-mix suites trace a quarter of their rays here (tests/oracle.cc test_rays); the
 # first pass of test.sh traces them all

@@ -11,6 +11,8 @@ find_package(clrt CONFIG REQUIRED)
 
 add_executable(consumer main.cpp)
 target_link_libraries(consumer PRIVATE clrt::clrt)
+add_executable(trace_rays trace_rays.cpp)
+target_link_libraries(trace_rays PRIVATE clrt::clrt)
 
 if(CLRT_README_EXAMPLE)
   add_executable(readme_example ${CLRT_README_EXAMPLE})
