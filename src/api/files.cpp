@@ -8,19 +8,10 @@
 namespace clrt {
 
 namespace {
-bool little_endian() {
-  uint32_t one = 1;
-  unsigned char b;
-  std::memcpy(&b, &one, 1);
-  return b == 1;
-}
-void require_le(const std::string& path) {
-  if (!little_endian()) throw Error(path, "ray and hit files need a little-endian host");
-}
 
 template <typename Record>
 std::vector<Record> read_records(const std::string& path, const char* what) {
-  require_le(path);
+  require_little_endian(path);
   std::string data = read_file(path);
   if (data.size() % sizeof(Record) != 0)
     throw Error(path, "size " + std::to_string(data.size()) + " is not a multiple of the " +
@@ -34,14 +25,14 @@ std::vector<Record> read_records(const std::string& path, const char* what) {
 std::vector<Ray> read_ray_file(const std::string& path) { return read_records<Ray>(path, "ray"); }
 
 void write_ray_file(const std::string& path, const Ray* rays, size_t count) {
-  require_le(path);
+  require_little_endian(path);
   write_file_atomic(path, rays, count * sizeof(Ray));
 }
 
 std::vector<Hit> read_hit_file(const std::string& path) { return read_records<Hit>(path, "hit"); }
 
 void write_hit_file(const std::string& path, const Hit* hits, size_t count) {
-  require_le(path);
+  require_little_endian(path);
   write_file_atomic(path, hits, count * sizeof(Hit));
 }
 

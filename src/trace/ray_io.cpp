@@ -9,20 +9,15 @@ namespace clrt {
 
 static_assert(sizeof(RtRay) == 32, "ray record");
 
-namespace {
-bool little_endian() {
+void require_little_endian(const std::string& path) {
   uint32_t one = 1;
   unsigned char b;
   std::memcpy(&b, &one, 1);
-  return b == 1;
+  if (b != 1) throw Error(path, "ray and hit files need a little-endian host");
 }
-void require_le(const std::string& path) {
-  if (!little_endian()) throw Error(path, "ray and hit files need a little-endian host");
-}
-}  // namespace
 
 std::vector<RtRay> read_rays(const std::string& path) {
-  require_le(path);
+  require_little_endian(path);
   std::string data = read_file(path);
   if (data.size() % sizeof(RtRay) != 0)
     throw Error(path, "size " + std::to_string(data.size()) + " is not a multiple of the 32-byte ray record");
@@ -32,12 +27,12 @@ std::vector<RtRay> read_rays(const std::string& path) {
 }
 
 void write_rays(const std::string& path, const std::vector<RtRay>& rays) {
-  require_le(path);
+  require_little_endian(path);
   write_file_atomic(path, rays.data(), rays.size() * sizeof(RtRay));
 }
 
 std::vector<RtHit> read_hits(const std::string& path) {
-  require_le(path);
+  require_little_endian(path);
   std::string data = read_file(path);
   if (data.size() % kHitRecordBytes != 0)
     throw Error(path, "size is not a multiple of the 20-byte hit record");
@@ -51,7 +46,7 @@ std::vector<RtHit> read_hits(const std::string& path) {
 }
 
 void write_hits(const std::string& path, const std::vector<RtHit>& hits) {
-  require_le(path);
+  require_little_endian(path);
   std::string data(hits.size() * kHitRecordBytes, '\0');
   for (size_t i = 0; i < hits.size(); ++i) std::memcpy(&data[i * kHitRecordBytes], &hits[i], kHitRecordBytes);
   write_file_atomic(path, data);

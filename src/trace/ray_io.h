@@ -11,6 +11,9 @@ namespace clrt {
 
 constexpr size_t kHitRecordBytes = 20;
 
+/// Throws Error(path, ...) on a big-endian host: the record files are little-endian.
+void require_little_endian(const std::string& path);
+
 std::vector<RtRay> read_rays(const std::string& path);
 void write_rays(const std::string& path, const std::vector<RtRay>& rays);
 std::vector<RtHit> read_hits(const std::string& path);
