@@ -45,13 +45,15 @@ if(CLRT_FUZZ)
 endif()
 
 file(GLOB CLRT_LIB_SOURCES CONFIGURE_DEPENDS
-  src/api/*.cpp src/core/*.cpp src/scene/*.cpp src/bvh/*.cpp src/trace/*.cpp src/render/*.cpp)
+  src/api/*.cpp src/core/*.cpp src/scene/*.cpp src/bvh/*.cpp src/trace/*.cpp src/render/*.cpp src/bench/*.cpp)
 add_library(clrt_lib STATIC ${CLRT_LIB_SOURCES})
 target_include_directories(clrt_lib PUBLIC include src kernels ${CLHPP_INCLUDE})
 target_include_directories(clrt_lib PRIVATE ${TINYGLTF_INCLUDE})
 # Every file that includes tiny_gltf.h must see the same configuration: no image writer, and
 # external images left to clrt (read and checked as OBJ textures are).
 target_compile_definitions(clrt_lib PRIVATE TINYGLTF_NO_STB_IMAGE_WRITE TINYGLTF_NO_EXTERNAL_IMAGE)
+# Where the benchmark finds its meshes and scenes unless BenchOptions::assets_dir names a folder.
+set_property(SOURCE src/bench/bench.cpp APPEND PROPERTY COMPILE_DEFINITIONS CLRT_ASSET_DIR="${CMAKE_SOURCE_DIR}/assets")
 target_compile_definitions(clrt_lib PUBLIC
   CLRT_KERNEL_DIR="${CMAKE_SOURCE_DIR}/kernels"
   CL_HPP_TARGET_OPENCL_VERSION=120 CL_HPP_MINIMUM_OPENCL_VERSION=120 CL_HPP_ENABLE_EXCEPTIONS)

@@ -1,9 +1,8 @@
+#include <clrt/bench.h>
+
 #include <cstdio>
 
 #include "app.h"
-#include "bench_rays.h"
-#include "bvh/world.h"
-#include "trace/host_tracer.h"
 #include "core/file_util.h"
 #include "render/render.h"
 #include "trace/ray_io.h"
@@ -37,15 +36,9 @@ void add_rays(CLI::App& app) {
       return;
     }
     Scene scene = args->load();
-    const World* world = scene.impl().world.get();
-    RaySet camera;
-    camera.rays = camera_rays(world->scene(), *width, *height);
-    HostTracer reference(Precision::dual, 0);
-    reference.set_scene(world->buffers());
-    reference.closest_exact(camera.rays, camera.ref);
-    Secondary sec = secondary_rays(*world, camera, false);
-    const std::vector<RtRay>& rays = *kind == "shadow" ? sec.shadow.rays : sec.diffuse.rays;
-    write_rays(*out, rays);
+    SecondaryRays sec = secondary_rays(scene, camera_rays(scene, *width, *height));
+    const std::vector<Ray>& rays = *kind == "shadow" ? sec.shadow : sec.diffuse;
+    write_ray_file(*out, rays.data(), rays.size());
     std::printf("wrote %zu %s rays (from the hits of %dx%d camera rays) to %s\n", rays.size(), kind->c_str(), *width,
                 *height, out->c_str());
   });

@@ -1,7 +1,11 @@
 #include "bench_rays.h"
 
-#include <cmath>
+#include <clrt/bench.h>
 
+#include <cmath>
+#include <cstring>
+
+#include "api/api_impl.h"
 #include "rt_camera.h"
 
 namespace clrt {
@@ -26,9 +30,11 @@ Secondary secondary_rays(const World& world, const RaySet& camera, bool bare) {
       double ndl, d2;
       if (!shadow_ray(sp, l, r, ndl, d2)) continue;
       s.shadow.rays.push_back(r);
+      s.shadow.primary.push_back(uint32_t(i));
       if (!bare) continue;
       if (!shadow_ray(sp, l, r0, ndl, d2, false)) r0 = r, r0.o_x = sp.p.x, r0.o_y = sp.p.y, r0.o_z = sp.p.z;
       s.shadow0.rays.push_back(r0);
+      s.shadow0.primary.push_back(uint32_t(i));
     }
     uint32_t h = rt_hash(uint32_t(i) * 0x9E3779B9u + 17u);
     double u1 = rt_unit(h), u2 = rt_unit(rt_hash(h));
@@ -40,12 +46,39 @@ Secondary secondary_rays(const World& world, const RaySet& camera, bool bare) {
     Vec3 o = offset_point(sp.p, n);
     s.diffuse.rays.push_back(RtRay{o.x, o.y, o.z, 0.0f, float(d.x), float(d.y), float(d.z), INFINITY});
     s.diffuse.origin.emplace_back(e.instance_id, e.prim_id);
+    s.diffuse.primary.push_back(uint32_t(i));
     s.points.push_back(sp);
     if (!bare) continue;
     s.diffuse0.rays.push_back(RtRay{sp.p.x, sp.p.y, sp.p.z, 0.0f, float(d.x), float(d.y), float(d.z), INFINITY});
     s.diffuse0.origin.emplace_back(e.instance_id, e.prim_id);
+    s.diffuse0.primary.push_back(uint32_t(i));
   }
   return s;
+}
+
+SecondaryRays secondary_rays(const Scene& scene, const std::vector<Ray>& primary, int threads) {
+  if (threads < 0)
+    throw Error("secondary_rays", "threads " + std::to_string(threads) + " is negative (0: all cores)");
+  const World& world = scene.impl().built("secondary_rays");
+  // Ray and RtRay are the same 32-byte record (checked in src/api/device.cpp).
+  RaySet camera;
+  camera.rays.resize(primary.size());
+  if (!primary.empty()) std::memcpy(camera.rays.data(), primary.data(), primary.size() * sizeof(Ray));
+  HostTracer reference(Precision::dual, threads);
+  reference.set_scene(world.buffers());
+  reference.closest_exact(camera.rays, camera.ref);
+  Secondary sec = secondary_rays(world, camera, false);
+  auto to_rays = [](const std::vector<RtRay>& rays) {
+    std::vector<Ray> out(rays.size());
+    if (!out.empty()) std::memcpy(out.data(), rays.data(), rays.size() * sizeof(Ray));
+    return out;
+  };
+  SecondaryRays out;
+  out.shadow = to_rays(sec.shadow.rays);
+  out.shadow_primary = std::move(sec.shadow.primary);
+  out.diffuse = to_rays(sec.diffuse.rays);
+  out.diffuse_primary = std::move(sec.diffuse.primary);
+  return out;
 }
 
 }  // namespace clrt

@@ -1,6 +1,6 @@
 #pragma once
-/// The bench's ray sets, shared by clrt bench and clrt rays: camera rays and, from their
-/// closest hits, shadow rays to every light and one diffuse bounce.
+/// The benchmark's ray sets (src/bench/bench.h, the public secondary_rays of clrt/bench.h):
+/// camera rays and, from their closest hits, shadow rays to every light and one diffuse bounce.
 #include <cstdint>
 #include <string>
 #include <utility>
@@ -21,6 +21,8 @@ struct RaySet {
   std::vector<uint8_t> ref_occ;  ///< occlusion kinds
   /// Closest-hit secondary kinds: the (instance, primitive) each ray leaves, for self-hits.
   std::vector<std::pair<uint32_t, uint32_t>> origin;
+  /// Secondary kinds: the index of the camera ray whose hit each ray leaves.
+  std::vector<uint32_t> primary;
 };
 
 /// A reference hit as a float hit record.
