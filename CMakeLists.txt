@@ -59,7 +59,7 @@ add_custom_command(OUTPUT ${CLRT_EMBEDDED_KERNELS}
   VERBATIM)
 
 file(GLOB CLRT_LIB_SOURCES CONFIGURE_DEPENDS
-  src/api/*.cpp src/core/*.cpp src/scene/*.cpp src/bvh/*.cpp src/trace/*.cpp src/render/*.cpp)
+  src/api/*.cpp src/core/*.cpp src/scene/*.cpp src/bvh/*.cpp src/trace/*.cpp src/render/*.cpp src/bench/*.cpp)
 # clrt_lib: everything, for the command line and the tests (which reach the internals). Position
 # independent, so the shared library and the Python module can take its objects.
 add_library(clrt_lib STATIC ${CLRT_LIB_SOURCES} ${CLRT_EMBEDDED_KERNELS})
@@ -69,6 +69,8 @@ target_include_directories(clrt_lib PRIVATE ${TINYGLTF_INCLUDE})
 # Every file that includes tiny_gltf.h must see the same configuration: no image writer, and
 # external images left to clrt (read and checked as OBJ textures are).
 target_compile_definitions(clrt_lib PRIVATE TINYGLTF_NO_STB_IMAGE_WRITE TINYGLTF_NO_EXTERNAL_IMAGE)
+# Where the benchmark finds its meshes and scenes unless BenchOptions::assets_dir names a folder.
+set_property(SOURCE src/bench/bench.cpp APPEND PROPERTY COMPILE_DEFINITIONS CLRT_ASSET_DIR="${CMAKE_SOURCE_DIR}/assets")
 target_compile_definitions(clrt_lib PUBLIC
   CL_HPP_TARGET_OPENCL_VERSION=120 CL_HPP_MINIMUM_OPENCL_VERSION=120 CL_HPP_ENABLE_EXCEPTIONS)
 target_link_libraries(clrt_lib PUBLIC OpenCL::OpenCL nlohmann_json::nlohmann_json
@@ -81,7 +83,7 @@ endif()
 # libclrt.so: the public API (include/clrt/) and nothing else; the internals are linked in from
 # clrt_lib and hidden by a version script, so a program built against the installed package
 # needs only the public headers (the C++ standard library's) and this library.
-file(GLOB CLRT_API_SOURCES CONFIGURE_DEPENDS src/api/*.cpp)
+file(GLOB CLRT_API_SOURCES CONFIGURE_DEPENDS src/api/*.cpp src/bench/*.cpp)
 add_library(clrt_shared SHARED ${CLRT_API_SOURCES})
 set_target_properties(clrt_shared PROPERTIES OUTPUT_NAME clrt EXPORT_NAME clrt VERSION ${PROJECT_VERSION}
   SOVERSION ${PROJECT_VERSION_MAJOR})
@@ -99,8 +101,6 @@ add_library(clrt::clrt ALIAS clrt_shared)
 file(GLOB CLRT_APP_SOURCES CONFIGURE_DEPENDS src/app/*.cpp)
 add_executable(clrt ${CLRT_APP_SOURCES})
 target_link_libraries(clrt PRIVATE clrt_lib CLI11::CLI11)
-# Only `clrt bench --scaling` and `--convergence` read the source tree: its scenes and fetched meshes.
-target_compile_definitions(clrt PRIVATE CLRT_ASSET_DIR="${CMAKE_SOURCE_DIR}/assets")
 
 if(CLRT_FUZZ)
   add_executable(fuzz_inputs tests/fuzz/fuzz_inputs.cpp)

@@ -1,6 +1,7 @@
 // A consumer of the installed clrt package: builds a scene from its own arrays, traces rays
 // whose answers it knows, moves an instance and deforms the mesh, renders into its own buffer,
 // and loads a mesh file if given one. Exits 1 with a message when an answer is wrong.
+#include <clrt/bench.h>
 #include <clrt/clrt.h>
 
 #include <cmath>
@@ -97,6 +98,12 @@ int main(int argc, char** argv) {
       for (const clrt::Hit& h : device.closest(file, rays)) hit += h.instance != clrt::kInvalidId;
       expect(hit > 0 && hit < rays.size(), "the mesh file is hit by some camera rays and missed by others");
       std::printf("%s: %zu of %zu camera rays hit\n", argv[1], hit, rays.size());
+      // The benchmark's secondary rays: a shadow ray from each hit to the light.
+      clrt::SecondaryRays secondary = clrt::secondary_rays(file, rays);
+      size_t lit = 0;
+      for (uint8_t o : device.any(file, secondary.shadow)) lit += o == 0;
+      expect(!secondary.shadow.empty() && secondary.shadow.size() <= hit, "at most one shadow ray per hit (one light)");
+      std::printf("%zu shadow rays, %zu reach the light\n", secondary.shadow.size(), lit);
     }
   } catch (const clrt::Error& e) {
     std::fprintf(stderr, "consumer: %s\n", e.what());
