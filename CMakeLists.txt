@@ -66,6 +66,13 @@ file(GLOB CLRT_APP_SOURCES CONFIGURE_DEPENDS src/app/*.cpp)
 add_executable(clrt ${CLRT_APP_SOURCES})
 target_link_libraries(clrt PRIVATE clrt_lib CLI11::CLI11)
 
+# The Python module (python/, issue #13 item 4): built on the public API when pybind11 and the
+# Python 3 headers are found. It links clrt_lib's objects into a shared module, so they must be
+# position independent.
+option(CLRT_PYTHON "build the Python module clrt (python/; needs pybind11 and Python 3 headers)" ON)
+set_target_properties(clrt_lib PROPERTIES POSITION_INDEPENDENT_CODE ON)
+add_subdirectory(python)
+
 if(CLRT_FUZZ)
   add_executable(fuzz_inputs tests/fuzz/fuzz_inputs.cpp)
   target_link_libraries(fuzz_inputs PRIVATE clrt_lib -fsanitize=fuzzer)

@@ -9,6 +9,8 @@ PKGS=(cmake g++ make pocl-opencl-icd ocl-icd-opencl-dev opencl-clhpp-headers
       libstb-dev libtinyobjloader-dev libtinygltf-dev doctest-dev nlohmann-json3-dev libcli11-dev
       assimp-utils gltfpack libembree-dev clang-14 libclang-rt-14-dev clinfo python3-matplotlib python3-yaml
       oclgrind)
+# the Python module (python/): pybind11 and the headers to build it, NumPy and pytest to test it
+PKGS+=(pybind11-dev python3-dev python3-numpy python3-pytest)
 
 # ---- 1. Debian packages ------------------------------------------------------
 if command -v dpkg-query >/dev/null 2>&1; then
