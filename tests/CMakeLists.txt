@@ -81,3 +81,16 @@ if(NOT CLRT_SANITIZE)
     set_tests_properties("oclgrind:${case}" PROPERTIES FIXTURES_REQUIRED oclgrind_scenes)
   endforeach()
 endif()
+
+# The Python module's tests (python/tests, pytest): against the clrt command line on the same
+# rays and scenes. PYTHONPATH finds the module in the build tree; pytest writes no cache and
+# Python no bytecode into the source tree.
+if(CLRT_PYTHON_BUILT AND CLRT_PYTHON_TESTABLE)
+  add_test(NAME "python:pytest" COMMAND ${CLRT_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider
+    ${CMAKE_SOURCE_DIR}/python/tests WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  set_tests_properties("python:pytest" PROPERTIES TIMEOUT 900 ENVIRONMENT
+    "PYTHONPATH=$<TARGET_FILE_DIR:clrt_python>;PYTHONDONTWRITEBYTECODE=1;CLRT_BINARY=$<TARGET_FILE:clrt>;CLRT_ASSET_DIR=${CLRT_ASSET_DIR}")
+elseif(CLRT_PYTHON_BUILT)
+  add_test(NAME "python:pytest" COMMAND ${CMAKE_COMMAND} -E echo "SKIPPED: ${CLRT_PYTHON_EXECUTABLE} lacks numpy or pytest")
+  set_tests_properties("python:pytest" PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED")
+endif()
