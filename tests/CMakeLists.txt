@@ -91,6 +91,19 @@ endif()
 # find_package(clrt) and run; the README's Python example too where the module is built.
 if(NOT CLRT_SANITIZE)
   add_test(NAME "install:consumer" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_install.sh
-    ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/install_check)
+    ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/install_check "${CLRT_PYTHON_EXECUTABLE}")
   set_tests_properties("install:consumer" PROPERTIES TIMEOUT 600)
+endif()
+
+# The Python module's tests (python/tests, pytest): against the clrt command line on the same
+# rays and scenes. PYTHONPATH finds the module in the build tree; pytest writes no cache and
+# Python no bytecode into the source tree.
+if(CLRT_PYTHON_BUILT AND CLRT_PYTHON_TESTABLE)
+  add_test(NAME "python:pytest" COMMAND ${CLRT_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider
+    ${CMAKE_SOURCE_DIR}/python/tests WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  set_tests_properties("python:pytest" PROPERTIES TIMEOUT 900 ENVIRONMENT
+    "PYTHONPATH=$<TARGET_FILE_DIR:clrt_python>;PYTHONDONTWRITEBYTECODE=1;CLRT_BINARY=$<TARGET_FILE:clrt>;CLRT_ASSET_DIR=${CLRT_ASSET_DIR}")
+elseif(CLRT_PYTHON_BUILT)
+  add_test(NAME "python:pytest" COMMAND ${CMAKE_COMMAND} -E echo "SKIPPED: ${CLRT_PYTHON_EXECUTABLE} lacks numpy or pytest")
+  set_tests_properties("python:pytest" PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED")
 endif()

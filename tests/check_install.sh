@@ -5,7 +5,7 @@
 # module was built, runs the README's Python example with only the installed files on its path.
 # Prints the install footprint (files, bytes) and the consumer's configure + build time.
 set -euo pipefail
-build=$1 source=$2 work=$3
+build=$1 source=$2 work=$3 python=${4:-}
 rm -rf "$work" && mkdir -p "$work"
 prefix=$work/prefix
 cmake --install "$build" --prefix "$prefix" > "$work/install.log"
@@ -34,13 +34,21 @@ end=$(date +%s.%N)
 echo "consumer configure + build: $(echo "$end - $start" | bc) s"
 # Nothing of the build tree may be needed: the programs find libclrt.so through their RUNPATH
 # in the prefix, and the library carries its kernels.
-ldd "$work/consumer/consumer" | grep -q "$prefix/lib/libclrt.so" || { echo "consumer does not link $prefix/lib/libclrt.so" >&2; exit 1; }
+libs=$(ldd "$work/consumer/consumer")  # not piped into grep -q: under pipefail its early exit fails ldd
+case "$libs" in
+  *"$prefix/lib/libclrt.so"*) ;;
+  *) echo "consumer does not link $prefix/lib/libclrt.so: $libs" >&2; exit 1 ;;
+esac
 (cd "$work" && "$work/consumer/consumer" "$bunny")
 (cd "$work" && "$work/consumer/readme_example" "$bunny")
 
-if [ -n "$(find "$prefix" -name 'clrt*.so' -path '*python*' -print -quit)" ]; then
+module=$(find "$prefix" -name 'clrt*.so' -path '*python*' -print -quit)
+if [ -n "$python" ] && [ -n "$module" ]; then
   extract readme-python-example python "$work/readme_example.py"
-  pydir=$(dirname "$(find "$prefix" -name 'clrt*.so' -path '*python*' -print -quit)")
-  (cd "$work" && PYTHONPATH="$pydir" python3 "$work/readme_example.py" "$bunny")
+  # The example's relative paths are the checkout's: run it there, with only the installed
+  # module on the path.
+  (cd "$source" && PYTHONPATH="$(dirname "$module")" PYTHONDONTWRITEBYTECODE=1 "$python" "$work/readme_example.py")
+else
+  echo "check_install: no Python module installed (or no interpreter given): the README's Python example not run"
 fi
 echo "check_install: OK"

@@ -255,6 +255,11 @@ TEST_CASE("api: bad arguments throw clrt::Error with one line naming what is wro
   one_line([&] { s.set_vertices(m, tri, 2); }, "2 vertices given, the mesh has 3");
   one_line([&] { s.set_transform(4, identity_matrix()); }, "no such instance");
   one_line([&] { s.set_camera({0, 0, 0}, {0, 0, 0}, {0, 1, 0}, 45); }, "camera");
+  // Refused additions to a built scene leave it built (no update needed to trace it again).
+  one_line([&] { s.add_instance(5); }, "mesh 5 does not exist");
+  one_line([&] { s.add_mesh(MeshArrays{tri, 3, out_of_range, 1}); }, "vertex index 3");
+  one_line([&] { s.add_point_light({0, 0, NAN}, {1, 1, 1}); }, "light");
+  CHECK(!s.pending());
   one_line([&] { Device("gpu9"); }, "gpu9");
   one_line([&] { Scene::load("/nonexistent/scene.json"); }, "/nonexistent/scene.json");
   one_line([&] { read_ray_file("/nonexistent/rays.bin"); }, "/nonexistent/rays.bin");

@@ -35,6 +35,8 @@ struct Scene::Impl {
   SceneDesc& editable();
   /// A name for messages: the file, or "scene".
   std::string where() const;
+  /// Checks a light and adds it (the lights a build added do not count).
+  void add_light(const Light& l);
 };
 
 struct Device::Impl {

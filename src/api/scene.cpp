@@ -139,22 +139,23 @@ Scene::Scene(Scene&&) noexcept = default;
 Scene& Scene::operator=(Scene&&) noexcept = default;
 
 uint32_t Scene::add_mesh(const MeshArrays& mesh, std::optional<BuildQuality> quality) {
+  // Checked before the scene is opened for editing: a refused call leaves a built scene built.
+  const size_t count = mesh_count();
+  if (count >= kMaxMeshes) throw Error(impl_->where(), "more than " + std::to_string(kMaxMeshes) + " meshes");
+  Mesh m = mesh_from_arrays(mesh, impl_->where() + ": meshes[" + std::to_string(count) + "]");
   SceneDesc& d = impl_->editable();
-  if (d.meshes.size() >= kMaxMeshes) throw Error(impl_->where(), "more than " + std::to_string(kMaxMeshes) + " meshes");
-  const std::string where = impl_->where() + ": meshes[" + std::to_string(d.meshes.size()) + "]";
-  d.meshes.push_back(mesh_from_arrays(mesh, where));
+  d.meshes.push_back(std::move(m));
   d.frame_patterns.emplace_back();
   d.mesh_quality.push_back(quality ? quality_name(*quality) : "");
   return uint32_t(d.meshes.size() - 1);
 }
 
 uint32_t Scene::add_instance(uint32_t mesh, const Matrix4& world_from_object, const Material& material) {
-  SceneDesc& d = impl_->editable();
-  const std::string where = impl_->where() + ": instances[" + std::to_string(d.instances.size()) + "]";
-  if (mesh >= d.meshes.size())
+  const std::string where = impl_->where() + ": instances[" + std::to_string(instance_count()) + "]";
+  if (mesh >= mesh_count())
     throw Error(where, "mesh " + std::to_string(mesh) + " does not exist (the scene has " +
-                           std::to_string(d.meshes.size()) + ")");
-  if (d.instances.size() >= kMaxInstances)
+                           std::to_string(mesh_count()) + ")");
+  if (instance_count() >= kMaxInstances)
     throw Error(where, "more than " + std::to_string(kMaxInstances) + " instances");
   Instance inst;
   inst.mesh = mesh;
@@ -164,6 +165,7 @@ uint32_t Scene::add_instance(uint32_t mesh, const Matrix4& world_from_object, co
   check_rgb(inst.color, where, "color");
   check_mirror(material.mirror, where, "mirror");
   inst.mirror = material.mirror;
+  SceneDesc& d = impl_->editable();
   d.instances.push_back(inst);
   return uint32_t(d.instances.size() - 1);
 }
@@ -181,10 +183,7 @@ void Scene::add_point_light(const Double3& position, const Double3& intensity) {
   l.position = vec(position);
   l.intensity = vec(intensity);
   check_finite3(position, impl_->where(), "light position");
-  SceneDesc& d = impl_->editable();
-  if (d.lights.size() >= kMaxLights) throw Error(impl_->where(), "more than " + std::to_string(kMaxLights) + " lights");
-  check_light(l, impl_->where(), "lights[" + std::to_string(d.lights.size()) + "]");
-  d.lights.push_back(l);
+  impl_->add_light(l);
 }
 
 void Scene::add_directional_light(const Double3& direction, const Double3& intensity) {
@@ -192,10 +191,14 @@ void Scene::add_directional_light(const Double3& direction, const Double3& inten
   l.type = Light::Type::directional;
   l.direction = vec(direction);
   l.intensity = vec(intensity);
-  SceneDesc& d = impl_->editable();
-  if (d.lights.size() >= kMaxLights) throw Error(impl_->where(), "more than " + std::to_string(kMaxLights) + " lights");
-  check_light(l, impl_->where(), "lights[" + std::to_string(d.lights.size()) + "]");
-  d.lights.push_back(l);
+  impl_->add_light(l);
+}
+
+void Scene::Impl::add_light(const Light& l) {
+  const size_t count = world && !rebuild ? world->scene().lights.size() - auto_lights : desc.lights.size();
+  if (count >= kMaxLights) throw Error(where(), "more than " + std::to_string(kMaxLights) + " lights");
+  check_light(l, where(), "lights[" + std::to_string(count) + "]");
+  editable().lights.push_back(l);
 }
 
 void Scene::set_sky(const Double3& top, const Double3& bottom) {
