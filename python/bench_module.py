@@ -7,7 +7,7 @@
 For each way of passing the rays it prints the wall time of the Python call and the module's
 split of it (clrt.Device.timings): pack (origins, directions, tmin, tmax into the 32-byte
 records the tracer reads), call (the C++ Device::closest or any call; kernel: the tracer's own
-time within it), unpack (hits into the five Hits arrays); what is left is argument conversion,
+time within it; the call writes the five Hits arrays itself); what is left is argument conversion,
 allocation and Python. --clrt BINARY also runs `clrt trace --reps` on the same rays. Nothing is
 asserted: the figures depend on the machine and its load.
 """
@@ -30,11 +30,11 @@ def measure(label, call, device, reps):
         call()
         wall.append((time.perf_counter() - start) * 1e3)
         parts.append(device.timings())
-    med = {k: statistics.median(p[k] for p in parts) for k in ("pack_ms", "call_ms", "kernel_ms", "unpack_ms")}
+    med = {k: statistics.median(p[k] for p in parts) for k in ("pack_ms", "call_ms", "kernel_ms")}
     total = statistics.median(wall)
-    other = total - med["pack_ms"] - med["call_ms"] - med["unpack_ms"]
+    other = total - med["pack_ms"] - med["call_ms"]
     print(f"{label:<34} {total:9.1f} {med['pack_ms']:8.1f} {med['call_ms']:8.1f} {med['kernel_ms']:8.1f} "
-          f"{med['unpack_ms']:8.1f} {other:8.1f}")
+          f"{other:8.1f}")
 
 
 def numpy_cost(label, call, reps):
@@ -66,7 +66,7 @@ def main():
     print(f"{n} rays on {device.name}; median of {args.reps} after a warm-up pass, ms")
     scene.intersect_rays(rays, device=device)  # warm-up: scene upload, kernel build, page faults
 
-    print(f"{'':<34} {'wall':>9} {'pack':>8} {'call':>8} {'kernel':>8} {'unpack':>8} {'other':>8}")
+    print(f"{'':<34} {'wall':>9} {'pack':>8} {'call':>8} {'kernel':>8} {'other':>8}")
     measure("intersect_rays, (N, 8) float32", lambda: scene.intersect_rays(rays, device=device), device, args.reps)
     measure("intersect, float32 contiguous", lambda: scene.intersect(origins, directions, tmin, tmax, device=device),
             device, args.reps)

@@ -12,6 +12,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -22,6 +23,7 @@
 #include <optional>
 #include <shared_mutex>
 #include <string>
+#include <thread>
 #include <type_traits>
 #include <vector>
 
@@ -49,16 +51,15 @@ struct PyScene {
   std::shared_mutex mutex;
 };
 
-/// What the last trace through a device cost, in ms: the module's packing of the rays and
-/// unpacking of the hits, and the clrt::Device call between them (with the tracer's own split).
+/// What the last trace through a device cost, in ms: the module's packing of the rays and the
+/// clrt::Device call after it (with the tracer's own split), which writes the result arrays.
 struct CallTimings {
   size_t rays = 0;
-  double pack_ms = 0, call_ms = 0, unpack_ms = 0, kernel_ms = 0, transfer_ms = 0;
+  double pack_ms = 0, call_ms = 0, kernel_ms = 0, transfer_ms = 0;
 };
 
-/// A clrt::Device shared by every Python handle to the same spec and options, with scratch
-/// arrays for the packed rays and the hit records. They grow to the largest batch and are
-/// kept (52 bytes a ray): fresh memory costs a page fault per 4 KiB, which measured more than
+/// A clrt::Device shared by every Python handle to the same spec and options, with a scratch
+/// array for the packed rays. It grows to the largest batch and is kept (32 bytes a ray): fresh memory costs a page fault per 4 KiB, which measured more than
 /// the packing itself.
 struct DeviceBox {
   DeviceBox(const std::string& s, const clrt::DeviceOptions& options) : spec(s), device(s, options) {}
@@ -66,7 +67,6 @@ struct DeviceBox {
   clrt::Device device;
   std::mutex mutex;  ///< one thread at a time uses the device and the scratch arrays
   std::vector<clrt::Ray> rays;
-  std::vector<clrt::Hit> hits;
   CallTimings last;
 };
 
@@ -337,7 +337,8 @@ RayInput ray_input(py::handle origins, py::handle directions, py::handle tmin, p
 }
 
 /// The 32-byte records the tracer reads (a copy that cannot be avoided), in the device's
-/// scratch array. Called without the GIL, the device locked.
+/// scratch array. Large batches are packed by several threads: the copy is bound by memory
+/// traffic, which one core does not saturate. Called without the GIL, the device locked.
 const clrt::Ray* pack_rays(const RayInput& r, DeviceBox& box) {
   if (box.rays.size() < r.count) box.rays.resize(r.count);
   clrt::Ray* rays = box.rays.data();
@@ -346,13 +347,20 @@ const clrt::Ray* pack_rays(const RayInput& r, DeviceBox& box) {
   const float* lo = r.tmin.data();
   const float* hi = r.tmax.data();
   const size_t lo_step = r.tmin.ndim() ? 1 : 0, hi_step = r.tmax.ndim() ? 1 : 0;
-  for (size_t i = 0; i < r.count; ++i) {
-    clrt::Ray& ray = rays[i];
-    ray.origin[0] = o[3 * i], ray.origin[1] = o[3 * i + 1], ray.origin[2] = o[3 * i + 2];
-    ray.tmin = lo[i * lo_step];
-    ray.direction[0] = d[3 * i], ray.direction[1] = d[3 * i + 1], ray.direction[2] = d[3 * i + 2];
-    ray.tmax = hi[i * hi_step];
-  }
+  auto pack = [&](size_t begin, size_t end) {
+    for (size_t i = begin; i < end; ++i) {
+      clrt::Ray& ray = rays[i];
+      ray.origin[0] = o[3 * i], ray.origin[1] = o[3 * i + 1], ray.origin[2] = o[3 * i + 2];
+      ray.tmin = lo[i * lo_step];
+      ray.direction[0] = d[3 * i], ray.direction[1] = d[3 * i + 1], ray.direction[2] = d[3 * i + 2];
+      ray.tmax = hi[i * hi_step];
+    }
+  };
+  const size_t threads = r.count < (size_t(1) << 16) ? 1 : std::min<size_t>(4, std::max(1u, std::thread::hardware_concurrency()));
+  std::vector<std::thread> helpers;
+  for (size_t k = 1; k < threads; ++k) helpers.emplace_back(pack, r.count * k / threads, r.count * (k + 1) / threads);
+  pack(0, r.count / threads);
+  for (std::thread& t : helpers) t.join();
   return rays;
 }
 
@@ -376,30 +384,24 @@ struct HitOutput {
   py::array_t<uint32_t> block;
   uint32_t* words;
 
-  /// Traces the records with `box`'s device and splits the hits into the rows. Called without
-  /// the GIL, the scene and device locked; `pack_ms` is the packing's share.
+  /// Traces the records with `box`'s device, the hits written straight into the rows (the
+  /// C++ call splits them as they come back: no unpacking pass here). Called without the GIL,
+  /// the scene and device locked; `pack_ms` is the packing's share.
   void trace(PyScene& s, DeviceBox& box, const clrt::Ray* rays, double pack_ms) {
-    if (box.hits.size() < count) box.hits.resize(count);
-    const clrt::Hit* hits = box.hits.data();
+    clrt::HitArrays rows;
+    rows.t = reinterpret_cast<float*>(words);
+    rows.u = rows.t + count;
+    rows.v = rows.u + count;
+    rows.instance = words + 3 * count;
+    rows.primitive = rows.instance + count;
     Clock::time_point start = Clock::now();
-    box.device.closest(s.scene, rays, count, box.hits.data());
-    const double call_ms = ms_since(start);
-    start = Clock::now();
-    float* t = reinterpret_cast<float*>(words);
-    float* u = t + count;
-    float* v = u + count;
-    uint32_t* instance = words + 3 * count;
-    uint32_t* primitive = instance + count;
-    for (size_t i = 0; i < count; ++i) {
-      const clrt::Hit& h = hits[i];
-      t[i] = h.t, u[i] = h.u, v[i] = h.v, instance[i] = h.instance, primitive[i] = h.primitive;
-    }
-    record(box, count, pack_ms, call_ms, ms_since(start));
+    box.device.closest(s.scene, rays, count, rows);
+    record(box, count, pack_ms, ms_since(start));
   }
 
-  static void record(DeviceBox& box, size_t count, double pack_ms, double call_ms, double unpack_ms) {
+  static void record(DeviceBox& box, size_t count, double pack_ms, double call_ms) {
     const clrt::TraceTimings t = box.device.timings();
-    box.last = CallTimings{count, pack_ms, call_ms, unpack_ms, t.kernel_ms, t.transfer_ms};
+    box.last = CallTimings{count, pack_ms, call_ms, t.kernel_ms, t.transfer_ms};
   }
 
   /// Row r of the block as an array of T, a view that keeps the block alive.
@@ -458,7 +460,7 @@ py::array_t<bool> occluded_records(PyScene& s, DeviceBox& box, const RayInput* i
     const double pack_ms = in ? ms_since(start) : 0;
     start = Clock::now();
     box.device.any(s.scene, records, count, flags);
-    HitOutput::record(box, count, pack_ms, ms_since(start), 0);
+    HitOutput::record(box, count, pack_ms, ms_since(start));
   }
   return out;
 }
@@ -677,13 +679,11 @@ PYBIND11_MODULE(clrt, m) {
           [](const PyDevice& d) {
             const CallTimings& t = d.box->last;
             return py::dict("rays"_a = t.rays, "pack_ms"_a = t.pack_ms, "call_ms"_a = t.call_ms,
-                            "unpack_ms"_a = t.unpack_ms, "kernel_ms"_a = t.kernel_ms,
-                            "transfer_ms"_a = t.transfer_ms);
+                            "kernel_ms"_a = t.kernel_ms, "transfer_ms"_a = t.transfer_ms);
           },
           "timings() -> dict\n\nThe last trace through this device, in ms: pack_ms (rays into 32-byte "
           "records), call_ms (the C++ "
-          "Device::closest or any call), unpack_ms (hits into the Hits arrays), and the tracer's kernel_ms "
-          "and "
+          "Device::closest or any call, which writes the Hits arrays), and the tracer's kernel_ms and "
           "transfer_ms within call_ms.")
       .def("__repr__",
            [](const PyDevice& d) { return "clrt.Device('" + d.box->spec + "'): " + d.box->device.name(); });

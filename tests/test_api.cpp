@@ -110,6 +110,14 @@ TEST_CASE("api: a mesh given as arrays answers like the same mesh loaded from OB
     long at = first_difference(want, got);
     CHECK_MESSAGE(at < 0, spec << ": arrays and OBJ differ at " << describe(want, got, at));
     CHECK_MESSAGE(d.any(file, rays) == d.any(mem, rays), spec << ": any-hit answers differ");
+    // The structure-of-arrays output holds the same values.
+    std::vector<float> t(rays.size()), u(rays.size()), v(rays.size());
+    std::vector<uint32_t> inst(rays.size()), prim(rays.size());
+    d.closest(mem, rays.data(), rays.size(), HitArrays{t.data(), u.data(), v.data(), inst.data(), prim.data()});
+    std::vector<Hit> soa(rays.size());
+    for (size_t i = 0; i < rays.size(); ++i) soa[i] = Hit{t[i], u[i], v[i], inst[i], prim[i]};
+    long soa_at = first_difference(want, soa);
+    CHECK_MESSAGE(soa_at < 0, spec << ": HitArrays differ from Hit records at " << describe(want, soa, soa_at));
   }
 }
 

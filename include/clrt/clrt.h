@@ -184,6 +184,16 @@ std::vector<DeviceInfo> list_devices();
 /// What Device("auto") picks and why: {"host" or "cl:P:D", reason}.
 std::pair<std::string, std::string> auto_device();
 
+/// Closest hits as separate arrays (structure of arrays, e.g. NumPy columns), each of the
+/// batch's length; the same values as Hit's fields.
+struct HitArrays {
+  float* t = nullptr;
+  float* u = nullptr;
+  float* v = nullptr;
+  uint32_t* instance = nullptr;
+  uint32_t* primitive = nullptr;
+};
+
 /// How a Device traces.
 struct DeviceOptions {
   int threads = 0;  ///< host threads (0: all cores)
@@ -213,6 +223,8 @@ class Device {
 
   /// The closest hit of each of `count` rays into hits[0 .. count).
   void closest(const Scene& scene, const Ray* rays, size_t count, Hit* hits);
+  /// The same into separate arrays, written in one pass as the hits come back.
+  void closest(const Scene& scene, const Ray* rays, size_t count, const HitArrays& hits);
   /// Any hit of each ray in [tmin, tmax]: occluded[i] = 1 when ray i hits something, else 0.
   void any(const Scene& scene, const Ray* rays, size_t count, uint8_t* occluded);
   std::vector<Hit> closest(const Scene& scene, const std::vector<Ray>& rays);

@@ -111,6 +111,19 @@ void Device::closest(const Scene& scene, const Ray* rays, size_t count, Hit* hit
   }
 }
 
+void Device::closest(const Scene& scene, const Ray* rays, size_t count, const HitArrays& out) {
+  Impl& im = *impl_;
+  im.bind(scene, "closest");
+  if (count == 0) return;
+  if (!rays || !out.t || !out.u || !out.v || !out.instance || !out.primitive)
+    throw Error("closest", "null ray or hit array");
+  im.tracer->closest(RaySpan(reinterpret_cast<const RtRay*>(rays), count), im.hits);
+  for (size_t i = 0; i < count; ++i) {
+    const RtHit& h = im.hits[i];
+    out.t[i] = h.t, out.u[i] = h.u, out.v[i] = h.v, out.instance[i] = h.instance_id, out.primitive[i] = h.prim_id;
+  }
+}
+
 void Device::any(const Scene& scene, const Ray* rays, size_t count, uint8_t* occluded) {
   Impl& im = *impl_;
   im.bind(scene, "any");
