@@ -648,8 +648,11 @@ TEST_CASE("cli: render writes PNG, JPEG, BMP, TGA or Radiance HDR by the output'
   SUBCASE("JPEG: close to the PNG, --jpeg-quality reaches the encoder") {
     std::map<int, double> quality_psnr;
     std::map<int, size_t> quality_bytes;
-    for (auto [name, quality] :
+    for (const auto& entry :
          {std::pair<std::string, int>{"out.jpg", 90}, {"q95.JPEG", 95}, {"q20.jpeg", 20}}) {
+      // Named copies, not a structured binding: clang 14 cannot capture those in doctest's lambdas.
+      const std::string name = entry.first;
+      const int quality = entry.second;
       const std::string path =
           quality == 90 ? render_to(name) : render_to(name, {"--jpeg-quality", std::to_string(quality)});
       const std::string bytes = slurp(path);

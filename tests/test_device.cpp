@@ -205,10 +205,13 @@ TEST_CASE("kernels built from the built-in sources give the hits and images of k
   contexts[0]->set_kernel_folder("");
   contexts[1]->set_kernel_folder(std::string(CLRT_SOURCE_DIR) + "/kernels");
   const std::string scenes = std::string(CLRT_ASSET_DIR) + "/scenes/";
-  for (const auto& [path, layout] : {std::pair<std::string, Layout>{test::cached_mesh("bunny.obj"), Layout::binary},
-                                     {test::cached_mesh("bunny.obj"), Layout::wide},
-                                     {test::cached_mesh("bunny.obj"), Layout::compressed},
-                                     {scenes + "mixed.json", Layout::wide}}) {
+  for (const auto& entry : {std::pair<std::string, Layout>{test::cached_mesh("bunny.obj"), Layout::binary},
+                            {test::cached_mesh("bunny.obj"), Layout::wide},
+                            {test::cached_mesh("bunny.obj"), Layout::compressed},
+                            {scenes + "mixed.json", Layout::wide}}) {
+    // Named copies, not a structured binding: clang 14 cannot capture those in doctest's INFO.
+    const std::string path = entry.first;
+    const Layout layout = entry.second;
     World world(load_scene(path));
     std::vector<RtRay> rays = test::mixed_rays(world, 20000, 13);
     std::vector<RtHit> hits[2];

@@ -146,7 +146,9 @@ TEST_CASE("the built-in kernels, expanded, preprocess as the folder's with -I: s
       {"render.cl", "-DRT_OCCLUSION"},
       {"render.cl", "-DRT_SINGLE -DRT_NORMALS -DRT_TEXTURES -DRT_MIRROR -DRT_OCCLUSION"},
       {"render.cl", "-DRT_WIDE -DRT_QUANT -DRT_NORMALS -DRT_TEXTURES -DRT_MIRROR -DRT_OCCLUSION"}};
-  for (const auto& [file, defines] : variants) {
+  for (const auto& variant : variants) {
+    // Named copies, not a structured binding: clang 14 cannot capture those in lambdas.
+    const std::string file = variant.first, defines = variant.second;
     INFO(file << " " << defines);
     std::string expanded = dir.write("expanded.cl", built_in_kernel_source(file));
     auto preprocess = [&](const std::string& args, const std::string& out) {

@@ -30,6 +30,7 @@ Matrix4 identity_matrix();
 
 /// A triangle mesh given by the caller's arrays, copied by Scene::add_mesh.
 struct MeshArrays {
+  /// Empty: fill the fields.
   MeshArrays() = default;
   /// Positions (vertex_count x 3 floats) and triangles (triangle_count x 3 indices).
   MeshArrays(const float* positions, size_t vertex_count, const uint32_t* indices, size_t triangle_count)
@@ -112,6 +113,7 @@ class Scene {
   /// built scene (.clrt, whose BVHs are read, not built).
   static Scene load(const std::string& path, const SceneOptions& options = {});
   ~Scene();
+  /// Scenes move (a device that traced the moved-from scene sees a new one); they do not copy.
   Scene(Scene&&) noexcept;
   Scene& operator=(Scene&&) noexcept;
 
@@ -146,7 +148,9 @@ class Scene {
   /// Whether there are changes update() has not applied yet.
   bool pending() const;
 
+  /// Meshes in the scene (add_mesh's indices run below it).
   size_t mesh_count() const;
+  /// Instances in the scene: the ids hits report run below it.
   size_t instance_count() const;
   /// The time of the last update (seconds).
   double time() const;
@@ -159,6 +163,7 @@ class Scene {
   /// Writes the built scene as a .clrt file (scene and BVHs), atomically.
   void save(const std::string& path) const;
 
+  /// The internal state (src/api/api_impl.h), not part of the API.
   struct Impl;
   /// The internal state, for clrt's own code.
   Impl& impl() const { return *impl_; }
@@ -210,8 +215,11 @@ struct DeviceOptions {
 /// scene is unchanged, the renderer's arrays). One thread at a time.
 class Device {
  public:
+  /// Opens the device `spec` names (for OpenCL: context, queue); throws Error naming the spec
+  /// when it is not one of the forms above or names no device.
   explicit Device(const std::string& spec = "auto", const DeviceOptions& options = {});
   ~Device();
+  /// Devices move; they do not copy.
   Device(Device&&) noexcept;
   Device& operator=(Device&&) noexcept;
 
@@ -219,6 +227,7 @@ class Device {
   std::string name() const;
   /// Why this device ("as asked", or the ranking's reason for auto and cl).
   std::string why() const;
+  /// The BVH layout it walks.
   Layout layout() const;
 
   /// The closest hit of each of `count` rays into hits[0 .. count).
@@ -227,7 +236,9 @@ class Device {
   void closest(const Scene& scene, const Ray* rays, size_t count, const HitArrays& hits);
   /// Any hit of each ray in [tmin, tmax]: occluded[i] = 1 when ray i hits something, else 0.
   void any(const Scene& scene, const Ray* rays, size_t count, uint8_t* occluded);
+  /// closest() into a new vector.
   std::vector<Hit> closest(const Scene& scene, const std::vector<Ray>& rays);
+  /// any() into a new vector.
   std::vector<uint8_t> any(const Scene& scene, const std::vector<Ray>& rays);
   /// Times of the last closest or any batch.
   TraceTimings timings() const;
@@ -244,6 +255,7 @@ class Device {
   /// The same encoded as 8-bit sRGB (what a PNG of clrt render holds).
   RenderStats render_srgb8(const Scene& scene, const RenderOptions& options, uint8_t* rgb);
 
+  /// The internal state (src/api/api_impl.h), not part of the API.
   struct Impl;
   /// The internal state, for clrt's own code.
   Impl& impl() const { return *impl_; }

@@ -14,7 +14,9 @@ namespace clrt {
 /// The command line prints what() and exits with status 1.
 class Error : public std::runtime_error {
  public:
+  /// A message already of the form "where: what".
   explicit Error(const std::string& message) : std::runtime_error(message) {}
+  /// "where: what".
   Error(const std::string& where, const std::string& what) : std::runtime_error(where + ": " + what) {}
 };
 
