@@ -1,5 +1,8 @@
 cmake_minimum_required(VERSION 3.18)
 project(clrt VERSION 0.9.0 LANGUAGES CXX)
+# Before any target: the install directories appear in the library's interface (a cache
+# variable set only at the first configure would leave a fresh build's install without them).
+include(GNUInstallDirs)
 
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
@@ -116,7 +119,6 @@ endif()
 
 # cmake --install build --prefix P: the clrt command, libclrt.so, the public headers and the
 # package config, for find_package(clrt CONFIG REQUIRED) and clrt::clrt.
-include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 install(TARGETS clrt RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(TARGETS clrt_shared EXPORT clrtTargets LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
