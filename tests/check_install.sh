@@ -26,12 +26,12 @@ extract() {  # extract MARKER LANG OUT
 extract readme-cpp-example cpp "$work/readme_example.cpp"
 
 bunny=$source/assets/cache/bunny.obj
-start=$(date +%s.%N)
+start=$(date +%s%N)
 cmake -S "$source/examples/consumer" -B "$work/consumer" -DCMAKE_PREFIX_PATH="$prefix" \
   -DCLRT_README_EXAMPLE="$work/readme_example.cpp" -DCMAKE_BUILD_TYPE=Release > "$work/configure.log"
 cmake --build "$work/consumer" -j2 > "$work/build.log"
-end=$(date +%s.%N)
-echo "consumer configure + build: $(echo "$end - $start" | bc) s"
+end=$(date +%s%N)
+echo "consumer configure + build: $(( (end - start) / 1000000 )) ms"
 # Nothing of the build tree may be needed: the programs find libclrt.so through their RUNPATH
 # in the prefix, and the library carries its kernels.
 libs=$(ldd "$work/consumer/consumer")  # not piped into grep -q: under pipefail its early exit fails ldd
