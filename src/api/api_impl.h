@@ -40,8 +40,7 @@ struct Scene::Impl {
 };
 
 struct Device::Impl {
-  std::string spec, why, layout_why;
-  DeviceOptions options;
+  std::string why;  ///< why this device (Device::why)
   Layout layout = Layout::wide;
   std::unique_ptr<Tracer> tracer;
   std::unique_ptr<Renderer> renderer;
@@ -52,10 +51,8 @@ struct Device::Impl {
   std::vector<uint8_t> flags;
   /// Gives the tracer the scene's buffers when they are not the ones it has; returns the world.
   const World& bind(const Scene& scene, const char* what);
+  /// The closest hits of `count` rays (checked non-null) into `hits`, the tracer's records.
+  void trace_closest(const Scene& scene, const Ray* rays, size_t count);
 };
-
-/// The tracer a device spec names (host, auto, cl, cl:P:D), and why it was chosen.
-std::unique_ptr<Tracer> make_tracer(const std::string& spec, int threads, Layout layout, bool occlusion,
-                                    std::string& why);
 
 }  // namespace clrt

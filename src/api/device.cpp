@@ -17,8 +17,10 @@ static_assert(offsetof(Ray, origin) == offsetof(RtRay, o_x) && offsetof(Ray, tmi
 static_assert(sizeof(Hit) == 20, "Hit is the 20-byte hit file record");
 static_assert(kInvalidId == RT_INVALID, "one invalid id");
 
-std::unique_ptr<Tracer> make_tracer(const std::string& spec, int threads, Layout layout, bool occlusion,
-                                    std::string& why) {
+namespace {
+
+/// The tracer a device spec names (host, auto, cl, cl:P:D), and why it was chosen.
+std::unique_ptr<Tracer> make_tracer(const std::string& spec, int threads, Layout layout, std::string& why) {
   if (threads < 0) throw Error("threads", std::to_string(threads) + " is negative (0: all cores)");
   if (spec == "host") {
     why = "as asked";
@@ -27,17 +29,19 @@ std::unique_ptr<Tracer> make_tracer(const std::string& spec, int threads, Layout
     RunnerChoice choice = choose_runner(devices);
     why = choice.why;
     if (!choice.host())
-      return std::make_unique<ClTracer>(std::make_shared<ClContext>(devices[size_t(choice.index)].spec()), occlusion,
+      return std::make_unique<ClTracer>(std::make_shared<ClContext>(devices[size_t(choice.index)].spec()), false,
                                         "trace.cl", std::vector<std::string>{}, layout);
   } else if (spec == "cl" || spec.rfind("cl:", 0) == 0) {
     auto context = std::make_shared<ClContext>(spec);
     why = context->why();
-    return std::make_unique<ClTracer>(context, occlusion, "trace.cl", std::vector<std::string>{}, layout);
+    return std::make_unique<ClTracer>(context, false, "trace.cl", std::vector<std::string>{}, layout);
   } else {
     throw Error("--device", "'" + spec + "' is not host, cl, cl:P:D or auto");
   }
   return std::make_unique<HostTracer>(Precision::single, threads, layout);
 }
+
+}  // namespace
 
 std::vector<DeviceInfo> list_devices() {
   std::vector<DeviceInfo> out;
@@ -83,11 +87,8 @@ const World& Device::Impl::bind(const Scene& scene, const char* what) {
 
 Device::Device(const std::string& spec, const DeviceOptions& options) : impl_(std::make_unique<Impl>()) {
   Impl& im = *impl_;
-  im.spec = spec;
-  im.options = options;
   im.layout = options.layout.value_or(Layout::wide);
-  im.layout_why = options.layout ? "as asked" : default_layout_reason();
-  im.tracer = make_tracer(spec, options.threads, im.layout, false, im.why);
+  im.tracer = make_tracer(spec, options.threads, im.layout, im.why);
 }
 
 Device::~Device() = default;
@@ -99,27 +100,26 @@ std::string Device::why() const { return impl_->why; }
 Layout Device::layout() const { return impl_->layout; }
 TraceTimings Device::timings() const { return impl_->tracer->timings(); }
 
+void Device::Impl::trace_closest(const Scene& scene, const Ray* rays, size_t count) {
+  bind(scene, "closest");
+  if (count > 0) tracer->closest(RaySpan(reinterpret_cast<const RtRay*>(rays), count), hits);
+}
+
 void Device::closest(const Scene& scene, const Ray* rays, size_t count, Hit* hits) {
-  Impl& im = *impl_;
-  im.bind(scene, "closest");
-  if (count == 0) return;
-  if (!rays || !hits) throw Error("closest", "null ray or hit array");
-  im.tracer->closest(RaySpan(reinterpret_cast<const RtRay*>(rays), count), im.hits);
+  if (count > 0 && (!rays || !hits)) throw Error("closest", "null ray or hit array");
+  impl_->trace_closest(scene, rays, count);
   for (size_t i = 0; i < count; ++i) {
-    const RtHit& h = im.hits[i];
+    const RtHit& h = impl_->hits[i];
     hits[i] = Hit{h.t, h.u, h.v, h.instance_id, h.prim_id};
   }
 }
 
 void Device::closest(const Scene& scene, const Ray* rays, size_t count, const HitArrays& out) {
-  Impl& im = *impl_;
-  im.bind(scene, "closest");
-  if (count == 0) return;
-  if (!rays || !out.t || !out.u || !out.v || !out.instance || !out.primitive)
+  if (count > 0 && (!rays || !out.t || !out.u || !out.v || !out.instance || !out.primitive))
     throw Error("closest", "null ray or hit array");
-  im.tracer->closest(RaySpan(reinterpret_cast<const RtRay*>(rays), count), im.hits);
+  impl_->trace_closest(scene, rays, count);
   for (size_t i = 0; i < count; ++i) {
-    const RtHit& h = im.hits[i];
+    const RtHit& h = impl_->hits[i];
     out.t[i] = h.t, out.u[i] = h.u, out.v[i] = h.v, out.instance[i] = h.instance_id, out.primitive[i] = h.prim_id;
   }
 }
@@ -166,11 +166,9 @@ namespace {
 Image render_image(Device::Impl& im, const Scene& scene, const RenderOptions& options, RenderStats& stats) {
   const World& world = im.bind(scene, "render");
   if (!im.renderer) im.renderer = std::make_unique<Renderer>(*im.tracer);
-  Image image = im.renderer->render(world, options, stats);
-  // The renderer set its own scene on the tracer (the device path uploads the render
-  // program's buffers): the next trace sets the scene again.
-  im.blas_version = im.tlas_version = ~0ull;
-  return image;
+  // The host path sets the same buffers on the tracer and the device path has a tracer of its
+  // own (the render program's), so what the tracer was given stays as bind() recorded it.
+  return im.renderer->render(world, options, stats);
 }
 
 }  // namespace

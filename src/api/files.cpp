@@ -11,11 +11,7 @@ namespace {
 
 template <typename Record>
 std::vector<Record> read_records(const std::string& path, const char* what) {
-  require_little_endian(path);
-  std::string data = read_file(path);
-  if (data.size() % sizeof(Record) != 0)
-    throw Error(path, "size " + std::to_string(data.size()) + " is not a multiple of the " +
-                          std::to_string(sizeof(Record)) + "-byte " + what + " record");
+  std::string data = read_record_file(path, sizeof(Record), what);
   std::vector<Record> out(data.size() / sizeof(Record));
   if (!out.empty()) std::memcpy(out.data(), data.data(), data.size());
   return out;

@@ -213,37 +213,22 @@ void Scene::set_transform(uint32_t instance, const Matrix4& world_from_object) {
   if (im.world && !im.rebuild) {
     im.world->set_transform(instance, mat(world_from_object));
     im.changed = true;
-    return;
+  } else {
+    set_instance_transform(im.desc, instance, mat(world_from_object));
   }
-  const std::string where = im.where() + ": instances[" + std::to_string(instance) + "]";
-  if (instance >= im.desc.instances.size())
-    throw Error(where, "no such instance (the scene has " + std::to_string(im.desc.instances.size()) + ")");
-  Mat4 m = mat(world_from_object);
-  check_transform(m, where);
-  Instance& inst = im.desc.instances[instance];
-  inst.world_from_object = m;
-  inst.motion = Motion{};
-  inst.node_chain.reset();
 }
 
 void Scene::set_vertices(uint32_t mesh, const float* positions, size_t vertex_count) {
   Impl& im = *impl_;
-  const std::string where = im.where() + ": meshes[" + std::to_string(mesh) + "]";
-  if (!positions) throw Error(where, "no positions given");
-  check_finite(positions, 3 * vertex_count, where, "position");
+  if (!positions) throw Error(im.where() + ": meshes[" + std::to_string(mesh) + "]", "no positions given");
   std::vector<Vec3> p(vertex_count);
   for (size_t v = 0; v < vertex_count; ++v) p[v] = Vec3{positions[3 * v], positions[3 * v + 1], positions[3 * v + 2]};
   if (im.world && !im.rebuild) {
     im.world->set_positions(mesh, std::move(p));
     im.changed = true;
-    return;
+  } else {
+    set_mesh_positions(im.desc, mesh, std::move(p));
   }
-  if (mesh >= im.desc.meshes.size())
-    throw Error(where, "no such mesh (the scene has " + std::to_string(im.desc.meshes.size()) + ")");
-  if (p.size() != im.desc.meshes[mesh].positions.size())
-    throw Error(where, std::to_string(p.size()) + " vertices given, the mesh has " +
-                           std::to_string(im.desc.meshes[mesh].positions.size()));
-  im.desc.meshes[mesh].positions = std::move(p);
 }
 
 void Scene::set_time(double seconds) {

@@ -184,10 +184,10 @@ double host_mrays(const World& w, const BenchOptions& o, int width, int height) 
   return time_tracers(t, set, o.reps)[0]["mrays_median"].get<double>();
 }
 
-double rmse(const Image& a, const Image& b) {
+double rmse(const std::vector<float>& a, const std::vector<float>& b) {
   double s = 0;
-  for (size_t i = 0; i < a.rgb.size(); ++i) s += (a.rgb[i] - b.rgb[i]) * (a.rgb[i] - b.rgb[i]);
-  return std::sqrt(s / double(a.rgb.size()));
+  for (size_t i = 0; i < a.size(); ++i) s += (a[i] - b[i]) * (a[i] - b[i]);
+  return std::sqrt(s / double(a.size()));
 }
 
 }  // namespace
@@ -425,32 +425,22 @@ json bench_scaling_json(const BenchOptions& o) {
 
 json bench_convergence_json(const BenchOptions& o, Device& device) {
   check_options(o);
-  Device::Impl& im = device.impl();
-  // The renders give the device's tracer the convergence scene: the device's next trace or
-  // render must give it its own scene again, whatever happens here.
-  struct Forget {
-    Device::Impl& im;
-    ~Forget() {
-      im.scene = nullptr;
-      im.renderer.reset();
-      im.blas_version = im.tlas_version = ~0ull;
-    }
-  } forget{im};
-  Tracer& tracer = *im.tracer;
   json out = json::array();
-  World world(load_scene(assets_dir(o) + "/scenes/default.json"));
+  // Through the public Device: it gives its tracer the convergence scene and, at its next trace
+  // or render, the caller's scene again. Its renderer is kept across the renders, so render_ms
+  // is a warm renderer's time, as for the frames of clrt render.
+  Scene scene = Scene::load(assets_dir(o) + "/scenes/default.json");
   RenderOptions ro;
   ro.width = o.convergence_width;
   ro.height = o.convergence_height;
   ro.spp = 256;
-  RenderStats st;
-  Image ref = render(world, tracer, ro, st);
+  std::vector<float> ref(3 * ro.region().pixel_count()), img(ref.size());
+  device.render(scene, ro, ref.data());
   for (int spp = 1; spp <= 64; spp *= 2) {
     ro.spp = spp;
     ro.seed = 7;  // a different seed than the reference's
-    RenderStats s;
     Timer t;
-    Image img = render(world, tracer, ro, s);
+    device.render(scene, ro, img.data());
     double ms = t.ms();
     out.push_back({{"spp", spp}, {"render_ms", ms}, {"rmse", rmse(img, ref)}});
   }

@@ -1,7 +1,6 @@
 #include "world.h"
 #include "index_limits.h"
 
-#include <cmath>
 #include <cstdio>
 
 #include "core/error.h"
@@ -139,29 +138,11 @@ void World::update_instances(double t) {
 }
 
 void World::set_transform(size_t i, const Mat4& world_from_object) {
-  const std::string where = (scene_.path.empty() ? std::string("scene") : scene_.path) + ": instances[" +
-                            std::to_string(i) + "]";
-  if (i >= scene_.instances.size())
-    throw Error(where, "no such instance (the scene has " + std::to_string(scene_.instances.size()) + ")");
-  check_transform(world_from_object, where);
-  Instance& inst = scene_.instances[i];
-  inst.world_from_object = world_from_object;
-  inst.motion = Motion{};
-  inst.node_chain.reset();
+  set_instance_transform(scene_, i, world_from_object);
 }
 
 void World::set_positions(size_t m, std::vector<Vec3> positions) {
-  const std::string where = (scene_.path.empty() ? std::string("scene") : scene_.path) + ": meshes[" +
-                            std::to_string(m) + "]";
-  if (m >= scene_.meshes.size())
-    throw Error(where, "no such mesh (the scene has " + std::to_string(scene_.meshes.size()) + ")");
-  if (positions.size() != scene_.meshes[m].positions.size())
-    throw Error(where, std::to_string(positions.size()) + " vertices given, the mesh has " +
-                           std::to_string(scene_.meshes[m].positions.size()));
-  for (size_t v = 0; v < positions.size(); ++v)
-    if (!std::isfinite(positions[v].x) || !std::isfinite(positions[v].y) || !std::isfinite(positions[v].z))
-      throw Error(where, "vertex " + std::to_string(v) + " is not finite");
-  scene_.meshes[m].positions = std::move(positions);
+  set_mesh_positions(scene_, m, std::move(positions));
   mesh_moved_[m] = true;
 }
 

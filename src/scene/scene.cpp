@@ -570,6 +570,36 @@ SceneDesc parse_scene(const std::string& text, const std::string& path) {
   return scene;
 }
 
+namespace {
+std::string scene_where(const SceneDesc& s, const char* what, size_t i) {
+  return (s.path.empty() ? std::string("scene") : s.path) + ": " + what + "[" + std::to_string(i) + "]";
+}
+}  // namespace
+
+void set_instance_transform(SceneDesc& scene, size_t i, const Mat4& world_from_object) {
+  const std::string where = scene_where(scene, "instances", i);
+  if (i >= scene.instances.size())
+    throw Error(where, "no such instance (the scene has " + std::to_string(scene.instances.size()) + ")");
+  check_transform(world_from_object, where);
+  Instance& inst = scene.instances[i];
+  inst.world_from_object = world_from_object;
+  inst.motion = Motion{};
+  inst.node_chain.reset();
+}
+
+void set_mesh_positions(SceneDesc& scene, size_t m, std::vector<Vec3> positions) {
+  const std::string where = scene_where(scene, "meshes", m);
+  if (m >= scene.meshes.size())
+    throw Error(where, "no such mesh (the scene has " + std::to_string(scene.meshes.size()) + ")");
+  if (positions.size() != scene.meshes[m].positions.size())
+    throw Error(where, std::to_string(positions.size()) + " vertices given, the mesh has " +
+                           std::to_string(scene.meshes[m].positions.size()));
+  for (size_t v = 0; v < positions.size(); ++v)
+    if (!std::isfinite(positions[v].x) || !std::isfinite(positions[v].y) || !std::isfinite(positions[v].z))
+      throw Error(where, "vertex " + std::to_string(v) + " is not finite");
+  scene.meshes[m].positions = std::move(positions);
+}
+
 SceneDesc load_scene(const std::string& path, int camera) {
   std::string lower = path;
   for (char& c : lower) c = char(std::tolower(static_cast<unsigned char>(c)));

@@ -134,6 +134,13 @@ SceneDesc load_scene(const std::string& path, int camera = -1);
 /// sizes past the limits above; JSON syntax errors give line and column. Exposed for tests.
 SceneDesc parse_scene(const std::string& text, const std::string& path);
 
+/// Sets instance i's transform (checked by check_transform); its motion or node chain stops.
+/// Throws Error("path: instances[i]", ...) for a bad index or transform, leaving the scene as it was.
+void set_instance_transform(SceneDesc& scene, size_t i, const Mat4& world_from_object);
+/// Replaces mesh m's positions: the same count, all finite. Throws Error("path: meshes[m]", ...)
+/// otherwise, leaving the scene as it was.
+void set_mesh_positions(SceneDesc& scene, size_t m, std::vector<Vec3> positions);
+
 /// Checks an instance transform: finite, last row 0 0 0 1, condition number below
 /// kMaxCondition, and it and its inverse representable in float (the tracers' precision).
 /// Throws Error(where, ...) otherwise.

@@ -16,11 +16,17 @@ void require_little_endian(const std::string& path) {
   if (b != 1) throw Error(path, "ray and hit files need a little-endian host");
 }
 
-std::vector<RtRay> read_rays(const std::string& path) {
+std::string read_record_file(const std::string& path, size_t record_bytes, const char* what) {
   require_little_endian(path);
   std::string data = read_file(path);
-  if (data.size() % sizeof(RtRay) != 0)
-    throw Error(path, "size " + std::to_string(data.size()) + " is not a multiple of the 32-byte ray record");
+  if (data.size() % record_bytes != 0)
+    throw Error(path, "size " + std::to_string(data.size()) + " is not a multiple of the " +
+                          std::to_string(record_bytes) + "-byte " + what + " record");
+  return data;
+}
+
+std::vector<RtRay> read_rays(const std::string& path) {
+  std::string data = read_record_file(path, sizeof(RtRay), "ray");
   std::vector<RtRay> rays(data.size() / sizeof(RtRay));
   if (!rays.empty()) std::memcpy(rays.data(), data.data(), data.size());
   return rays;
@@ -32,10 +38,7 @@ void write_rays(const std::string& path, const std::vector<RtRay>& rays) {
 }
 
 std::vector<RtHit> read_hits(const std::string& path) {
-  require_little_endian(path);
-  std::string data = read_file(path);
-  if (data.size() % kHitRecordBytes != 0)
-    throw Error(path, "size is not a multiple of the 20-byte hit record");
+  std::string data = read_record_file(path, kHitRecordBytes, "hit");
   std::vector<RtHit> hits(data.size() / kHitRecordBytes);
   for (size_t i = 0; i < hits.size(); ++i) {
     RtHit h{};

@@ -13,6 +13,9 @@ constexpr size_t kHitRecordBytes = 20;
 
 /// Throws Error(path, ...) on a big-endian host: the record files are little-endian.
 void require_little_endian(const std::string& path);
+/// The bytes of a file of back-to-back records of `record_bytes` each; throws Error(path, ...)
+/// when its size is not a multiple of that or the host is big-endian. `what` names the record.
+std::string read_record_file(const std::string& path, size_t record_bytes, const char* what);
 
 std::vector<RtRay> read_rays(const std::string& path);
 void write_rays(const std::string& path, const std::vector<RtRay>& rays);
