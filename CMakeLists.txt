@@ -61,33 +61,43 @@ add_custom_command(OUTPUT ${CLRT_EMBEDDED_KERNELS}
   COMMENT "Building the kernel sources into the library"
   VERBATIM)
 
+# What every part of the library compiles and links with.
+add_library(clrt_config INTERFACE)
+target_include_directories(clrt_config INTERFACE include src kernels ${CLHPP_INCLUDE})
+target_compile_definitions(clrt_config INTERFACE
+  CL_HPP_TARGET_OPENCL_VERSION=120 CL_HPP_MINIMUM_OPENCL_VERSION=120 CL_HPP_ENABLE_EXCEPTIONS)
+target_link_libraries(clrt_config INTERFACE OpenCL::OpenCL nlohmann_json::nlohmann_json
+  PkgConfig::TINYOBJ PkgConfig::STB Threads::Threads)
+if(embree_FOUND)
+  target_compile_definitions(clrt_config INTERFACE CLRT_HAVE_EMBREE=1)
+  target_link_libraries(clrt_config INTERFACE embree)
+endif()
+
+# The public API's implementation (src/api, src/bench), compiled once for both libraries below.
+file(GLOB CLRT_API_SOURCES CONFIGURE_DEPENDS src/api/*.cpp src/bench/*.cpp)
+add_library(clrt_api_objects OBJECT ${CLRT_API_SOURCES})
+set_target_properties(clrt_api_objects PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_link_libraries(clrt_api_objects PUBLIC clrt_config)
+# Where the benchmark finds its meshes and scenes unless BenchOptions::assets_dir names a folder.
+set_property(SOURCE src/bench/bench.cpp APPEND PROPERTY COMPILE_DEFINITIONS CLRT_ASSET_DIR="${CMAKE_SOURCE_DIR}/assets")
+
 file(GLOB CLRT_LIB_SOURCES CONFIGURE_DEPENDS
-  src/api/*.cpp src/core/*.cpp src/scene/*.cpp src/bvh/*.cpp src/trace/*.cpp src/render/*.cpp src/bench/*.cpp)
+  src/core/*.cpp src/scene/*.cpp src/bvh/*.cpp src/trace/*.cpp src/render/*.cpp)
 # clrt_lib: everything, for the command line and the tests (which reach the internals). Position
 # independent, so the shared library and the Python module can take its objects.
-add_library(clrt_lib STATIC ${CLRT_LIB_SOURCES} ${CLRT_EMBEDDED_KERNELS})
+add_library(clrt_lib STATIC ${CLRT_LIB_SOURCES} ${CLRT_EMBEDDED_KERNELS} $<TARGET_OBJECTS:clrt_api_objects>)
 set_target_properties(clrt_lib PROPERTIES POSITION_INDEPENDENT_CODE ON)
-target_include_directories(clrt_lib PUBLIC include src kernels ${CLHPP_INCLUDE})
+target_link_libraries(clrt_lib PUBLIC clrt_config)
 target_include_directories(clrt_lib PRIVATE ${TINYGLTF_INCLUDE})
 # Every file that includes tiny_gltf.h must see the same configuration: no image writer, and
 # external images left to clrt (read and checked as OBJ textures are).
 target_compile_definitions(clrt_lib PRIVATE TINYGLTF_NO_STB_IMAGE_WRITE TINYGLTF_NO_EXTERNAL_IMAGE)
-# Where the benchmark finds its meshes and scenes unless BenchOptions::assets_dir names a folder.
-set_property(SOURCE src/bench/bench.cpp APPEND PROPERTY COMPILE_DEFINITIONS CLRT_ASSET_DIR="${CMAKE_SOURCE_DIR}/assets")
-target_compile_definitions(clrt_lib PUBLIC
-  CL_HPP_TARGET_OPENCL_VERSION=120 CL_HPP_MINIMUM_OPENCL_VERSION=120 CL_HPP_ENABLE_EXCEPTIONS)
-target_link_libraries(clrt_lib PUBLIC OpenCL::OpenCL nlohmann_json::nlohmann_json
-  PkgConfig::TINYOBJ PkgConfig::STB Threads::Threads)
-if(embree_FOUND)
-  target_compile_definitions(clrt_lib PUBLIC CLRT_HAVE_EMBREE=1)
-  target_link_libraries(clrt_lib PUBLIC embree)
-endif()
 
 # libclrt.so: the public API (include/clrt/) and nothing else; the internals are linked in from
 # clrt_lib and hidden by a version script, so a program built against the installed package
-# needs only the public headers (the C++ standard library's) and this library.
-file(GLOB CLRT_API_SOURCES CONFIGURE_DEPENDS src/api/*.cpp src/bench/*.cpp)
-add_library(clrt_shared SHARED ${CLRT_API_SOURCES})
+# needs only the public headers (the C++ standard library's) and this library. Its own objects
+# define the API, so the linker takes only the internals from clrt_lib.
+add_library(clrt_shared SHARED $<TARGET_OBJECTS:clrt_api_objects>)
 set_target_properties(clrt_shared PROPERTIES OUTPUT_NAME clrt EXPORT_NAME clrt VERSION ${PROJECT_VERSION}
   SOVERSION ${PROJECT_VERSION_MAJOR})
 target_link_libraries(clrt_shared PRIVATE clrt_lib)
@@ -106,10 +116,8 @@ add_executable(clrt ${CLRT_APP_SOURCES})
 target_link_libraries(clrt PRIVATE clrt_lib CLI11::CLI11)
 
 # The Python module (python/, issue #13 item 4): built on the public API when pybind11 and the
-# Python 3 headers are found. It links clrt_lib's objects into a shared module, so they must be
-# position independent.
+# Python 3 headers are found; it links clrt_lib's (position independent) objects.
 option(CLRT_PYTHON "build the Python module clrt (python/; needs pybind11 and Python 3 headers)" ON)
-set_target_properties(clrt_lib PROPERTIES POSITION_INDEPENDENT_CODE ON)
 add_subdirectory(python)
 
 if(CLRT_FUZZ)
