@@ -61,7 +61,8 @@ std::string bench_quality(const std::string& scene_path, const BenchOptions& opt
 std::string bench_scaling(const BenchOptions& options = {});
 
 /// Render convergence of scenes/default.json on `device`: the RMSE (linear RGB) of renders at
-/// 1, 2, ..., 64 samples per pixel against one at 256, and each render's time.
+/// 1, 2, ..., 64 samples per pixel against one at 256, and each render's time (the device's
+/// renderer is kept across them, as for the frames of clrt render).
 std::string bench_convergence(const BenchOptions& options, Device& device);
 
 /// The benchmark's secondary rays, for the closest hits of `primary` (camera_rays, or any
