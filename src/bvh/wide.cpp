@@ -38,23 +38,35 @@ constexpr uint32_t kMergeTriangles = 2 * RT_PACKET;
 }  // namespace
 
 void order_lanes(RtWideNode& n) {
-  double key[RT_WIDTH];
+  // Eight doubles and eight 64-bit masks of GCC/Clang's vector extensions (the host side of
+  // kernels/rt_simd.h): the keys of one octant in one register.
+  static_assert(RT_WIDTH == 8, "one vector of keys per node");
+  typedef double D8 __attribute__((vector_size(8 * sizeof(double))));
+  typedef long long M8 __attribute__((vector_size(8 * sizeof(long long))));
+  D8 cx, cy, cz;
+  M8 used, index;
+  for (int i = 0; i < RT_WIDTH; ++i) {
+    cx[i] = double(n.min_x[i]) + double(n.max_x[i]);
+    cy[i] = double(n.min_y[i]) + double(n.max_y[i]);
+    cz[i] = double(n.min_z[i]) + double(n.max_z[i]);
+    used[i] = n.child[i] == RT_INVALID ? 0 : -1;
+    index[i] = i;
+  }
+  const D8 inf = D8{} + std::numeric_limits<double>::infinity();
+  uint32_t rows[RT_WIDTH] = {};  // each rank's slots of the four octants, shifted into place
   for (int q = 0; q < 4; ++q) {
     const double sy = q & 1 ? -1.0 : 1.0, sz = q & 2 ? -1.0 : 1.0;
-    for (int i = 0; i < RT_WIDTH; ++i) {
-      double k = double(n.min_x[i]) + double(n.max_x[i]) + sy * (double(n.min_y[i]) + double(n.max_y[i])) +
-                 sz * (double(n.min_z[i]) + double(n.max_z[i]));
-      key[i] = n.child[i] == RT_INVALID || !(k == k) ? std::numeric_limits<double>::infinity() : k;
-    }
-    uint32_t slot[RT_WIDTH];
-    for (int i = 0; i < RT_WIDTH; ++i) {  // insertion sort, stable
-      int j = i;
-      for (; j > 0 && key[slot[j - 1]] > key[i]; --j) slot[j] = slot[j - 1];
-      slot[j] = uint32_t(i);
-    }
-    const uint32_t shift = RT_ORDER_SHIFT + 3u * uint32_t(q);
-    for (int r = 0; r < RT_WIDTH; ++r) n.meta[r] = (n.meta[r] & ~(7u << shift)) | slot[r] << shift;
+    const D8 k = cx + sy * cy + sz * cz;
+    const D8 key = (used & (k == k)) ? k : inf;
+    // A stable sort by rank: lane j goes after every lane of smaller key and every earlier
+    // lane of equal key. Counting compares all pairs at once and leaves no data-dependent
+    // branch (the insertion sort's branches were most of a TLAS collapse, perf).
+    M8 rank = M8{};
+    for (int i = 0; i < RT_WIDTH; ++i) rank -= (key[i] < key) | ((key[i] == key) & (i < index));
+    for (int j = 0; j < RT_WIDTH; ++j) rows[rank[j]] |= uint32_t(j) << (RT_ORDER_SHIFT + 3u * uint32_t(q));
   }
+  const uint32_t order_bits = 0xFFFu << RT_ORDER_SHIFT;
+  for (int r = 0; r < RT_WIDTH; ++r) n.meta[r] = (n.meta[r] & ~order_bits) | rows[r];
 }
 
 namespace {
