@@ -1,9 +1,13 @@
 // BLAS and TLAS invariants, refit against rebuild.
 #include <doctest/doctest.h>
 
+#include <cmath>
+#include <cstring>
 #include <random>
 
 #include "bvh/blas.h"
+#include "bvh/cluster_builder.h"
+#include "bvh/morton.h"
 #include "bvh/tlas.h"
 #include "core/error.h"
 #include "mesh_gen.h"
@@ -68,8 +72,10 @@ std::vector<Aabb> triangle_boxes(const Mesh& m) {
   return boxes;
 }
 
-void check_blas(const Mesh& mesh) {
-  Blas b = Blas::build(mesh);
+void check_blas(const Mesh& mesh, BuildQuality quality = BuildQuality::medium) {
+  BuildOptions options;
+  options.quality = quality;
+  Blas b = Blas::build(mesh, options);
   std::vector<uint32_t> order;
   for (const RtTriangle& t : b.triangles()) order.push_back(t.prim_id);
   size_t nondegenerate = 0;
@@ -80,7 +86,7 @@ void check_blas(const Mesh& mesh) {
   }
   check_tree(b.nodes(), triangle_boxes(mesh), order, nondegenerate);
   CHECK(b.stats().depth <= RT_MAX_DEPTH);
-  MESSAGE(mesh.name << ": " << mesh.triangle_count() << " triangles, " << b.stats().nodes << " nodes, depth "
+  MESSAGE(mesh.name << " (" << std::string(quality_name(quality)) << "): " << mesh.triangle_count() << " triangles, " << b.stats().nodes << " nodes, depth "
                     << b.stats().depth << ", SAH " << b.stats().sah_cost << ", " << b.stats().build_ms << " ms");
 }
 
@@ -105,6 +111,7 @@ TEST_CASE("BLAS invariants on real meshes") {
   for (const char* f : {"bunny.obj", "armadillo.obj", "dragon_871k.obj"}) {
     Mesh m = load_obj(test::cached_mesh(f), f);
     check_blas(m);
+    check_blas(m, BuildQuality::fast);
   }
 }
 
@@ -118,17 +125,23 @@ TEST_CASE("BLAS on degenerate input terminates within the stack depth") {
     same.indices.insert(same.indices.end(), {b, b + 1, b + 2});
   }
   check_blas(same);
+  check_blas(same, BuildQuality::fast);
   Mesh one;
   one.name = "one";
   one.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
   one.indices = {0, 1, 2};
   check_blas(one);
+  check_blas(one, BuildQuality::fast);
   Mesh empty;
-  CHECK(Blas::build(empty).empty());
   Mesh zero;  // zero-area only: nothing to hit, empty BVH
   zero.positions = {{0, 0, 0}, {1, 1, 1}, {2, 2, 2}};
   zero.indices = {0, 1, 2, 0, 0, 0};
-  CHECK(Blas::build(zero).empty());
+  for (BuildQuality q : {BuildQuality::fast, BuildQuality::medium, BuildQuality::high}) {
+    BuildOptions o;
+    o.quality = q;
+    CHECK(Blas::build(empty, o).empty());
+    CHECK(Blas::build(zero, o).empty());
+  }
 }
 
 TEST_CASE("refit after deformation matches the boxes of a fresh build's triangles") {
@@ -190,5 +203,105 @@ TEST_CASE("BLAS from stored arrays: a node with two parents (a graph, not a tree
   } catch (const Error& e) {
     CHECK(std::string(e.what()).find("forged.clrt") != std::string::npos);
     CHECK(std::string(e.what()).find("more than one parent") != std::string::npos);
+  }
+}
+
+namespace {
+
+/// Morton code by the definition: bit 3k + 2 of the code is bit k of x's 10-bit cell, 3k + 1
+/// of y's, 3k of z's (cells floor(1024 v) clamped to 0..1023), computed in double.
+uint32_t morton_by_definition(double x, double y, double z) {
+  auto cell = [](double v) { return uint32_t(std::min(1023.0, std::max(0.0, std::floor(v * 1024.0)))); };
+  const uint32_t c[3] = {cell(x), cell(y), cell(z)};
+  uint32_t code = 0;
+  for (int k = 0; k < 10; ++k)
+    for (int a = 0; a < 3; ++a) code |= (c[a] >> k & 1u) << (3 * k + 2 - a);
+  return code;
+}
+
+/// Boxes scattered in a slab, with repeats (equal codes), empty, NaN and infinite ones.
+std::vector<Aabb> scattered_boxes(size_t n, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-3.0f, 5.0f), size(0.0f, 0.05f);
+  std::vector<Aabb> boxes(n);
+  for (size_t i = 0; i < n; ++i) {
+    if (i % 97 == 5) continue;  // empty
+    if (i % 13 == 0 && i > 0) {
+      boxes[i] = boxes[i - 1 - i % 7];  // a repeat of an earlier box
+      continue;
+    }
+    Vec3 lo{u(rng), 0.25f * u(rng), u(rng)};
+    boxes[i].grow(lo);
+    boxes[i].grow(lo + Vec3{size(rng), size(rng), size(rng)});
+    if (i % 101 == 7) boxes[i].max.y = NAN;
+    if (i % 103 == 9) boxes[i].min.x = -INFINITY;
+  }
+  return boxes;
+}
+
+}  // namespace
+
+TEST_CASE("Morton order: the codes of the valid box centres ascending, equal codes in index order, on any thread count") {
+  CHECK(morton_by_definition(1.0, 1.0, 1.0) == (1u << 30) - 1u);
+  for (size_t n : {size_t(0), size_t(1), size_t(1000), size_t(70000)}) {
+    const std::vector<Aabb> boxes = scattered_boxes(n, 11);
+    // The oracle: centre bounds, codes by definition, a stable sort.
+    std::vector<uint32_t> valid;
+    Aabb centres;
+    for (size_t i = 0; i < n; ++i)
+      if (box_ok(boxes[i])) valid.push_back(uint32_t(i)), centres.grow(boxes[i].center());
+    const Vec3 e = centres.extent();
+    std::vector<uint32_t> code(n, 0);
+    for (uint32_t i : valid) {
+      const Vec3 c = boxes[i].center() - centres.min;
+      code[i] = morton_by_definition(e.x > 0 ? c.x / e.x : 0, e.y > 0 ? c.y / e.y : 0, e.z > 0 ? c.z / e.z : 0);
+    }
+    std::vector<uint32_t> expected = valid;
+    std::stable_sort(expected.begin(), expected.end(), [&](uint32_t a, uint32_t b) { return code[a] < code[b]; });
+    for (int threads : {1, 2, 5}) {
+      const std::vector<uint64_t> keys = morton_sorted(boxes, threads);
+      INFO(n << " boxes, " << threads << " threads");
+      REQUIRE(keys.size() == expected.size());
+      for (size_t k = 0; k < keys.size(); ++k) {
+        INFO("place " << k);
+        REQUIRE(uint32_t(keys[k]) == expected[k]);
+        REQUIRE(uint32_t(keys[k] >> 32) == code[expected[k]]);
+      }
+    }
+  }
+}
+
+TEST_CASE("clustered build (fast quality): leaves are Morton cells of at most 8, in Morton order, the same on any thread count") {
+  const std::vector<Aabb> boxes = scattered_boxes(60000, 5);
+  std::vector<uint32_t> place(boxes.size(), RT_INVALID);  // each valid box's place in Morton order
+  const std::vector<uint64_t> keys = morton_sorted(boxes, 1);
+  for (size_t k = 0; k < keys.size(); ++k) place[uint32_t(keys[k])] = uint32_t(k);
+  auto box_of = [&](size_t i) { return boxes[i]; };
+  BuildOptions o;
+  o.threads = 1;
+  const BuiltTree tree = build_clustered_sah(boxes.size(), box_of, o, 8);
+  check_tree(tree.nodes, boxes, tree.order, keys.size());
+  size_t leaves = 0;
+  for (const RtNode& n : tree.nodes) {
+    if (n.count == 0) continue;
+    leaves++;
+    INFO("leaf at slot " << n.left_first);
+    REQUIRE(n.count <= 8);
+    // a cell: consecutive places in Morton order whose codes share every bit above the
+    // highest one that differs between the cell and its neighbours
+    const uint32_t first = place[tree.order[n.left_first]];
+    for (uint32_t k = 0; k < n.count; ++k) REQUIRE(place[tree.order[n.left_first + k]] == first + k);
+    const uint32_t lo = uint32_t(keys[first] >> 32), hi = uint32_t(keys[first + n.count - 1] >> 32);
+    const uint32_t span = lo == hi ? 0u : 32u - uint32_t(__builtin_clz(lo ^ hi));  // bits that vary inside
+    if (first > 0 && span > 0) CHECK((uint32_t(keys[first - 1] >> 32) >> span) != (lo >> span));
+    if (first + n.count < keys.size() && span > 0) CHECK((uint32_t(keys[first + n.count] >> 32) >> span) != (hi >> span));
+  }
+  CHECK(leaves >= keys.size() / 8);
+  for (int threads : {2, 4}) {
+    o.threads = threads;
+    const BuiltTree again = build_clustered_sah(boxes.size(), box_of, o, 8);
+    CHECK(again.order == tree.order);
+    REQUIRE(again.nodes.size() == tree.nodes.size());
+    CHECK(std::memcmp(again.nodes.data(), tree.nodes.data(), tree.nodes.size() * sizeof(RtNode)) == 0);
   }
 }

@@ -43,8 +43,9 @@ struct Hit {
 };
 
 /// How much work a BLAS build spends on its tree (README "Build quality"): fast (the binned
-/// SAH with fewer bins and larger leaves), medium (the binned SAH), high (spatial splits,
-/// Stich et al. 2009, then reinsertion, Bittner et al. 2013).
+/// SAH over Morton cells of up to 8 triangles, as in HLBVH, Pantaleoni & Luebke 2010), medium
+/// (the binned SAH), high (spatial splits, Stich et al. 2009, then reinsertion, Bittner et al.
+/// 2013).
 enum class BuildQuality { fast, medium, high };
 
 /// The BVH arrays a tracer walks: binary (the canonical tree), wide (8-wide nodes, 4-triangle

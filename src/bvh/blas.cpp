@@ -1,4 +1,5 @@
 #include "blas.h"
+#include "cluster_builder.h"
 #include "index_limits.h"
 
 #include "core/error.h"
@@ -35,10 +36,11 @@ bool has_area(const Vec3& a, const Vec3& b, const Vec3& c) {
   return finite(n) && (n.x != 0 || n.y != 0 || n.z != 0);
 }
 
-/// The fast quality's binned SAH: fewer bins, and nodes of 4 triangles or fewer are leaves
-/// (one packet of the wide layout): 575k nodes instead of 958k on the 871k dragon, SAH 51.00
-/// against 49.10.
-constexpr int kFastBins = 8, kFastMinLeaf = 4;
+/// The fast quality: Morton cells of up to two packets' triangles, each a leaf
+/// (build_clustered_sah). Measured on the 871k dragon (wide SAH cost, SAH build over the
+/// cells): cells of 4 / 8 / 16 gave 18.84 / 19.51 / 23.27 against 18.13 for medium, in 60 /
+/// 23 / 12 ms.
+constexpr uint32_t kFastCluster = 2 * RT_PACKET;
 
 }  // namespace
 
@@ -57,18 +59,19 @@ Blas Blas::build(const Mesh& mesh, const BuildOptions& options) {
         options);
     reinsert_optimize(tree);
   } else {
-    BuildOptions o = options;
-    if (o.quality == BuildQuality::fast) o.bins = kFastBins, o.min_leaf = kFastMinLeaf;
-    // The builder asks for each box once, from its threads; nothing is stored per triangle.
-    tree = build_binned_sah(
-        n,
-        [&](size_t i) {
-          Vec3 a = mesh.vertex(i, 0), b = mesh.vertex(i, 1), c = mesh.vertex(i, 2);
-          Aabb box;
-          if (has_area(a, b, c)) box.grow(a), box.grow(b), box.grow(c);
-          return box;
-        },
-        o);
+    // The builders ask for each box once, from their threads; nothing is stored per triangle
+    // at medium quality.
+    auto box_of = [&](size_t i) {
+      Vec3 a = mesh.vertex(i, 0), b = mesh.vertex(i, 1), c = mesh.vertex(i, 2);
+      Aabb box;
+      if (has_area(a, b, c)) box.grow(a), box.grow(b), box.grow(c);
+      return box;
+    };
+    if (options.quality == BuildQuality::fast) {
+      tree = build_clustered_sah(n, box_of, options, kFastCluster);
+    } else {
+      tree = build_binned_sah(n, box_of, options);
+    }
   }
   Blas blas;
   blas.nodes_ = std::move(tree.nodes);

@@ -607,8 +607,6 @@ class ScratchArray {
   T* p_;
 };
 
-bool box_ok(const Aabb& b) { return !b.empty() && finite(b.min) && finite(b.max); }
-
 /// Number of chunks for n primitives of a top-level node: a function of n alone, so the
 /// partition (and so the tree) does not depend on the thread count.
 uint32_t chunk_count(uint32_t n) { return std::max<uint32_t>(1, std::min<uint32_t>(64, n / kChunk)); }

@@ -9,6 +9,7 @@
 
 #include "core/error.h"
 #include "core/timer.h"
+#include "morton.h"
 #include "rt_simd.h"
 
 namespace clrt {
@@ -22,19 +23,6 @@ TlasBuilder parse_tlas_builder(const std::string& name) {
 const char* tlas_builder_name(TlasBuilder b) { return b == TlasBuilder::ploc ? "ploc" : "sah"; }
 
 namespace {
-
-/// 30-bit Morton code of a point normalised to [0, 1]^3.
-uint32_t morton(Vec3 p) {
-  auto spread = [](uint32_t v) {
-    v = (v * 0x00010001u) & 0xFF0000FFu;
-    v = (v * 0x00000101u) & 0x0F00F00Fu;
-    v = (v * 0x00000011u) & 0xC30C30C3u;
-    v = (v * 0x00000005u) & 0x49249249u;
-    return v;
-  };
-  auto q = [](float x) { return uint32_t(std::min(1023.0f, std::max(0.0f, x * 1024.0f))); };
-  return (spread(q(p.x)) << 2) | (spread(q(p.y)) << 1) | spread(q(p.z));
-}
 
 /// A node of the clustering before relabelling: a leaf (left < 0) holds primitive prim.
 struct TmpNode {
@@ -124,21 +112,6 @@ std::pair<float, int32_t> ploc_row(const Clusters& c, int32_t i, int32_t count, 
   return {row_best, row_index};
 }
 
-bool box_ok(const Aabb& b) { return !b.empty() && finite(b.min) && finite(b.max); }
-
-/// Sorts (30-bit code, index) pairs made in index order by code, equal codes staying in index
-/// order (so as std::sort on the pairs would): three stable counting passes of 10 bits.
-void sort_by_code(std::vector<std::pair<uint32_t, uint32_t>>& keyed) {
-  std::vector<std::pair<uint32_t, uint32_t>> other(keyed.size());
-  for (int shift = 0; shift < 30; shift += 10) {
-    uint32_t start[1025] = {};
-    for (const auto& k : keyed) start[((k.first >> shift) & 1023) + 1]++;
-    for (int b = 0; b < 1024; ++b) start[b + 1] += start[b];
-    for (const auto& k : keyed) other[start[(k.first >> shift) & 1023]++] = k;
-    keyed.swap(other);
-  }
-}
-
 /// One step outward from f, as std::nextafter(f, -inf) and std::nextafter(f, +inf).
 float step_down(float f) {
   if (!(f > -INFINITY)) return f;  // -inf, NaN
@@ -156,27 +129,15 @@ float step_up(float f) { return -step_down(-f); }
 BuiltTree build_ploc(const std::vector<Aabb>& boxes, int radius) {
   BuiltTree out;
   const int32_t r = std::max(1, radius);
-  Aabb centers;
-  for (const Aabb& b : boxes)
-    if (box_ok(b)) centers.grow(b.center());
-  std::vector<std::pair<uint32_t, uint32_t>> keyed;
-  keyed.reserve(boxes.size());
-  Vec3 ext = centers.extent();
-  for (size_t i = 0; i < boxes.size(); ++i) {
-    const Aabb& b = boxes[i];
-    if (!box_ok(b)) continue;
-    Vec3 c = b.center() - centers.min;
-    Vec3 p{ext.x > 0 ? c.x / ext.x : 0, ext.y > 0 ? c.y / ext.y : 0, ext.z > 0 ? c.z / ext.z : 0};
-    keyed.push_back({morton(p), uint32_t(i)});
-  }
-  if (keyed.empty()) return out;
-  sort_by_code(keyed);
-  const size_t n = keyed.size();
+  const std::vector<uint64_t> sorted = morton_sorted(boxes);
+  if (sorted.empty()) return out;
+  const size_t n = sorted.size();
   std::vector<TmpNode> tmp;
   tmp.reserve(n * 2);
   const size_t pad = size_t(r) + 4;
   Clusters cur(n, pad), next(n, pad);
-  for (auto& [code, prim] : keyed) {
+  for (uint64_t key : sorted) {
+    const uint32_t prim = uint32_t(key);
     TmpNode t;
     t.box = boxes[prim];
     t.prim = prim;

@@ -28,4 +28,7 @@ struct Aabb {
   }
 };
 
+/// A box the builders take: not empty, corners finite.
+inline bool box_ok(const Aabb& b) { return !b.empty() && finite(b.min) && finite(b.max); }
+
 }  // namespace clrt
