@@ -186,6 +186,26 @@ TEST_CASE("wide collapse: every triangle in one packet lane, boxes contain their
   check_collapse(one, "one triangle");
 }
 
+TEST_CASE("wide collapse: a large tree's parallel collapse gives the same arrays on 1, 2 and 4 threads") {
+  SceneDesc s = load_scene(test::cached_mesh("dragon_202k.obj"));
+  for (BuildQuality q : {BuildQuality::fast, BuildQuality::high}) {
+    BuildOptions o;
+    o.quality = q;
+    Blas b = Blas::build(s.meshes[0], o);
+    REQUIRE(b.nodes().size() >= 65536);  // the parallel path
+    const WideTree one = collapse_blas(b.nodes(), b.triangles(), RT_WIDTH, 1);
+    for (int threads : {2, 4}) {
+      const WideTree w = collapse_blas(b.nodes(), b.triangles(), RT_WIDTH, threads);
+      INFO(quality_name(q) << " build, " << threads << " threads");
+      REQUIRE(w.nodes.size() == one.nodes.size());
+      REQUIRE(w.packets.size() == one.packets.size());
+      CHECK(std::memcmp(w.nodes.data(), one.nodes.data(), one.nodes.size() * sizeof(RtWideNode)) == 0);
+      CHECK(std::memcmp(w.packets.data(), one.packets.data(), one.packets.size() * sizeof(RtTriPacket)) == 0);
+    }
+    validate_wide(one, b.triangles().size(), s.meshes[0].triangle_count(), "dragon_202k");
+  }
+}
+
 TEST_CASE("wide collapse: narrower collapses leave the upper lanes empty and make more nodes") {
   SceneDesc s = load_scene(test::cached_mesh("bunny.obj"));
   Blas b = Blas::build(s.meshes[0]);

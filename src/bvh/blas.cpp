@@ -83,13 +83,13 @@ Blas Blas::build(const Mesh& mesh, const BuildOptions& options) {
   blas.stats_ = tree_stats(blas.nodes_);
   blas.stats_.build_ms = timer.ms();
   blas.quality_ = options.quality;
-  blas.collapse();
+  blas.collapse(options.threads);
   return blas;
 }
 
-void Blas::collapse() {
+void Blas::collapse(int threads) {
   Timer timer;
-  wide_ = collapse_blas(nodes_, tris_);
+  wide_ = collapse_blas(nodes_, tris_, RT_WIDTH, threads);
   collapse_ms_ = timer.ms();
 }
 

@@ -48,7 +48,7 @@ class Blas {
   BuildStats stats_;
   BuildQuality quality_ = BuildQuality::medium;
   double collapse_ms_ = 0;
-  void collapse();
+  void collapse(int threads);
 };
 
 /// Triangle record for triangle prim of a mesh.

@@ -117,103 +117,195 @@ void greedy_lanes(const std::vector<RtNode>& bin, int width, LeafLike leaf_like,
   }
 }
 
-/// The shared collapse. leaf_like(b): binary node b becomes one leaf; emit_leaf(b) returns
-/// its (first, count) in the output's units.
+/// A wide node to fill (its index in the output) from the binary node below it.
+struct Pending {
+  uint32_t wide, binary;
+};
+
+/// Fills out[p.wide]'s lanes from binary node p.binary (greedy_lanes; the node itself when it
+/// is one leaf, which happens only at the top of a tree that is one leaf). Each inner lane
+/// gets a fresh empty node appended to out and to todo. leaf_like(b): binary node b becomes
+/// one leaf; emit_leaf(b) returns its (first, count) in the output's units.
 template <typename LeafLike, typename EmitLeaf>
-void collapse(const std::vector<RtNode>& bin, int width, LeafLike leaf_like, EmitLeaf emit_leaf,
-              std::vector<RtWideNode>& out) {
-  out.clear();
-  if (width < 2 || width > RT_WIDTH) throw Error("wide layout", "width must be 2 to 8");
-  if (bin.empty()) return;
-  reserve_huge(out, bin.size() / 4 + 1);
-  struct Pending {
-    uint32_t wide, binary;
-  };
-  std::vector<Pending> todo{{0, 0}};
-  out.push_back(empty_wide_node());
+void collapse_node(const std::vector<RtNode>& bin, int width, LeafLike& leaf_like, EmitLeaf& emit_leaf, Pending p,
+                   std::vector<RtWideNode>& out, std::vector<Pending>& todo, std::vector<uint32_t>& lanes) {
+  lanes.clear();
+  const RtNode& root = bin[p.binary];
+  if (root.count > 0 || leaf_like(p.binary)) {
+    lanes.push_back(p.binary);
+  } else {
+    greedy_lanes(bin, width, leaf_like, p.binary, lanes);
+  }
+  for (size_t i = 0; i < lanes.size(); ++i) {
+    uint32_t b = lanes[i];
+    const RtNode& n = bin[b];
+    set_lane_box(out[p.wide], int(i), n);
+    if (n.count > 0 || leaf_like(b)) {
+      std::pair<uint32_t, uint32_t> leaf = emit_leaf(b);
+      if (leaf.second > RT_LEAF_MASK)
+        throw Error("wide layout", "a leaf of " + std::to_string(leaf.second) + " primitives is more than " +
+                                       std::to_string(RT_LEAF_MASK) + ", the most a wide node lane holds");
+      out[p.wide].child[i] = leaf.first;
+      out[p.wide].meta[i] = leaf.second;
+    } else {
+      uint32_t child = uint32_t(out.size());
+      out[p.wide].child[i] = child;
+      out[p.wide].meta[i] = 0;
+      out.push_back(empty_wide_node());
+      todo.push_back({child, b});
+    }
+  }
+  order_lanes(out[p.wide]);
+}
+
+/// The collapse of the binary subtree under `binary` into out, whose node `wide` (existing)
+/// takes its root; nodes in depth-first order, children after their parents.
+template <typename LeafLike, typename EmitLeaf>
+void collapse_subtree(const std::vector<RtNode>& bin, int width, LeafLike leaf_like, EmitLeaf emit_leaf,
+                      Pending root, std::vector<RtWideNode>& out) {
+  std::vector<Pending> todo{root};
   std::vector<uint32_t> lanes;
   while (!todo.empty()) {
     Pending p = todo.back();
     todo.pop_back();
-    lanes.clear();
-    const RtNode& root = bin[p.binary];
-    if (root.count > 0 || leaf_like(p.binary)) {
-      lanes.push_back(p.binary);  // only at the top: a tree that is one leaf
-    } else {
-      greedy_lanes(bin, width, leaf_like, p.binary, lanes);
-    }
-    for (size_t i = 0; i < lanes.size(); ++i) {
-      uint32_t b = lanes[i];
-      const RtNode& n = bin[b];
-      set_lane_box(out[p.wide], int(i), n);
-      if (n.count > 0 || leaf_like(b)) {
-        std::pair<uint32_t, uint32_t> leaf = emit_leaf(b);
-        if (leaf.second > RT_LEAF_MASK)
-          throw Error("wide layout", "a leaf of " + std::to_string(leaf.second) + " primitives is more than " +
-                                         std::to_string(RT_LEAF_MASK) + ", the most a wide node lane holds");
-        out[p.wide].child[i] = leaf.first;
-        out[p.wide].meta[i] = leaf.second;
-      } else {
-        uint32_t child = uint32_t(out.size());
-        out[p.wide].child[i] = child;
-        out[p.wide].meta[i] = 0;
-        out.push_back(empty_wide_node());
-        todo.push_back({child, b});
-      }
-    }
-    order_lanes(out[p.wide]);
+    collapse_node(bin, width, leaf_like, emit_leaf, p, out, todo, lanes);
   }
+}
+
+void check_width(int width) {
+  if (width < 2 || width > RT_WIDTH) throw Error("wide layout", "width must be 2 to 8");
+}
+
+/// BLAS collapses of at least this many binary nodes run in parallel.
+constexpr size_t kParallelCollapse = 65536;
+
+/// Packs the triangles under binary node b (leaf order) into packets from dst on; returns
+/// how many.
+uint32_t emit_packets(const std::vector<RtNode>& bin, const std::vector<RtTriangle>& tris, uint32_t b,
+                      std::vector<uint32_t>& slots, std::vector<uint32_t>& stack, RtTriPacket* dst) {
+  slots.clear();
+  stack.assign(1, b);
+  while (!stack.empty()) {
+    const RtNode& n = bin[stack.back()];
+    stack.pop_back();
+    if (n.count > 0) {
+      for (uint32_t k = 0; k < n.count; ++k) slots.push_back(n.left_first + k);
+    } else {
+      stack.push_back(n.left_first + 1);
+      stack.push_back(n.left_first);
+    }
+  }
+  uint32_t count = 0;
+  for (size_t k = 0; k < slots.size(); k += RT_PACKET) {
+    RtTriPacket p{};
+    for (int l = 0; l < RT_PACKET; ++l) {
+      p.prim_id[l] = p.tri_index[l] = RT_INVALID;  // unused lanes: ids invalid, vertices 0
+      if (k + size_t(l) >= slots.size()) continue;
+      const RtTriangle& tri = tris[slots[k + size_t(l)]];
+      p.v0[0][l] = tri.v0_x, p.v0[1][l] = tri.v0_y, p.v0[2][l] = tri.v0_z;
+      p.v1[0][l] = tri.v1_x, p.v1[1][l] = tri.v1_y, p.v1[2][l] = tri.v1_z;
+      p.v2[0][l] = tri.v2_x, p.v2[1][l] = tri.v2_y, p.v2[2][l] = tri.v2_z;
+      p.prim_id[l] = tri.prim_id;
+      p.tri_index[l] = slots[k + size_t(l)];
+    }
+    dst[count++] = p;
+  }
+  return count;
 }
 
 }  // namespace
 
-WideTree collapse_blas(const std::vector<RtNode>& bin, const std::vector<RtTriangle>& tris, int width) {
+WideTree collapse_blas(const std::vector<RtNode>& bin, const std::vector<RtTriangle>& tris, int width, int threads) {
   WideTree t;
-  if (width < 2 || width > RT_WIDTH) throw Error("wide layout", "width must be 2 to 8");
-  // Triangles under each binary node (children follow their parents: one backward pass).
-  std::vector<uint32_t> under(bin.size(), 0);
-  for (size_t i = bin.size(); i-- > 0;)
-    under[i] = bin[i].count > 0 ? bin[i].count : under[bin[i].left_first] + under[bin[i].left_first + 1];
-  std::vector<uint32_t> slots, stack;
+  check_width(width);
+  if (bin.empty()) return t;
+  // Triangles under each binary node, and the packets its wide leaves will take (a leaf's
+  // packets do not depend on the greedy choices above it); children follow their parents, so
+  // one backward pass.
+  std::vector<uint32_t> under(bin.size(), 0), packets_under(bin.size(), 0);
+  for (size_t i = bin.size(); i-- > 0;) {
+    const RtNode& n = bin[i];
+    under[i] = n.count > 0 ? n.count : under[n.left_first] + under[n.left_first + 1];
+    packets_under[i] = n.count > 0 || under[i] <= kMergeTriangles
+                           ? (under[i] + RT_PACKET - 1) / RT_PACKET
+                           : packets_under[n.left_first] + packets_under[n.left_first + 1];
+  }
   auto leaf_like = [&](uint32_t b) { return under[b] <= kMergeTriangles; };
-  auto emit = [&](uint32_t b) {
-    slots.clear();
-    stack.assign(1, b);
-    while (!stack.empty()) {
-      const RtNode& n = bin[stack.back()];
-      stack.pop_back();
-      if (n.count > 0) {
-        for (uint32_t k = 0; k < n.count; ++k) slots.push_back(n.left_first + k);
-      } else {
-        stack.push_back(n.left_first + 1);
-        stack.push_back(n.left_first);
-      }
-    }
-    uint32_t first = uint32_t(t.packets.size());
-    for (size_t k = 0; k < slots.size(); k += RT_PACKET) {
-      RtTriPacket p{};
-      for (int l = 0; l < RT_PACKET; ++l) {
-        p.prim_id[l] = p.tri_index[l] = RT_INVALID;
-        if (k + size_t(l) >= slots.size()) continue;
-        const RtTriangle& tri = tris[slots[k + size_t(l)]];
-        p.v0[0][l] = tri.v0_x, p.v0[1][l] = tri.v0_y, p.v0[2][l] = tri.v0_z;
-        p.v1[0][l] = tri.v1_x, p.v1[1][l] = tri.v1_y, p.v1[2][l] = tri.v1_z;
-        p.v2[0][l] = tri.v2_x, p.v2[1][l] = tri.v2_y, p.v2[2][l] = tri.v2_z;
-        p.prim_id[l] = tri.prim_id;
-        p.tri_index[l] = slots[k + size_t(l)];
-      }
-      t.packets.push_back(p);
-    }
-    return std::make_pair(first, uint32_t(t.packets.size()) - first);
+  reserve_huge(t.packets, packets_under[0]);
+  t.packets.resize(packets_under[0]);
+  // Subtrees of at most `grain` triangles are collapsed as tasks, each into its own node
+  // array and its range of the packets, the wide nodes above them first; the tasks' nodes are
+  // then appended in task order, so the result depends on the tree alone.
+  const bool parallel = bin.size() >= kParallelCollapse;
+  const uint32_t grain = parallel ? std::max<uint32_t>(4096, under[0] / 64) : 0;
+  if (!parallel) reserve_huge(t.nodes, bin.size() / 4 + 1);
+  struct Part {
+    Pending root;
+    uint32_t first_packet;
+    std::vector<RtWideNode> nodes;
   };
-  reserve_huge(t.packets, tris.size() / 3 + 16);
-  collapse(bin, width, leaf_like, emit, t.nodes);
+  std::vector<Part> parts;
+  std::vector<uint32_t> slots, stack, lanes;
+  uint32_t next_packet = 0;
+  {
+    auto emit = [&](uint32_t b) {
+      const uint32_t first = next_packet;
+      next_packet += emit_packets(bin, tris, b, slots, stack, t.packets.data() + first);
+      return std::make_pair(first, next_packet - first);
+    };
+    std::vector<Pending> todo{{0, 0}};
+    t.nodes.push_back(empty_wide_node());
+    while (!todo.empty()) {
+      Pending p = todo.back();
+      todo.pop_back();
+      if (p.wide != 0 && under[p.binary] <= grain) {
+        parts.push_back({p, next_packet, {}});
+        next_packet += packets_under[p.binary];
+        continue;
+      }
+      collapse_node(bin, width, leaf_like, emit, p, t.nodes, todo, lanes);
+    }
+  }
+  if (parts.empty()) return t;
+  parallel_tasks(parts.size(), threads, under[0], [&](size_t k) {
+    Part& part = parts[k];
+    std::vector<uint32_t> part_slots, part_stack;
+    uint32_t next = part.first_packet;
+    auto emit = [&](uint32_t b) {
+      const uint32_t first = next;
+      next += emit_packets(bin, tris, b, part_slots, part_stack, t.packets.data() + first);
+      return std::make_pair(first, next - first);
+    };
+    part.nodes.reserve(under[part.root.binary] / 8 + 16);  // wide nodes per triangle: 1/19 on the scans
+    part.nodes.push_back(empty_wide_node());
+    collapse_subtree(bin, width, leaf_like, emit, Pending{0, part.root.binary}, part.nodes);
+  });
+  // Part k's node i > 0 goes to node_base[k] + i - 1, its node 0 to the slot reserved for it.
+  std::vector<size_t> node_base(parts.size());
+  size_t nodes = t.nodes.size();
+  for (size_t k = 0; k < parts.size(); ++k) node_base[k] = nodes, nodes += parts[k].nodes.size() - 1;
+  reserve_huge(t.nodes, nodes);
+  t.nodes.resize(nodes);
+  parallel_tasks(parts.size(), threads, under[0], [&](size_t k) {
+    Part& part = parts[k];
+    for (size_t i = 0; i < part.nodes.size(); ++i) {
+      RtWideNode& n = part.nodes[i];
+      for (int l = 0; l < RT_WIDTH; ++l)
+        if (n.child[l] != RT_INVALID && leaf_size(n.meta[l]) == 0) n.child[l] = uint32_t(node_base[k] + n.child[l] - 1);
+      t.nodes[i == 0 ? part.root.wide : node_base[k] + i - 1] = n;
+    }
+    std::vector<RtWideNode>().swap(part.nodes);
+  });
   return t;
 }
 
 void collapse_tlas(const std::vector<RtNode>& bin, std::vector<RtWideNode>& out, int width) {
-  collapse(bin, width, [](uint32_t) { return false; },
-           [&](uint32_t b) { return std::make_pair(bin[b].left_first, bin[b].count); }, out);
+  check_width(width);
+  out.clear();
+  if (bin.empty()) return;
+  out.push_back(empty_wide_node());
+  collapse_subtree(bin, width, [](uint32_t) { return false; },
+                   [&](uint32_t b) { return std::make_pair(bin[b].left_first, bin[b].count); }, Pending{0, 0}, out);
 }
 
 namespace {

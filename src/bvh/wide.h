@@ -43,9 +43,12 @@ struct WideStats {
 /// opened. A binary subtree of at most 2 * RT_PACKET triangles becomes one leaf (a packet test
 /// costs what one triangle test does; two packets beat a node of small leaves, measured). Leaves keep the triangles' leaf order; packets store
 /// each lane's slot in `tris`. width in 2..RT_WIDTH (lanes past it stay empty: for
-/// measurement; the default is the layout's width).
+/// measurement; the default is the layout's width). Trees of 65536 binary nodes or more are
+/// collapsed in parallel (threads as BuildOptions::threads): the wide nodes above subtrees of
+/// about a 64th of the triangles first, then those subtrees as tasks, each into its own arrays,
+/// appended in a fixed order, so the result does not depend on the thread count.
 WideTree collapse_blas(const std::vector<RtNode>& nodes, const std::vector<RtTriangle>& tris,
-                       int width = RT_WIDTH);
+                       int width = RT_WIDTH, int threads = 0);
 /// The same over a TLAS, into out (whose capacity is reused frame after frame): leaves are the
 /// binary leaves, ranges of the instance array.
 void collapse_tlas(const std::vector<RtNode>& nodes, std::vector<RtWideNode>& out, int width = RT_WIDTH);
