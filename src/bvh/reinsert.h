@@ -7,13 +7,14 @@
 namespace clrt {
 
 /// How much work reinsert_optimize may do. Work is counted in removed nodes, never in time, so
-/// the tree is the same on every machine, load and run. The defaults were measured on binned
-/// SAH trees (16 bins, leaves up to 8) on a shared 2-core machine: dragon_871k SAH 49.105 ->
-/// 48.527 (-1.2%) in about 510 ms, against -0.85% in 375 ms for 4 passes of 2% and -1.4% in
-/// 595 ms for 4 passes of 5%; the smaller meshes gain 0.4-1% in 4-80 ms.
+/// the tree is the same on every machine, load and run. The defaults were measured on the
+/// high build's spatial-split tree of the 871k dragon (SAH 48.007; reinsertion ms / SAH): one
+/// pass of 1% 78 / 47.81, of 2% 98 / 47.79, of 5% 162 / 47.73, two of 2% 156 / 47.74, three
+/// of 5% 402 / 47.56. One pass of 2% takes most of the gain per millisecond; the fixed cost of
+/// a pass (the tree's arrays, the inefficiency sort) is about 60 ms there.
 struct ReinsertOptions {
-  int max_passes = 3;            ///< passes at most
-  float batch_fraction = 0.05f;  ///< inner nodes removed and reinserted per pass (the least efficient)
+  int max_passes = 1;            ///< passes at most
+  float batch_fraction = 0.02f;  ///< inner nodes removed and reinserted per pass (the least efficient)
   float min_gain = 0.0005f;      ///< stop after a pass lowering the SAH cost by less than this fraction
   int max_depth = RT_MAX_DEPTH;  ///< root is depth 1; a reinsertion that would go deeper is not taken
 };

@@ -23,8 +23,13 @@ constexpr size_t kSmallObjectNode = 32;
 constexpr int kSmallObjectBins = 8;
 constexpr int kSmallSpatialBins = 8;
 /// Spatial splits are tried where the object split's children overlap by more than this
-/// fraction of the root's area (Stich et al.'s alpha).
-constexpr float kOverlapAlpha = 1e-5f;
+/// fraction of the root's area (Stich et al.'s alpha), and nodes of at most kBinnedBelow
+/// references are finished by the binned SAH builder over their references' boxes. Measured
+/// on the 871k dragon before reinsertion (SBVH build ms / SAH): alpha 1e-5 1137 / 47.77, 1e-4
+/// 1100 / 47.83, 1e-3 743 / 47.97, no spatial splits 436 / 48.78; binned below 256 with alpha
+/// 1e-5 858 / 47.87, with 1e-4 789 / 47.88, with 1e-3 637 / 48.01; below 2048 (1e-5) 686 / 48.11.
+constexpr float kOverlapAlpha = 1e-3f;
+constexpr size_t kBinnedBelow = 256;
 /// Subtrees of at most this many references go to one thread of the pool.
 constexpr size_t kSubtreeGrain = 8192;
 constexpr float kInf = std::numeric_limits<float>::infinity();
@@ -402,6 +407,27 @@ class SpatialBuilder {
   }
 };
 
+/// Builds t's subtree with the binned SAH builder over its references' boxes into nodes[index]
+/// and appended nodes, its leaves' references appended to order.
+void finish_binned(const Task& t, uint32_t index, const BuildOptions& options, std::vector<RtNode>& nodes,
+                   std::vector<uint32_t>& order) {
+  std::vector<Aabb> boxes(t.refs.size());
+  for (size_t i = 0; i < t.refs.size(); ++i) {
+    const Box& b = t.refs[i].box;
+    boxes[i].min = {b.lo[0], b.lo[1], b.lo[2]};
+    boxes[i].max = {b.hi[0], b.hi[1], b.hi[2]};
+  }
+  BuildOptions o = options;
+  o.threads = 1;
+  o.max_depth = options.max_depth - t.depth + 1;
+  BuiltTree sub = build_binned_sah(boxes, o);
+  const uint32_t node_base = uint32_t(nodes.size()) - 1, order_base = uint32_t(order.size());
+  for (RtNode& n : sub.nodes) n.left_first += n.count > 0 ? order_base : node_base;
+  nodes[index] = sub.nodes[0];
+  nodes.insert(nodes.end(), sub.nodes.begin() + 1, sub.nodes.end());
+  for (uint32_t k : sub.order) order.push_back(t.refs[k].prim());
+}
+
 }  // namespace
 
 BuiltTree build_spatial_sah(size_t count, const std::function<bool(size_t, Vec3*)>& triangle_of,
@@ -477,6 +503,10 @@ BuiltTree build_spatial_sah(size_t count, const std::function<bool(size_t, Vec3*
     while (!stack.empty()) {
       auto [task, index] = std::move(stack.back());
       stack.pop_back();
+      if (task.refs.size() <= kBinnedBelow && task.depth < options.max_depth) {
+        finish_binned(task, index, options, part.nodes, part.order);
+        continue;
+      }
       Task l, r;
       if (!local.decide(task, l, r, part.stats)) {
         SpatialBuilder::write_leaf(part.nodes[index], task, part.order);

@@ -25,9 +25,10 @@ struct SpatialStats {
 /// spatial split (16 equal slabs of the node box per axis, 8 below 256 references, none below
 /// 16; a straddling triangle is split exactly at each plane, its edges' crossings computed in
 /// double and rounded outwards, so the parts' boxes cover the triangle) and a leaf. Spatial
-/// splits are tried only where the object split's children overlap by more than 1e-5 of the
+/// splits are tried only where the object split's children overlap by more than 1e-3 of the
 /// root's area, references that gain nothing by splitting are kept whole (Stich's
-/// unsplitting), and the references never exceed options.max_references times the triangles
+/// unsplitting), nodes of at most 256 references are finished by build_binned_sah over their
+/// references' boxes, and the references never exceed options.max_references times the triangles
 /// (each subtree gets a share of the budget by its size, so the tree does not depend on the
 /// thread count). The top levels are split level by level, each level's nodes at once on the
 /// builder's pool; the subtrees below them are built on the pool's threads.
