@@ -176,7 +176,9 @@ void check_width(int width) {
   if (width < 2 || width > RT_WIDTH) throw Error("wide layout", "width must be 2 to 8");
 }
 
-/// BLAS collapses of at least this many binary nodes run in parallel.
+/// BLAS collapses of at least this many binary nodes run in parallel. (A TLAS of 10,000
+/// instances, 16k binary nodes, collapsed in parts on two threads took 0.54-0.56 ms against
+/// 0.53-0.72 ms serially: TLASes stay serial.)
 constexpr size_t kParallelCollapse = 65536;
 
 /// Packs the triangles under binary node b (leaf order) into packets from dst on; returns
