@@ -64,6 +64,8 @@ BuiltTree build_clustered_sah(size_t count, const std::function<Aabb(size_t)>& b
   BuildOptions o = options;
   o.min_leaf = o.max_leaf = 1;
   BuiltTree tree = build_binned_sah(cluster_box, o);
+  // Unions of valid boxes are valid: every cluster is in the tree.
+  if (tree.order.size() != clusters) throw Error("BVH build", "a cluster's box was left out of the tree");
   // Slot s of the cluster tree holds cluster tree.order[s]; its primitives start at slot[s].
   std::vector<uint32_t> slot(clusters + 1, 0);
   for (size_t s = 0; s < clusters; ++s) {

@@ -408,8 +408,9 @@ class SpatialBuilder {
 };
 
 /// Builds t's subtree with the binned SAH builder over its references' boxes into nodes[index]
-/// and appended nodes, its leaves' references appended to order.
-void finish_binned(const Task& t, uint32_t index, const BuildOptions& options, std::vector<RtNode>& nodes,
+/// and appended nodes, its leaves' references appended to order. False, with nothing
+/// written, where the binned builder would leave a reference out (a box it does not take).
+bool finish_binned(const Task& t, uint32_t index, const BuildOptions& options, std::vector<RtNode>& nodes,
                    std::vector<uint32_t>& order) {
   std::vector<Aabb> boxes(t.refs.size());
   for (size_t i = 0; i < t.refs.size(); ++i) {
@@ -421,11 +422,13 @@ void finish_binned(const Task& t, uint32_t index, const BuildOptions& options, s
   o.threads = 1;
   o.max_depth = options.max_depth - t.depth + 1;
   BuiltTree sub = build_binned_sah(boxes, o);
+  if (sub.order.size() != t.refs.size()) return false;
   const uint32_t node_base = uint32_t(nodes.size()) - 1, order_base = uint32_t(order.size());
   for (RtNode& n : sub.nodes) n.left_first += n.count > 0 ? order_base : node_base;
   nodes[index] = sub.nodes[0];
   nodes.insert(nodes.end(), sub.nodes.begin() + 1, sub.nodes.end());
   for (uint32_t k : sub.order) order.push_back(t.refs[k].prim());
+  return true;
 }
 
 }  // namespace
@@ -503,10 +506,9 @@ BuiltTree build_spatial_sah(size_t count, const std::function<bool(size_t, Vec3*
     while (!stack.empty()) {
       auto [task, index] = std::move(stack.back());
       stack.pop_back();
-      if (task.refs.size() <= kBinnedBelow && task.depth < options.max_depth) {
-        finish_binned(task, index, options, part.nodes, part.order);
+      if (task.refs.size() <= kBinnedBelow && task.depth < options.max_depth &&
+          finish_binned(task, index, options, part.nodes, part.order))
         continue;
-      }
       Task l, r;
       if (!local.decide(task, l, r, part.stats)) {
         SpatialBuilder::write_leaf(part.nodes[index], task, part.order);
