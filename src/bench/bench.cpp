@@ -190,6 +190,19 @@ double rmse(const std::vector<float>& a, const std::vector<float>& b) {
   return std::sqrt(s / double(a.size()));
 }
 
+/// Times per-frame TLAS rebuilds (World::set_time) into ms and collapse_ms. The first frames
+/// after the build pay for fresh memory and the pool's first wake-ups, so the frames run to
+/// 101 (at least reps, and no more than about a second's worth beyond reps).
+void time_tlas_frames(World& world, int reps, std::vector<double>& ms, std::vector<double>& collapse_ms) {
+  constexpr int kTlasFrames = 101;
+  Timer frames;
+  for (int r = 0; r < std::max(3, reps) || (r < kTlasFrames && frames.ms() < 1000.0); ++r) {
+    FrameTimings ft = world.set_time(0);
+    ms.push_back(ft.tlas_ms);
+    collapse_ms.push_back(ft.tlas_collapse_ms);
+  }
+}
+
 }  // namespace
 
 json bench_scene_json(const std::string& path, const BenchOptions& o) {
@@ -201,11 +214,8 @@ json bench_scene_json(const std::string& path, const BenchOptions& o) {
   out["load_ms"] = load.ms();
   World world(std::move(scene));
   std::vector<double> tlas_ms, tlas_collapse_ms;
-  for (int r = 0; r < std::max(3, o.reps); ++r) {
-    FrameTimings ft = world.set_time(0);
-    tlas_ms.push_back(ft.tlas_ms);
-    tlas_collapse_ms.push_back(ft.tlas_collapse_ms);
-  }
+  time_tlas_frames(world, o.reps, tlas_ms, tlas_collapse_ms);
+  out["tlas_frames"] = tlas_ms.size();
   const SceneBuffers& sb = world.buffers();
   double blas_sah = 0, collapse_ms = 0, wide_sah = 0;
   size_t blas_nodes = 0;
@@ -408,8 +418,8 @@ json bench_scaling_json(const BenchOptions& o) {
     SceneDesc s = swarm;
     s.instances.resize(std::min(n, s.instances.size()));
     World w(s);
-    std::vector<double> ms;
-    for (int r = 0; r < std::max(3, o.reps); ++r) ms.push_back(w.set_time(0).tlas_ms);
+    std::vector<double> ms, collapse_ms;
+    time_tlas_frames(w, o.reps, ms, collapse_ms);
     double m = host_mrays(w, o, o.width, o.height);
     count.push_back(double(n));
     tlas.push_back(median(ms));
