@@ -253,7 +253,7 @@ FrameTimings Scene::update() {
     im.desc = SceneDesc{};
     im.rebuild = false;
     im.generation = next_generation();
-    ft.tlas_ms = im.world->tlas().stats.build_ms;
+    ft.tlas_ms = im.world->tlas().build_ms;
     if (im.time_set && im.time != 0) ft = im.world->set_time(im.time);
   } else if (im.time_set) {
     ft = im.world->set_time(im.time);
@@ -300,7 +300,7 @@ SceneInfo Scene::info() const {
   }
   r.instances = s.instances.size(), r.lights = s.lights.size(), r.cameras = s.camera_count;
   r.unique_triangles = s.unique_triangle_count(), r.instanced_triangles = s.instanced_triangle_count();
-  const BuildStats& ts = w.tlas().stats;
+  const BuildStats ts = tlas_stats(w.tlas());
   r.tlas = !w.tlas().nodes.empty();
   r.tlas_nodes = ts.nodes, r.tlas_leaves = ts.leaves, r.tlas_max_leaf = ts.max_leaf_size, r.tlas_depth = ts.depth;
   r.tlas_sah_cost = ts.sah_cost, r.tlas_build_ms = ts.build_ms, r.blas_build_ms = w.blas_build_ms();

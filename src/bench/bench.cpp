@@ -225,7 +225,7 @@ json bench_scene_json(const std::string& path, const BenchOptions& o) {
     wide_sah = std::max(wide_sah, wide_stats(b.wide().nodes).sah_cost);
   }
   out["build"] = {{"blas_ms", world.blas_build_ms()}, {"tlas_ms_median", median(tlas_ms)},
-                  {"blas_sah_max", blas_sah}, {"tlas_sah", world.tlas().stats.sah_cost},
+                  {"blas_sah_max", blas_sah}, {"tlas_sah", tlas_stats(world.tlas()).sah_cost},
                   {"blas_nodes", blas_nodes}, {"tlas_nodes", world.tlas().nodes.size()},
                   {"memory_bytes", sb.memory_bytes()}, {"unique_triangles", world.scene().unique_triangle_count()},
                   {"wide_memory_bytes", sb.memory_bytes(Layout::wide)}, {"blas_collapse_ms", collapse_ms},

@@ -223,24 +223,28 @@ BuiltTree build_ploc(const std::vector<Aabb>& boxes, int radius) {
 Tlas build_tlas(const std::vector<Aabb>& boxes, TlasBuilder builder) {
   Timer timer;
   BuiltTree tree;
-  BuildStats stats;
+  bool deep = false;
   if (builder == TlasBuilder::ploc) {
     tree = build_ploc(boxes);
-    stats = tree_stats(tree.nodes);
+    deep = tree_stats(tree.nodes).depth > RT_MAX_DEPTH;
   }
-  if (builder != TlasBuilder::ploc || stats.depth > RT_MAX_DEPTH) {
+  if (builder != TlasBuilder::ploc || deep) {
     // The binned builder is depth-limited; clustering is not, so it falls back here.
     BuildOptions options;
     options.max_leaf = 2;
     tree = build_binned_sah(boxes, options);
-    stats = tree_stats(tree.nodes);
   }
   Tlas tlas;
   tlas.nodes = std::move(tree.nodes);
   tlas.order = std::move(tree.order);
-  tlas.stats = stats;
-  tlas.stats.build_ms = timer.ms();
+  tlas.build_ms = timer.ms();
   return tlas;
+}
+
+BuildStats tlas_stats(const Tlas& tlas) {
+  BuildStats s = tree_stats(tlas.nodes);
+  s.build_ms = tlas.build_ms;
+  return s;
 }
 
 Aabb instance_world_box(const Mat4& m, const Aabb& b) {

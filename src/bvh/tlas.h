@@ -17,8 +17,13 @@ const char* tlas_builder_name(TlasBuilder b);
 struct Tlas {
   std::vector<RtNode> nodes;
   std::vector<uint32_t> order;
-  BuildStats stats;
+  double build_ms = 0;
 };
+
+/// Nodes, leaves, depth, SAH cost (tree_stats) and build time of a TLAS, computed when asked:
+/// a per-frame rebuild does not spend 3% of its time on them (the swarm's 10,000 instances,
+/// clrt bench).
+BuildStats tlas_stats(const Tlas& tlas);
 
 /// Builds a TLAS over instance world boxes (empty boxes are left out). The binned builder
 /// makes leaves of up to 2 instances; PLOC makes leaves of one and falls back to the binned
