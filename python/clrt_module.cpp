@@ -16,6 +16,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <limits>
 #include <map>
 #include <memory>
@@ -260,6 +261,15 @@ std::shared_lock<std::shared_mutex> lock_for_reading(PyScene& s) {
     lock.lock();
   }
   return lock;
+}
+
+/// A getter for a read-only property: get(scene) (a clrt::Scene member) under lock_for_reading.
+template <typename Get>
+auto reading(Get get) {
+  return [get](PyScene& s) {
+    auto lock = lock_for_reading(s);
+    return std::invoke(get, s.scene);
+  };
 }
 
 bool valid_spec(const std::string& spec) {
@@ -859,40 +869,13 @@ PYBIND11_MODULE(clrt, m) {
       .def("update", &update,
            "update() -> dict\n\nBuilds the scene (the first time) or applies the changes since the last "
            "update; returns its timings (ms).")
-      .def_property_readonly(
-          "pending",
-          [](PyScene& s) {
-            auto lock = lock_for_reading(s);
-            return s.scene.pending();
-          },
-          "Whether there are changes update() has not applied yet.")
-      .def_property_readonly("mesh_count",
-                             [](PyScene& s) {
-                               auto lock = lock_for_reading(s);
-                               return s.scene.mesh_count();
-                             })
-      .def_property_readonly("instance_count",
-                             [](PyScene& s) {
-                               auto lock = lock_for_reading(s);
-                               return s.scene.instance_count();
-                             })
-      .def_property_readonly(
-          "time",
-          [](PyScene& s) {
-            auto lock = lock_for_reading(s);
-            return s.scene.time();
-          },
-          "The time of the last update (seconds).")
-      .def_property_readonly("fps",
-                             [](PyScene& s) {
-                               auto lock = lock_for_reading(s);
-                               return s.scene.fps();
-                             })
-      .def_property_readonly("animated",
-                             [](PyScene& s) {
-                               auto lock = lock_for_reading(s);
-                               return s.scene.animated();
-                             })
+      .def_property_readonly("pending", reading(&clrt::Scene::pending),
+                             "Whether there are changes update() has not applied yet.")
+      .def_property_readonly("mesh_count", reading(&clrt::Scene::mesh_count))
+      .def_property_readonly("instance_count", reading(&clrt::Scene::instance_count))
+      .def_property_readonly("time", reading(&clrt::Scene::time), "The time of the last update (seconds).")
+      .def_property_readonly("fps", reading(&clrt::Scene::fps))
+      .def_property_readonly("animated", reading(&clrt::Scene::animated))
       .def(
           "info",
           [](PyScene& s) {

@@ -190,17 +190,24 @@ double rmse(const std::vector<float>& a, const std::vector<float>& b) {
   return std::sqrt(s / double(a.size()));
 }
 
-/// Times per-frame TLAS rebuilds (World::set_time) into ms and collapse_ms. The first frames
-/// after the build pay for fresh memory and the pool's first wake-ups, so the frames run to
-/// 101 (at least reps, and no more than about a second's worth beyond reps).
-void time_tlas_frames(World& world, int reps, std::vector<double>& ms, std::vector<double>& collapse_ms) {
+/// Per-frame TLAS rebuild times (World::set_time), ms, with the collapse's part of each.
+struct TlasFrames {
+  std::vector<double> ms, collapse_ms;
+};
+
+/// Times per-frame TLAS rebuilds. The first frames after the build pay for fresh memory and
+/// the pool's first wake-ups, so the frames run to 101 (at least reps, and no more than about
+/// a second's worth beyond reps).
+TlasFrames time_tlas_frames(World& world, int reps) {
   constexpr int kTlasFrames = 101;
+  TlasFrames f;
   Timer frames;
   for (int r = 0; r < std::max(3, reps) || (r < kTlasFrames && frames.ms() < 1000.0); ++r) {
     FrameTimings ft = world.set_time(0);
-    ms.push_back(ft.tlas_ms);
-    collapse_ms.push_back(ft.tlas_collapse_ms);
+    f.ms.push_back(ft.tlas_ms);
+    f.collapse_ms.push_back(ft.tlas_collapse_ms);
   }
+  return f;
 }
 
 }  // namespace
@@ -213,9 +220,8 @@ json bench_scene_json(const std::string& path, const BenchOptions& o) {
   SceneDesc scene = load_scene(path);
   out["load_ms"] = load.ms();
   World world(std::move(scene));
-  std::vector<double> tlas_ms, tlas_collapse_ms;
-  time_tlas_frames(world, o.reps, tlas_ms, tlas_collapse_ms);
-  out["tlas_frames"] = tlas_ms.size();
+  const TlasFrames frames = time_tlas_frames(world, o.reps);
+  out["tlas_frames"] = frames.ms.size();
   const SceneBuffers& sb = world.buffers();
   double blas_sah = 0, collapse_ms = 0, wide_sah = 0;
   size_t blas_nodes = 0;
@@ -224,13 +230,13 @@ json bench_scene_json(const std::string& path, const BenchOptions& o) {
     collapse_ms += b.collapse_ms();
     wide_sah = std::max(wide_sah, wide_stats(b.wide().nodes).sah_cost);
   }
-  out["build"] = {{"blas_ms", world.blas_build_ms()}, {"tlas_ms_median", median(tlas_ms)},
+  out["build"] = {{"blas_ms", world.blas_build_ms()}, {"tlas_ms_median", median(frames.ms)},
                   {"blas_sah_max", blas_sah}, {"tlas_sah", tlas_stats(world.tlas()).sah_cost},
                   {"blas_nodes", blas_nodes}, {"tlas_nodes", world.tlas().nodes.size()},
                   {"memory_bytes", sb.memory_bytes()}, {"unique_triangles", world.scene().unique_triangle_count()},
                   {"wide_memory_bytes", sb.memory_bytes(Layout::wide)}, {"blas_collapse_ms", collapse_ms},
                   {"compressed_memory_bytes", sb.memory_bytes(Layout::compressed)},
-                  {"tlas_collapse_ms_median", median(tlas_collapse_ms)}, {"wide_sah_max", wide_sah},
+                  {"tlas_collapse_ms_median", median(frames.collapse_ms)}, {"wide_sah_max", wide_sah},
                   {"wide_nodes", sb.wide_nodes.size()}, {"packets", sb.packets.size()},
                   {"instanced_triangles", world.scene().instanced_triangle_count()},
                   {"instances", world.scene().instances.size()}, {"variant", sb.single ? "single" : "tlas"}};
@@ -418,8 +424,7 @@ json bench_scaling_json(const BenchOptions& o) {
     SceneDesc s = swarm;
     s.instances.resize(std::min(n, s.instances.size()));
     World w(s);
-    std::vector<double> ms, collapse_ms;
-    time_tlas_frames(w, o.reps, ms, collapse_ms);
+    const std::vector<double> ms = time_tlas_frames(w, o.reps).ms;
     double m = host_mrays(w, o, o.width, o.height);
     count.push_back(double(n));
     tlas.push_back(median(ms));

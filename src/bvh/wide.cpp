@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <limits>
 
 #include "core/error.h"
@@ -158,16 +159,23 @@ void collapse_node(const std::vector<RtNode>& bin, int width, LeafLike& leaf_lik
   order_lanes(out[p.wide]);
 }
 
-/// The collapse of the binary subtree under `binary` into out, whose node `wide` (existing)
-/// takes its root; nodes in depth-first order, children after their parents.
-template <typename LeafLike, typename EmitLeaf>
+/// Takes no pending node away from collapse_subtree.
+struct DivertNone {
+  bool operator()(const Pending&) const { return false; }
+};
+
+/// The collapse of the binary subtree under root.binary into out, whose node root.wide
+/// (existing) takes its root; nodes in depth-first order, children after their parents. A
+/// pending node for which divert(p) is true is left to the caller (its wide node stays empty).
+template <typename LeafLike, typename EmitLeaf, typename Divert = DivertNone>
 void collapse_subtree(const std::vector<RtNode>& bin, int width, LeafLike leaf_like, EmitLeaf emit_leaf,
-                      Pending root, std::vector<RtWideNode>& out) {
+                      Pending root, std::vector<RtWideNode>& out, Divert divert = {}) {
   std::vector<Pending> todo{root};
   std::vector<uint32_t> lanes;
   while (!todo.empty()) {
     Pending p = todo.back();
     todo.pop_back();
+    if (divert(p)) continue;
     collapse_node(bin, width, leaf_like, emit_leaf, p, out, todo, lanes);
   }
 }
@@ -181,39 +189,49 @@ void check_width(int width) {
 /// 0.53-0.72 ms serially: TLASes stay serial.)
 constexpr size_t kParallelCollapse = 65536;
 
-/// Packs the triangles under binary node b (leaf order) into packets from dst on; returns
-/// how many.
-uint32_t emit_packets(const std::vector<RtNode>& bin, const std::vector<RtTriangle>& tris, uint32_t b,
-                      std::vector<uint32_t>& slots, std::vector<uint32_t>& stack, RtTriPacket* dst) {
-  slots.clear();
-  stack.assign(1, b);
-  while (!stack.empty()) {
-    const RtNode& n = bin[stack.back()];
-    stack.pop_back();
-    if (n.count > 0) {
-      for (uint32_t k = 0; k < n.count; ++k) slots.push_back(n.left_first + k);
-    } else {
-      stack.push_back(n.left_first + 1);
-      stack.push_back(n.left_first);
+/// Writes the packets of wide leaves into an array sized beforehand, from slot `next` on.
+struct PacketWriter {
+  PacketWriter(const std::vector<RtNode>& b, const std::vector<RtTriangle>& t, RtTriPacket* p, uint32_t first)
+      : bin(b), tris(t), packets(p), next(first) {}
+  const std::vector<RtNode>& bin;
+  const std::vector<RtTriangle>& tris;
+  RtTriPacket* packets;
+  uint32_t next;
+  std::vector<uint32_t> slots, stack;
+
+  /// Packs the triangles under binary node b (leaf order) into the next packets; returns
+  /// the leaf's (first packet, packet count).
+  std::pair<uint32_t, uint32_t> operator()(uint32_t b) {
+    slots.clear();
+    stack.assign(1, b);
+    while (!stack.empty()) {
+      const RtNode& n = bin[stack.back()];
+      stack.pop_back();
+      if (n.count > 0) {
+        for (uint32_t k = 0; k < n.count; ++k) slots.push_back(n.left_first + k);
+      } else {
+        stack.push_back(n.left_first + 1);
+        stack.push_back(n.left_first);
+      }
     }
-  }
-  uint32_t count = 0;
-  for (size_t k = 0; k < slots.size(); k += RT_PACKET) {
-    RtTriPacket p{};
-    for (int l = 0; l < RT_PACKET; ++l) {
-      p.prim_id[l] = p.tri_index[l] = RT_INVALID;  // unused lanes: ids invalid, vertices 0
-      if (k + size_t(l) >= slots.size()) continue;
-      const RtTriangle& tri = tris[slots[k + size_t(l)]];
-      p.v0[0][l] = tri.v0_x, p.v0[1][l] = tri.v0_y, p.v0[2][l] = tri.v0_z;
-      p.v1[0][l] = tri.v1_x, p.v1[1][l] = tri.v1_y, p.v1[2][l] = tri.v1_z;
-      p.v2[0][l] = tri.v2_x, p.v2[1][l] = tri.v2_y, p.v2[2][l] = tri.v2_z;
-      p.prim_id[l] = tri.prim_id;
-      p.tri_index[l] = slots[k + size_t(l)];
+    const uint32_t first = next;
+    for (size_t k = 0; k < slots.size(); k += RT_PACKET) {
+      RtTriPacket p{};
+      for (int l = 0; l < RT_PACKET; ++l) {
+        p.prim_id[l] = p.tri_index[l] = RT_INVALID;  // unused lanes: ids invalid, vertices 0
+        if (k + size_t(l) >= slots.size()) continue;
+        const RtTriangle& tri = tris[slots[k + size_t(l)]];
+        p.v0[0][l] = tri.v0_x, p.v0[1][l] = tri.v0_y, p.v0[2][l] = tri.v0_z;
+        p.v1[0][l] = tri.v1_x, p.v1[1][l] = tri.v1_y, p.v1[2][l] = tri.v1_z;
+        p.v2[0][l] = tri.v2_x, p.v2[1][l] = tri.v2_y, p.v2[2][l] = tri.v2_z;
+        p.prim_id[l] = tri.prim_id;
+        p.tri_index[l] = slots[k + size_t(l)];
+      }
+      packets[next++] = p;
     }
-    dst[count++] = p;
+    return {first, next - first};
   }
-  return count;
-}
+};
 
 }  // namespace
 
@@ -247,40 +265,21 @@ WideTree collapse_blas(const std::vector<RtNode>& bin, const std::vector<RtTrian
     std::vector<RtWideNode> nodes;
   };
   std::vector<Part> parts;
-  std::vector<uint32_t> slots, stack, lanes;
-  uint32_t next_packet = 0;
-  {
-    auto emit = [&](uint32_t b) {
-      const uint32_t first = next_packet;
-      next_packet += emit_packets(bin, tris, b, slots, stack, t.packets.data() + first);
-      return std::make_pair(first, next_packet - first);
-    };
-    std::vector<Pending> todo{{0, 0}};
-    t.nodes.push_back(empty_wide_node());
-    while (!todo.empty()) {
-      Pending p = todo.back();
-      todo.pop_back();
-      if (p.wide != 0 && under[p.binary] <= grain) {
-        parts.push_back({p, next_packet, {}});
-        next_packet += packets_under[p.binary];
-        continue;
-      }
-      collapse_node(bin, width, leaf_like, emit, p, t.nodes, todo, lanes);
-    }
-  }
+  PacketWriter top(bin, tris, t.packets.data(), 0);
+  t.nodes.push_back(empty_wide_node());
+  collapse_subtree(bin, width, leaf_like, std::ref(top), Pending{0, 0}, t.nodes, [&](const Pending& p) {
+    if (p.wide == 0 || under[p.binary] > grain) return false;
+    parts.push_back({p, top.next, {}});
+    top.next += packets_under[p.binary];
+    return true;
+  });
   if (parts.empty()) return t;
   parallel_tasks(parts.size(), threads, under[0], [&](size_t k) {
     Part& part = parts[k];
-    std::vector<uint32_t> part_slots, part_stack;
-    uint32_t next = part.first_packet;
-    auto emit = [&](uint32_t b) {
-      const uint32_t first = next;
-      next += emit_packets(bin, tris, b, part_slots, part_stack, t.packets.data() + first);
-      return std::make_pair(first, next - first);
-    };
+    PacketWriter writer(bin, tris, t.packets.data(), part.first_packet);
     part.nodes.reserve(under[part.root.binary] / 8 + 16);  // wide nodes per triangle: 1/19 on the scans
     part.nodes.push_back(empty_wide_node());
-    collapse_subtree(bin, width, leaf_like, emit, Pending{0, part.root.binary}, part.nodes);
+    collapse_subtree(bin, width, leaf_like, std::ref(writer), Pending{0, part.root.binary}, part.nodes);
   });
   // Part k's node i > 0 goes to node_base[k] + i - 1, its node 0 to the slot reserved for it.
   std::vector<size_t> node_base(parts.size());
