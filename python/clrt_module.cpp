@@ -57,6 +57,7 @@ struct PyScene {
 struct CallTimings {
   size_t rays = 0;
   double pack_ms = 0, call_ms = 0, kernel_ms = 0, transfer_ms = 0;
+  std::string clock_note;  ///< clrt::TraceTimings::clock_note
 };
 
 /// A clrt::Device shared by every Python handle to the same spec and options, with a scratch
@@ -411,7 +412,7 @@ struct HitOutput {
 
   static void record(DeviceBox& box, size_t count, double pack_ms, double call_ms) {
     const clrt::TraceTimings t = box.device.timings();
-    box.last = CallTimings{count, pack_ms, call_ms, t.kernel_ms, t.transfer_ms};
+    box.last = CallTimings{count, pack_ms, call_ms, t.kernel_ms, t.transfer_ms, t.clock_note};
   }
 
   /// Row r of the block as an array of T, a view that keeps the block alive.
@@ -689,12 +690,14 @@ PYBIND11_MODULE(clrt, m) {
           [](const PyDevice& d) {
             const CallTimings& t = d.box->last;
             return py::dict("rays"_a = t.rays, "pack_ms"_a = t.pack_ms, "call_ms"_a = t.call_ms,
-                            "kernel_ms"_a = t.kernel_ms, "transfer_ms"_a = t.transfer_ms);
+                            "kernel_ms"_a = t.kernel_ms, "transfer_ms"_a = t.transfer_ms,
+                            "clock_note"_a = t.clock_note);
           },
           "timings() -> dict\n\nThe last trace through this device, in ms: pack_ms (rays into 32-byte "
           "records), call_ms (the C++ "
           "Device::closest or any call, which writes the Hits arrays), and the tracer's kernel_ms and "
-          "transfer_ms within call_ms.")
+          "transfer_ms within call_ms; clock_note is empty where kernel_ms is the device's own "
+          "profiling time, else why the host clock timed the kernel.")
       .def("__repr__",
            [](const PyDevice& d) { return "clrt.Device('" + d.box->spec + "'): " + d.box->device.name(); });
 

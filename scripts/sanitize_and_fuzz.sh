@@ -19,19 +19,23 @@ if [ ! -f build-san/CMakeCache.txt ]; then
 fi
 echo "sanitize_and_fuzz: building build-san/ (clang, ASan + UBSan)"
 cmake --build build-san -j2 > build-san/build.log 2>&1 || { tail -40 build-san/build.log; exit 1; }
-# Every suite under the sanitizers, the OpenCL ones included (PoCL runs inside the sanitized
-# process; its own code is not instrumented, ours is). Only the clang syntax checks of the
-# kernels are left out: they do not run clrt code. PoCL and its LLVM leak at exit whenever they
-# compile a kernel, and LeakSanitizer's stop-the-world then sometimes crashes on PoCL's
-# threads, so the suites that open an OpenCL device run with leak checking off (ASan and
-# UBSan still on); the others run with it on.
-opencl_suites="test_device|test_render|test_serialize|test_bench|test_robustness|test_api|test_kernel_source"
+# Every suite under the sanitizers, the OpenCL ones included (the drivers run inside the
+# sanitized process; their own code is not instrumented, ours is). Only the clang syntax checks
+# of the kernels are left out: they do not run clrt code. A process that loads the OpenCL
+# drivers cannot be leak-checked: LeakSanitizer dies at exit walking the dynamic TLS of the
+# libraries the ICD loader dlopens (PoCL's, Mesa's), and PoCL and its LLVM leak whenever they
+# compile a kernel. So the tests that may open an OpenCL device carry the ctest label "opencl"
+# (the doctest suite "opencl", tests/doctest_labels.cmake; LABELS on the scripted tests) and run
+# with leak checking off (ASan and UBSan still on); every other test runs with it on and with
+# CLRT_TEST_FORBID_OPENCL=1, under which clrt aborts, saying so, at its first OpenCL call: a
+# test that opens a device without the label fails here instead of crashing LeakSanitizer.
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 # the ray-mix suites trace a quarter of their rays here (tests/oracle.cc test_rays); the
 # first pass of test.sh traces them all
 export CLRT_TEST_RAY_SCALE=0.25
-(cd build-san && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 ctest --output-on-failure -j2 -E "opencl_c|$opencl_suites")
-(cd build-san && ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 ctest --output-on-failure -j2 -R "$opencl_suites")
+(cd build-san && CLRT_TEST_FORBID_OPENCL=1 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
+  ctest --output-on-failure -j2 -LE '^opencl$' -E '^opencl_c')
+(cd build-san && ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 ctest --output-on-failure -j2 -L '^opencl$')
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1
 # Fuzzing: seeds are the corpus files, each prefixed by the byte that selects its parser; the
 # glTF seeds (tests/fuzz/seeds/gltf_*, byte 4) share the same seeded minute.
@@ -42,7 +46,7 @@ for f in tests/corpus/*.obj; do { printf '\x01'; cat "$f"; } > "$corpus/obj_$(ba
 for f in tests/fuzz/seeds/*; do [ -f "$f" ] && cp "$f" "$corpus/"; done
 echo "sanitize_and_fuzz: fuzzing scene JSON / OBJ / .clrt / glTF loaders for 60 s (seed 1)"
 status=0
-build-san/fuzz_inputs -seed=1 -max_total_time=60 -max_len=65536 -rss_limit_mb=4096 -print_final_stats=1 \
+CLRT_TEST_FORBID_OPENCL=1 build-san/fuzz_inputs -seed=1 -max_total_time=60 -max_len=65536 -rss_limit_mb=4096 -print_final_stats=1 \
   "$corpus" > build-san/fuzz.log 2>&1 || status=$?
 grep -E "^#[0-9]+ +DONE|stat::number_of_executed_units|stat::new_units_added|stat::peak_rss|ERROR|SUMMARY" build-san/fuzz.log || true
 if [ "$status" -ne 0 ]; then tail -40 build-san/fuzz.log; echo "sanitize_and_fuzz: the fuzzer found a problem (exit $status)"; exit 1; fi

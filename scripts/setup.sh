@@ -11,6 +11,11 @@ PKGS=(cmake g++ make pocl-opencl-icd ocl-icd-opencl-dev opencl-clhpp-headers
       oclgrind)
 # the Python module (python/): pybind11 and the headers to build it, NumPy and pytest to test it
 PKGS+=(pybind11-dev python3-dev python3-numpy python3-pytest)
+# a second OpenCL implementation for the device suites: Mesa's rusticl (its llvmpipe CPU device,
+# with RUSTICL_ENABLE=llvmpipe), whose OpenCL C goes through SPIR-V and NIR instead of PoCL's path
+PKGS+=(mesa-opencl-icd libclc-15)
+# the Slurm recipe run on a one-node cluster of this machine (tests/check_slurm.sh)
+PKGS+=(slurm-wlm munge)
 
 # ---- 1. Debian packages ------------------------------------------------------
 if command -v dpkg-query >/dev/null 2>&1; then

@@ -14,6 +14,14 @@ foreach(src ${CLRT_TEST_SOURCES})
   target_link_libraries(${name} PRIVATE clrt_test_main)
   add_dependencies(${name} clrt)
   doctest_discover_tests(${name} TEST_PREFIX "${name}: " PROPERTIES SKIP_RETURN_CODE 77)
+  # The cases in the doctest suite "opencl" get the ctest label "opencl" (tests/doctest_labels.cmake).
+  set(labels_file ${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake)
+  add_custom_command(TARGET ${name} POST_BUILD BYPRODUCTS ${labels_file}
+    COMMAND ${CMAKE_COMMAND} -D EXE=$<TARGET_FILE:${name}> "-DPREFIX=${name}: " -D OUT=${labels_file}
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/doctest_labels.cmake VERBATIM)
+  set(labels_stub ${CMAKE_CURRENT_BINARY_DIR}/${name}_labels_include.cmake)
+  file(WRITE ${labels_stub} "if(EXISTS [==[${labels_file}]==])\n  include([==[${labels_file}]==])\nendif()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${labels_stub})
 endforeach()
 
 # The scheduler recipes of a split render (scripts/), checked where a Debian tool can: the
@@ -77,7 +85,7 @@ if(NOT CLRT_SANITIZE)
   set(oclgrind_work ${CMAKE_CURRENT_BINARY_DIR}/oclgrind)
   foreach(case setup ${oclgrind_cases})
     add_test(NAME "oclgrind:${case}" COMMAND bash ${oclgrind_check} $<TARGET_FILE:clrt> ${oclgrind_work} ${case})
-    set_tests_properties("oclgrind:${case}" PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600
+    set_tests_properties("oclgrind:${case}" PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 LABELS opencl
       ENVIRONMENT "OCLGRIND_FILL_SHIM=$<TARGET_FILE:clrt_oclgrind_fill>")
   endforeach()
   set_tests_properties("oclgrind:setup" PROPERTIES FIXTURES_SETUP oclgrind_scenes)
@@ -92,7 +100,7 @@ endif()
 if(NOT CLRT_SANITIZE)
   add_test(NAME "install:consumer" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_install.sh
     ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/install_check "${CLRT_PYTHON_EXECUTABLE}")
-  set_tests_properties("install:consumer" PROPERTIES TIMEOUT 600)
+  set_tests_properties("install:consumer" PROPERTIES TIMEOUT 600 LABELS opencl)
 endif()
 
 # The Python module's tests (python/tests, pytest): against the clrt command line on the same
@@ -101,7 +109,7 @@ endif()
 if(CLRT_PYTHON_BUILT AND CLRT_PYTHON_TESTABLE)
   add_test(NAME "python:pytest" COMMAND ${CLRT_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider
     ${CMAKE_SOURCE_DIR}/python/tests WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
-  set_tests_properties("python:pytest" PROPERTIES TIMEOUT 900 ENVIRONMENT
+  set_tests_properties("python:pytest" PROPERTIES TIMEOUT 900 LABELS opencl ENVIRONMENT
     "PYTHONPATH=$<TARGET_FILE_DIR:clrt_python>;PYTHONDONTWRITEBYTECODE=1;CLRT_BINARY=$<TARGET_FILE:clrt>;CLRT_ASSET_DIR=${CLRT_ASSET_DIR}")
 elseif(CLRT_PYTHON_BUILT)
   add_test(NAME "python:pytest" COMMAND ${CMAKE_COMMAND} -E echo "SKIPPED: ${CLRT_PYTHON_EXECUTABLE} lacks numpy or pytest")

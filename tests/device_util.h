@@ -5,8 +5,11 @@
 /// CLRT_REQUIRE_OPENCL=1 (set by test.sh, so in CI) the absence is a failure instead.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "trace/cl_context.h"
 #include "trace/runner_choice.h"
@@ -25,6 +28,49 @@ inline std::shared_ptr<ClContext> cl_context_or_skip() {
   }
   ctx = std::make_shared<ClContext>("cl");
   return ctx;
+}
+
+/// The device suites' devices: one context for each OpenCL implementation installed (each
+/// platform's best device by choose_cl_device, never a simulator: PoCL, Mesa's rusticl with
+/// the llvmpipe device test_main.cc enables, a GPU driver), the one cl_context_or_skip() opens
+/// first. Skips or fails as cl_context_or_skip() does where there is none.
+inline std::vector<std::shared_ptr<ClContext>> cl_contexts_or_skip() {
+  static std::vector<std::shared_ptr<ClContext>> all;
+  if (!all.empty()) return all;
+  std::shared_ptr<ClContext> first = cl_context_or_skip();
+  all.push_back(first);
+  std::vector<ClDeviceInfo> devices = list_cl_devices();
+  for (const ClDeviceInfo& d : devices) {
+    if (d.platform == first->info().platform) continue;
+    std::vector<ClDeviceInfo> platform;
+    for (const ClDeviceInfo& e : devices)
+      if (e.platform == d.platform) platform.push_back(e);
+    RunnerChoice choice = choose_cl_device(platform);
+    if (choice.host() || platform[size_t(choice.index)].device != d.device) continue;
+    all.push_back(std::make_shared<ClContext>(d.spec()));
+  }
+  return all;
+}
+
+/// "PoCL cl:0:0 pthread-..." for messages: which implementation a result is from.
+inline std::string describe(const ClContext& c) {
+  return c.info().platform_name + " " + c.info().spec() + " " + c.info().name;
+}
+
+/// Whether a device can give the host tracer's answers bit for bit: division and square root
+/// correctly rounded (the host's IEEE float), as clrt builds the kernels with
+/// -cl-fp32-correctly-rounded-divide-sqrt where the device offers it. Where not, says so once
+/// per device and returns false: the callers then hold the device to calibrated tolerances.
+inline bool bit_exact(const ClContext& c) {
+  if (c.info().correctly_rounded_div) return true;
+  static std::vector<std::string> said;
+  std::string name = describe(c);
+  if (std::find(said.begin(), said.end(), name) == said.end()) {
+    said.push_back(name);
+    MESSAGE(name << ": no correctly rounded divide" << std::string(c.info().fp64 ? "" : ", no fp64")
+                 << ", so not bit-identical to the host: its answers are held to the calibrated tolerances");
+  }
+  return false;
 }
 
 }  // namespace clrt::test

@@ -89,7 +89,7 @@ void check_oracle(const Scene& scene, const std::vector<RtRay>& rays, const std:
 
 }  // namespace
 
-TEST_CASE("api: a mesh given as arrays answers like the same mesh loaded from OBJ, bit for bit") {
+TEST_CASE("api: a mesh given as arrays answers like the same mesh loaded from OBJ, bit for bit" * doctest::test_suite("opencl")) {
   const std::string path = test::cached_mesh("bunny.obj");
   Scene file = Scene::load(path);
   Mesh mesh = load_obj(path, "bunny");
@@ -121,7 +121,7 @@ TEST_CASE("api: a mesh given as arrays answers like the same mesh loaded from OB
   }
 }
 
-TEST_CASE("api: instances, per-frame transforms and vertices: the same hits as a scene built afresh, and the oracle's") {
+TEST_CASE("api: instances, per-frame transforms and vertices: the same hits as a scene built afresh, and the oracle's" * doctest::test_suite("opencl")) {
   Mesh sphere = test::uv_sphere({0, 0, 0}, 1, 24, 16);
   Mesh box = test::box_mesh({-1, -1, -1}, {1, 1, 1}, 4);
   Arrays sa = arrays_of(sphere), ba = arrays_of(box);
@@ -176,7 +176,7 @@ TEST_CASE("api: instances, per-frame transforms and vertices: the same hits as a
   }
 }
 
-TEST_CASE("api: one device over several scenes and rebuilds traces each scene's current state") {
+TEST_CASE("api: one device over several scenes and rebuilds traces each scene's current state" * doctest::test_suite("opencl")) {
   Mesh sphere = test::uv_sphere({0, 0, 0}, 1, 16, 12);
   Arrays sa = arrays_of(sphere);
   Scene a, b;
@@ -200,7 +200,7 @@ TEST_CASE("api: one device over several scenes and rebuilds traces each scene's 
   }
 }
 
-TEST_CASE("api: renders into the caller's buffer equal the renderer's image, and the sRGB ones its encoding") {
+TEST_CASE("api: renders into the caller's buffer equal the renderer's image, and the sRGB ones its encoding" * doctest::test_suite("opencl")) {
   Scene scene = Scene::load(std::string(CLRT_SOURCE_DIR) + "/assets/scenes/default.json");
   RenderOptions o;
   o.width = 48, o.height = 32, o.spp = 2;

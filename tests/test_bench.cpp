@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <set>
 #include <unistd.h>
 
 #include "api/api_impl.h"
@@ -147,7 +148,7 @@ void check_closest(const nlohmann::json& err, const OracleErrors& e, double n, c
 
 }  // namespace
 
-TEST_CASE("clrt bench: every figure present and finite for every tracer and ray kind") {
+TEST_CASE("clrt bench: every figure present and finite for every tracer and ray kind" * doctest::test_suite("opencl")) {
   std::string out = "/tmp/clrt_bench_" + std::to_string(getpid()) + ".json";
   std::string scene = std::string(CLRT_ASSET_DIR) + "/scenes/mixed.json";
   std::string cmd = std::string(CLRT_BINARY) + " bench " + scene + " --width 64 --height 36 --reps 1 --json " + out + " > /dev/null";
@@ -177,7 +178,7 @@ TEST_CASE("clrt bench: every figure present and finite for every tracer and ray 
   MESSAGE(numbers << " figures, all finite");
 }
 
-TEST_CASE("clrt bench --methods: plain-method tracers and the rays without the origin offset") {
+TEST_CASE("clrt bench --methods: plain-method tracers and the rays without the origin offset" * doctest::test_suite("opencl")) {
   std::string out = "/tmp/clrt_bench_methods_" + std::to_string(getpid()) + ".json";
   std::string scene = std::string(CLRT_ASSET_DIR) + "/scenes/mixed.json";
   std::string cmd = std::string(CLRT_BINARY) + " bench " + scene +
@@ -204,9 +205,13 @@ TEST_CASE("clrt bench --methods: plain-method tracers and the rays without the o
     CHECK(t["kinds"]["diffuse"]["error"]["self_hits"].get<double>() == 0);
   }
   CHECK(plain == 3);
-  size_t devices = 0;
-  for (const nlohmann::json& t : s["tracers"]) devices += t["name"].get<std::string>().rfind("cl:", 0) == 0;
-  CHECK(device_plain == devices / 4 * 3);
+  // Three plain-method tracers per OpenCL device (every implementation installed is benched).
+  std::set<std::string> devices;
+  for (const nlohmann::json& t : s["tracers"]) {
+    std::string name = t["name"].get<std::string>();
+    if (name.rfind("cl:", 0) == 0) devices.insert(name.substr(0, name.find(' ')));
+  }
+  CHECK(device_plain == 3 * devices.size());
 }
 
 TEST_CASE("bench_scene (clrt/bench.h): the report's tracers and ray kinds, and error figures an oracle confirms") {

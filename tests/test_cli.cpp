@@ -398,7 +398,7 @@ std::string line_after(const std::string& text, const std::string& prefix) {
 
 }  // namespace
 
-TEST_CASE("cli: --device auto traces on the runner clrt devices ranks first, and says why") {
+TEST_CASE("cli: --device auto traces on the runner clrt devices ranks first, and says why" * doctest::test_suite("opencl")) {
   TempDir dir("clrt_test_cli");
   std::string mesh = kCorpus + "ok_relative_indices.obj";
   std::string rays = dir.write("rays.bin", two_rays());
@@ -508,7 +508,7 @@ TEST_CASE("cli: rays --kind diffuse and shadow leave the camera rays' hits, one 
   check_usage_error(run(dir, {"rays", mesh, "-o", dir.path() + "/x.bin", "--kind", "sideways"}), {"--kind"});
 }
 
-TEST_CASE("cli: usage errors exit 2 with one line on stderr, --help exits 0, other errors stay 1") {
+TEST_CASE("cli: usage errors exit 2 with one line on stderr, --help exits 0, other errors stay 1" * doctest::test_suite("opencl")) {
   TempDir dir("clrt_test_cli");
   std::string mesh = kCorpus + "ok_relative_indices.obj";
   std::string png = dir.path() + "/out.png", rays = dir.path() + "/rays.bin", hits = dir.path() + "/hits.bin";

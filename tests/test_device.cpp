@@ -19,60 +19,79 @@
 
 using namespace clrt;
 
+// Every case here opens an OpenCL device: ctest label "opencl" (tests/doctest_labels.cmake).
+TEST_SUITE_BEGIN("opencl");
+
 namespace {
 
-/// Closest and any-hit of the kernels must equal the host tracer's bit for bit: same
-/// algorithm, same float arithmetic (contraction off on both sides, correctly rounded
-/// division on PoCL). Where the device rounds division differently, ids must still agree.
+/// The largest relative difference of t from the host's that a device without correctly rounded
+/// division may show on the same triangle. OpenCL C allows a single-precision divide 2.5 ulps off
+/// (OpenCL 1.2, 7.4) where -cl-fp32-correctly-rounded-divide-sqrt is not offered; t comes out of
+/// one division of the triangle test, so 8 float ulps hold it with room. Measured on rusticl's
+/// llvmpipe (Mesa 22.3.6, 2026-12-21): 0 over every suite below, its answers bit-identical in
+/// practice (the MESSAGE lines print the figure per suite).
+constexpr double kInexactRelT = 8.0 * 1.1920929e-7;
+
+/// Closest and any-hit of the kernels on every OpenCL implementation installed
+/// (test::cl_contexts_or_skip) must equal the host tracer's bit for bit: same algorithm, same
+/// float arithmetic (contraction off on both sides, correctly rounded division). A device that
+/// rounds division otherwise (test::bit_exact says so) must still find the same triangles, at
+/// t within kInexactRelT.
 void compare_device_host(const World& world, const std::vector<RtRay>& rays, const char* what,
                          bool expect_single, bool occlusion_variant, Layout layout) {
-  auto ctx = test::cl_context_or_skip();
-  ClTracer device(ctx, occlusion_variant, "trace.cl", {}, layout);
-  device.set_scene(world.buffers());
-  CHECK(device.variant().single == expect_single);
-  CHECK(device.variant().occlusion == occlusion_variant);
-  CHECK(device.variant().layout == layout);
   HostTracer host(Precision::single, 0, layout);
   host.set_scene(world.buffers());
   std::vector<RtHit> dh, hh;
-  device.closest(rays, dh);
   host.closest(rays, hh);
-  bool exact = ctx->info().correctly_rounded_div;
-  size_t hits = 0, differ = 0, t_differ = 0, steps_differ = 0;
-  std::string first;
-  for (size_t i = 0; i < rays.size(); ++i) {
-    hits += hh[i].instance_id != RT_INVALID;
-    bool ids = dh[i].instance_id == hh[i].instance_id && dh[i].prim_id == hh[i].prim_id;
-    bool t_same = std::memcmp(&dh[i].t, &hh[i].t, 4) == 0 && std::memcmp(&dh[i].u, &hh[i].u, 8) == 0;
-    if (!ids) differ++;
-    if (ids && !t_same) t_differ++;
-    steps_differ += dh[i].steps != hh[i].steps;
-    if ((!ids || (exact && !t_same)) && first.empty())
-      first = "ray " + std::to_string(i) + ": device t=" + std::to_string(dh[i].t) + " inst " +
-              std::to_string(dh[i].instance_id) + " prim " + std::to_string(dh[i].prim_id) + ", host t=" +
-              std::to_string(hh[i].t) + " inst " + std::to_string(hh[i].instance_id) + " prim " +
-              std::to_string(hh[i].prim_id);
-  }
-  MESSAGE(std::string(what) << " [" << device.variant().describe() << "]: " << rays.size() << " rays, " << hits
-                << " hits, ids differ " << differ << ", t/u/v bits differ " << t_differ << ", node visits differ "
-                << steps_differ);
-  CHECK_MESSAGE(differ == 0, what << ": " << first);
-  if (exact) CHECK_MESSAGE(t_differ == 0, what << ": " << first);
-  if (exact) CHECK_MESSAGE(steps_differ == 0, what << ": the walks visited different nodes");
-  if (!occlusion_variant) return;
   std::vector<uint8_t> docc, hocc;
-  device.occluded(rays, docc);
-  host.occluded(rays, hocc);
-  size_t occ_differ = 0;
-  for (size_t i = 0; i < rays.size(); ++i) occ_differ += docc[i] != hocc[i];
-  CHECK_MESSAGE(occ_differ == 0, what << ": " << occ_differ << " occlusion answers differ");
+  if (occlusion_variant) host.occluded(rays, hocc);
+  for (const std::shared_ptr<ClContext>& ctx : test::cl_contexts_or_skip()) {
+    const std::string on = test::describe(*ctx);
+    ClTracer device(ctx, occlusion_variant, "trace.cl", {}, layout);
+    device.set_scene(world.buffers());
+    CHECK(device.variant().single == expect_single);
+    CHECK(device.variant().occlusion == occlusion_variant);
+    CHECK(device.variant().layout == layout);
+    device.closest(rays, dh);
+    bool exact = test::bit_exact(*ctx);
+    size_t hits = 0, differ = 0, t_differ = 0, t_outside = 0, steps_differ = 0;
+    double max_rel_t = 0;
+    std::string first;
+    for (size_t i = 0; i < rays.size(); ++i) {
+      hits += hh[i].instance_id != RT_INVALID;
+      bool ids = dh[i].instance_id == hh[i].instance_id && dh[i].prim_id == hh[i].prim_id;
+      bool t_same = std::memcmp(&dh[i].t, &hh[i].t, 4) == 0 && std::memcmp(&dh[i].u, &hh[i].u, 8) == 0;
+      double rel_t = hh[i].instance_id == RT_INVALID ? 0.0 : std::fabs(double(dh[i].t) - hh[i].t) / std::fabs(double(hh[i].t));
+      if (ids) max_rel_t = std::max(max_rel_t, rel_t);
+      bool t_ok = exact ? t_same : !(rel_t > kInexactRelT);
+      if (!ids) differ++;
+      if (ids && !t_same) t_differ++;
+      if (ids && !t_ok) t_outside++;
+      steps_differ += dh[i].steps != hh[i].steps;
+      if ((!ids || !t_ok) && first.empty())
+        first = "ray " + std::to_string(i) + ": device t=" + std::to_string(dh[i].t) + " inst " +
+                std::to_string(dh[i].instance_id) + " prim " + std::to_string(dh[i].prim_id) + ", host t=" +
+                std::to_string(hh[i].t) + " inst " + std::to_string(hh[i].instance_id) + " prim " +
+                std::to_string(hh[i].prim_id);
+    }
+    MESSAGE(std::string(what) << " on " << on << " [" << device.variant().describe() << "]: " << rays.size() << " rays, " << hits
+                 << " hits, ids differ " << differ << ", t/u/v bits differ " << t_differ << " (max relative t "
+                 << max_rel_t << "), node visits differ " << steps_differ);
+    CHECK_MESSAGE(differ == 0, std::string(what) << " on " << on << ": " << first);
+    CHECK_MESSAGE(t_outside == 0, std::string(what) << " on " << on << ": " << t_outside << " hits' t "
+                                       << std::string(exact ? "not bit-identical" : "beyond the tolerance") << "; " << first);
+    if (exact) CHECK_MESSAGE(steps_differ == 0, std::string(what) << " on " << on << ": the walks visited different nodes");
+    if (!occlusion_variant) continue;
+    device.occluded(rays, docc);
+    size_t occ_differ = 0;
+    for (size_t i = 0; i < rays.size(); ++i) occ_differ += docc[i] != hocc[i];
+    CHECK_MESSAGE(occ_differ == 0, std::string(what) << " on " << on << ": " << occ_differ << " occlusion answers differ");
+  }
 }
-
 
 }  // namespace
 
-TEST_CASE("layout probe: device sizes and offsets equal the host's") {
-  auto ctx = test::cl_context_or_skip();
+TEST_CASE("layout probe: device sizes and offsets equal the host's, on every OpenCL implementation") {
   std::vector<cl_uint> expected;
 #define CLRT_SIZE(T, size) expected.push_back(cl_uint(sizeof(T)));
 #define CLRT_OFFSET(T, f, off) expected.push_back(cl_uint(offsetof(T, f)));
@@ -85,16 +104,18 @@ TEST_CASE("layout probe: device sizes and offsets equal the host's") {
   RT_LAYOUT(CLRT_OFFSET, CLRT_SIZE)
 #undef CLRT_SIZE
 #undef CLRT_OFFSET
-  cl::Program& program = ctx->program("probe.cl", {});
-  cl::Kernel k(program, "rt_probe_layout");
-  cl::Buffer out = ctx->buffer(CL_MEM_WRITE_ONLY, expected.size() * 4, "probe");
-  k.setArg(0, out);
-  ctx->queue().enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(1));
-  std::vector<cl_uint> got(expected.size(), 0xDEADBEEFu);
-  ctx->queue().enqueueReadBuffer(out, CL_TRUE, 0, got.size() * 4, got.data());
-  for (size_t i = 0; i < expected.size(); ++i) {
-    INFO(names[i]);
-    CHECK(got[i] == expected[i]);
+  for (const std::shared_ptr<ClContext>& ctx : test::cl_contexts_or_skip()) {
+    cl::Program& program = ctx->program("probe.cl", {});
+    cl::Kernel k(program, "rt_probe_layout");
+    cl::Buffer out = ctx->buffer(CL_MEM_WRITE_ONLY, expected.size() * 4, "probe");
+    k.setArg(0, out);
+    ctx->queue().enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(1));
+    std::vector<cl_uint> got(expected.size(), 0xDEADBEEFu);
+    ctx->queue().enqueueReadBuffer(out, CL_TRUE, 0, got.size() * 4, got.data());
+    for (size_t i = 0; i < expected.size(); ++i) {
+      INFO(test::describe(*ctx) << ": " << names[i]);
+      CHECK(got[i] == expected[i]);
+    }
   }
 }
 
@@ -395,3 +416,48 @@ TEST_CASE("a copy of the clrt binary alone traces on the device with the built-i
                                                 << ": the device's output differs from the host's");
   }
 }
+
+TEST_CASE("trace and render on every OpenCL implementation: a kernel time is the device's or, said once, the host clock's, never 0") {
+  test::TempDir dir("clrt_test_clock");
+  const std::string scene = std::string(CLRT_ASSET_DIR) + "/scenes/armadillos.json";
+  const std::string rays = dir.path() + "/rays.bin";
+  test::Result made = test::run(dir, {"rays", scene, "-o", rays, "--width", "320", "--height", "180"});
+  REQUIRE_MESSAGE(made.status == 0, made.command << ": " << made.err);
+  const std::string note = "note: kernel time from the host clock: ";
+  auto count = [](const std::string& text, const std::string& what) {
+    size_t n = 0;
+    for (size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) n++;
+    return n;
+  };
+  for (const std::shared_ptr<ClContext>& ctx : test::cl_contexts_or_skip()) {
+    const std::string spec = ctx->info().spec(), on = test::describe(*ctx);
+    test::Result r = test::run(dir, {"trace", scene, "--rays", rays, "--hits", dir.path() + "/h.bin", "--device", spec,
+                                     "--reps", "2"});
+    REQUIRE_MESSAGE(r.status == 0, r.command << ": " << r.err);
+    // "57600 rays, first pass: trace 12.34 ms (transfers ...), N Mrays/s"
+    size_t at = r.out.find("first pass: trace ");
+    REQUIRE_MESSAGE(at != std::string::npos, on << ": " << r.out);
+    double first_ms = std::atof(r.out.c_str() + at + std::strlen("first pass: trace "));
+    at = r.out.find("trace median ");
+    REQUIRE_MESSAGE(at != std::string::npos, on << ": " << r.out);
+    double median_ms = std::atof(r.out.c_str() + at + std::strlen("trace median "));
+    MESSAGE(on << ": first pass " << first_ms << " ms, median " << median_ms << " ms, "
+               << std::string(count(r.out, note) ? "host clock" : "device clock"));
+    // 57,600 camera rays through 257 instances take milliseconds on any CPU implementation: a
+    // time printed as 0.00 is a broken clock, not a fast device.
+    CHECK_MESSAGE(first_ms > 0.0, on << ": " << r.out);
+    CHECK_MESSAGE(median_ms > 0.0, on << ": " << r.out);
+    CHECK_MESSAGE(count(r.out, note) <= 1, on << ": the note is said once: " << r.out);
+    if (ctx->info().platform_name == "rusticl")  // Mesa 22.3's llvmpipe stamps its events 0, 1, 2, 3
+      CHECK_MESSAGE(count(r.out, note + "the device's profiling timestamps read 0") == 1, on << ": " << r.out);
+    test::Result png = test::run(dir, {"render", scene, "-o", dir.path() + "/a.png", "--width", "160", "--height", "90",
+                                       "--device", spec});
+    REQUIRE_MESSAGE(png.status == 0, png.command << ": " << png.err);
+    at = png.out.find(" ms, trace ");
+    REQUIRE_MESSAGE(at != std::string::npos, on << ": " << png.out);
+    CHECK_MESSAGE(std::atof(png.out.c_str() + at + std::strlen(" ms, trace ")) > 0.0, on << ": " << png.out);
+    CHECK_MESSAGE(count(png.out, note) == count(r.out, note), on << ": trace and render time the kernels alike: " << png.out);
+  }
+}
+
+TEST_SUITE_END();

@@ -417,7 +417,7 @@ TEST_CASE("gltf: bad files are refused naming the file and the glTF path") {
   CHECK_MESSAGE(msg.find('\n') == std::string::npos, msg);
 }
 
-TEST_CASE("gltf: assimp and gltfpack exports of the OBJ meshes trace and render as their sources") {
+TEST_CASE("gltf: assimp and gltfpack exports of the OBJ meshes trace and render as their sources" * doctest::test_suite("opencl")) {
   // Two other implementations write the glTF: assimp (.gltf and .glb) and meshoptimizer's
   // gltfpack (.glb, -noq: float attributes; it reorders triangles and vertices for the GPU's
   // caches). The OBJ source, loaded by the OBJ path, is the oracle. Sources: two scanned meshes
@@ -580,7 +580,7 @@ TEST_CASE("gltf: render --camera and --frames on a glTF scene, and .clrt refuses
   CHECK(test::slurp(dir.path() + "/s.bin") == c0);
 }
 
-TEST_CASE("gltf: an embedded base colour texture (data URI, GLB bufferView) renders as the same image file") {
+TEST_CASE("gltf: an embedded base colour texture (data URI, GLB bufferView) renders as the same image file" * doctest::test_suite("opencl")) {
   const std::string png = test::slurp(std::string(CLRT_ASSET_DIR) + "/checker.png");
   TempDir dir("clrt_gltf_tex");
   dir.write("checker.png", png);

@@ -46,28 +46,29 @@ std::vector<int> srgb8(const Image& img) {
 
 }  // namespace
 
-TEST_CASE("host and device render the same image") {
-  auto ctx = test::cl_context_or_skip();
-  for (const char* f : {"default.json", "mixed.json"}) {
-    World world(load_scene(scene_path(f)));
-    HostTracer host;
-    ClTracer device(ctx, true);
-    Image a = render_with(host, world, 240, 135, 2), b = render_with(device, world, 240, 135, 2);
-    std::vector<int> x = srgb8(a), y = srgb8(b);
-    int max_diff = 0;
-    size_t differ = 0;
-    for (size_t i = 0; i < x.size(); ++i) {
-      max_diff = std::max(max_diff, std::abs(x[i] - y[i]));
-      differ += x[i] != y[i];
+TEST_CASE("host and device render the same image, on every OpenCL implementation" * doctest::test_suite("opencl")) {
+  for (const std::shared_ptr<ClContext>& ctx : test::cl_contexts_or_skip())
+    for (const char* f : {"default.json", "mixed.json"}) {
+      World world(load_scene(scene_path(f)));
+      HostTracer host;
+      ClTracer device(ctx, true);
+      Image a = render_with(host, world, 240, 135, 2), b = render_with(device, world, 240, 135, 2);
+      std::vector<int> x = srgb8(a), y = srgb8(b);
+      int max_diff = 0;
+      size_t differ = 0;
+      for (size_t i = 0; i < x.size(); ++i) {
+        max_diff = std::max(max_diff, std::abs(x[i] - y[i]));
+        differ += x[i] != y[i];
+      }
+      double p = psnr(a, b);
+      MESSAGE(std::string(f) << " on " << test::describe(*ctx) << ": PSNR " << p << " dB, " << differ << " of " << x.size()
+                << " channel values differ, max " << max_diff);
+      // Same shading code, same traversal, same float arithmetic (correctly rounded division):
+      // identical images are expected; a device with other rounding may flip silhouette pixels,
+      // so the bound is 50 dB (an RMS error of 0.8 of one 8-bit step).
+      CHECK_MESSAGE(p >= 50.0, std::string(f) << " on " << test::describe(*ctx));
+      if (test::bit_exact(*ctx)) CHECK_MESSAGE(differ == 0, std::string(f) << " on " << test::describe(*ctx));
     }
-    double p = psnr(a, b);
-    MESSAGE(std::string(f) << ": PSNR " << p << " dB, " << differ << " of " << x.size() << " channel values differ, max " << max_diff);
-    // Same shading code, same traversal, same float arithmetic (correctly rounded division on
-    // PoCL): identical images are expected; a device with other rounding may flip silhouette
-    // pixels, so the bound is 50 dB (an RMS error of 0.8 of one 8-bit step).
-    CHECK(p >= 50.0);
-    if (ctx->info().correctly_rounded_div) CHECK(differ == 0);
-  }
 }
 
 TEST_CASE("golden images: instanced, mirrored instance, textured, shadowed") {
@@ -141,7 +142,7 @@ TEST_CASE("no shadow acne: a lit plane 1e5 units from the origin never shadows i
   }
 }
 
-TEST_CASE("no shadow acne on the device either: its far-plane images equal the host's") {
+TEST_CASE("no shadow acne on the device either: its far-plane images equal the host's" * doctest::test_suite("opencl")) {
   // The device shades with rt_shade.h in float (surface point, offset, shadow ray); the host
   // path runs the same code. With the host's lit points acne-free (case above), equal images
   // mean the device's are too.
@@ -200,7 +201,7 @@ TEST_CASE("normals of a non-uniformly scaled, sheared and mirrored instance") {
   }
 }
 
-TEST_CASE("a Renderer kept across frames renders each frame as a fresh render does (host and device)") {
+TEST_CASE("a Renderer kept across frames renders each frame as a fresh render does (host and device)" * doctest::test_suite("opencl")) {
   // Frames change the TLAS order (motion), the BLAS (mesh frames: refit, attribute arrays
   // rebuilt) and the image size (per-pixel buffers remade); nothing cached may go stale.
   test::TempDir dir("clrt_test_render");

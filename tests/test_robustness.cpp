@@ -218,7 +218,7 @@ std::vector<RtRay> box_rays(const Aabb& b, size_t n, uint32_t seed) {
 
 }  // namespace
 
-TEST_CASE("watertight: rays from inside a closed 200x200 sphere far from the origin never leak") {
+TEST_CASE("watertight: rays from inside a closed 200x200 sphere far from the origin never leak" * doctest::test_suite("opencl")) {
   const Vec3d center{148376, 1234, -223423};
   std::vector<RtRay> rays = rays_from_inside(center, 1.9, 150000, 11);
   {
@@ -265,7 +265,7 @@ void aim_at(const Vec3& p, const std::vector<Vec3d>& normals, const Vec3d& up, f
 
 }  // namespace
 
-TEST_CASE("watertight: rays at the shared centre vertex and along the shared edges of triangle fans") {
+TEST_CASE("watertight: rays at the shared centre vertex and along the shared edges of triangle fans" * doctest::test_suite("opencl")) {
   std::mt19937 rng(5);
   std::uniform_real_distribution<float> uni(0.02f, 0.9f);
   const Mat4 tilt = Mat4::rotate({1, 2, 3}, 37);
@@ -448,7 +448,7 @@ std::vector<RtRay> primary_rays(const World& world, double scale, std::mt19937& 
 
 TEST_CASE(
     "self-intersection: rays leaving triangles of size 1e-8 to 1e8 do not hit them again from the offset "
-    "origin") {
+    "origin" * doctest::test_suite("opencl")) {
   for (bool instanced : {false, true}) {
     SelfHits total[Runners::count];
     std::string bare_by_k[Runners::count];
@@ -685,7 +685,7 @@ std::vector<RtRay> axis_world_rays(const World& world, std::mt19937& rng) {
 
 }  // namespace
 
-TEST_CASE("axis-aligned rays: origins on node faces and flat boxes and in-plane rays agree with the oracle") {
+TEST_CASE("axis-aligned rays: origins on node faces and flat boxes and in-plane rays agree with the oracle" * doctest::test_suite("opencl")) {
   std::mt19937 rng(21);
   {
     World world(single_scene(test::height_grid(32, [](double, double) { return 0.0; }), "flat-grid"));
@@ -708,7 +708,7 @@ TEST_CASE("axis-aligned rays: origins on node faces and flat boxes and in-plane 
 
 TEST_CASE(
     "axis-aligned rays: -0 and +0 direction components give the same answers and nothing leaks along node "
-    "faces") {
+    "faces" * doctest::test_suite("opencl")) {
   std::mt19937 rng(22);
   World world = axis_world();
   Runners runners(world);
@@ -815,7 +815,7 @@ double ms_per_ray(Tracer& tracer, const std::vector<RtRay>& rays) {
 
 TEST_CASE(
     "non-finite rays: NaN or infinite components and empty intervals are misses at no more than the cost of "
-    "a valid ray") {
+    "a valid ray" * doctest::test_suite("opencl")) {
   Mesh sphere = test::uv_sphere({0, 0, 0}, 1, 96, 48);
   std::vector<Mesh> two{sphere, test::torus(1, 0.3, 48, 16)};
   World worlds[] = {World(single_scene(sphere, "sphere")),
@@ -879,7 +879,7 @@ TEST_CASE(
   }
 }
 
-TEST_CASE("self-intersection: small triangles 10^4 times their size from the origin (to 1e7), baked and instanced") {
+TEST_CASE("self-intersection: small triangles 10^4 times their size from the origin (to 1e7), baked and instanced" * doctest::test_suite("opencl")) {
   // Far from the origin a float step is large against the triangle: the case the offset's
   // growth with magnitude is for. Triangles of size s at distance 1e4 s are still ~1,700
   // float steps across, so they are real triangles, not rounding noise.
@@ -989,7 +989,7 @@ void aim_down_at(const Vec3& p, int tilted, std::mt19937& rng, std::vector<RtRay
 }  // namespace
 
 TEST_CASE(
-    "degenerate geometry: zero-area and needle and non-finite triangles build and trace like the oracle") {
+    "degenerate geometry: zero-area and needle and non-finite triangles build and trace like the oracle" * doctest::test_suite("opencl")) {
   std::mt19937 rng(41);
   std::uniform_real_distribution<float> uni(0.0f, 1.0f);
   Mesh m;
@@ -1105,7 +1105,7 @@ TEST_CASE(
 }
 
 TEST_CASE(
-    "degenerate geometry: 10000 triangles at one centroid and a geometric chain build within RT_MAX_DEPTH") {
+    "degenerate geometry: 10000 triangles at one centroid and a geometric chain build within RT_MAX_DEPTH" * doctest::test_suite("opencl")) {
   std::mt19937 rng(43);
   std::uniform_real_distribution<double> uni(0, 1);
   const Vec3d c{0.3, -0.2, 0.7}, cb{0.5, 0.25, -0.75};
@@ -1177,7 +1177,7 @@ TEST_CASE(
   }
 }
 
-TEST_CASE("degenerate geometry: a one-triangle mesh and empty meshes instanced beside a normal one") {
+TEST_CASE("degenerate geometry: a one-triangle mesh and empty meshes instanced beside a normal one" * doctest::test_suite("opencl")) {
   std::mt19937 rng(45);
   {
     Mesh one;
@@ -1289,7 +1289,7 @@ std::string g3(double x) {
 
 TEST_CASE(
     "extreme transforms: far translations and thin or anisotropic scales and shear and mirror agree with the "
-    "oracle") {
+    "oracle" * doctest::test_suite("opencl")) {
   const Mat4 spin = Mat4::rotate({1, 2, 3}, 40);
   Mat4 shear;
   shear(0, 1) = 1.5, shear(2, 0) = -0.8, shear(1, 2) = 0.6;
@@ -1335,7 +1335,7 @@ TEST_CASE(
 
 // Every transform check_transform accepts must trace like the oracle; a transform it refuses
 // is reported and passed over.
-TEST_CASE("extreme transforms: nearly singular instances up to the condition bound agree with the oracle") {
+TEST_CASE("extreme transforms: nearly singular instances up to the condition bound agree with the oracle" * doctest::test_suite("opencl")) {
   std::string table;
   for (bool mixed : {false, true})
     for (double condition : {1e3, 1e4, 1e5, 1e6, 0.98 * kMaxCondition}) {
@@ -1363,7 +1363,7 @@ TEST_CASE("extreme transforms: nearly singular instances up to the condition bou
   MESSAGE("nearly singular instances, host, rays of 16000 per case that differ from the oracle" << table);
 }
 
-TEST_CASE("limits: 70000 instances report full 32-bit instance ids") {
+TEST_CASE("limits: 70000 instances report full 32-bit instance ids" * doctest::test_suite("opencl")) {
   Mesh tri;
   tri.name = "tri";
   add_triangle(tri, {0, 0, 0}, {1, 0, 0}, {0, 0, 1});
@@ -1406,7 +1406,7 @@ TEST_CASE("limits: 70000 instances report full 32-bit instance ids") {
   }
 }
 
-TEST_CASE("limits: a BLAS of 1.1M triangles reports prim ids above 2^20") {
+TEST_CASE("limits: a BLAS of 1.1M triangles reports prim ids above 2^20" * doctest::test_suite("opencl")) {
   const int n = 742;  // 2 n^2 = 1,101,128 triangles
   Mesh grid =
       test::height_grid(n, [](double x, double z) { return 0.02 * std::sin(40 * x) * std::cos(35 * z); });
@@ -1475,7 +1475,7 @@ const char* const kNothingToHit = "isolated: a world with nothing to hit";
 }  // namespace
 
 // Run by the next case, one world and runner per process (CLRT_ROBUST_PART "none:0" ...).
-TEST_CASE("isolated: a world with nothing to hit" * doctest::skip()) {
+TEST_CASE("isolated: a world with nothing to hit" * doctest::skip() * doctest::test_suite("opencl")) {
   const char* part = std::getenv("CLRT_ROBUST_PART");
   REQUIRE(part);
   bool none = part[0] == 'n';
@@ -1496,7 +1496,7 @@ TEST_CASE("isolated: a world with nothing to hit" * doctest::skip()) {
                                                   << rays.size() << " rays are not a miss");
 }
 
-TEST_CASE("degenerate geometry: worlds with no instances or only instances of empty meshes trace as misses") {
+TEST_CASE("degenerate geometry: worlds with no instances or only instances of empty meshes trace as misses" * doctest::test_suite("opencl")) {
   {
     std::vector<Mesh> meshes{Mesh{}};
     World world(make_scene(meshes, {}, "no instances"));
@@ -1525,7 +1525,7 @@ TEST_CASE("degenerate geometry: worlds with no instances or only instances of em
   CHECK_MESSAGE(failed == 0, table);
 }
 
-TEST_CASE("huge coordinates: triangles of size and distance 1e10 to 1e18 are hit") {
+TEST_CASE("huge coordinates: triangles of size and distance 1e10 to 1e18 are hit" * doctest::test_suite("opencl")) {
   std::mt19937 rng(91);
   std::uniform_real_distribution<double> uni(0.1, 0.8);
   std::string table[Runners::count];

@@ -105,3 +105,23 @@ TEST_CASE("cl: the best OpenCL device, CPU devices included, never a simulator")
   CHECK_MESSAGE(none.why.find("cl:P:D") != std::string::npos, none.why);
   CHECK(choose_cl_device({}).index == -1);
 }
+
+TEST_CASE("kernel times: profiling timestamps that read 0, run backwards or outlast the host's clock are not trusted") {
+  const double host_ms = 5.0;
+  // 2 ms on the device, inside the 5 ms the host saw: trusted.
+  CHECK(untrusted_profile({100, 200, 1000000, 3000000}, host_ms).empty());
+  // Equal timestamps: a kernel too short for the timer, still in order.
+  CHECK(untrusted_profile({100, 200, 300, 300}, host_ms).empty());
+  // rusticl's llvmpipe: queued 0, then 1, 2, 3 ns.
+  CHECK(untrusted_profile({0, 1, 2, 3}, host_ms) == "the device's profiling timestamps read 0");
+  CHECK(untrusted_profile({0, 0, 0, 0}, host_ms) == "the device's profiling timestamps read 0");
+  CHECK(untrusted_profile({100, 200, 0, 400}, host_ms) == "the device's profiling timestamps read 0");
+  CHECK(untrusted_profile({100, 200, 300, 0}, host_ms) == "the device's profiling timestamps read 0");
+  // Out of order: end before start, start before submit, submit before queued.
+  for (ProfileTimes p : {ProfileTimes{100, 200, 400, 300}, ProfileTimes{100, 300, 200, 400}, ProfileTimes{300, 200, 400, 500}})
+    CHECK(untrusted_profile(p, host_ms).find("out of order") != std::string::npos);
+  // 6.1 ms of device time inside 5 ms of host time (granularity allows 1 ms more).
+  CHECK(untrusted_profile({100, 200, 1000000, 7100000}, host_ms) ==
+        "the device's profiling timestamps span 6.10 ms, more than the 5.00 ms the host saw");
+  CHECK(untrusted_profile({100, 200, 1000000, 6900000}, host_ms).empty());
+}

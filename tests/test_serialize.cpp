@@ -68,7 +68,7 @@ std::string forge(const std::string& good, const std::function<void(nlohmann::js
 
 }  // namespace
 
-TEST_CASE("serialise -> load -> trace gives the same hits (host and device)") {
+TEST_CASE("serialise -> load -> trace gives the same hits (host and device)" * doctest::test_suite("opencl")) {
   World built(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/mixed.json"));
   std::string path = temp_path("mixed.clrt");
   save_world(built, path);

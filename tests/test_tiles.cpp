@@ -146,7 +146,7 @@ TEST_CASE("tiles: a frame range split over 4 processes gives one process's frame
   check_same_pixels(dir.path() + "/mid_0003.png", frame_png(ref, 3));
 }
 
-TEST_CASE("tiles: the renderer's tiles hold the whole image's values, whatever the thread count (host, device)") {
+TEST_CASE("tiles: the renderer's tiles hold the whole image's values, whatever the thread count (host, device)" * doctest::test_suite("opencl")) {
   test::TempDir dir("clrt_test_tiles");
   World world(load_scene(write_scene(dir)));
   world.set_time(0.5);

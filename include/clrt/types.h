@@ -69,6 +69,11 @@ struct FrameTimings {
 struct TraceTimings {
   double kernel_ms = 0;    ///< tracing proper
   double transfer_ms = 0;  ///< ray upload + hit download (device tracers)
+  /// Empty where kernel_ms is the device's own profiling time (or, for the host tracers, the
+  /// host clock around the call); else why an OpenCL device's kernels are timed by the host
+  /// clock around their enqueue and finish, e.g. "kernel time from the host clock: the
+  /// device's profiling timestamps read 0".
+  std::string clock_note;
 };
 
 /// A rectangle of pixels, x to the right and y down from the image's top-left corner.
@@ -100,6 +105,7 @@ struct RenderStats {
   size_t primary_rays = 0, shadow_rays = 0, secondary_rays = 0;
   double compile_ms = 0, upload_ms = 0, trace_ms = 0, shade_ms = 0;
   std::string variant;  ///< kernel switches used (device) or "host"
+  std::string clock_note;  ///< as TraceTimings::clock_note, for trace_ms and shade_ms
 };
 
 }  // namespace clrt

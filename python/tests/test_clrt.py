@@ -14,7 +14,10 @@ import threading
 import numpy as np
 import pytest
 
-import clrt
+# Mesa's rusticl lists its CPU device only when asked (as the C++ suites ask, tests/test_main.cc).
+os.environ.setdefault("RUSTICL_ENABLE", "llvmpipe")
+
+import clrt  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 SOURCE = os.path.dirname(os.path.dirname(HERE))

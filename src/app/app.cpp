@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <regex>
+#include <set>
 
 #include "core/file_util.h"
 #include "core/timer.h"
@@ -63,6 +64,12 @@ Scene SceneArgs::load() const {
                 info.blas_build_ms, info.tlas_build_ms);
   }
   return s;
+}
+
+void print_clock_note(const std::string& note) {
+  static std::set<std::string> printed;
+  if (note.empty() || !printed.insert(note).second) return;
+  std::printf("note: %s\n", note.c_str());
 }
 
 void DeviceArgs::add(CLI::App* cmd) {

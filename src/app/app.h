@@ -51,6 +51,10 @@ struct DeviceArgs {
   Layout resolved_layout() const;
 };
 
+/// Prints "note: " + note once per distinct note and process (nothing for an empty note): the
+/// kernels are timed by the host clock, so the rates that follow are of that clock.
+void print_clock_note(const std::string& note);
+
 void add_info(CLI::App& app);
 void add_render(CLI::App& app);
 void add_trace(CLI::App& app);

@@ -41,6 +41,14 @@ struct BenchArgs {
   }
 };
 
+/// The first clock note of a tracer's ray kinds (empty when its kernels were timed by its
+/// own clock).
+std::string clock_note_of(const json& tracer) {
+  for (const auto& kind : tracer["kinds"].items())
+    if (kind.value().contains("clock_note")) return kind.value()["clock_note"].get<std::string>();
+  return "";
+}
+
 void print_quality(const json& s) {
   std::printf("\n== %s: build quality (wide layout; host camera / shadow, then each device's)\n",
               s["scene"].get<std::string>().c_str());
@@ -50,11 +58,16 @@ void print_quality(const json& s) {
     std::printf("%-8s %10.1f %10.1f %8.2f %8.2f %8.3f ", l["quality"].get<std::string>().c_str(),
                 l["build_ms_median"].get<double>(), l["binary_build_ms"].get<double>(), l["sah"].get<double>(),
                 l["wide_sah"].get<double>(), l["references_per_triangle"].get<double>());
-    for (const json& t : l["tracers"])
-      std::printf(" %s %s / %s;", t["name"].get<std::string>().substr(0, 14).c_str(),
+    std::string notes;
+    for (const json& t : l["tracers"]) {
+      std::string note = clock_note_of(t);
+      std::printf(" %s %s / %s%s;", t["name"].get<std::string>().substr(0, 14).c_str(),
                   format_significant(t["kinds"]["camera"]["mrays_median"].get<double>()).c_str(),
-                  t["kinds"].contains("shadow") ? format_significant(t["kinds"]["shadow"]["mrays_median"].get<double>()).c_str() : "-");
-    std::printf("\n");
+                  t["kinds"].contains("shadow") ? format_significant(t["kinds"]["shadow"]["mrays_median"].get<double>()).c_str() : "-",
+                  note.empty() ? "" : " (*)");
+      if (!note.empty()) notes += "  (*) " + t["name"].get<std::string>() + ": " + note + "\n";
+    }
+    std::printf("\n%s", notes.c_str());
   }
   for (const json& e : s["embree"])
     std::printf("%-24s build %10.1f ms, camera %s, shadow %s Mrays/s\n", e["name"].get<std::string>().c_str(),
@@ -106,6 +119,8 @@ void print_scene(const json& s) {
     if (t.contains("compile_ms"))
       std::printf("%-52s kernel build %.1f ms (0 = reused this run), upload %.2f ms, %s\n", "",
                   t["compile_ms"].get<double>(), t["upload_ms"].get<double>(), t["variant"].get<std::string>().c_str());
+    std::string note = clock_note_of(t);
+    if (!note.empty()) std::printf("%-52s note: %s\n", "", note.c_str());
     if (t.contains("embree_blas_ms"))
       std::printf("%-52s Embree build: BLAS %.1f ms, TLAS %.3f ms\n", "", t["embree_blas_ms"].get<double>(),
                   t["embree_tlas_ms"].get<double>());

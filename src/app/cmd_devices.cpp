@@ -23,6 +23,11 @@ void add_devices(CLI::App& app) {
                   d.max_work_group, d.fp64 ? "yes" : "no", d.correctly_rounded_div ? "yes" : "no",
                   d.unified_memory ? "yes" : "no");
     }
+    std::vector<std::string> empty;
+    list_cl_devices(&empty);
+    for (const std::string& name : empty)
+      std::printf("platform %s: no device%s\n", name.c_str(),
+                  name == "rusticl" ? " (Mesa's rusticl lists its CPU device with RUSTICL_ENABLE=llvmpipe)" : "");
     auto [best, why] = auto_device();
     std::printf("--device auto: %s (%s)\n", best.c_str(), why.c_str());
     if (!devices.empty()) {

@@ -151,6 +151,7 @@ void add_render(CLI::App& app) {
       }
       double write_ms = t.ms();
       size_t rays = st.primary_rays + st.shadow_rays + st.secondary_rays;
+      print_clock_note(st.clock_note);
       if (sequence)
         std::printf("frame %d: TLAS %.3f ms, refit %zu (%.2f ms), rebuild %zu (%.2f ms), upload %.1f ms, trace %.1f ms, "
                     "render %.1f ms, %s\n", f, ft.tlas_ms, ft.refits, ft.refit_ms, ft.rebuilds, ft.rebuild_ms, st.upload_ms,

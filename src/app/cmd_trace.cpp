@@ -44,6 +44,7 @@ std::vector<T> trace_passes(Device& device, const std::vector<Ray>& rays, int re
     if (pass == 0) {
       std::printf("%zu rays, %strace %.2f ms (transfers %.2f ms), %s Mrays/s\n", rays.size(),
                   reps ? "first pass: " : "", t.kernel_ms, t.transfer_ms, mrays(rays.size(), t.kernel_ms).c_str());
+      print_clock_note(t.clock_note);
       continue;
     }
     kernel.push_back(t.kernel_ms);
@@ -54,6 +55,7 @@ std::vector<T> trace_passes(Device& device, const std::vector<Ray>& rays, int re
                                  "first, at ray " + std::to_string(at));
   }
   if (reps == 0) return first;
+  print_clock_note(device.timings().clock_note);
   double fastest = *std::min_element(kernel.begin(), kernel.end());
   double slowest = *std::max_element(kernel.begin(), kernel.end());
   std::printf("%d timed passes after it: trace median %.2f ms (min %.2f, max %.2f; transfers median %.2f ms), %s Mrays/s "

@@ -103,6 +103,7 @@ std::vector<json> time_tracers(const std::vector<std::unique_ptr<Tracer>>& trace
   size_t n = tracers.size();
   std::vector<std::vector<double>> ms(n), transfer(n);
   std::vector<json> out(n);
+  std::vector<std::string> clock_note(n);
   std::vector<RtHit> hits;
   std::vector<uint8_t> occ;
   for (int r = 0; r <= reps; ++r)
@@ -118,6 +119,7 @@ std::vector<json> time_tracers(const std::vector<std::unique_ptr<Tracer>>& trace
       }
       ms[i].push_back(t.timings().kernel_ms);
       transfer[i].push_back(t.timings().transfer_ms);
+      if (!t.timings().clock_note.empty()) clock_note[i] = t.timings().clock_note;
     }
   auto mrays = [&](double m) { return m > 0 ? set.rays.size() / (m * 1e3) : 0.0; };
   for (size_t i = 0; i < n; ++i) {
@@ -128,6 +130,7 @@ std::vector<json> time_tracers(const std::vector<std::unique_ptr<Tracer>>& trace
     j["mrays_max"] = mrays(*std::min_element(ms[i].begin(), ms[i].end()));
     j["kernel_ms_median"] = median(ms[i]);
     j["transfer_ms_median"] = median(transfer[i]);
+    if (!clock_note[i].empty()) j["clock_note"] = clock_note[i];
   }
   return out;
 }

@@ -332,6 +332,7 @@ Image Renderer::Device::render(const World& world, const ShadeBuffers& sb, ClTra
   cl.guard("clEnqueueReadBuffer", [&] { return q.enqueueReadBuffer(counters, CL_TRUE, 0, sizeof counts, counts); });
   st.shadow_rays += counts[0];
   st.secondary_rays += counts[1];
+  st.clock_note = cl.kernel_clock_note();
   return to_image(image, r.width, r.height);
 }
 

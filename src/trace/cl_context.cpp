@@ -8,6 +8,7 @@
 
 #include "core/error.h"
 #include "core/file_util.h"
+#include "core/format.h"
 #include "core/timer.h"
 #include "kernel_source.h"
 #include "runner_choice.h"
@@ -38,7 +39,16 @@ const char* cl_error_name(cl_int code) {
   }
 }
 
-std::vector<ClDeviceInfo> list_cl_devices() {
+std::vector<ClDeviceInfo> list_cl_devices(std::vector<std::string>* empty_platforms) {
+  // The test suites' check of their labels: the sanitizer stage of test.sh runs the tests
+  // without the ctest label "opencl" with leak checking on and this variable set, and a
+  // process that loads the OpenCL drivers there would crash LeakSanitizer at exit, so it stops
+  // here at once, saying so, instead (every OpenCL call of clrt starts with this function).
+  if (const char* forbid = std::getenv("CLRT_TEST_FORBID_OPENCL"); forbid && *forbid && std::string(forbid) != "0") {
+    std::fprintf(stderr, "clrt: this process opens OpenCL but runs with CLRT_TEST_FORBID_OPENCL=%s: its test needs "
+                         "the ctest label 'opencl'\n", forbid);
+    std::abort();
+  }
   std::vector<ClDeviceInfo> out;
   std::vector<cl::Platform> platforms;
   try {
@@ -51,8 +61,9 @@ std::vector<ClDeviceInfo> list_cl_devices() {
     try {
       platforms[p].getDevices(CL_DEVICE_TYPE_ALL, &devices);
     } catch (const cl::Error&) {
-      continue;
+      devices.clear();  // CL_DEVICE_NOT_FOUND
     }
+    if (devices.empty() && empty_platforms) empty_platforms->push_back(platforms[p].getInfo<CL_PLATFORM_NAME>());
     for (size_t d = 0; d < devices.size(); ++d) {
       const cl::Device& dev = devices[d];
       ClDeviceInfo i;
@@ -119,6 +130,37 @@ void ClContext::throw_cl(const std::string& what, cl_int code) const {
   bool memory = code == CL_MEM_OBJECT_ALLOCATION_FAILURE || code == CL_OUT_OF_RESOURCES || code == CL_OUT_OF_HOST_MEMORY;
   throw Error(info_.spec() + " " + info_.name, (memory ? "out of device memory: " : "") + what + " failed: " +
                                                    cl_error_name(code) + " (" + std::to_string(code) + ")");
+}
+
+std::string untrusted_profile(const ProfileTimes& p, double host_ms) {
+  // rusticl's llvmpipe (Mesa 22.3) reads 0, 1, 2, 3: a counter, not a clock.
+  if (p.queued == 0 || p.submit == 0 || p.start == 0 || p.end == 0) return "the device's profiling timestamps read 0";
+  if (!(p.queued <= p.submit && p.submit <= p.start && p.start <= p.end))
+    return "the device's profiling timestamps are out of order (queued, submit, start, end)";
+  // A kernel cannot run longer than the enqueue-to-finish interval around it (plus 1 ms for
+  // the host timer's own granularity).
+  double span_ms = double(p.end - p.start) * 1e-6;
+  if (span_ms > host_ms + 1.0)
+    return "the device's profiling timestamps span " + format_significant(span_ms) + " ms, more than the " +
+           format_significant(host_ms) + " ms the host saw";
+  return "";
+}
+
+double ClContext::kernel_ms(const cl::Event& finished, double host_ms) {
+  if (!clock_note_.empty()) return host_ms;
+  std::string why;
+  try {
+    ProfileTimes p{finished.getProfilingInfo<CL_PROFILING_COMMAND_QUEUED>(),
+                   finished.getProfilingInfo<CL_PROFILING_COMMAND_SUBMIT>(),
+                   finished.getProfilingInfo<CL_PROFILING_COMMAND_START>(),
+                   finished.getProfilingInfo<CL_PROFILING_COMMAND_END>()};
+    why = untrusted_profile(p, host_ms);
+    if (why.empty()) return double(p.end - p.start) * 1e-6;
+  } catch (const cl::Error& e) {
+    why = std::string("the device gives no profiling information (") + cl_error_name(e.err()) + ")";
+  }
+  clock_note_ = "kernel time from the host clock: " + why;
+  return host_ms;
 }
 
 namespace {

@@ -28,7 +28,19 @@ struct ClDeviceInfo {
 };
 
 /// Every OpenCL device of every platform (empty when there is no ICD or no platform).
-std::vector<ClDeviceInfo> list_cl_devices();
+/// `empty_platforms`, when given, receives the names of the platforms that list no device (Mesa's
+/// rusticl until RUSTICL_ENABLE names a driver, Clover without a GPU).
+std::vector<ClDeviceInfo> list_cl_devices(std::vector<std::string>* empty_platforms = nullptr);
+
+/// A finished command's profiling timestamps (CL_PROFILING_COMMAND_*), in device nanoseconds.
+struct ProfileTimes {
+  cl_ulong queued = 0, submit = 0, start = 0, end = 0;
+};
+
+/// Why a kernel's profiling timestamps cannot be trusted as its run time, given the `host_ms`
+/// the host clock saw around its enqueue and finish: any of them reads 0, they run out of order, or span
+/// more than the host saw (1 ms granted to the host timer). Empty when they can.
+std::string untrusted_profile(const ProfileTimes& times, double host_ms);
 
 /// Name of an OpenCL error code (CL_OUT_OF_RESOURCES, ...).
 const char* cl_error_name(cl_int code);
@@ -91,6 +103,18 @@ class ClContext {
   }
   [[noreturn]] void throw_cl(const std::string& what, cl_int code) const;
 
+  /// Milliseconds a finished kernel ran: the span of its event's profiling timestamps, or
+  /// `host_ms` (the host clock around its enqueue and finish) where the device cannot be
+  /// trusted: profiling unavailable, or timestamps that read 0, run backwards (queued, submit,
+  /// start, end out of order) or span more than the host saw. The first such event switches
+  /// this context to the host clock for good, so one run's times are all of one clock, and
+  /// sets kernel_clock_note().
+  double kernel_ms(const cl::Event& finished, double host_ms);
+  /// Empty while the device's profiling times the kernels; else one line saying that the host
+  /// clock does and why, e.g. "kernel time from the host clock: the device's profiling
+  /// timestamps read 0".
+  const std::string& kernel_clock_note() const { return clock_note_; }
+
  private:
   cl::Buffer make_buffer(cl_mem_flags flags, size_t bytes, const std::string& what, void* host);
 
@@ -102,6 +126,7 @@ class ClContext {
   std::string kernel_folder_;
   std::map<std::string, cl::Program> programs_;
   double last_build_ms_ = 0;
+  std::string clock_note_;
   /// Shared with the destructor callbacks, which may run after this object is gone.
   std::shared_ptr<std::atomic<size_t>> live_bytes_ = std::make_shared<std::atomic<size_t>>(0);
 };

@@ -120,15 +120,14 @@ double ClTracer::run(cl::Kernel& k, size_t n) {
   const size_t group = 64;
   size_t global = (n + group - 1) / group * group;
   cl::Event ev;
+  Timer host;
   cl_->guard("clEnqueueNDRangeKernel", [&] {
     // An explicit group size: PoCL otherwise picks up to 4096 work items per group and keeps
     // each one's private walk stacks (rt_trace_wide.h) side by side on one thread's stack.
     return cl_->queue().enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(global), cl::NDRange(group), nullptr, &ev);
   });
   cl_->guard("clWaitForEvents", [&] { ev.wait(); return 0; });
-  cl_ulong start = ev.getProfilingInfo<CL_PROFILING_COMMAND_START>();
-  cl_ulong end = ev.getProfilingInfo<CL_PROFILING_COMMAND_END>();
-  return double(end - start) * 1e-6;
+  return cl_->kernel_ms(ev, host.ms());
 }
 
 double ClTracer::launch(cl::Kernel& k, const cl::Buffer& rays, const cl::Buffer& results, size_t n) {
@@ -182,6 +181,7 @@ void ClTracer::query(cl::Kernel& k, RaySpan rays, std::vector<T>& out, const cha
   }
   timings_.kernel_ms = kernel_ms;
   timings_.transfer_ms = total.ms() - kernel_ms;
+  timings_.clock_note = cl_->kernel_clock_note();
 }
 
 void ClTracer::closest(RaySpan rays, std::vector<RtHit>& hits) {
