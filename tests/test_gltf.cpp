@@ -417,6 +417,236 @@ TEST_CASE("gltf: bad files are refused naming the file and the glTF path") {
   CHECK_MESSAGE(msg.find('\n') == std::string::npos, msg);
 }
 
+TEST_CASE("gltf: a malformed field clrt reads is refused by its JSON path, never dropped") {
+  // TinyGLTF reads a value of the wrong type as if it were absent (a mesh without primitives, a
+  // node without its mesh, an accessor without its view) or wraps it; each is refused here, in
+  // both .gltf and .glb. `corrupt` edits the file's JSON (in .gltf, with the buffer's uri).
+  struct Case {
+    const char* label;
+    std::function<void(json&)> corrupt;
+    std::string what;
+  };
+  // The square textured by an image in bufferViews[4] (bytes of the buffer, not an image: the
+  // cases below are refused before it is read), for the image and texture cases.
+  auto textured = [](json& d) {
+    d["images"] = json::parse(R"([{"bufferView": 4, "mimeType": "image/png"}])");
+    d["textures"] = json::parse(R"([{"source": 0}])");
+    d["bufferViews"].push_back(json::parse(R"({"buffer": 0, "byteOffset": 0, "byteLength": 48})"));
+    d["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = json::parse(R"({"index": 0})");
+  };
+  const std::string kIndex = " is not an index (0 to 2147483647)";
+  const std::vector<Case> cases = {
+      {"primitives an object",
+       [](json& d) { d["meshes"][0]["primitives"] = d["meshes"][0]["primitives"][0]; },
+       "meshes[0].primitives: not an array"},
+      {"primitives missing", [](json& d) { d["meshes"][0].erase("primitives"); },
+       "meshes[0].primitives: is missing"},
+      {"primitives empty", [](json& d) { d["meshes"][0]["primitives"] = json::array(); },
+       "meshes[0].primitives: is empty"},
+      {"primitive not an object", [](json& d) { d["meshes"][0]["primitives"][0] = 5; },
+       "meshes[0].primitives[0]: not an object"},
+      {"attributes not an object",
+       [](json& d) { d["meshes"][0]["primitives"][0]["attributes"] = json::array({0}); },
+       "meshes[0].primitives[0].attributes: not an object"},
+      {"attributes missing", [](json& d) { d["meshes"][0]["primitives"][0].erase("attributes"); },
+       "meshes[0].primitives[0].attributes: is missing"},
+      {"POSITION a string", [](json& d) { d["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = "0"; },
+       "meshes[0].primitives[0].attributes.POSITION: not an integer"},
+      {"indices a fraction", [](json& d) { d["meshes"][0]["primitives"][0]["indices"] = 1.0; },
+       "meshes[0].primitives[0].indices: not an integer"},
+      {"material negative", [](json& d) { d["meshes"][0]["primitives"][0]["material"] = -1; },
+       "meshes[0].primitives[0].material: -1" + kIndex},
+      {"mode a string", [](json& d) { d["meshes"][0]["primitives"][0]["mode"] = "TRIANGLES"; },
+       "meshes[0].primitives[0].mode: not an integer"},
+      {"meshes an object", [](json& d) { d["meshes"] = d["meshes"][0]; }, "meshes: not an array"},
+      {"mesh not an object", [](json& d) { d["meshes"][0] = json::array(); }, "meshes[0]: not an object"},
+      {"node mesh a string", [](json& d) { d["nodes"][1]["mesh"] = "0"; }, "nodes[1].mesh: not an integer"},
+      {"node mesh past 2^32 (TinyGLTF wraps it to 0)", [](json& d) { d["nodes"][2]["mesh"] = 4294967296ull; },
+       "nodes[2].mesh: 4294967296" + kIndex},
+      {"children an object",
+       [](json& d) {
+         d["nodes"][0]["children"] = json{{"a", 1}};
+       },
+       "nodes[0].children: not an array"},
+      {"child a string", [](json& d) { d["nodes"][0]["children"][1] = "2"; },
+       "nodes[0].children[1]: not an integer"},
+      {"translation with a string", [](json& d) { d["nodes"][1]["translation"][1] = "2"; },
+       "nodes[1].translation[1]: not a number"},
+      {"scale of two numbers",
+       [](json& d) {
+         d["nodes"][1]["scale"] = json::array({2, 2});
+       },
+       "nodes[1].scale: must have 3 numbers"},
+      {"rotation an object", [](json& d) { d["nodes"][1]["rotation"] = json::object(); },
+       "nodes[1].rotation: not an array"},
+      {"matrix and TRS (TinyGLTF drops the TRS)",
+       [](json& d) {
+         d["nodes"][2]["translation"] = json::array({1, 2, 3});
+       },
+       "nodes[2]: has both a matrix and translation, rotation or scale"},
+      {"node camera a string", [](json& d) { d["nodes"][3]["camera"] = "0"; },
+       "nodes[3].camera: not an integer"},
+      {"node extensions an array", [](json& d) { d["nodes"][3]["extensions"] = json::array(); },
+       "nodes[3].extensions: not an object"},
+      {"nodes an object", [](json& d) { d["nodes"] = d["nodes"][0]; }, "nodes: not an array"},
+      {"scene nodes a string", [](json& d) { d["scenes"][0]["nodes"] = "0, 3"; },
+       "scenes[0].nodes: not an array"},
+      {"scene a string", [](json& d) { d["scene"] = "0"; }, "scene: not an integer"},
+      {"scenes an object", [](json& d) { d["scenes"] = d["scenes"][0]; }, "scenes: not an array"},
+      {"accessor bufferView a string", [](json& d) { d["accessors"][0]["bufferView"] = "0"; },
+       "accessors[0].bufferView: not an integer"},
+      {"accessor byteOffset negative", [](json& d) { d["accessors"][1]["byteOffset"] = -4; },
+       "accessors[1].byteOffset: -4 is negative"},
+      {"accessor count missing", [](json& d) { d["accessors"][1].erase("count"); },
+       "accessors[1].count: is missing"},
+      {"accessor count a fraction", [](json& d) { d["accessors"][1]["count"] = 6.5; },
+       "accessors[1].count: not an integer"},
+      {"accessor componentType unknown", [](json& d) { d["accessors"][0]["componentType"] = 7; },
+       "accessors[0].componentType: 7 is not one of 5120, 5121, 5122, 5123, 5125, 5126"},
+      {"accessor type unknown", [](json& d) { d["accessors"][0]["type"] = "VEC5"; },
+       "accessors[0].type: 'VEC5' is not SCALAR, VEC2, VEC3, VEC4, MAT2, MAT3 or MAT4"},
+      {"accessor type missing", [](json& d) { d["accessors"][0].erase("type"); },
+       "accessors[0].type: is missing"},
+      {"accessor normalized a string", [](json& d) { d["accessors"][0]["normalized"] = "false"; },
+       "accessors[0].normalized: not a boolean"},
+      {"accessors an object", [](json& d) { d["accessors"] = d["accessors"][0]; }, "accessors: not an array"},
+      {"view buffer a string", [](json& d) { d["bufferViews"][0]["buffer"] = "0"; },
+       "bufferViews[0].buffer: not an integer"},
+      {"view byteOffset a fraction", [](json& d) { d["bufferViews"][1]["byteOffset"] = 48.0; },
+       "bufferViews[1].byteOffset: not an integer"},
+      {"view byteLength missing", [](json& d) { d["bufferViews"][0].erase("byteLength"); },
+       "bufferViews[0].byteLength: is missing"},
+      {"view byteStride not a multiple of 4", [](json& d) { d["bufferViews"][0]["byteStride"] = 6; },
+       "bufferViews[0].byteStride: 6 is not a multiple of 4 from 4 to 252"},
+      {"view not an object", [](json& d) { d["bufferViews"][3] = "68..92"; },
+       "bufferViews[3]: not an object"},
+      {"bufferViews an object", [](json& d) { d["bufferViews"] = d["bufferViews"][0]; },
+       "bufferViews: not an array"},
+      {"buffer byteLength a string", [](json& d) { d["buffers"][0]["byteLength"] = "92"; },
+       "buffers[0].byteLength: not an integer"},
+      {"buffers an object", [](json& d) { d["buffers"] = d["buffers"][0]; }, "buffers: not an array"},
+      {"buffer uri a number", [](json& d) { d["buffers"][0]["uri"] = 5; }, "buffers[0].uri: not a string"},
+      {"material pbr an array", [](json& d) { d["materials"][0]["pbrMetallicRoughness"] = json::array(); },
+       "materials[0].pbrMetallicRoughness: not an object"},
+      {"metallic a string",
+       [](json& d) { d["materials"][0]["pbrMetallicRoughness"]["metallicFactor"] = "0.5"; },
+       "materials[0].pbrMetallicRoughness.metallicFactor: not a number"},
+      {"base colour of 3 numbers",
+       [](json& d) {
+         d["materials"][0]["pbrMetallicRoughness"]["baseColorFactor"] = json::array({1, 1, 1});
+       },
+       "materials[0].pbrMetallicRoughness.baseColorFactor: must have 4 numbers"},
+      {"base colour texture index a string",
+       [&](json& d) {
+         textured(d);
+         d["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["index"] = "0";
+       },
+       "materials[0].pbrMetallicRoughness.baseColorTexture.index: not an integer"},
+      {"base colour texture a number",
+       [](json& d) { d["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = 0; },
+       "materials[0].pbrMetallicRoughness.baseColorTexture: not an object"},
+      {"materials an object", [](json& d) { d["materials"] = d["materials"][0]; }, "materials: not an array"},
+      {"texture source a string",
+       [&](json& d) {
+         textured(d);
+         d["textures"][0]["source"] = "0";
+       },
+       "textures[0].source: not an integer"},
+      {"image bufferView a string",
+       [&](json& d) {
+         textured(d);
+         d["images"][0]["bufferView"] = "4";
+       },
+       "images[0].bufferView: not an integer"},
+      {"image uri a number",
+       [&](json& d) {
+         textured(d);
+         d["images"][0] = json{{"uri", 5}};
+       },
+       "images[0].uri: not a string"},
+      {"image without data",
+       [&](json& d) {
+         textured(d);
+         d["images"][0].erase("bufferView");
+       },
+       "images[0]: has neither a uri nor a bufferView"},
+      {"images an object",
+       [&](json& d) {
+         textured(d);
+         d["images"] = d["images"][0];
+       },
+       "images: not an array"},
+      {"camera yfov a string", [](json& d) { d["cameras"][0]["perspective"]["yfov"] = "0.8"; },
+       "cameras[0].perspective.yfov: not a number"},
+      {"camera without its perspective", [](json& d) { d["cameras"][0].erase("perspective"); },
+       "cameras[0].perspective: is missing"},
+      {"camera type unknown", [](json& d) { d["cameras"][0]["type"] = "fisheye"; },
+       "cameras[0].type: 'fisheye' is not perspective or orthographic"},
+      {"channel target node a string",
+       [](json& d) { d["animations"][0]["channels"][0]["target"]["node"] = "1"; },
+       "animations[0].channels[0].target.node: not an integer"},
+      {"channel without sampler", [](json& d) { d["animations"][0]["channels"][0].erase("sampler"); },
+       "animations[0].channels[0].sampler: is missing"},
+      {"channels an object",
+       [](json& d) { d["animations"][0]["channels"] = d["animations"][0]["channels"][0]; },
+       "animations[0].channels: not an array"},
+      {"sampler input a string", [](json& d) { d["animations"][0]["samplers"][0]["input"] = "2"; },
+       "animations[0].samplers[0].input: not an integer"},
+      {"lights an object",
+       [](json& d) {
+         json& l = d["extensions"]["KHR_lights_punctual"]["lights"];
+         l = l[0];
+       },
+       "extensions.KHR_lights_punctual.lights: not an array"},
+      {"light intensity a string",
+       [](json& d) { d["extensions"]["KHR_lights_punctual"]["lights"][0]["intensity"] = "20"; },
+       "extensions.KHR_lights_punctual.lights[0].intensity: not a number"},
+      {"extensions an array", [](json& d) { d["extensions"] = json::array(); }, "extensions: not an object"},
+      {"extensionsRequired a string", [](json& d) { d["extensionsRequired"] = "KHR_draco_mesh_compression"; },
+       "extensionsRequired: not an array"},
+      {"extensionsRequired with a number", [](json& d) { d["extensionsRequired"] = json::array({5}); },
+       "extensionsRequired[0]: not a string"},
+  };
+  for (const Case& c : cases) {
+    Minimal m;
+    json text = json::parse(m.gltf());
+    c.corrupt(text);
+    expect_refused(std::string(c.label) + " (.gltf)", text.dump(), "bad.gltf", c.what);
+    c.corrupt(m.doc);
+    expect_refused(std::string(c.label) + " (.glb)", m.glb(), "bad.glb", c.what);
+  }
+  // Without a uri TinyGLTF gives a buffer the GLB's BIN chunk: only buffers[0] may have none.
+  Minimal two;
+  two.doc["buffers"].push_back(json{{"byteLength", 4}});
+  expect_refused("second GLB buffer without uri", two.glb(), "two.glb",
+                 "buffers[1].uri: is missing (only the first buffer of a GLB file is its BIN chunk)");
+  json no_uri = Minimal().doc;
+  expect_refused("glTF buffer without uri", no_uri.dump(), "no_uri.gltf",
+                 "buffers[0].uri: is missing (only a GLB file has a buffer without one)");
+}
+
+TEST_CASE("gltf: a bad value in a field clrt does not read loads, with the same load note") {
+  Minimal plain;
+  plain.doc["extensionsUsed"].push_back("KHR_texture_transform");
+  std::string note = parse_gltf(plain.gltf(), "odd.gltf").load_note;
+  CHECK(note == "odd.gltf: ignored: extension KHR_texture_transform (1)");
+  Minimal odd = plain;
+  odd.doc["meshes"][0]["name"] = 5;
+  odd.doc["nodes"][0]["name"] = json::array();
+  odd.doc["accessors"][0]["min"] = "zero";
+  odd.doc["bufferViews"][0]["target"] = "ARRAY_BUFFER";
+  odd.doc["asset"]["generator"] = 7;
+  odd.doc["materials"][0]["doubleSided"] = "yes";
+  odd.doc["samplers"] = json::parse(R"([{"magFilter": "linear"}])");
+  for (const char* kind : {"gltf", "glb"}) {
+    INFO(kind);
+    SceneDesc s = parse_gltf(std::string(kind) == "gltf" ? odd.gltf() : odd.glb(), "odd.gltf");
+    CHECK(s.instances.size() == 2);
+    CHECK(s.meshes[0].triangle_count() == 2);
+    CHECK(s.load_note == note);
+  }
+}
+
 TEST_CASE("gltf: assimp and gltfpack exports of the OBJ meshes trace and render as their sources") {
   // Two other implementations write the glTF: assimp (.gltf and .glb) and meshoptimizer's
   // gltfpack (.glb, -noq: float attributes; it reorders triangles and vertices for the GPU's

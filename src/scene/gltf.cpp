@@ -14,6 +14,7 @@
 #include "bvh/index_limits.h"
 #include "core/error.h"
 #include "core/file_util.h"
+#include "gltf_check.h"
 
 namespace clrt {
 
@@ -899,6 +900,9 @@ SceneDesc parse_gltf(const std::string& data, const std::string& path, int camer
   // access for external buffers.
   bool binary = data.size() >= 4 && le32(data, 0) == kGlbMagic;
   if (binary) check_glb(data, path);
+  // What TinyGLTF would skip or misread is refused first, by its JSON path.
+  check_gltf_fields(binary ? std::string_view(data).substr(20, le32(data, 12)) : std::string_view(data),
+                    binary, path);
   if (data.size() > size_t(UINT_MAX)) throw Error(path, "is too large for TinyGLTF (4 GiB)");
   tinygltf::TinyGLTF reader;
   FileAccess access;

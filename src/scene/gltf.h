@@ -12,7 +12,8 @@ namespace clrt {
 /// Loads a glTF file. `camera`: index among the perspective cameras met in a depth-first walk
 /// of the scene's nodes (-1: the first, else the bounds are framed as for a bare .obj). What is
 /// left out is named in Scene::load_note. Throws Error("file: glTF path: what") on anything
-/// malformed: bad GLB chunks, accessors or views out of bounds, indices past the vertex count,
+/// malformed: bad GLB chunks, fields clrt reads of the wrong type (which TinyGLTF would skip;
+/// gltf_check.h), accessors or views out of bounds, indices past the vertex count,
 /// sizes that overflow, non-finite values, node cycles, missing buffers or images, required
 /// extensions clrt does not support.
 SceneDesc load_gltf(const std::string& path, int camera = -1);
