@@ -647,6 +647,42 @@ TEST_CASE("gltf: a bad value in a field clrt does not read loads, with the same 
   }
 }
 
+TEST_CASE("gltf: a file that declares meshes and draws no triangle is refused") {
+  Minimal lines;
+  lines.doc["meshes"][0]["primitives"][0]["mode"] = 1;
+  Minimal strips = lines;
+  strips.doc["meshes"][0]["primitives"].push_back(
+      json::parse(R"({"attributes": {"POSITION": 0}, "indices": 1, "mode": 5})"));
+  const std::string no_triangles =
+      "meshes: no triangles in the file's 1 mesh (clrt draws triangle lists; points, lines, strips and fans "
+      "are left out)";
+  Minimal unplaced;
+  unplaced.doc["scenes"][0]["nodes"] = json::array({3});
+  Minimal no_scene = unplaced;
+  no_scene.doc.erase("scenes");
+  no_scene.doc.erase("scene");
+  no_scene.doc["nodes"][0].erase("children");
+  no_scene.doc["nodes"][1].erase("mesh");
+  no_scene.doc["nodes"][2].erase("mesh");
+  for (const char* kind : {"gltf", "glb"}) {
+    INFO(kind);
+    bool glb = std::string(kind) == "glb";
+    std::string name = std::string("empty.") + kind;
+    expect_refused("lines only", glb ? lines.glb() : lines.gltf(), name, no_triangles);
+    expect_refused("lines and strips", glb ? strips.glb() : strips.gltf(), name, no_triangles);
+    expect_refused("a mesh no node of the scene draws", glb ? unplaced.glb() : unplaced.gltf(), name,
+                   "scenes[0]: no node draws a mesh with triangles (the file has 1 mesh)");
+    expect_refused("a mesh no node draws, without scenes", glb ? no_scene.glb() : no_scene.gltf(), name,
+                   "nodes: no node draws a mesh with triangles (the file has 1 mesh)");
+  }
+  // A file without meshes (a camera rig, say) still loads, empty.
+  Minimal rig;
+  rig.doc.erase("meshes");
+  rig.doc["nodes"][1].erase("mesh");
+  rig.doc["nodes"][2].erase("mesh");
+  CHECK(parse_gltf(rig.gltf(), "rig.gltf").instances.empty());
+}
+
 TEST_CASE("gltf: assimp and gltfpack exports of the OBJ meshes trace and render as their sources") {
   // Two other implementations write the glTF: assimp (.gltf and .glb) and meshoptimizer's
   // gltfpack (.glb, -noq: float attributes; it reorders triangles and vertices for the GPU's

@@ -802,10 +802,10 @@ SceneDesc Loader::load(int camera) {
   load_meshes();
   // Roots: the default scene's nodes (else scene 0; else every node without a parent).
   std::vector<int> roots;
+  int scene_index = model_.defaultScene >= 0 ? model_.defaultScene : 0;
   if (!model_.scenes.empty()) {
-    int s = model_.defaultScene >= 0 ? model_.defaultScene : 0;
-    check_index(s, model_.scenes, "scene", "scene");
-    roots = model_.scenes[size_t(s)].nodes;
+    check_index(scene_index, model_.scenes, "scene", "scene");
+    roots = model_.scenes[size_t(scene_index)].nodes;
     if (model_.scenes.size() > 1) ignore("scenes other than the default one", model_.scenes.size() - 1);
   } else {
     // No scene: every node that is no other node's child is a root.
@@ -821,6 +821,20 @@ SceneDesc Loader::load(int camera) {
   for (size_t r = 0; r < roots.size(); ++r) {
     check_index(roots[r], model_.nodes, "node", "scenes.nodes[" + std::to_string(r) + "]");
     walk(roots[r], Mat4{}, chain);
+  }
+  // A file that declares meshes must draw a triangle: points, lines and strips alone, or meshes
+  // no node of the scene draws, are refused rather than loaded as an empty scene.
+  if (!model_.meshes.empty() &&
+      std::none_of(scene_.instances.begin(), scene_.instances.end(),
+                   [&](const Instance& i) { return scene_.meshes[i.mesh].triangle_count() > 0; })) {
+    std::string meshes =
+        std::to_string(model_.meshes.size()) + (model_.meshes.size() == 1 ? " mesh" : " meshes");
+    if (std::none_of(scene_.meshes.begin(), scene_.meshes.end(),
+                     [](const Mesh& m) { return m.triangle_count() > 0; }))
+      fail("meshes", "no triangles in the file's " + meshes +
+                         " (clrt draws triangle lists; points, lines, strips and fans are left out)");
+    fail(model_.scenes.empty() ? "nodes" : "scenes[" + std::to_string(scene_index) + "]",
+         "no node draws a mesh with triangles (the file has " + meshes + ")");
   }
   if (!model_.skins.empty() &&
       std::none_of(ignored_.begin(), ignored_.end(), [](const auto& i) { return i.first == "skins"; }))
