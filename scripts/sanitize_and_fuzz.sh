@@ -33,12 +33,13 @@ export CLRT_TEST_RAY_SCALE=0.25
 (cd build-san && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 ctest --output-on-failure -j2 -E "opencl_c|$opencl_suites")
 (cd build-san && ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 ctest --output-on-failure -j2 -R "$opencl_suites")
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1
-# Fuzzing: seeds are the corpus files, each prefixed by the byte that selects its parser; the
-# glTF seeds (tests/fuzz/seeds/gltf_*, byte 4) share the same seeded minute.
+# Fuzzing: seeds are the corpus files, each prefixed by the byte that selects its parser (byte 4
+# for glTF, as for the glTF seeds in tests/fuzz/seeds/gltf_*); all share the same seeded minute.
 corpus=build-san/fuzz-corpus
 rm -rf "$corpus" && mkdir -p "$corpus"
 for f in tests/corpus/*.json; do { printf '\x00'; cat "$f"; } > "$corpus/json_$(basename "$f")"; done
 for f in tests/corpus/*.obj; do { printf '\x01'; cat "$f"; } > "$corpus/obj_$(basename "$f")"; done
+for f in tests/corpus/*.gltf; do { printf '\x04'; cat "$f"; } > "$corpus/gltf_$(basename "$f")"; done
 for f in tests/fuzz/seeds/*; do [ -f "$f" ] && cp "$f" "$corpus/"; done
 echo "sanitize_and_fuzz: fuzzing scene JSON / OBJ / .clrt / glTF loaders for 60 s (seed 1)"
 status=0

@@ -124,6 +124,31 @@ TEST_CASE("cli: the bad meshes of tests/corpus are refused with one line naming 
   }
 }
 
+TEST_CASE("cli: the bad glTF files of tests/corpus are refused with one line naming the JSON path") {
+  // File, and what the line must also say. Each file says what is wrong in asset.generator; all
+  // but the last two loaded before (TinyGLTF read the bad value as absent, or wrapped it).
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"gltf_primitives_object.gltf", "meshes[0].primitives: not an array"},
+      {"gltf_node_mesh_string.gltf", "nodes[0].mesh: not an integer"},
+      {"gltf_index_wraps.gltf", "nodes[0].mesh: 4294967296 is not an index"},
+      {"gltf_matrix_and_trs.gltf", "nodes[0]: has both a matrix and translation, rotation or scale"},
+      {"gltf_accessor_view_string.gltf", "accessors[0].bufferView: not an integer"},
+      {"gltf_view_offset_negative.gltf", "bufferViews[1].byteOffset: -48 is negative"},
+      {"gltf_lines_only.gltf", "meshes: no triangles in the file's 1 mesh"},
+      {"gltf_unplaced_mesh.gltf", "scenes[0]: no node draws a mesh with triangles"},
+      {"gltf_buffers_object.gltf", "buffers: not an array"},
+      {"gltf_image_uri_number.gltf", "images[0].uri: not a string"},
+  };
+  for (const auto& [file, what] : cases) check_all_commands_refuse(kCorpus + file, kCorpus + file, {what});
+  // Every bad glTF of the corpus is listed above.
+  for (const auto& entry : std::filesystem::directory_iterator(kCorpus)) {
+    std::string name = entry.path().filename().string();
+    if (entry.path().extension() != ".gltf" || name.rfind("ok_", 0) == 0) continue;
+    CHECK_MESSAGE(std::any_of(cases.begin(), cases.end(), [&](const auto& c) { return c.first == name; }),
+                  name << " is in tests/corpus but not in this test");
+  }
+}
+
 TEST_CASE("cli: generated bad meshes (binary, UTF-16, a megabyte line) are refused") {
   TempDir gen("clrt_test_cli");
   std::mt19937 rng(2024);
@@ -170,7 +195,7 @@ TEST_CASE("cli: truncated and corrupt .clrt files are refused with one line nami
 
 TEST_CASE("cli: the accepted oddities of tests/corpus load") {
   TempDir dir("clrt_test_cli");
-  for (const char* file : {"ok_relative_indices.obj", "ok_missing_mtl.obj"}) {
+  for (const char* file : {"ok_relative_indices.obj", "ok_missing_mtl.obj", "ok_unread_fields.gltf"}) {
     Result r = run(dir, {"info", kCorpus + file});
     INFO("command: " << r.command);
     CHECK_MESSAGE(r.status == 0, std::string(file) << ": exit status " << r.status << ", stderr: " << r.err);

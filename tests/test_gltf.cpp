@@ -623,6 +623,18 @@ TEST_CASE("gltf: a malformed field clrt reads is refused by its JSON path, never
   json no_uri = Minimal().doc;
   expect_refused("glTF buffer without uri", no_uri.dump(), "no_uri.gltf",
                  "buffers[0].uri: is missing (only a GLB file has a buffer without one)");
+  if (std::getenv("CLRT_UPDATE_FUZZ_SEEDS")) {
+    // GLB seeds beside the corpus's .gltf ones (scripts/sanitize_and_fuzz.sh).
+    Minimal object;
+    object.doc["meshes"][0]["primitives"] = object.doc["meshes"][0]["primitives"][0];
+    std::string seeds = std::string(CLRT_SOURCE_DIR) + "/tests/fuzz/seeds/";
+    for (const auto& [name, data] :
+         {std::pair<std::string, std::string>{"gltf_primitives_object_glb", object.glb()},
+          {"gltf_second_buffer_glb", two.glb()}}) {
+      std::ofstream out(seeds + name, std::ios::binary);
+      out << '\x04' << data;
+    }
+  }
 }
 
 TEST_CASE("gltf: a bad value in a field clrt does not read loads, with the same load note") {
