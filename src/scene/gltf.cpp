@@ -14,6 +14,7 @@
 #include "bvh/index_limits.h"
 #include "core/error.h"
 #include "core/file_util.h"
+#include "gltf_check.h"
 
 namespace clrt {
 
@@ -801,10 +802,10 @@ SceneDesc Loader::load(int camera) {
   load_meshes();
   // Roots: the default scene's nodes (else scene 0; else every node without a parent).
   std::vector<int> roots;
+  int scene_index = model_.defaultScene >= 0 ? model_.defaultScene : 0;
   if (!model_.scenes.empty()) {
-    int s = model_.defaultScene >= 0 ? model_.defaultScene : 0;
-    check_index(s, model_.scenes, "scene", "scene");
-    roots = model_.scenes[size_t(s)].nodes;
+    check_index(scene_index, model_.scenes, "scene", "scene");
+    roots = model_.scenes[size_t(scene_index)].nodes;
     if (model_.scenes.size() > 1) ignore("scenes other than the default one", model_.scenes.size() - 1);
   } else {
     // No scene: every node that is no other node's child is a root.
@@ -820,6 +821,20 @@ SceneDesc Loader::load(int camera) {
   for (size_t r = 0; r < roots.size(); ++r) {
     check_index(roots[r], model_.nodes, "node", "scenes.nodes[" + std::to_string(r) + "]");
     walk(roots[r], Mat4{}, chain);
+  }
+  // A file that declares meshes must draw a triangle: points, lines and strips alone, or meshes
+  // no node of the scene draws, are refused rather than loaded as an empty scene.
+  if (!model_.meshes.empty() &&
+      std::none_of(scene_.instances.begin(), scene_.instances.end(),
+                   [&](const Instance& i) { return scene_.meshes[i.mesh].triangle_count() > 0; })) {
+    std::string meshes =
+        std::to_string(model_.meshes.size()) + (model_.meshes.size() == 1 ? " mesh" : " meshes");
+    if (std::none_of(scene_.meshes.begin(), scene_.meshes.end(),
+                     [](const Mesh& m) { return m.triangle_count() > 0; }))
+      fail("meshes", "no triangles in the file's " + meshes +
+                         " (clrt draws triangle lists; points, lines, strips and fans are left out)");
+    fail(model_.scenes.empty() ? "nodes" : "scenes[" + std::to_string(scene_index) + "]",
+         "no node draws a mesh with triangles (the file has " + meshes + ")");
   }
   if (!model_.skins.empty() &&
       std::none_of(ignored_.begin(), ignored_.end(), [](const auto& i) { return i.first == "skins"; }))
@@ -899,6 +914,9 @@ SceneDesc parse_gltf(const std::string& data, const std::string& path, int camer
   // access for external buffers.
   bool binary = data.size() >= 4 && le32(data, 0) == kGlbMagic;
   if (binary) check_glb(data, path);
+  // What TinyGLTF would skip or misread is refused first, by its JSON path.
+  check_gltf_fields(binary ? std::string_view(data).substr(20, le32(data, 12)) : std::string_view(data),
+                    binary, path);
   if (data.size() > size_t(UINT_MAX)) throw Error(path, "is too large for TinyGLTF (4 GiB)");
   tinygltf::TinyGLTF reader;
   FileAccess access;
