@@ -548,6 +548,26 @@ def test_devices_cached_and_listed(bunny):
         assert_hits_equal(bunny.intersect_rays(rays, device=cl), hits_as_records(hits), "cl after prepare")
 
 
+def test_timings_clock_on_every_device(bunny):
+    """A kernel time is the device's or, with clock_note saying why, the host clock's: never 0."""
+    rays = bunny.camera_rays(320, 180)
+    host = clrt.Device("host")
+    bunny.intersect_rays(rays, device=host)
+    assert host.timings()["clock_note"] == "" and host.timings()["kernel_ms"] > 0
+    if not cl_available():
+        return
+    for d in clrt.devices():
+        if "oclgrind" in (d["platform_name"] + d["name"]).lower():
+            continue
+        device = clrt.Device(d["spec"])
+        bunny.intersect_rays(rays, device=device)
+        t = device.timings()
+        assert t["kernel_ms"] > 0, (d["spec"], t)
+        assert t["clock_note"] == "" or t["clock_note"].startswith("kernel time from the host clock: "), t
+        if d["platform_name"] == "rusticl":  # Mesa 22.3's llvmpipe stamps its events 0, 1, 2, 3
+            assert t["clock_note"] == "kernel time from the host clock: the device's profiling timestamps read 0", t
+
+
 def test_save_and_load_built_scene(bunny, tmp_path):
     path = tmp_path / "bunny.clrt"
     bunny.save(path)
