@@ -37,7 +37,7 @@ add_test(NAME "recipes:k8s_indexed_job" COMMAND python3 ${CMAKE_CURRENT_SOURCE_D
 if(NOT CLRT_SANITIZE)
   add_test(NAME "recipes:slurm_cluster" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_slurm.sh
     $<TARGET_FILE:clrt> ${CMAKE_SOURCE_DIR})
-  set_tests_properties("recipes:slurm_cluster" PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+  set_tests_properties("recipes:slurm_cluster" PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77 LABELS opencl)
 endif()
 
 # The kernels as a strict OpenCL C 1.2 compiler sees them (syntax only, warnings are errors),
