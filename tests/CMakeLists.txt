@@ -31,7 +31,7 @@ set(clrt_scripts ${CMAKE_SOURCE_DIR}/scripts)
 add_test(NAME "recipes:shell_scripts" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_recipes.sh ${clrt_scripts})
 add_test(NAME "recipes:k8s_indexed_job" COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_k8s_job.py
   ${clrt_scripts}/k8s_render_job.yaml ${clrt_scripts}/k8s_stitch_job.yaml ${clrt_scripts}/clrt_task.sh)
-# The README's Slurm recipe on a real one-node Slurm started by the test (tests/check_slurm.sh:
+# docs/split-renders.md's Slurm recipe on a real one-node Slurm started by the test (tests/check_slurm.sh:
 # munged, slurmctld and slurmd on loopback, all in a temporary folder), its stitched frames
 # against one process's render. A skip where the daemons cannot start (not root, no slurm-wlm).
 if(NOT CLRT_SANITIZE)

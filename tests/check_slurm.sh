@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
-# tests/check_slurm.sh CLRT SOURCE_DIR - the README's Slurm recipe on a real Slurm: munged,
-# slurmctld and slurmd started here as a one-node cluster (configuration, key, state, spool,
-# logs and pid files in a temporary folder; loopback addresses, free ports, a munge socket of
-# its own, so a system munged or Slurm is left alone), the README's two sbatch lines run from
-# SOURCE_DIR (an array job over 2 frames of 2x2 tiles, then the stitch job after it), and the
-# stitched frames compared byte for byte with one process's `clrt render --frames 0:2`.
+# tests/check_slurm.sh CLRT SOURCE_DIR - the Slurm recipe of docs/split-renders.md on a real
+# Slurm: munged, slurmctld and slurmd started here as a one-node cluster (configuration, key,
+# state, spool, logs and pid files in a temporary folder; loopback addresses, free ports, a
+# munge socket of its own, so a system munged or Slurm is left alone), the recipe's two sbatch
+# lines run from SOURCE_DIR (an array job over 2 frames of 2x2 tiles, then the stitch job after
+# it), and the stitched frames compared byte for byte with one process's `clrt render --frames
+# 0:2`.
 # Exit 0 when they match, 1 on a failure, 77 (a skip, with its reason) where a daemon cannot
 # start: not root, no slurm-wlm or munge. The daemons are stopped on every exit path.
-# shellcheck disable=SC2016  # the README's sbatch lines are matched with their $ as they are
+# shellcheck disable=SC2016  # the recipe's sbatch lines are matched with their $ as they are
 set -euo pipefail
 clrt="$(realpath "$1")" src="$(realpath "$2")"
 skip() { echo "SKIPPED: $*"; exit 77; }
@@ -133,17 +134,19 @@ if [ "$state" != idle ]; then
 fi
 echo "cluster up in $((SECONDS - start)) s: node $node ($hardware), ports $ctld_port and $slurmd_port"
 
-# The README's recipe: its settings for this test, then its two sbatch lines as they are.
-submit="$(grep -m 1 '^job=$(sbatch ' "$src/README.md")" ||
-  fail "README.md has no 'job=\$(sbatch ...' line (the Slurm recipe)"
-stitch="$(grep -m 1 '^sbatch --dependency=afterok:$job ' "$src/README.md")" ||
-  fail "README.md has no 'sbatch --dependency=afterok:\$job ...' line (the Slurm recipe's stitch)"
-echo "README: $submit"
-echo "README: $stitch"
+# The recipe in docs/split-renders.md: its settings for this test, then its two sbatch lines as
+# they are.
+recipe="$src/docs/split-renders.md"
+submit="$(grep -m 1 '^job=$(sbatch ' "$recipe")" ||
+  fail "docs/split-renders.md has no 'job=\$(sbatch ...' line (the Slurm recipe)"
+stitch="$(grep -m 1 '^sbatch --dependency=afterok:$job ' "$recipe")" ||
+  fail "docs/split-renders.md has no 'sbatch --dependency=afterok:\$job ...' line (the Slurm recipe's stitch)"
+echo "docs/split-renders.md: $submit"
+echo "docs/split-renders.md: $stitch"
 scene=assets/scenes/armadillos.json
 export SCENE=$scene OUT_DIR=$tmp/out FRAMES=0:2 TILES=2x2 WIDTH=320 HEIGHT=180 CLRT="$clrt"
 # Where the job logs go (the script's --output is relative to the checkout): the environment
-# overrides #SBATCH lines, so the README's lines need no more options.
+# overrides #SBATCH lines, so the recipe's lines need no more options.
 export SBATCH_OUTPUT="$tmp/logs/%x-%j.log"
 cd "$src"
 start=$SECONDS
