@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
-"""Prints the README's performance table (Markdown) from `clrt bench --json` output, or its
-build-quality table from `clrt bench --quality ... --json` output.
+"""Prints the README's performance table (Markdown) from `clrt bench --json` output, or the
+build-quality table of docs/build-quality.md from `clrt bench --quality ... --json` output.
 
 Usage: scripts/bench_table.py out/bench.json
 Rates are the medians of the run; (x E) is the rate over Embree's on the same rays, shown for

@@ -2,7 +2,7 @@
 # scripts/measure_api_paths.sh [SCENE] [REPS] - one ray file traced through the three ways into
 # clrt, one after the other: `clrt trace --reps`, the C++ API (examples/consumer/trace_rays,
 # built against the installed package by ctest install:consumer) and the Python module
-# (python/bench_module.py). Host tracer. The figures of README "Measured: the three ways in".
+# (python/bench_module.py). Host tracer. The figures of docs/library.md, "Measured".
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 scene=${1:-assets/cache/dragon_871k.obj} reps=${2:-5}

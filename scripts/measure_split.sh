@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# scripts/measure_split.sh [SCENE] - the figures of the README's split-render report: one
+# scripts/measure_split.sh [SCENE] - the figures of docs/split-renders.md's report: one
 # process against 4 processes of scripts/render_local.sh (2x2 tiles of 1280x720, 4 spp; then 4
 # frames of an animation), on the host and on OpenCL (--device cl), 3 rounds each, every split
 # image compared byte for byte with the one-process image; then the per-task overhead of a lone

@@ -1,5 +1,5 @@
 // trace_rays SCENE RAYS [REPS] [DEVICE]: traces a ray file through the installed C++ API and
-// prints the median time of REPS passes after a warm-up, the figure README "Library" compares
+// prints the median time of REPS passes after a warm-up, the figure docs/library.md compares
 // with `clrt trace --reps` and the Python module.
 #include <clrt/clrt.h>
 

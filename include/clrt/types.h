@@ -42,7 +42,7 @@ struct Hit {
   uint32_t primitive;
 };
 
-/// How much work a BLAS build spends on its tree (README "Build quality"): fast (the binned
+/// How much work a BLAS build spends on its tree (docs/build-quality.md): fast (the binned
 /// SAH over Morton cells of up to 8 triangles, as in HLBVH, Pantaleoni & Luebke 2010), medium
 /// (the binned SAH), high (spatial splits, Stich et al. 2009, then reinsertion, Bittner et al.
 /// 2013).

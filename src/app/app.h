@@ -24,7 +24,7 @@ struct SceneArgs {
   BuildQuality default_quality = BuildQuality::medium;
   /// Why default_quality is this command's default (printed with the choice).
   std::string default_reason = "the default: the binned SAH builds fast, and the high build pays for itself only "
-                               "after hundreds of millions of rays (README, Build quality)";
+                               "after hundreds of millions of rays (docs/build-quality.md)";
   bool verbose = false;
   int camera = -1;  ///< --camera N: a glTF file's N-th perspective camera (-1: the first)
   void add(CLI::App* cmd);

@@ -1,5 +1,5 @@
 #pragma once
-/// The build quality levels of a BLAS (README "Build quality"), shared by the scene file
+/// The build quality levels of a BLAS (docs/build-quality.md), shared by the scene file
 /// (a per-mesh "quality" key), the builders and the commands' --quality option.
 #include <string>
 

@@ -2,7 +2,7 @@
 /// glTF 2.0 scenes (.gltf with external or embedded base64 buffers, .glb), read with TinyGLTF:
 /// one clrt mesh per triangle primitive, one instance per node that draws it, node
 /// animation as keyframed node chains, the pbrMetallicRoughness base colour and texture, the
-/// node graph's perspective cameras and KHR_lights_punctual lights (README "glTF scenes").
+/// node graph's perspective cameras and KHR_lights_punctual lights (docs/formats.md).
 #include <string>
 
 #include "scene.h"

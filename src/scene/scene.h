@@ -1,6 +1,6 @@
 #pragma once
 /// Scenes: meshes, placed instances, camera, lights, animation. Loaded from the JSON scene
-/// format (README "Scene format") or from a bare .obj file.
+/// format (docs/formats.md) or from a bare .obj file.
 #include <array>
 #include <memory>
 #include <string>
