@@ -82,7 +82,7 @@ target_link_libraries(clrt_api_objects PUBLIC clrt_config)
 set_property(SOURCE src/bench/bench.cpp APPEND PROPERTY COMPILE_DEFINITIONS CLRT_ASSET_DIR="${CMAKE_SOURCE_DIR}/assets")
 
 file(GLOB CLRT_LIB_SOURCES CONFIGURE_DEPENDS
-  src/core/*.cpp src/scene/*.cpp src/bvh/*.cpp src/trace/*.cpp src/render/*.cpp)
+  src/core/*.cpp src/scene/*.cpp src/bvh/*.cpp src/world/*.cpp src/trace/*.cpp src/render/*.cpp)
 # clrt_lib: everything, for the command line and the tests (which reach the internals). Position
 # independent, so the shared library and the Python module can take its objects.
 add_library(clrt_lib STATIC ${CLRT_LIB_SOURCES} ${CLRT_EMBEDDED_KERNELS} $<TARGET_OBJECTS:clrt_api_objects>)

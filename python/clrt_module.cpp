@@ -8,6 +8,7 @@
 // readers-writer lock (traces share it, changes take it alone) and a per-device mutex (a
 // clrt::Device serves one thread at a time).
 #include <clrt/clrt.h>
+#include <clrt/names.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -211,20 +212,19 @@ int64_t range_input(int64_t value, const std::string& what, int64_t low, int64_t
   return value;
 }
 
+/// A name of clrt's vocabulary (include/clrt/names.h) parsed, its refusal a ValueError.
+template <typename F>
+auto name_input(F parse) {
+  try {
+    return parse();
+  } catch (const clrt::Error& e) {
+    throw py::value_error(e.what());
+  }
+}
+
 std::optional<clrt::BuildQuality> quality_input(const std::optional<std::string>& q) {
   if (!q) return std::nullopt;
-  if (*q == "fast") return clrt::BuildQuality::fast;
-  if (*q == "medium") return clrt::BuildQuality::medium;
-  if (*q == "high") return clrt::BuildQuality::high;
-  throw py::value_error("quality: '" + *q + "' is not fast, medium or high");
-}
-
-const char* quality_name(clrt::BuildQuality q) {
-  return q == clrt::BuildQuality::fast ? "fast" : q == clrt::BuildQuality::medium ? "medium" : "high";
-}
-
-const char* layout_name(clrt::Layout l) {
-  return l == clrt::Layout::binary ? "binary" : l == clrt::Layout::wide ? "wide" : "compressed";
+  return name_input([&] { return clrt::parse_quality(*q); });
 }
 
 std::string path_input(py::handle obj) {
@@ -273,36 +273,17 @@ auto reading(Get get) {
   };
 }
 
-bool valid_spec(const std::string& spec) {
-  if (spec == "host" || spec == "auto" || spec == "cl") return true;
-  if (spec.rfind("cl:", 0) != 0) return false;
-  const size_t colon = spec.find(':', 3);
-  auto digits = [](const std::string& s) {
-    return !s.empty() && s.find_first_not_of("0123456789") == std::string::npos;
-  };
-  return colon != std::string::npos && digits(spec.substr(3, colon - 3)) && digits(spec.substr(colon + 1));
-}
-
 /// The cached device for a spec and options, built on first use.
 std::shared_ptr<DeviceBox> cached_device(const std::string& spec, int threads,
                                          const std::optional<std::string>& layout) {
-  if (!valid_spec(spec)) throw py::value_error("device: '" + spec + "' is not host, auto, cl or cl:P:D");
+  name_input([&] { return clrt::parse_device_spec(spec); });
   if (threads < 0)
     throw py::value_error("threads: " + std::to_string(threads) + " is negative (0: all cores)");
   clrt::DeviceOptions options;
   options.threads = threads;
-  if (layout) {
-    if (*layout == "binary")
-      options.layout = clrt::Layout::binary;
-    else if (*layout == "wide")
-      options.layout = clrt::Layout::wide;
-    else if (*layout == "compressed")
-      options.layout = clrt::Layout::compressed;
-    else if (*layout != "auto")
-      throw py::value_error("layout: '" + *layout + "' is not binary, wide, compressed or auto");
-  }
+  if (layout && *layout != "auto") options.layout = name_input([&] { return clrt::parse_layout(*layout); });
   const std::string key =
-      spec + "|" + std::to_string(threads) + "|" + (options.layout ? layout_name(*options.layout) : "");
+      spec + "|" + std::to_string(threads) + "|" + (options.layout ? clrt::layout_name(*options.layout) : "");
   auto& cache = device_cache();
   auto it = cache.find(key);
   if (it != cache.end()) return it->second;
@@ -367,11 +348,9 @@ const clrt::Ray* pack_rays(const RayInput& r, DeviceBox& box) {
       ray.tmax = hi[i * hi_step];
     }
   };
-  const size_t threads = r.count < (size_t(1) << 16) ? 1 : std::min<size_t>(4, std::max(1u, std::thread::hardware_concurrency()));
-  std::vector<std::thread> helpers;
-  for (size_t k = 1; k < threads; ++k) helpers.emplace_back(pack, r.count * k / threads, r.count * (k + 1) / threads);
-  pack(0, r.count / threads);
-  for (std::thread& t : helpers) t.join();
+  // On the library's thread pool (no threads made per call), up to 4 for large batches.
+  const int threads = r.count < (size_t(1) << 16) ? 1 : int(std::min(4u, std::max(1u, std::thread::hardware_concurrency())));
+  clrt::parallel_for(r.count, threads, pack);
   return rays;
 }
 
@@ -569,12 +548,12 @@ py::dict info_dict(const clrt::SceneInfo& i) {
   for (const clrt::MeshInfo& m : i.meshes)
     meshes.append(py::dict("name"_a = m.name, "file"_a = m.file, "triangles"_a = m.triangles,
                            "vertices"_a = m.vertices, "references"_a = m.references,
-                           "quality"_a = quality_name(m.quality), "nodes"_a = m.nodes, "leaves"_a = m.leaves,
+                           "quality"_a = clrt::quality_name(m.quality), "nodes"_a = m.nodes, "leaves"_a = m.leaves,
                            "max_leaf"_a = m.max_leaf, "depth"_a = m.depth, "sah_cost"_a = m.sah_cost,
                            "build_ms"_a = m.build_ms, "normals"_a = m.normals, "uvs"_a = m.uvs));
   py::dict memory;
   for (clrt::Layout l : {clrt::Layout::binary, clrt::Layout::wide, clrt::Layout::compressed})
-    memory[layout_name(l)] = i.memory_bytes[size_t(l)];
+    memory[clrt::layout_name(l)] = i.memory_bytes[size_t(l)];
   return py::dict(
       "path"_a = i.path, "meshes"_a = meshes, "instances"_a = i.instances, "lights"_a = i.lights,
       "cameras"_a = i.cameras, "unique_triangles"_a = i.unique_triangles,
@@ -670,7 +649,7 @@ PYBIND11_MODULE(clrt, m) {
       .def_property_readonly("spec", [](const PyDevice& d) { return d.box->spec; })
       .def_property_readonly("name", [](const PyDevice& d) { return d.box->device.name(); })
       .def_property_readonly("why", [](const PyDevice& d) { return d.box->device.why(); })
-      .def_property_readonly("layout", [](const PyDevice& d) { return layout_name(d.box->device.layout()); })
+      .def_property_readonly("layout", [](const PyDevice& d) { return clrt::layout_name(d.box->device.layout()); })
       .def_property_readonly("kernel_variant",
                              [](const PyDevice& d) { return d.box->device.kernel_variant(); })
       .def_property_readonly("compile_ms", [](const PyDevice& d) { return d.box->device.compile_ms(); })
@@ -861,6 +840,18 @@ PYBIND11_MODULE(clrt, m) {
           },
           "top"_a, "bottom"_a,
           "set_sky(top, bottom)\n\nThe sky's linear RGB colours at the top and bottom of the view.")
+      .def(
+          "set_material",
+          [](PyScene& s, int64_t instance, py::handle color, double mirror) {
+            const uint32_t id = index_input(instance, "instance");
+            const clrt::Material material = material_input(color, mirror);
+            auto lock = lock_for_change(s);
+            argument_call([&] { s.scene.set_material(id, material); });
+          },
+          "instance"_a, "color"_a, "mirror"_a = 0.0,
+          "set_material(instance, color, mirror=0.0)\n\nAn instance's linear RGB colour and mirror weight. "
+          "Like the camera, lights and sky it changes no BVH: a built scene takes it at once, without "
+          "update().")
       .def(
           "set_time",
           [](PyScene& s, double seconds) {

@@ -20,7 +20,7 @@
 #include <tuple>
 #include <vector>
 
-#include "bvh/world.h"
+#include "world/world.h"
 #include "cli_util.h"
 #include "core/file_util.h"
 #include "mesh_gen.h"

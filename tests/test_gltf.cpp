@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "bvh/world.h"
+#include "world/world.h"
 #include "cli_util.h"
 #include "core/error.h"
 #include "core/file_util.h"
@@ -234,14 +234,14 @@ TEST_CASE(
   CHECK(parse_gltf(m.gltf(), "c.gltf", 0).camera.eye.z == -4);
   CHECK(parse_gltf(m.gltf(), "c.gltf", 1).camera.eye.z == 10);
   CHECK(parse_gltf(m.gltf(), "c.gltf").camera_count == 2);
-  expect_refused("--camera 2", m.gltf(), "c.gltf", "--camera 2: the scene has 2 perspective cameras (0 .. 1)",
+  expect_refused("--camera 2", m.gltf(), "c.gltf", "camera 2: the scene has 2 perspective cameras (0 .. 1)",
                  2);
   Minimal bare;
   bare.doc["nodes"][3].erase("camera");
   bare.doc["nodes"][3].erase("extensions");
   SceneDesc s = parse_gltf(bare.gltf(), "bare.gltf", 0);
   expect_refused("--camera 1 without cameras", bare.gltf(), "bare.gltf",
-                 "--camera 1: the scene has no perspective camera (--camera 0 frames the bounds)", 1);
+                 "camera 1: the scene has no perspective camera (camera 0 frames the bounds)", 1);
   Camera framed = frame_bounds(s.world_bounds());
   CHECK(s.camera.eye.x == framed.eye.x);
   CHECK(s.camera.eye.z == framed.eye.z);

@@ -8,7 +8,7 @@
 #include <random>
 
 #include "bvh/sbvh_builder.h"
-#include "bvh/serialize.h"
+#include "world/clrt_file.h"
 #include "cli_util.h"
 #include "core/error.h"
 #include "mesh_gen.h"
@@ -85,7 +85,7 @@ TEST_CASE("quality: names parse, and an unknown one is refused naming the accept
     parse_quality("best", "--quality");
     FAIL("'best' accepted");
   } catch (const Error& e) {
-    CHECK(std::string(e.what()) == "--quality: unknown build quality 'best' (fast, medium or high)");
+    CHECK(std::string(e.what()) == "--quality: 'best' is not fast, medium or high");
   }
 }
 
@@ -201,7 +201,7 @@ TEST_CASE("quality: a mesh's scene-file quality, the --quality override and the 
   std::string bad = dir.write("bad.json", R"({"meshes": [{"name": "a", "file": "s.obj", "quality": "best"}],
                                               "instances": [{"mesh": "a"}]})");
   test::Result r = test::run(dir, {"info", bad});
-  test::check_refused(r, bad, {"meshes[0].quality", "unknown build quality 'best'"});
+  test::check_refused(r, bad, {"meshes[0].quality", "'best' is not fast, medium or high"});
   r = test::run(dir, {"info", scene, "--quality", "ultra"});
   CHECK(r.status != 0);
   r = test::run(dir, {"info", scene, "--quality", "fast"});

@@ -9,7 +9,7 @@
 #include <cstring>
 #include <unistd.h>
 
-#include "bvh/serialize.h"
+#include "world/clrt_file.h"
 #include "core/error.h"
 #include "core/file_util.h"
 #include "device_util.h"

@@ -9,7 +9,7 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "bvh/serialize.h"
+#include "world/clrt_file.h"
 #include "cli_util.h"
 #include "core/file_util.h"
 #include "device_util.h"

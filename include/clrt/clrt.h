@@ -10,11 +10,13 @@
 /// OpenCL device. Everything under this header's folder is the public API; the rest of clrt
 /// is internal and may change. Every failure throws clrt::Error with a one-line message.
 #include <array>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "names.h"
 #include "types.h"
 
 namespace clrt {
@@ -134,6 +136,11 @@ class Scene {
   void add_directional_light(const Double3& direction, const Double3& intensity);
   /// The sky's colours at the top and bottom of the view (linear RGB).
   void set_sky(const Double3& top, const Double3& bottom);
+  /// Gives an instance another material (colour checked as linear RGB, mirror in [0, 1]).
+  ///
+  /// The camera, lights, sky and materials change no BVH: on a built scene they take effect at
+  /// once, with no update() and no BVH work.
+  void set_material(uint32_t instance, const Material& material);
 
   /// Sets an instance's transform from the next update() on (a file's motion for it stops).
   void set_transform(uint32_t instance, const Matrix4& world_from_object);
@@ -267,6 +274,11 @@ class Device {
 /// Camera rays of a scene, one through each pixel centre (row by row from the top left),
 /// the rays of `clrt rays --kind camera` and of the benchmark.
 std::vector<Ray> camera_rays(const Scene& scene, int width, int height);
+
+/// Runs body(begin, end) over [0, n) in chunks of 1024 on the library's own thread pool (the
+/// one its builders, host tracer and renderer use; its threads start once and are kept), on up
+/// to `threads` threads (0: one per hardware thread), the caller among them.
+void parallel_for(size_t n, int threads, const std::function<void(size_t, size_t)>& body);
 
 /// Ray files: back-to-back little-endian 32-byte Ray records. Errors name the file.
 std::vector<Ray> read_ray_file(const std::string& path);

@@ -6,7 +6,7 @@
 #include <memory>
 #include <string>
 
-#include "bvh/world.h"
+#include "world/world.h"
 #include "render/render.h"
 #include "trace/tracer.h"
 
@@ -37,6 +37,9 @@ struct Scene::Impl {
   std::string where() const;
   /// Checks a light and adds it (the lights a build added do not count).
   void add_light(const Light& l);
+  /// Whether shading edits (camera, lights, sky, materials) go to the built world, which takes
+  /// them without any BVH work, rather than to the description of a scene still to be built.
+  bool shading_in_world() const;
 };
 
 struct Device::Impl {

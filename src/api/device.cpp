@@ -2,6 +2,8 @@
 #include <algorithm>
 #include <cstring>
 
+#include <clrt/names.h>
+
 #include "api_impl.h"
 #include "trace/cl_tracer.h"
 #include "trace/host_tracer.h"
@@ -22,21 +24,20 @@ namespace {
 /// The tracer a device spec names (host, auto, cl, cl:P:D), and why it was chosen.
 std::unique_ptr<Tracer> make_tracer(const std::string& spec, int threads, Layout layout, std::string& why) {
   if (threads < 0) throw Error("threads", std::to_string(threads) + " is negative (0: all cores)");
-  if (spec == "host") {
+  const DeviceSpec asked = parse_device_spec(spec);
+  if (asked.kind == DeviceSpec::Kind::host) {
     why = "as asked";
-  } else if (spec == "auto") {
+  } else if (asked.kind == DeviceSpec::Kind::automatic) {
     std::vector<ClDeviceInfo> devices = list_cl_devices();
     RunnerChoice choice = choose_runner(devices);
     why = choice.why;
     if (!choice.host())
       return std::make_unique<ClTracer>(std::make_shared<ClContext>(devices[size_t(choice.index)].spec()), false,
                                         "trace.cl", std::vector<std::string>{}, layout);
-  } else if (spec == "cl" || spec.rfind("cl:", 0) == 0) {
+  } else {
     auto context = std::make_shared<ClContext>(spec);
     why = context->why();
     return std::make_unique<ClTracer>(context, false, "trace.cl", std::vector<std::string>{}, layout);
-  } else {
-    throw Error("--device", "'" + spec + "' is not host, cl, cl:P:D or auto");
   }
   return std::make_unique<HostTracer>(Precision::single, threads, layout);
 }
@@ -166,8 +167,8 @@ namespace {
 Image render_image(Device::Impl& im, const Scene& scene, const RenderOptions& options, RenderStats& stats) {
   const World& world = im.bind(scene, "render");
   if (!im.renderer) im.renderer = std::make_unique<Renderer>(*im.tracer);
-  // The host path sets the same buffers on the tracer and the device path has a tracer of its
-  // own (the render program's), so what the tracer was given stays as bind() recorded it.
+  // The host path sets the same buffers on the tracer, and the device path's render program
+  // shares the tracer's (ClTracer::share_scene), so the tracer holds what bind() recorded.
   return im.renderer->render(world, options, stats);
 }
 

@@ -3,7 +3,7 @@
 #include <cmath>
 
 #include "api_impl.h"
-#include "bvh/serialize.h"
+#include "world/clrt_file.h"
 #include "core/file_util.h"
 #include "render/shade_buffers.h"
 #include "trace/cl_tracer.h"
@@ -123,7 +123,7 @@ Scene Scene::load(const std::string& path, const SceneOptions& options) {
   Impl& im = *s.impl_;
   if (ends_with(path, ".clrt")) {
     if (options.camera > 0)
-      throw Error(path, "--camera " + std::to_string(options.camera) + ": a .clrt file holds one camera (--camera 0)");
+      throw Error(path, "camera " + std::to_string(options.camera) + ": a .clrt file holds one camera (camera 0)");
     im.world = load_world(path, im.world_options());
   } else {
     im.world = std::make_unique<World>(load_scene(path, options.camera), im.world_options());
@@ -170,10 +170,15 @@ uint32_t Scene::add_instance(uint32_t mesh, const Matrix4& world_from_object, co
   return uint32_t(d.instances.size() - 1);
 }
 
+bool Scene::Impl::shading_in_world() const { return world && !rebuild; }
+
 void Scene::set_camera(const Double3& eye, const Double3& target, const Double3& up, double fov_y) {
   Camera c{vec(eye), vec(target), vec(up), fov_y};
   check_camera(c, impl_->where());
-  impl_->editable().camera = c;
+  if (impl_->shading_in_world())
+    impl_->world->set_camera(c);
+  else
+    impl_->desc.camera = c;
   impl_->camera_set = true;
 }
 
@@ -195,17 +200,43 @@ void Scene::add_directional_light(const Double3& direction, const Double3& inten
 }
 
 void Scene::Impl::add_light(const Light& l) {
-  const size_t count = world && !rebuild ? world->scene().lights.size() - auto_lights : desc.lights.size();
+  const size_t count = shading_in_world() ? world->scene().lights.size() - auto_lights : desc.lights.size();
   if (count >= kMaxLights) throw Error(where(), "more than " + std::to_string(kMaxLights) + " lights");
   check_light(l, where(), "lights[" + std::to_string(count) + "]");
-  editable().lights.push_back(l);
+  if (!shading_in_world()) {
+    desc.lights.push_back(l);
+    return;
+  }
+  // The light a build added stands in for the caller's; the first one of theirs replaces it.
+  std::vector<Light> lights = world->scene().lights;
+  lights.resize(count);
+  lights.push_back(l);
+  world->set_lights(std::move(lights));
+  auto_lights = 0;
 }
 
 void Scene::set_sky(const Double3& top, const Double3& bottom) {
   check_rgb(vec(top), impl_->where(), "sky top");
   check_rgb(vec(bottom), impl_->where(), "sky bottom");
-  SceneDesc& d = impl_->editable();
-  d.sky_top = vec(top), d.sky_bottom = vec(bottom);
+  if (impl_->shading_in_world())
+    impl_->world->set_sky(vec(top), vec(bottom));
+  else
+    impl_->desc.sky_top = vec(top), impl_->desc.sky_bottom = vec(bottom);
+}
+
+void Scene::set_material(uint32_t instance, const Material& material) {
+  Impl& im = *impl_;
+  const std::string where = im.where() + ": instances[" + std::to_string(instance) + "]";
+  if (instance >= instance_count())
+    throw Error(where, "does not exist (the scene has " + std::to_string(instance_count()) + ")");
+  check_rgb(vec(material.color), where, "color");
+  check_mirror(material.mirror, where, "mirror");
+  if (im.shading_in_world()) {
+    im.world->set_material(instance, vec(material.color), material.mirror);
+  } else {
+    im.desc.instances[instance].color = vec(material.color);
+    im.desc.instances[instance].mirror = material.mirror;
+  }
 }
 
 void Scene::set_transform(uint32_t instance, const Matrix4& world_from_object) {
@@ -257,7 +288,7 @@ FrameTimings Scene::update() {
     if (im.time_set && im.time != 0) ft = im.world->set_time(im.time);
   } else if (im.time_set) {
     ft = im.world->set_time(im.time);
-  } else {
+  } else if (im.changed) {
     ft = im.world->update();
   }
   im.changed = im.time_set = false;

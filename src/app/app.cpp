@@ -1,5 +1,7 @@
 #include "app.h"
 
+#include <clrt/names.h>
+
 #include <algorithm>
 #include <cstdio>
 #include <regex>
@@ -16,11 +18,11 @@ void SceneArgs::add(CLI::App* cmd) {
                   "camera N of a glTF file: its N-th perspective camera in a depth-first walk of the scene's nodes "
                   "(default: the first; without cameras the bounds are framed)")
       ->check(CLI::Range(0, 1 << 20));
-  cmd->add_option("--tlas", tlas, "TLAS builder: sah or ploc")->capture_default_str()->check(CLI::IsMember({"sah", "ploc"}));
+  cmd->add_option("--tlas", tlas, "TLAS builder: sah or ploc")->capture_default_str()->check(CLI::IsMember(tlas_builder_names()));
   cmd->add_option("--quality", quality,
                   "BLAS build quality fast|medium|high (default: a mesh's \"quality\" in the scene file, else " +
                       std::string(quality_name(default_quality)) + ")")
-      ->check(CLI::IsMember({"fast", "medium", "high"}));
+      ->check(CLI::IsMember(quality_names()));
   cmd->add_flag("--verbose,-v", verbose, "print build details");
 }
 
@@ -42,17 +44,35 @@ void SceneArgs::announce_quality(const Scene& scene) const {
 
 SceneOptions SceneArgs::options() const {
   SceneOptions o;
-  o.tlas = parse_tlas_builder(tlas);
+  o.tlas = parse_tlas_builder(tlas, "--tlas");
   if (!quality.empty()) o.quality = parse_quality(quality, "--quality");
   o.default_quality = default_quality;
   o.camera = camera;
   return o;
 }
 
+namespace {
+
+/// The library names the argument ("camera 2: the scene has 2 perspective cameras"); the
+/// command line names its flag: every "camera N" of the message becomes "--camera N".
+std::string with_camera_flag(std::string message) {
+  static const std::regex camera("(^|[ (])camera ([0-9]+)");
+  return std::regex_replace(message, camera, "$1--camera $2");
+}
+
+}  // namespace
+
 Scene SceneArgs::load() const {
   SceneOptions o = options();
   Timer t;
-  Scene s = Scene::load(scene, o);
+  Scene s = [&] {
+    try {
+      return Scene::load(scene, o);
+    } catch (const Error& e) {
+      if (camera < 0) throw;
+      throw Error(with_camera_flag(e.what()));
+    }
+  }();
   if (ends_with(scene, ".clrt")) {
     if (verbose) std::printf("loaded prebuilt %s in %.1f ms (no BLAS build)\n", scene.c_str(), t.ms());
     return s;
@@ -80,23 +100,30 @@ void DeviceArgs::add(CLI::App* cmd) {
       ->check(CLI::Validator(
           [](std::string& s) {
             // The form only: whether cl:P:D names a device is found out when it is opened.
-            bool indices = std::regex_match(s, std::regex("cl:[0-9]{1,9}:[0-9]{1,9}"));
-            return s == "host" || s == "auto" || s == "cl" || indices ? std::string()
-                                                                     : "'" + s + "' is not host, cl, cl:P:D or auto";
+            try {
+              parse_device_spec(s);
+              return std::string();
+            } catch (const Error&) {
+              return "'" + s + "' is not " + device_spec_forms();
+            }
           },
           "host|cl|cl:P:D|auto"));
   cmd->add_option("--threads", threads, "host tracer threads (0 = all cores)");
   cmd->add_option("--layout", layout, "BVH layout binary|wide|compressed|auto (binary: the reference tree; wide: 8-wide nodes and 4-triangle packets; compressed: the wide nodes with 8-bit child boxes; auto: wide, measured faster)")
       ->capture_default_str()
-      ->check(CLI::IsMember({"binary", "wide", "compressed", "auto"}));
+      ->check(CLI::IsMember([] {
+        std::vector<std::string> names = layout_names();
+        names.push_back("auto");
+        return names;
+      }()));
 }
 
-Layout DeviceArgs::resolved_layout() const { return layout == "auto" ? Layout::wide : parse_layout(layout); }
+Layout DeviceArgs::resolved_layout() const { return layout == "auto" ? Layout::wide : parse_layout(layout, "--layout"); }
 
 Device DeviceArgs::make(bool announce) const {
   DeviceOptions o;
   o.threads = threads;
-  if (layout != "auto") o.layout = parse_layout(layout);
+  if (layout != "auto") o.layout = parse_layout(layout, "--layout");
   Device d(device, o);
   if (announce) {
     std::printf("device: %s (%s)\n", d.name().c_str(), d.why().c_str());

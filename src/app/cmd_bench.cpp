@@ -9,6 +9,8 @@
 #include <cstdio>
 
 #include "app.h"
+
+#include <clrt/names.h>
 #include "bench/bench.h"
 #include "core/build_quality.h"
 #include "core/file_util.h"
@@ -34,7 +36,7 @@ struct BenchArgs {
   BenchOptions options() const {
     BenchOptions o = bench;
     o.devices = device;
-    if (layout != "all") o.layouts = {parse_layout(layout)};
+    if (layout != "all") o.layouts = {parse_layout(layout, "--layout")};
     o.qualities.clear();
     for (const std::string& q : qualities) o.qualities.push_back(parse_quality(q, "--quality"));
     return o;
@@ -164,7 +166,11 @@ void add_bench(CLI::App& app) {
   cmd->add_option("--reps", o->bench.reps, "timed repetitions after one warm-up")->capture_default_str()->check(CLI::Range(1, 1000));
   cmd->add_option("--layout", o->layout, "layouts to compare: binary|wide|compressed|all")
       ->capture_default_str()
-      ->check(CLI::IsMember({"binary", "wide", "compressed", "all"}));
+      ->check(CLI::IsMember([] {
+        std::vector<std::string> names = layout_names();
+        names.push_back("all");
+        return names;
+      }()));
   cmd->add_option("--threads", o->bench.threads, "host and Embree threads (0 = all cores)");
   cmd->add_flag("--scaling", o->scaling, "also measure scaling over dragon resolutions and instance counts");
   cmd->add_flag("--convergence", o->convergence, "also render the default scene at 1..64 spp against 256 spp");
@@ -172,7 +178,7 @@ void add_bench(CLI::App& app) {
   cmd->add_option("--quality", o->qualities,
                   "build-quality sweep instead of the tracer comparison: the levels to compare (fast medium high), "
                   "each scene's BLASes built at each, Embree medium and high beside them")
-      ->check(CLI::IsMember({"fast", "medium", "high"}));
+      ->check(CLI::IsMember(quality_names()));
   cmd->add_flag("--methods", o->bench.methods,
                 "robustness cost: also trace with the plain slab test, Moeller-Trumbore, and both (host and "
                 "OpenCL), and the secondary rays without the origin offset");

@@ -2,7 +2,7 @@
 
 #include "app.h"
 #include "core/file_util.h"
-#include "bvh/serialize.h"
+#include "world/clrt_file.h"
 #include "core/timer.h"
 
 namespace clrt {

@@ -3,7 +3,7 @@
 #include <utility>
 
 #include "app.h"
-#include "bvh/serialize.h"
+#include "world/clrt_file.h"
 #include "core/error.h"
 #include "core/file_util.h"
 #include "core/format.h"

@@ -6,7 +6,7 @@
 #include <utility>
 #include <vector>
 
-#include "bvh/world.h"
+#include "world/world.h"
 #include "render/render.h"
 #include "trace/host_tracer.h"
 

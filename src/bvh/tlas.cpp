@@ -14,14 +14,6 @@
 
 namespace clrt {
 
-TlasBuilder parse_tlas_builder(const std::string& name) {
-  if (name == "sah") return TlasBuilder::binned_sah;
-  if (name == "ploc") return TlasBuilder::ploc;
-  throw Error("--tlas", "unknown TLAS builder '" + name + "' (use sah or ploc)");
-}
-
-const char* tlas_builder_name(TlasBuilder b) { return b == TlasBuilder::ploc ? "ploc" : "sah"; }
-
 namespace {
 
 /// A node of the clustering before relabelling: a leaf (left < 0) holds primitive prim.

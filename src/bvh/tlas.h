@@ -1,5 +1,6 @@
 #pragma once
 /// Top-level acceleration structure over instance world boxes, rebuilt whenever instances move.
+#include <clrt/names.h>
 #include <clrt/types.h>
 #include <string>
 #include <vector>
@@ -9,8 +10,6 @@
 
 namespace clrt {
 
-TlasBuilder parse_tlas_builder(const std::string& name);
-const char* tlas_builder_name(TlasBuilder b);
 
 /// Flat TLAS: nodes rooted at 0; leaves refer to ranges of order (instance indices).
 /// Empty when there are no (non-empty) instances.

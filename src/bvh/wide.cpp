@@ -10,17 +10,6 @@
 
 namespace clrt {
 
-Layout parse_layout(const std::string& name) {
-  if (name == "binary") return Layout::binary;
-  if (name == "wide") return Layout::wide;
-  if (name == "compressed") return Layout::compressed;
-  throw Error("--layout", "'" + name + "' is not binary, wide or compressed");
-}
-
-const char* layout_name(Layout l) {
-  return l == Layout::compressed ? "compressed" : l == Layout::wide ? "wide" : "binary";
-}
-
 const char* default_layout_reason() {
   return "auto: the wide layout traced faster than the binary one on the host and on PoCL for every "
          "anchor scene and ray kind (clrt bench, README)";

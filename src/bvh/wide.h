@@ -2,6 +2,7 @@
 /// The wide layout: canonical binary trees collapsed into 8-wide nodes (RtWideNode) and BLAS
 /// leaves packed into 4-triangle packets (RtTriPacket), for the SIMD walk of
 /// kernels/rt_trace_wide.h.
+#include <clrt/names.h>
 #include <clrt/types.h>
 #include <string>
 #include <vector>
@@ -10,9 +11,6 @@
 
 namespace clrt {
 
-/// Which arrays the tracers walk: the canonical binary tree (the reference) or the wide one.
-Layout parse_layout(const std::string& name);
-const char* layout_name(Layout l);
 /// Why the default layout (wide, on every runner) is the default: the measurement it rests on.
 const char* default_layout_reason();
 

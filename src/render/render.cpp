@@ -145,12 +145,14 @@ Image to_image(const std::vector<float>& accum, int width, int height) {
 
 const ShadeBuffers& Renderer::shade_buffers(const World& world) {
   if (sb_world_ == &world && sb_version_ == world.buffers().blas_version) {
+    if (sb_shading_ != world.shading_version()) update_shading(world, sb_);
     update_shade_buffers(world, sb_);
   } else {
     sb_ = make_shade_buffers(world);
     sb_world_ = &world;
     sb_version_ = world.buffers().blas_version;
   }
+  sb_shading_ = world.shading_version();
   return sb_;
 }
 
@@ -225,11 +227,15 @@ static void set_buffers(cl::Kernel& k, cl_uint first, std::initializer_list<cons
 
 /// Device path: every stage in kernels of render.cl; only the image comes back. Buffers are
 /// kept from frame to frame while what they hold stays valid.
-struct Renderer::Device {
+struct Renderer::KernelPath {
   std::unique_ptr<ClTracer> tracer;  ///< the render program (render.cl, shading switches)
   std::vector<std::string> defines;
   const World* attr_world = nullptr;    ///< world and BLAS version the attribute, texture and
   uint64_t attr_version = 0;            ///< light buffers were made for
+  uint64_t lights_version = 0;          ///< the world's shading version the light buffer holds
+  const World* slots_world = nullptr;   ///< world, TLAS and shading versions of the per
+  uint64_t slots_tlas = 0, slots_shading = 0;  ///< instance slot buffers
+  cl::Buffer wfo_b, mat_b;              ///< world_from_object and material per instance slot
   cl::Buffer attr, tex, lights;         ///< per triangle slot, per texel, per light
   size_t pixels = 0, light_count = 0;   ///< what the per-pixel buffers were made for
   cl::Buffer rays, hits, weight, shadow, shadow_w, occ, accum, counters;
@@ -238,7 +244,7 @@ struct Renderer::Device {
   Image render(const World& world, const ShadeBuffers& sb, ClTracer& base, const RenderOptions& opt, RenderStats& st);
 };
 
-Image Renderer::Device::render(const World& world, const ShadeBuffers& sb, ClTracer& base, const RenderOptions& opt,
+Image Renderer::KernelPath::render(const World& world, const ShadeBuffers& sb, ClTracer& base, const RenderOptions& opt,
                                RenderStats& st) {
   const SceneDesc& scene = world.scene();
   if (!tracer || defines != sb.defines()) {
@@ -252,7 +258,9 @@ Image Renderer::Device::render(const World& world, const ShadeBuffers& sb, ClTra
   sh.width = uint32_t(r.width);
   RtCamera cam = make_camera(scene.camera, opt.width, opt.height);
   Timer t;
-  tracer->set_scene(world.buffers());
+  // The render program traces the base tracer's arrays: one copy of them on the device.
+  base.set_scene(world.buffers());
+  tracer->share_scene(base);
   cl::CommandQueue& q = cl.queue();
   // The per-pixel buffers first: the largest, so a device too small fails before the uploads.
   bool fresh = pixels != n || light_count != L;
@@ -276,10 +284,19 @@ Image Renderer::Device::render(const World& world, const ShadeBuffers& sb, ClTra
     tex = upload(data_or_null(sb.texels), sb.texels.size() * 4, "textures");
     lights = upload(data_or_null(sb.lights), sb.lights.size() * sizeof(RtLight), "lights");
     attr_world = &world, attr_version = world.buffers().blas_version;
+    lights_version = world.shading_version();
+  } else if (lights_version != world.shading_version()) {
+    lights = upload(data_or_null(sb.lights), sb.lights.size() * sizeof(RtLight), "lights");
+    lights_version = world.shading_version();
   }
   cl::Buffer cam_b = upload(&cam, sizeof cam, "camera"), shade_b = upload(&sh, sizeof sh, "shading constants");
-  cl::Buffer wfo_b = upload(sb.world_from_object.data(), sb.world_from_object.size() * 4, "instance transforms");
-  cl::Buffer mat_b = upload(sb.materials.data(), sb.materials.size() * sizeof(RtMaterial), "materials");
+  // Per instance slot: the slots follow the TLAS, the materials the shading edits.
+  if (slots_world != &world || slots_tlas != world.buffers().tlas_version || slots_shading != world.shading_version()) {
+    slots_world = nullptr;
+    wfo_b = upload(sb.world_from_object.data(), sb.world_from_object.size() * 4, "instance transforms");
+    mat_b = upload(sb.materials.data(), sb.materials.size() * sizeof(RtMaterial), "materials");
+    slots_world = &world, slots_tlas = world.buffers().tlas_version, slots_shading = world.shading_version();
+  }
   const cl_uint zero = 0;
   cl.guard("clEnqueueFillBuffer", [&] {
     q.enqueueFillBuffer(accum, 0.0f, 0, n * 16);
@@ -375,8 +392,8 @@ Image Renderer::render(const World& world, const RenderOptions& opt, RenderStats
     throw Error("render " + std::to_string(opt.width) + "x" + std::to_string(opt.height), m.str());
   }
   if (auto* cl = dynamic_cast<ClTracer*>(&tracer_)) {
-    if (!device_) device_ = std::make_unique<Device>();
-    return device_->render(world, sb, *cl, opt, st);
+    if (!kernels_) kernels_ = std::make_unique<KernelPath>();
+    return kernels_->render(world, sb, *cl, opt, st);
   }
   return render_host(world, sb, opt, st);
 }

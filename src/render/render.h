@@ -56,7 +56,7 @@ class Renderer {
   Image render(const World& world, const RenderOptions& options, RenderStats& stats);
 
  private:
-  struct Device;
+  struct KernelPath;  ///< the render kernels' buffers and programs (render.cpp)
   /// The shading arrays of the world at its current time.
   const ShadeBuffers& shade_buffers(const World& world);
   Image render_host(const World& world, const ShadeBuffers& sb, const RenderOptions& options, RenderStats& stats);
@@ -64,7 +64,8 @@ class Renderer {
   ShadeBuffers sb_;
   const World* sb_world_ = nullptr;
   uint64_t sb_version_ = 0;
-  std::unique_ptr<Device> device_;
+  uint64_t sb_shading_ = 0;  ///< World::shading_version of sb_'s lights and mirror switch
+  std::unique_ptr<KernelPath> kernels_;
 };
 
 /// Bytes of host memory a render of `pixels` pixels with `lights` lights allocates (the host

@@ -27,14 +27,11 @@ std::string ShadeBuffers::describe() const {
   return s;
 }
 
-ShadeBuffers make_shade_buffers(const World& world) {
-  ShadeBuffers sb;
+void update_shading(const World& world, ShadeBuffers& sb) {
   const SceneDesc& scene = world.scene();
-  for (const Mesh& m : scene.meshes) {
-    sb.normals = sb.normals || !m.corner_normals.empty();
-    sb.textures = sb.textures || (!m.diffuse_texture.empty() && !m.corner_uvs.empty());
-  }
+  sb.mirror = false;
   for (const Instance& i : scene.instances) sb.mirror = sb.mirror || i.mirror > 0;
+  sb.lights.clear();
   for (const Light& l : scene.lights) {
     RtLight r{};
     Vec3d p = l.type == Light::Type::point ? l.position : l.direction;
@@ -43,6 +40,16 @@ ShadeBuffers make_shade_buffers(const World& world) {
     r.r = float(l.intensity.x), r.g = float(l.intensity.y), r.b = float(l.intensity.z);
     sb.lights.push_back(r);
   }
+}
+
+ShadeBuffers make_shade_buffers(const World& world) {
+  ShadeBuffers sb;
+  const SceneDesc& scene = world.scene();
+  for (const Mesh& m : scene.meshes) {
+    sb.normals = sb.normals || !m.corner_normals.empty();
+    sb.textures = sb.textures || (!m.diffuse_texture.empty() && !m.corner_uvs.empty());
+  }
+  update_shading(world, sb);
   if (sb.normals || sb.textures) {
     const SceneBuffers& bufs = world.buffers();
     sb.attribs.assign(bufs.tris.size(), RtTriAttrib{});

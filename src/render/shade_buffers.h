@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "bvh/world.h"
+#include "world/world.h"
 
 namespace clrt {
 
@@ -29,5 +29,9 @@ ShadeBuffers make_shade_buffers(const World& world);
 
 /// Refreshes the per-instance-slot arrays after World::set_time (the TLAS order changes).
 void update_shade_buffers(const World& world, ShadeBuffers& sb);
+
+/// Refreshes what the shading edits change (World::shading_version): the lights and whether any
+/// instance mirrors; the attributes and textures stay.
+void update_shading(const World& world, ShadeBuffers& sb);
 
 }  // namespace clrt

@@ -845,11 +845,11 @@ SceneDesc Loader::load(int camera) {
   // Without cameras, camera 0 is the framing one (as for the other scene kinds).
   if (camera > 0 && size_t(camera) >= std::max<size_t>(cameras_.size(), 1))
     throw Error(path_,
-                "--camera " + std::to_string(camera) + ": the scene has " +
-                    (cameras_.empty() ? "no perspective camera (--camera 0 frames the bounds)"
+                "camera " + std::to_string(camera) + ": the scene has " +
+                    (cameras_.empty() ? "no perspective camera (camera 0 frames the bounds)"
                                       : std::to_string(cameras_.size()) + " perspective camera" +
                                             (cameras_.size() == 1
-                                                 ? " (--camera 0)"
+                                                 ? " (camera 0)"
                                                  : "s (0 .. " + std::to_string(cameras_.size() - 1) + ")")));
   if (cameras_.empty()) {
     scene_.camera = frame_bounds(bounds);

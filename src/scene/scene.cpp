@@ -608,7 +608,7 @@ SceneDesc load_scene(const std::string& path, int camera) {
     if (!scene.load_note.empty()) std::fprintf(stderr, "%s\n", scene.load_note.c_str());
     return scene;
   }
-  if (camera > 0) throw Error(path, "--camera " + std::to_string(camera) + ": the scene has one camera (--camera 0)");
+  if (camera > 0) throw Error(path, "camera " + std::to_string(camera) + ": the scene has one camera (camera 0)");
   if (ends_with(lower, ".obj")) {
     SceneDesc scene;
     scene.path = path;

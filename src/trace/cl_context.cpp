@@ -1,5 +1,7 @@
 #include "cl_context.h"
 
+#include <clrt/names.h>
+
 #include <unistd.h>
 
 #include <algorithm>
@@ -99,19 +101,18 @@ ClContext::ClContext(const std::string& spec) : kernel_folder_(kernel_dir()) {
   std::vector<ClDeviceInfo> devices = list_cl_devices();
   if (devices.empty()) throw Error(spec, "no OpenCL device found (is an ICD such as pocl-opencl-icd installed?)");
   const ClDeviceInfo* chosen = nullptr;
-  if (spec == "cl") {
+  const DeviceSpec asked = parse_device_spec(spec);
+  if (asked.kind == DeviceSpec::Kind::best_cl) {
     RunnerChoice choice = choose_cl_device(devices);
     if (choice.host()) throw Error(spec, choice.why);
     chosen = &devices[size_t(choice.index)];
     why_ = choice.why;
-  } else {
-    int p = -1, d = -1;
-    char tail = 0;
-    if (std::sscanf(spec.c_str(), "cl:%d:%d%c", &p, &d, &tail) != 2)
-      throw Error("--device", "'" + spec + "' is not host, cl, cl:P:D or auto");
+  } else if (asked.kind == DeviceSpec::Kind::indexed) {
     for (const ClDeviceInfo& i : devices)
-      if (i.platform == p && i.device == d) chosen = &i;
+      if (i.platform == asked.platform && i.device == asked.device) chosen = &i;
     if (!chosen) throw Error(spec, "no such OpenCL device (see clrt devices)");
+  } else {
+    throw Error("device", "'" + spec + "' names no OpenCL device (cl or cl:P:D)");
   }
   info_ = *chosen;
   std::vector<cl::Platform> platforms;
@@ -301,6 +302,7 @@ void ClContext::write(const cl::Buffer& buffer, const void* data, size_t bytes) 
 cl::Buffer ClContext::upload(cl_mem_flags flags, const void* data, size_t bytes, const std::string& what) {
   cl::Buffer b = buffer(flags, bytes, what);
   write(b, data, bytes);
+  upload_counts_[what]++;
   return b;
 }
 

@@ -86,8 +86,11 @@ class ClContext {
   /// Writes bytes from host memory into a buffer and waits (blocking, so the host memory may
   /// go away at once, also when an error unwinds the caller).
   void write(const cl::Buffer& buffer, const void* data, size_t bytes);
-  /// A buffer() holding a copy of host data.
+  /// A buffer() holding a copy of host data; counted in upload_counts() under `what`.
   cl::Buffer upload(cl_mem_flags flags, const void* data, size_t bytes, const std::string& what);
+  /// How many times upload() made each buffer ("TLAS nodes", "camera", ...) in this context:
+  /// what a scene edit cost the device.
+  const std::map<std::string, size_t>& upload_counts() const { return upload_counts_; }
   /// Bytes in this context's live buffers (released buffers are subtracted by the driver's
   /// destructor callback).
   size_t live_bytes() const { return *live_bytes_; }
@@ -127,6 +130,7 @@ class ClContext {
   std::map<std::string, cl::Program> programs_;
   double last_build_ms_ = 0;
   std::string clock_note_;
+  std::map<std::string, size_t> upload_counts_;
   /// Shared with the destructor callbacks, which may run after this object is gone.
   std::shared_ptr<std::atomic<size_t>> live_bytes_ = std::make_shared<std::atomic<size_t>>(0);
 };

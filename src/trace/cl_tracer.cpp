@@ -90,13 +90,31 @@ void ClTracer::set_scene(const SceneBuffers& scene) {
     blas_version_ = scene.blas_version;
     blas_source_ = scene.nodes.data();
   }
-  switch (layout_) {
-    case Layout::binary: tlas_ = up(scene.tlas, "TLAS nodes"); break;
-    case Layout::wide: tlas_ = up(scene.wide_tlas, "wide TLAS nodes"); break;
-    case Layout::compressed: tlas_ = up(scene.quant_tlas, "compressed TLAS nodes"); break;
+  // The TLAS and the instances only after they change (every update() of a transform rebuilds
+  // the TLAS); a camera move or a shading edit uploads neither.
+  if (scene.tlas_version != tlas_version_ || &scene != tlas_source_) {
+    tlas_version_ = ~0ull;
+    switch (layout_) {
+      case Layout::binary: tlas_ = up(scene.tlas, "TLAS nodes"); break;
+      case Layout::wide: tlas_ = up(scene.wide_tlas, "wide TLAS nodes"); break;
+      case Layout::compressed: tlas_ = up(scene.quant_tlas, "compressed TLAS nodes"); break;
+    }
+    instances_ = up(scene.instances, "instances");
+    tlas_version_ = scene.tlas_version;
+    tlas_source_ = &scene;
   }
-  instances_ = up(scene.instances, "instances");
   upload_ms_ = t.ms();
+}
+
+void ClTracer::share_scene(const ClTracer& from) {
+  if (from.cl_ != cl_ || from.layout_ != layout_ || !from.scene_)
+    throw Error(name(), "share_scene: another context or layout, or no scene to share");
+  scene_ = from.scene_;
+  ensure_program(false);
+  nodes_ = from.nodes_, tris_ = from.tris_, leaves_ = from.leaves_, tlas_ = from.tlas_, instances_ = from.instances_;
+  blas_version_ = from.blas_version_, blas_source_ = from.blas_source_;
+  tlas_version_ = from.tlas_version_, tlas_source_ = from.tlas_source_;
+  upload_ms_ = 0;
 }
 
 void ClTracer::set_scene_args(cl::Kernel& k) {

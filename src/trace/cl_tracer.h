@@ -30,6 +30,10 @@ class ClTracer : public Tracer {
            std::vector<std::string> extra_defines = {}, Layout layout = Layout::wide);
   std::string name() const override;
   void set_scene(const SceneBuffers& scene) override;
+  /// Traces the scene `from` has (the same context and layout) in `from`'s device buffers,
+  /// uploading nothing: one copy of the BVH arrays serves the trace and the render programs.
+  /// Call it again after `from` is given another scene or changed arrays.
+  void share_scene(const ClTracer& from);
   void closest(RaySpan rays, std::vector<RtHit>& hits) override;
   void occluded(RaySpan rays, std::vector<uint8_t>& occluded) override;
 
@@ -75,6 +79,8 @@ class ClTracer : public Tracer {
   size_t ray_capacity_ = 0, result_capacity_ = 0;
   uint64_t blas_version_ = ~0ull;
   const void* blas_source_ = nullptr;
+  uint64_t tlas_version_ = ~0ull;           ///< the TLAS and instances on the device
+  const SceneBuffers* tlas_source_ = nullptr;
   double upload_ms_ = 0, compile_ms_ = 0;
 };
 

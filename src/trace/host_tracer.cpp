@@ -10,27 +10,6 @@
 
 namespace clrt {
 
-void parallel_for(size_t n, int threads, const std::function<void(size_t, size_t)>& body) {
-  size_t t = threads > 0 ? size_t(threads) : std::max(1u, std::thread::hardware_concurrency());
-  const size_t chunk = 1024;
-  if (t <= 1 || n <= chunk) {
-    body(0, n);
-    return;
-  }
-  std::atomic<size_t> next{0};
-  auto worker = [&] {
-    for (;;) {
-      size_t b = next.fetch_add(chunk);
-      if (b >= n) return;
-      body(b, std::min(n, b + chunk));
-    }
-  };
-  std::vector<std::thread> pool;
-  for (size_t i = 1; i < t; ++i) pool.emplace_back(worker);
-  worker();
-  for (std::thread& th : pool) th.join();
-}
-
 namespace {
 
 /// One query through either precision's traversal; Ns is rt_float or rt_double's view type.

@@ -2,6 +2,7 @@
 #include <cmath>
 #include <functional>
 
+#include "core/thread_pool.h"
 #include "tracer.h"
 
 namespace clrt {
@@ -45,8 +46,5 @@ class HostTracer : public Tracer {
   Layout layout_;
   const SceneBuffers* scene_ = nullptr;
 };
-
-/// Runs body(begin, end) over [0, n) on the given number of threads (0 = hardware).
-void parallel_for(size_t n, int threads, const std::function<void(size_t, size_t)>& body);
 
 }  // namespace clrt

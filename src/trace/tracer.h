@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "bvh/world.h"
+#include "world/world.h"
 
 namespace clrt {
 

@@ -1,6 +1,7 @@
 #include "world.h"
-#include "index_limits.h"
+#include "bvh/index_limits.h"
 
+#include <atomic>
 #include <cstdio>
 
 #include "core/error.h"
@@ -8,6 +9,17 @@
 #include "core/timer.h"
 
 namespace clrt {
+
+namespace {
+
+/// A version number no other world's buffers have had in this process: a tracer that holds a
+/// world's arrays tells them from a later world's that lies at the same address.
+uint64_t next_buffer_version() {
+  static std::atomic<uint64_t> counter{0};
+  return ++counter;
+}
+
+}  // namespace
 
 RtInstance make_instance(const Mat4& ofw, uint32_t instance_id, uint32_t node_offset,
                          uint32_t wide_root) {
@@ -121,7 +133,7 @@ void World::flatten_mesh(size_t mesh) {
       if (p.tri_index[l] != RT_INVALID) p.tri_index[l] += to;
     buffers_.packets[po + k] = p;
   }
-  buffers_.blas_version++;
+  buffers_.blas_version = next_buffer_version();
 }
 
 void World::update_instances(double t) {
@@ -144,6 +156,30 @@ void World::set_transform(size_t i, const Mat4& world_from_object) {
 void World::set_positions(size_t m, std::vector<Vec3> positions) {
   set_mesh_positions(scene_, m, std::move(positions));
   mesh_moved_[m] = true;
+}
+
+void World::set_camera(const Camera& camera) {
+  scene_.camera = camera;
+  shading_version_++;
+}
+
+void World::set_lights(std::vector<Light> lights) {
+  scene_.lights = std::move(lights);
+  shading_version_++;
+}
+
+void World::set_sky(const Vec3d& top, const Vec3d& bottom) {
+  scene_.sky_top = top, scene_.sky_bottom = bottom;
+  shading_version_++;
+}
+
+void World::set_material(size_t instance, const Vec3d& color, double mirror) {
+  if (instance >= scene_.instances.size())
+    throw Error(scene_.path + ": instances[" + std::to_string(instance) + "]",
+                "does not exist (the scene has " + std::to_string(scene_.instances.size()) + ")");
+  scene_.instances[instance].color = color;
+  scene_.instances[instance].mirror = mirror;
+  shading_version_++;
 }
 
 FrameTimings World::set_time(double t) {
@@ -232,7 +268,7 @@ FrameTimings World::update() {
     buffers_.instances.reserve(tlas_.order.size());
     for (uint32_t i : tlas_.order) buffers_.instances.push_back(records[i]);
   }
-  buffers_.tlas_version++;
+  buffers_.tlas_version = next_buffer_version();
   ft.tlas_ms = timer.ms();
   return ft;
 }

@@ -1,4 +1,4 @@
-#include "serialize.h"
+#include "clrt_file.h"
 
 #include "scene/json_parse.h"
 

@@ -5,9 +5,9 @@
 #include <type_traits>
 #include <vector>
 
-#include "blas.h"
+#include "bvh/blas.h"
 #include "scene/scene.h"
-#include "tlas.h"
+#include "bvh/tlas.h"
 
 namespace clrt {
 
@@ -26,8 +26,10 @@ struct SceneBuffers {
   mutable uint64_t quant_blas_version = ~0ull, quant_tlas_version = ~0ull;
   uint32_t instance_count = 0;        ///< instances in the scene (including unplaced empty ones)
   bool single = false;                ///< one identity instance of one mesh: no TLAS walk
-  uint64_t blas_version = 0;          ///< bumped whenever nodes or tris change (refit, rebuild)
-  uint64_t tlas_version = 0;          ///< bumped whenever the TLAS is rebuilt
+  /// Set to a number unique in the process whenever nodes or tris change (refit, rebuild), and
+  /// whenever the TLAS is rebuilt: a tracer keeps what it uploaded while they stay.
+  uint64_t blas_version = 0;
+  uint64_t tlas_version = 0;
 
   uint32_t tlas_root() const { return tlas.empty() ? RT_INVALID : 0u; }
   /// View for either precision's traversal (rt_float::RtSceneView, rt_double::RtSceneView).
@@ -108,6 +110,19 @@ class World {
   /// The time of the last set_time (0 after construction).
   double time() const { return time_; }
 
+  /// Shading edits: the camera, the lights, the sky and an instance's material change what a
+  /// render shows but no BVH, so they do no BVH work and need no update(). Each bumps
+  /// shading_version() (the camera and sky too: renders read them afresh, so nothing is kept
+  /// for them). The values are checked by the caller (check_camera, check_light, check_rgb,
+  /// check_mirror).
+  void set_camera(const Camera& camera);
+  void set_lights(std::vector<Light> lights);
+  void set_sky(const Vec3d& top, const Vec3d& bottom);
+  void set_material(size_t instance, const Vec3d& color, double mirror);
+  /// Bumped by every shading edit: a renderer keeps its light and material arrays while it
+  /// stays (and its BLAS arrays while buffers().blas_version does).
+  uint64_t shading_version() const { return shading_version_; }
+
   const SceneDesc& scene() const { return scene_; }
   /// The BLAS build options of mesh m: the world's, with the scene file's per-mesh quality
   /// unless the world's quality was asked for.
@@ -139,6 +154,7 @@ class World {
   Tlas tlas_;
   SceneBuffers buffers_;
   double blas_build_ms_ = 0;
+  uint64_t shading_version_ = 0;
 };
 
 /// Instance record for the device: float object_from_world and the BLAS roots of both layouts.
