@@ -51,28 +51,15 @@ SceneOptions SceneArgs::options() const {
   return o;
 }
 
-namespace {
-
-/// The library names the argument ("camera 2: the scene has 2 perspective cameras"); the
-/// command line names its flag: every "camera N" of the message becomes "--camera N".
-std::string with_camera_flag(std::string message) {
+std::string with_camera_flag(const std::string& message) {
   static const std::regex camera("(^|[ (])camera ([0-9]+)");
   return std::regex_replace(message, camera, "$1--camera $2");
 }
 
-}  // namespace
-
 Scene SceneArgs::load() const {
   SceneOptions o = options();
   Timer t;
-  Scene s = [&] {
-    try {
-      return Scene::load(scene, o);
-    } catch (const Error& e) {
-      if (camera < 0) throw;
-      throw Error(with_camera_flag(e.what()));
-    }
-  }();
+  Scene s = flagged([&] { return Scene::load(scene, o); });
   if (ends_with(scene, ".clrt")) {
     if (verbose) std::printf("loaded prebuilt %s in %.1f ms (no BLAS build)\n", scene.c_str(), t.ms());
     return s;

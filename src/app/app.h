@@ -16,6 +16,10 @@ struct UsageError : Error {
   using Error::Error;
 };
 
+/// The library names an argument ("camera 2: the scene has 2 perspective cameras"); the command
+/// line names its flag: each "camera N" of the message becomes "--camera N".
+std::string with_camera_flag(const std::string& message);
+
 /// Options every command that loads a scene shares.
 struct SceneArgs {
   std::string scene;
@@ -34,6 +38,16 @@ struct SceneArgs {
   /// printing the build quality and why.
   Scene load() const;
   void announce_quality(const Scene& scene) const;
+  /// f(), its errors in the command line's words where --camera was given (with_camera_flag).
+  template <typename F>
+  auto flagged(F f) const -> decltype(f()) {
+    try {
+      return f();
+    } catch (const Error& e) {
+      if (camera < 0) throw;
+      throw Error(with_camera_flag(e.what()));
+    }
+  }
 };
 
 /// --device host|cl|cl:P:D|auto, --threads, --layout binary|wide|auto.

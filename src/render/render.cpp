@@ -145,14 +145,14 @@ Image to_image(const std::vector<float>& accum, int width, int height) {
 
 const ShadeBuffers& Renderer::shade_buffers(const World& world) {
   if (sb_world_ == &world && sb_version_ == world.buffers().blas_version) {
-    if (sb_shading_ != world.shading_version()) update_shading(world, sb_);
+    if (sb_lights_ != world.lights_version() || sb_materials_ != world.materials_version()) update_shading(world, sb_);
     update_shade_buffers(world, sb_);
   } else {
     sb_ = make_shade_buffers(world);
     sb_world_ = &world;
     sb_version_ = world.buffers().blas_version;
   }
-  sb_shading_ = world.shading_version();
+  sb_lights_ = world.lights_version(), sb_materials_ = world.materials_version();
   return sb_;
 }
 
@@ -232,9 +232,9 @@ struct Renderer::KernelPath {
   std::vector<std::string> defines;
   const World* attr_world = nullptr;    ///< world and BLAS version the attribute, texture and
   uint64_t attr_version = 0;            ///< light buffers were made for
-  uint64_t lights_version = 0;          ///< the world's shading version the light buffer holds
+  uint64_t lights_version = 0;          ///< World::lights_version the light buffer holds
   const World* slots_world = nullptr;   ///< world, TLAS and shading versions of the per
-  uint64_t slots_tlas = 0, slots_shading = 0;  ///< instance slot buffers
+  uint64_t slots_tlas = 0, slots_materials = 0;  ///< instance slot buffers
   cl::Buffer wfo_b, mat_b;              ///< world_from_object and material per instance slot
   cl::Buffer attr, tex, lights;         ///< per triangle slot, per texel, per light
   size_t pixels = 0, light_count = 0;   ///< what the per-pixel buffers were made for
@@ -284,18 +284,22 @@ Image Renderer::KernelPath::render(const World& world, const ShadeBuffers& sb, C
     tex = upload(data_or_null(sb.texels), sb.texels.size() * 4, "textures");
     lights = upload(data_or_null(sb.lights), sb.lights.size() * sizeof(RtLight), "lights");
     attr_world = &world, attr_version = world.buffers().blas_version;
-    lights_version = world.shading_version();
-  } else if (lights_version != world.shading_version()) {
+    lights_version = world.lights_version();
+  } else if (lights_version != world.lights_version()) {
     lights = upload(data_or_null(sb.lights), sb.lights.size() * sizeof(RtLight), "lights");
-    lights_version = world.shading_version();
+    lights_version = world.lights_version();
   }
   cl::Buffer cam_b = upload(&cam, sizeof cam, "camera"), shade_b = upload(&sh, sizeof sh, "shading constants");
-  // Per instance slot: the slots follow the TLAS, the materials the shading edits.
-  if (slots_world != &world || slots_tlas != world.buffers().tlas_version || slots_shading != world.shading_version()) {
+  // Per instance slot, in the TLAS's order: the transforms change with the TLAS, the materials
+  // with it and with set_material.
+  if (slots_world != &world || slots_tlas != world.buffers().tlas_version) {
     slots_world = nullptr;
     wfo_b = upload(sb.world_from_object.data(), sb.world_from_object.size() * 4, "instance transforms");
     mat_b = upload(sb.materials.data(), sb.materials.size() * sizeof(RtMaterial), "materials");
-    slots_world = &world, slots_tlas = world.buffers().tlas_version, slots_shading = world.shading_version();
+    slots_world = &world, slots_tlas = world.buffers().tlas_version, slots_materials = world.materials_version();
+  } else if (slots_materials != world.materials_version()) {
+    mat_b = upload(sb.materials.data(), sb.materials.size() * sizeof(RtMaterial), "materials");
+    slots_materials = world.materials_version();
   }
   const cl_uint zero = 0;
   cl.guard("clEnqueueFillBuffer", [&] {

@@ -64,7 +64,7 @@ class Renderer {
   ShadeBuffers sb_;
   const World* sb_world_ = nullptr;
   uint64_t sb_version_ = 0;
-  uint64_t sb_shading_ = 0;  ///< World::shading_version of sb_'s lights and mirror switch
+  uint64_t sb_lights_ = 0, sb_materials_ = 0;  ///< the world's lights and materials versions in sb_
   std::unique_ptr<KernelPath> kernels_;
 };
 

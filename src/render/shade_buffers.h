@@ -30,8 +30,8 @@ ShadeBuffers make_shade_buffers(const World& world);
 /// Refreshes the per-instance-slot arrays after World::set_time (the TLAS order changes).
 void update_shade_buffers(const World& world, ShadeBuffers& sb);
 
-/// Refreshes what the shading edits change (World::shading_version): the lights and whether any
-/// instance mirrors; the attributes and textures stay.
+/// Refreshes what the lights and materials edits change (World::lights_version and
+/// materials_version): the lights and whether any instance mirrors; attributes and textures stay.
 void update_shading(const World& world, ShadeBuffers& sb);
 
 }  // namespace clrt

@@ -158,19 +158,15 @@ void World::set_positions(size_t m, std::vector<Vec3> positions) {
   mesh_moved_[m] = true;
 }
 
-void World::set_camera(const Camera& camera) {
-  scene_.camera = camera;
-  shading_version_++;
-}
+void World::set_camera(const Camera& camera) { scene_.camera = camera; }
 
 void World::set_lights(std::vector<Light> lights) {
   scene_.lights = std::move(lights);
-  shading_version_++;
+  lights_version_++;
 }
 
 void World::set_sky(const Vec3d& top, const Vec3d& bottom) {
   scene_.sky_top = top, scene_.sky_bottom = bottom;
-  shading_version_++;
 }
 
 void World::set_material(size_t instance, const Vec3d& color, double mirror) {
@@ -179,7 +175,7 @@ void World::set_material(size_t instance, const Vec3d& color, double mirror) {
                 "does not exist (the scene has " + std::to_string(scene_.instances.size()) + ")");
   scene_.instances[instance].color = color;
   scene_.instances[instance].mirror = mirror;
-  shading_version_++;
+  materials_version_++;
 }
 
 FrameTimings World::set_time(double t) {

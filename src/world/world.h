@@ -111,17 +111,18 @@ class World {
   double time() const { return time_; }
 
   /// Shading edits: the camera, the lights, the sky and an instance's material change what a
-  /// render shows but no BVH, so they do no BVH work and need no update(). Each bumps
-  /// shading_version() (the camera and sky too: renders read them afresh, so nothing is kept
-  /// for them). The values are checked by the caller (check_camera, check_light, check_rgb,
-  /// check_mirror).
+  /// render shows but no BVH, so they do no BVH work and need no update(). Renders read the
+  /// camera and the sky afresh; the lights and the materials bump their versions, which a
+  /// renderer keeps its arrays by. The values are checked by the caller (check_camera,
+  /// check_light, check_rgb, check_mirror).
   void set_camera(const Camera& camera);
   void set_lights(std::vector<Light> lights);
   void set_sky(const Vec3d& top, const Vec3d& bottom);
   void set_material(size_t instance, const Vec3d& color, double mirror);
-  /// Bumped by every shading edit: a renderer keeps its light and material arrays while it
-  /// stays (and its BLAS arrays while buffers().blas_version does).
-  uint64_t shading_version() const { return shading_version_; }
+  /// Bumped by set_lights.
+  uint64_t lights_version() const { return lights_version_; }
+  /// Bumped by set_material.
+  uint64_t materials_version() const { return materials_version_; }
 
   const SceneDesc& scene() const { return scene_; }
   /// The BLAS build options of mesh m: the world's, with the scene file's per-mesh quality
@@ -154,7 +155,7 @@ class World {
   Tlas tlas_;
   SceneBuffers buffers_;
   double blas_build_ms_ = 0;
-  uint64_t shading_version_ = 0;
+  uint64_t lights_version_ = 0, materials_version_ = 0;
 };
 
 /// Instance record for the device: float object_from_world and the BLAS roots of both layouts.
