@@ -122,9 +122,19 @@ ClContext::ClContext(const std::string& spec) : kernel_folder_(kernel_dir()) {
   device_ = devs[size_t(info_.device)];
   guard("clCreateContext", [&] {
     context_ = cl::Context(device_);
-    queue_ = cl::CommandQueue(context_, device_, CL_QUEUE_PROFILING_ENABLE);
     return 0;
   });
+  try {
+    queue_ = cl::CommandQueue(context_, device_, CL_QUEUE_PROFILING_ENABLE);
+  } catch (const cl::Error& e) {
+    // A device without a profiling queue still traces; kernel_ms times it by the host clock.
+    guard("clCreateCommandQueue", [&] {
+      queue_ = cl::CommandQueue(context_, device_, 0);
+      return 0;
+    });
+    clock_note_ = std::string("kernel time from the host clock: the device has no profiling queue (") +
+                  cl_error_name(e.err()) + ")";
+  }
 }
 
 void ClContext::throw_cl(const std::string& what, cl_int code) const {

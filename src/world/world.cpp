@@ -138,19 +138,27 @@ void World::flatten_mesh(size_t mesh) {
 
 void World::update_instances(double t) {
   size_t n = scene_.instances.size();
-  world_from_object_.resize(n);
-  object_from_world_.resize(n);
-  for (size_t i = 0; i < n; ++i) {
+  auto place = [&](size_t i) {
     const Instance& inst = scene_.instances[i];
     Mat4 m = inst.world_from_object_at(t);
     if (inst.motion.active() || inst.node_chain) check_transform(m, scene_.path + ": instances[" + std::to_string(i) + "] at t=" + std::to_string(t));
     world_from_object_[i] = m;
     object_from_world_[i] = m.inverse();
+  };
+  if (all_instances_ || world_from_object_.size() != n) {
+    world_from_object_.resize(n);
+    object_from_world_.resize(n);
+    for (size_t i = 0; i < n; ++i) place(i);
+  } else {
+    for (size_t i : moved_instances_) place(i);
   }
+  all_instances_ = false;
+  moved_instances_.clear();
 }
 
 void World::set_transform(size_t i, const Mat4& world_from_object) {
   set_instance_transform(scene_, i, world_from_object);
+  moved_instances_.push_back(i);
 }
 
 void World::set_positions(size_t m, std::vector<Vec3> positions) {
@@ -180,6 +188,7 @@ void World::set_material(size_t instance, const Vec3d& color, double mirror) {
 
 FrameTimings World::set_time(double t) {
   time_ = t;
+  all_instances_ = true;
   for (size_t m = 0; m < scene_.meshes.size(); ++m) {
     const std::string& pattern = scene_.frame_patterns[m];
     if (pattern.empty()) continue;

@@ -142,6 +142,9 @@ class World {
   /// Places every mesh's arrays in the flattened buffers (offsets, sizes) and fills them.
   void lay_out();
   void flatten_mesh(size_t mesh);
+  /// world_from_object and its inverse at time t: of every instance, or of the instances whose
+  /// transform set_transform changed since the last update (none moves by itself between two
+  /// set_time calls).
   void update_instances(double t);
 
   SceneDesc scene_;
@@ -150,6 +153,8 @@ class World {
   std::vector<double> rebuild_sah_;   ///< SAH cost at each mesh's last full build
   std::vector<int> mesh_frame_;       ///< frame index each deforming mesh shows
   std::vector<bool> mesh_moved_;      ///< positions changed since the last update
+  std::vector<size_t> moved_instances_;  ///< set_transform since the last update
+  bool all_instances_ = true;            ///< every instance's transform is due (set_time)
   std::vector<uint32_t> node_offset_, tri_offset_, wide_offset_, packet_offset_;
   std::vector<Mat4> world_from_object_, object_from_world_;
   Tlas tlas_;
