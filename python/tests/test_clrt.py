@@ -305,6 +305,38 @@ def test_lights_sky_time(bunny_arrays):
     assert image.shape == (24, 32, 3) and image.dtype == np.float32 and np.isfinite(image).all()
 
 
+
+def test_shading_edits_apply_at_once(bunny_arrays):
+    """set_material, set_camera, set_sky and a light on a built scene: no update() needed, and the
+    render equals a scene built with those values from the start, bit for bit."""
+    vertices, faces = bunny_arrays
+
+    def built(color, eye, sky, lights):
+        s = clrt.Scene()
+        s.add_instance(s.add_mesh(vertices, faces), color=color)
+        s.set_camera(eye, [0, 0.1, 0], [0, 1, 0], 40)
+        s.set_sky(*sky)
+        for p in lights:
+            s.add_point_light(p, [30, 30, 30])
+        s.update()
+        return s
+
+    live = built((0.8, 0.8, 0.8), [0, 0.2, 0.5], ([0.5, 0.7, 0.9], [0.9, 0.9, 0.9]), [[2, 4, 3]])
+    live.render(32, 24, device="host")
+    live.set_material(0, (0.2, 0.7, 0.3), mirror=0.0)
+    live.set_camera([0.3, 0.25, 0.45], [0, 0.1, 0], [0, 1, 0], 40)
+    live.set_sky([0.1, 0.1, 0.3], [0.4, 0.2, 0.1])
+    live.add_point_light([-2, 3, 1], [30, 30, 30])
+    assert not live.pending
+    fresh = built((0.2, 0.7, 0.3), [0.3, 0.25, 0.45], ([0.1, 0.1, 0.3], [0.4, 0.2, 0.1]), [[2, 4, 3], [-2, 3, 1]])
+    np.testing.assert_array_equal(live.render(32, 24, device="host"), fresh.render(32, 24, device="host"),
+                                  err_msg="shading edits on a built scene differ from a scene built with them")
+    with pytest.raises(ValueError, match="instances\\[5\\]: does not exist"):
+        live.set_material(5, (1, 1, 1))
+    with pytest.raises(ValueError, match="mirror"):
+        live.set_material(0, (1, 1, 1), mirror=2.0)
+
+
 # (3) Bad arguments raise ValueError naming the argument; the library's failures clrt.Error.
 
 
