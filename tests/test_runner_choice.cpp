@@ -23,6 +23,8 @@ ClDeviceInfo device(int platform, const std::string& platform_name, const std::s
 ClDeviceInfo pocl() {
   return device(0, "Portable Computing Language", "cpu-haswell-Intel(R) Xeon(R)", "CPU", true, 2, 3000);
 }
+/// Mesa's rusticl with RUSTICL_ENABLE=llvmpipe, as clrt devices lists it here.
+ClDeviceInfo rusticl() { return device(4, "rusticl", "llvmpipe (LLVM 15.0.6, 256 bits)", "CPU", true, 8, 300); }
 ClDeviceInfo oclgrind() { return device(1, "Oclgrind", "Oclgrind Simulator", "GPU", false, 1, 1); }
 ClDeviceInfo nvidia() { return device(2, "NVIDIA CUDA", "NVIDIA H100 80GB HBM3", "GPU", false, 132, 1980); }
 ClDeviceInfo intel_igpu(cl_uint units) {
@@ -91,6 +93,21 @@ TEST_CASE("auto: among discrete GPUs the larger (compute units x clock) wins, ti
 TEST_CASE("auto: accelerators and unknown device types do not beat the host tracer") {
   CHECK(choose_runner({device(0, "Xilinx", "xilinx_u250", "accelerator", false, 1, 300)}).host());
   CHECK(choose_runner({device(0, "Custom", "thing", "other", false, 16, 1000)}).host());
+}
+
+TEST_CASE("auto: two CPU implementations (PoCL and rusticl) give the host tracer, naming both") {
+  // Measured: the host tracer 4.35, PoCL 3.68 and rusticl 0.164 Mrays/s on the armadillos' camera
+  // rays (2026-12-21): a CPU device does not beat the host on its own CPU.
+  for (const std::vector<ClDeviceInfo>& list : {std::vector<ClDeviceInfo>{pocl(), rusticl()}, {rusticl(), pocl()}}) {
+    RunnerChoice r = choose_runner(list);
+    CHECK_MESSAGE(r.host(), "chose device " << r.index << ": " << r.why);
+    CHECK_MESSAGE(r.why.find("cl:0:0") != std::string::npos, r.why);
+    CHECK_MESSAGE(r.why.find("cl:4:0 llvmpipe") != std::string::npos, r.why);
+    // cl: the larger of the two by compute units x clock (PoCL's 2 x 3000 against 8 x 300).
+    RunnerChoice cl = choose_cl_device(list);
+    REQUIRE(cl.index >= 0);
+    CHECK_MESSAGE(list[size_t(cl.index)].platform_name == "Portable Computing Language", cl.why);
+  }
 }
 
 TEST_CASE("cl: the best OpenCL device, CPU devices included, never a simulator") {
