@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -39,15 +40,12 @@ inline std::vector<std::shared_ptr<ClContext>> cl_contexts_or_skip() {
   if (!all.empty()) return all;
   std::shared_ptr<ClContext> first = cl_context_or_skip();
   all.push_back(first);
-  std::vector<ClDeviceInfo> devices = list_cl_devices();
-  for (const ClDeviceInfo& d : devices) {
-    if (d.platform == first->info().platform) continue;
-    std::vector<ClDeviceInfo> platform;
-    for (const ClDeviceInfo& e : devices)
-      if (e.platform == d.platform) platform.push_back(e);
-    RunnerChoice choice = choose_cl_device(platform);
-    if (choice.host() || platform[size_t(choice.index)].device != d.device) continue;
-    all.push_back(std::make_shared<ClContext>(d.spec()));
+  std::map<int, std::vector<ClDeviceInfo>> platforms;
+  for (const ClDeviceInfo& d : list_cl_devices()) platforms[d.platform].push_back(d);
+  for (const auto& [platform, devices] : platforms) {
+    RunnerChoice choice = choose_cl_device(devices);
+    if (platform != first->info().platform && !choice.host())
+      all.push_back(std::make_shared<ClContext>(devices[size_t(choice.index)].spec()));
   }
   return all;
 }

@@ -63,6 +63,9 @@ struct SceneOptions {
   TlasBuilder tlas = TlasBuilder::binned_sah;
   /// A glTF file's camera N (depth-first over the nodes); -1: the first.
   int camera = -1;
+  /// What errors call the camera choice ("camera 2: the scene has 2 perspective cameras"); the
+  /// command line sets its flag, "--camera".
+  std::string camera_argument = "camera";
   /// A deforming mesh is rebuilt (not refit) when its SAH cost passes this factor times the
   /// cost at its last build.
   double rebuild_threshold = 1.3;

@@ -33,8 +33,6 @@ TlasBuilder parse_tlas_builder(const std::string& name, const std::string& argum
 struct DeviceSpec {
   enum class Kind { host, automatic, best_cl, indexed } kind = Kind::automatic;
   int platform = -1, device = -1;  ///< for indexed
-  /// Whether an OpenCL device is asked for by name (cl or cl:P:D).
-  bool opencl() const { return kind == Kind::best_cl || kind == Kind::indexed; }
 };
 /// "host", "auto", "cl" or "cl:P:D".
 std::string device_spec_name(const DeviceSpec& spec);

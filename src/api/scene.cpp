@@ -121,12 +121,13 @@ Scene::Scene(const SceneOptions& options) : impl_(std::make_unique<Impl>()) {
 Scene Scene::load(const std::string& path, const SceneOptions& options) {
   Scene s(options);
   Impl& im = *s.impl_;
+  const CameraChoice camera(options.camera, options.camera_argument);
   if (ends_with(path, ".clrt")) {
-    if (options.camera > 0)
-      throw Error(path, "camera " + std::to_string(options.camera) + ": a .clrt file holds one camera (camera 0)");
+    if (camera.index > 0)
+      throw Error(path, camera.named(camera.index) + ": a .clrt file holds one camera (" + camera.named(0) + ")");
     im.world = load_world(path, im.world_options());
   } else {
-    im.world = std::make_unique<World>(load_scene(path, options.camera), im.world_options());
+    im.world = std::make_unique<World>(load_scene(path, camera), im.world_options());
   }
   im.camera_set = true;
   im.rebuild = false;

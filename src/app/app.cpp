@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <cstdio>
-#include <regex>
 #include <set>
 
 #include "core/file_util.h"
@@ -48,18 +47,14 @@ SceneOptions SceneArgs::options() const {
   if (!quality.empty()) o.quality = parse_quality(quality, "--quality");
   o.default_quality = default_quality;
   o.camera = camera;
+  o.camera_argument = "--camera";
   return o;
-}
-
-std::string with_camera_flag(const std::string& message) {
-  static const std::regex camera("(^|[ (])camera ([0-9]+)");
-  return std::regex_replace(message, camera, "$1--camera $2");
 }
 
 Scene SceneArgs::load() const {
   SceneOptions o = options();
   Timer t;
-  Scene s = flagged([&] { return Scene::load(scene, o); });
+  Scene s = Scene::load(scene, o);
   if (ends_with(scene, ".clrt")) {
     if (verbose) std::printf("loaded prebuilt %s in %.1f ms (no BLAS build)\n", scene.c_str(), t.ms());
     return s;
@@ -71,6 +66,11 @@ Scene SceneArgs::load() const {
                 info.blas_build_ms, info.tlas_build_ms);
   }
   return s;
+}
+
+std::vector<std::string> with_choice(std::vector<std::string> names, const char* extra) {
+  names.push_back(extra);
+  return names;
 }
 
 void print_clock_note(const std::string& note) {
@@ -98,11 +98,7 @@ void DeviceArgs::add(CLI::App* cmd) {
   cmd->add_option("--threads", threads, "host tracer threads (0 = all cores)");
   cmd->add_option("--layout", layout, "BVH layout binary|wide|compressed|auto (binary: the reference tree; wide: 8-wide nodes and 4-triangle packets; compressed: the wide nodes with 8-bit child boxes; auto: wide, measured faster)")
       ->capture_default_str()
-      ->check(CLI::IsMember([] {
-        std::vector<std::string> names = layout_names();
-        names.push_back("auto");
-        return names;
-      }()));
+      ->check(CLI::IsMember(with_choice(layout_names(), "auto")));
 }
 
 Layout DeviceArgs::resolved_layout() const { return layout == "auto" ? Layout::wide : parse_layout(layout, "--layout"); }

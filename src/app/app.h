@@ -4,6 +4,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "api/api_impl.h"
 
@@ -15,10 +16,6 @@ namespace clrt {
 struct UsageError : Error {
   using Error::Error;
 };
-
-/// The library names an argument ("camera 2: the scene has 2 perspective cameras"); the command
-/// line names its flag: each "camera N" of the message becomes "--camera N".
-std::string with_camera_flag(const std::string& message);
 
 /// Options every command that loads a scene shares.
 struct SceneArgs {
@@ -38,16 +35,6 @@ struct SceneArgs {
   /// printing the build quality and why.
   Scene load() const;
   void announce_quality(const Scene& scene) const;
-  /// f(), its errors in the command line's words where --camera was given (with_camera_flag).
-  template <typename F>
-  auto flagged(F f) const -> decltype(f()) {
-    try {
-      return f();
-    } catch (const Error& e) {
-      if (camera < 0) throw;
-      throw Error(with_camera_flag(e.what()));
-    }
-  }
 };
 
 /// --device host|cl|cl:P:D|auto, --threads, --layout binary|wide|auto.
@@ -64,6 +51,9 @@ struct DeviceArgs {
   /// The layout make() uses (auto resolved).
   Layout resolved_layout() const;
 };
+
+/// `names` and one more choice (the layout options' "auto" or "all"), for CLI::IsMember.
+std::vector<std::string> with_choice(std::vector<std::string> names, const char* extra);
 
 /// Prints "note: " + note once per distinct note and process (nothing for an empty note): the
 /// kernels are timed by the host clock, so the rates that follow are of that clock.

@@ -166,11 +166,7 @@ void add_bench(CLI::App& app) {
   cmd->add_option("--reps", o->bench.reps, "timed repetitions after one warm-up")->capture_default_str()->check(CLI::Range(1, 1000));
   cmd->add_option("--layout", o->layout, "layouts to compare: binary|wide|compressed|all")
       ->capture_default_str()
-      ->check(CLI::IsMember([] {
-        std::vector<std::string> names = layout_names();
-        names.push_back("all");
-        return names;
-      }()));
+      ->check(CLI::IsMember(with_choice(layout_names(), "all")));
   cmd->add_option("--threads", o->bench.threads, "host and Embree threads (0 = all cores)");
   cmd->add_flag("--scaling", o->scaling, "also measure scaling over dragon resolutions and instance counts");
   cmd->add_flag("--convergence", o->convergence, "also render the default scene at 1..64 spp against 256 spp");

@@ -30,7 +30,7 @@ void add_rays(CLI::App& app) {
       // A .clrt holds a built world (its scene inside); other scenes need no build for this.
       std::vector<RtRay> rays = ends_with(args->scene, ".clrt")
                                     ? camera_rays(args->load().impl().world->scene(), *width, *height)
-                                    : args->flagged([&] { return camera_rays(load_scene(args->scene, args->camera), *width, *height); });
+                                    : camera_rays(load_scene(args->scene, {args->camera, args->options().camera_argument}), *width, *height);
       write_rays(*out, rays);
       std::printf("wrote %zu camera rays (%dx%d, pixel centres) to %s\n", rays.size(), *width, *height, out->c_str());
       return;

@@ -1,17 +1,11 @@
 #include "sah_builder.h"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
-#include <condition_variable>
 #include <cstdlib>
 #include <cstring>
-#include <exception>
 #include <memory>
-#include <mutex>
 #include <new>
-#include <system_error>
-#include <thread>
 
 #if defined(__linux__)
 #include <sys/mman.h>
@@ -475,8 +469,7 @@ size_t piece_count_for(size_t count) { return std::clamp<size_t>(count / 4096, 1
 /// Threads for a build over count primitives: one below kParallelMin.
 unsigned build_threads(size_t count, int requested) {
   if (count < kParallelMin) return 1;
-  unsigned t = requested > 0 ? unsigned(requested) : std::thread::hardware_concurrency();
-  return std::clamp(t, 1u, 64u);
+  return std::clamp(thread_count(requested), 1u, 64u);
 }
 
 /// Uninitialised array of trivially copyable T, advised for huge pages.

@@ -13,8 +13,6 @@ namespace clrt {
 
 namespace {
 
-/// Threads kept for every parallel loop and woken for each batch of jobs (a thread start
-/// costs about as much as binning a thousand primitives).
 /// Marks the thread as running a job while it lives: a batch started from inside a job (a
 /// tracer called from a build's task, say) runs on its caller instead of waiting for the pool.
 struct InJob {
@@ -25,6 +23,8 @@ struct InJob {
 };
 thread_local bool InJob::active = false;
 
+/// Threads kept for every parallel loop and woken for each batch of jobs (a thread start
+/// costs about as much as binning a thousand primitives).
 class JobPool {
  public:
   using Job = std::function<void(size_t, unsigned)>;

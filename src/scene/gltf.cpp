@@ -238,8 +238,8 @@ class Loader {
   Loader(const std::string& path, tinygltf::Model& model, size_t file_bytes)
       : path_(path), dir_(parent_dir(path)), model_(model), file_bytes_(file_bytes) {}
 
-  /// The scene: meshes, nodes walked into instances, camera `camera`, lights, load note.
-  SceneDesc load(int camera);
+  /// The scene: meshes, nodes walked into instances, the camera `camera` picks, lights, load note.
+  SceneDesc load(const CameraChoice& camera);
 
  private:
   /// Throws "file: where: what", `where` being the glTF path of the value.
@@ -795,7 +795,8 @@ void Loader::walk(int index, const Mat4& parent, std::vector<int>& chain) {
   st = 2;
 }
 
-SceneDesc Loader::load(int camera) {
+SceneDesc Loader::load(const CameraChoice& choice) {
+  const int camera = choice.index;
   scene_.path = path_;
   check_extensions();
   load_animations();
@@ -845,11 +846,11 @@ SceneDesc Loader::load(int camera) {
   // Without cameras, camera 0 is the framing one (as for the other scene kinds).
   if (camera > 0 && size_t(camera) >= std::max<size_t>(cameras_.size(), 1))
     throw Error(path_,
-                "camera " + std::to_string(camera) + ": the scene has " +
-                    (cameras_.empty() ? "no perspective camera (camera 0 frames the bounds)"
+                choice.named(camera) + ": the scene has " +
+                    (cameras_.empty() ? "no perspective camera (" + choice.named(0) + " frames the bounds)"
                                       : std::to_string(cameras_.size()) + " perspective camera" +
                                             (cameras_.size() == 1
-                                                 ? " (camera 0)"
+                                                 ? " (" + choice.named(0) + ")"
                                                  : "s (0 .. " + std::to_string(cameras_.size() - 1) + ")")));
   if (cameras_.empty()) {
     scene_.camera = frame_bounds(bounds);
@@ -909,7 +910,7 @@ void check_glb(const std::string& d, const std::string& path) {
 
 }  // namespace
 
-SceneDesc parse_gltf(const std::string& data, const std::string& path, int camera) {
+SceneDesc parse_gltf(const std::string& data, const std::string& path, const CameraChoice& camera) {
   // GLB by its magic, whatever the suffix; TinyGLTF reads from memory and sees clrt's file
   // access for external buffers.
   bool binary = data.size() >= 4 && le32(data, 0) == kGlbMagic;
@@ -944,7 +945,7 @@ SceneDesc parse_gltf(const std::string& data, const std::string& path, int camer
   return Loader(path, model, data.size()).load(camera);
 }
 
-SceneDesc load_gltf(const std::string& path, int camera) {
+SceneDesc load_gltf(const std::string& path, const CameraChoice& camera) {
   return parse_gltf(read_file(path, kMaxSceneBytes, Pipes::accepted, "a glTF file"), path, camera);
 }
 

@@ -16,10 +16,10 @@ namespace clrt {
 /// gltf_check.h), accessors or views out of bounds, indices past the vertex count,
 /// sizes that overflow, non-finite values, node cycles, missing buffers or images, required
 /// extensions clrt does not support.
-SceneDesc load_gltf(const std::string& path, int camera = -1);
+SceneDesc load_gltf(const std::string& path, const CameraChoice& camera = {});
 
 /// Parses glTF from memory as if read from `path` (binary when it starts with the GLB magic),
 /// external files resolved next to `path`. Exposed for tests and the fuzzer.
-SceneDesc parse_gltf(const std::string& data, const std::string& path, int camera = -1);
+SceneDesc parse_gltf(const std::string& data, const std::string& path, const CameraChoice& camera = {});
 
 }  // namespace clrt

@@ -600,7 +600,7 @@ void set_mesh_positions(SceneDesc& scene, size_t m, std::vector<Vec3> positions)
   scene.meshes[m].positions = std::move(positions);
 }
 
-SceneDesc load_scene(const std::string& path, int camera) {
+SceneDesc load_scene(const std::string& path, const CameraChoice& camera) {
   std::string lower = path;
   for (char& c : lower) c = char(std::tolower(static_cast<unsigned char>(c)));
   if (ends_with(lower, ".gltf") || ends_with(lower, ".glb")) {
@@ -608,7 +608,8 @@ SceneDesc load_scene(const std::string& path, int camera) {
     if (!scene.load_note.empty()) std::fprintf(stderr, "%s\n", scene.load_note.c_str());
     return scene;
   }
-  if (camera > 0) throw Error(path, "camera " + std::to_string(camera) + ": the scene has one camera (camera 0)");
+  if (camera.index > 0)
+    throw Error(path, camera.named(camera.index) + ": the scene has one camera (" + camera.named(0) + ")");
   if (ends_with(lower, ".obj")) {
     SceneDesc scene;
     scene.path = path;

@@ -122,11 +122,22 @@ struct SceneDesc {
   Aabb world_bounds() const;
 };
 
+/// Which camera of a file to use (-1: the first; a glTF file's N-th camera in a depth-first walk;
+/// other scenes have camera 0 only), and what the errors call the choice: "camera" for the
+/// library ("camera 2: the scene has 2 perspective cameras"), the command line's "--camera".
+struct CameraChoice {
+  CameraChoice(int index = -1, std::string argument = "camera") : index(index), argument(std::move(argument)) {}
+  int index;
+  std::string argument;
+  /// "camera 2", "--camera 2": the choice as the errors name it.
+  std::string named(int i) const { return argument + " " + std::to_string(i); }
+};
+
 /// Loads a JSON scene, a bare .obj (one identity instance, a framing camera, one light) or a
-/// glTF file (.gltf, .glb; see gltf.h), by its suffix in any case; `camera` picks one of a glTF
-/// file's cameras (-1: the first; other scenes have camera 0 only). A glTF load_note is
-/// printed to stderr. Throws Error naming the file and the offending key.
-SceneDesc load_scene(const std::string& path, int camera = -1);
+/// glTF file (.gltf, .glb; see gltf.h), by its suffix in any case, with the camera `camera`
+/// picks. A glTF load_note is printed to stderr. Throws Error naming the file and the
+/// offending key.
+SceneDesc load_scene(const std::string& path, const CameraChoice& camera = {});
 
 /// Parses scene JSON text as if read from `path`, whose directory resolves mesh paths. Throws
 /// Error("path: key: what") on unknown or duplicate keys, wrong types, missing or bad mesh

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include <CL/opencl.hpp>
+#include <clrt/names.h>
 
 namespace clrt {
 
@@ -24,7 +25,7 @@ struct ClDeviceInfo {
   bool unified_memory = false;  ///< CL_DEVICE_HOST_UNIFIED_MEMORY: shares the host's memory
   /// A CPU device or one sharing the host's memory: buffers over host memory need no copy.
   bool host_memory() const { return unified_memory || type == "CPU"; }
-  std::string spec() const { return "cl:" + std::to_string(platform) + ":" + std::to_string(device); }
+  std::string spec() const { return device_spec_name({DeviceSpec::Kind::indexed, platform, device}); }
 };
 
 /// Every OpenCL device of every platform (empty when there is no ICD or no platform).

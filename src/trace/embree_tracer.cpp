@@ -1,7 +1,6 @@
 #include "embree_tracer.h"
 
 #include <cmath>
-#include <thread>
 
 #include "core/error.h"
 #include "core/timer.h"
@@ -64,7 +63,7 @@ RTCRay embree_ray(const RtRay& r) {
 }  // namespace
 
 EmbreeTracer::EmbreeTracer(const World& world, int threads, bool high)
-    : threads_(threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()))), high_(high) {
+    : threads_(int(thread_count(threads))), high_(high) {
   try {
     build(world);
   } catch (...) {

@@ -1,8 +1,6 @@
 #include "host_tracer.h"
 
-#include <atomic>
 #include <functional>
-#include <thread>
 
 #include "core/error.h"
 #include "core/timer.h"
@@ -107,7 +105,7 @@ bool occluded_one(const SceneBuffers& s, const View& v, const RtRay& ray) {
 
 HostTracer::HostTracer(Precision precision, int threads, Layout layout)
     : precision_(precision),
-      threads_(threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()))),
+      threads_(int(thread_count(threads))),
       layout_(precision == Precision::single ? layout : Layout::binary) {}
 
 std::string HostTracer::name() const {
