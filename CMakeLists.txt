@@ -83,24 +83,28 @@ set_property(SOURCE src/bench/bench.cpp APPEND PROPERTY COMPILE_DEFINITIONS CLRT
 
 file(GLOB CLRT_LIB_SOURCES CONFIGURE_DEPENDS
   src/core/*.cpp src/scene/*.cpp src/bvh/*.cpp src/world/*.cpp src/trace/*.cpp src/render/*.cpp)
-# clrt_lib: everything, for the command line and the tests (which reach the internals). Position
-# independent, so the shared library and the Python module can take its objects.
-add_library(clrt_lib STATIC ${CLRT_LIB_SOURCES} ${CLRT_EMBEDDED_KERNELS} $<TARGET_OBJECTS:clrt_api_objects>)
-set_target_properties(clrt_lib PROPERTIES POSITION_INDEPENDENT_CODE ON)
-target_link_libraries(clrt_lib PUBLIC clrt_config)
-target_include_directories(clrt_lib PRIVATE ${TINYGLTF_INCLUDE})
+# clrt_internal: the internals. Position independent, so the shared library and the Python module
+# can take its objects.
+add_library(clrt_internal STATIC ${CLRT_LIB_SOURCES} ${CLRT_EMBEDDED_KERNELS})
+set_target_properties(clrt_internal PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_link_libraries(clrt_internal PUBLIC clrt_config)
+target_include_directories(clrt_internal PRIVATE ${TINYGLTF_INCLUDE})
 # Every file that includes tiny_gltf.h must see the same configuration: no image writer, and
 # external images left to clrt (read and checked as OBJ textures are).
-target_compile_definitions(clrt_lib PRIVATE TINYGLTF_NO_STB_IMAGE_WRITE TINYGLTF_NO_EXTERNAL_IMAGE)
+target_compile_definitions(clrt_internal PRIVATE TINYGLTF_NO_STB_IMAGE_WRITE TINYGLTF_NO_EXTERNAL_IMAGE)
+# clrt_lib: everything, for the tests (which reach the internals) and the Python module.
+add_library(clrt_lib STATIC $<TARGET_OBJECTS:clrt_api_objects>)
+set_target_properties(clrt_lib PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_link_libraries(clrt_lib PUBLIC clrt_internal)
 
-# libclrt.so: the public API (include/clrt/) and nothing else; the internals are linked in from
-# clrt_lib and hidden by a version script, so a program built against the installed package
-# needs only the public headers (the C++ standard library's) and this library. Its own objects
-# define the API, so the linker takes only the internals from clrt_lib.
+# libclrt.so: the public API (include/clrt/) and nothing else; every internal object is linked in
+# (some public functions, such as the image writers, are defined there) and hidden by a version
+# script, so a program built against the installed package needs only the public headers (the
+# C++ standard library's) and this library.
 add_library(clrt_shared SHARED $<TARGET_OBJECTS:clrt_api_objects>)
 set_target_properties(clrt_shared PROPERTIES OUTPUT_NAME clrt EXPORT_NAME clrt VERSION ${PROJECT_VERSION}
   SOVERSION ${PROJECT_VERSION_MAJOR})
-target_link_libraries(clrt_shared PRIVATE clrt_lib)
+target_link_libraries(clrt_shared PRIVATE "$<LINK_LIBRARY:WHOLE_ARCHIVE,clrt_internal>")
 target_include_directories(clrt_shared INTERFACE $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_options(clrt_shared PRIVATE "-Wl,--version-script=${CMAKE_SOURCE_DIR}/cmake/clrt.map")
@@ -113,7 +117,11 @@ add_library(clrt::clrt ALIAS clrt_shared)
 
 file(GLOB CLRT_APP_SOURCES CONFIGURE_DEPENDS src/app/*.cpp)
 add_executable(clrt ${CLRT_APP_SOURCES})
-target_link_libraries(clrt PRIVATE clrt_lib CLI11::CLI11)
+# The command line stands on the public API alone: it sees include/ (through clrt::clrt), CLI11
+# and nlohmann's JSON (to print the benchmark's reports) and links libclrt.so, so an include
+# from src/ or a call into the internals fails its build.
+target_link_libraries(clrt PRIVATE clrt_shared CLI11::CLI11 nlohmann_json::nlohmann_json)
+set_target_properties(clrt PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 
 # The Python module (python/, issue #13 item 4): built on the public API when pybind11 and the
 # Python 3 headers are found; it links clrt_lib's (position independent) objects.

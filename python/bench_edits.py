@@ -6,9 +6,10 @@
 
 For each edit it prints the median ms of the edit call with update(), and of the render(320, 180)
 after it, beside a render with no edit before it (each render on the same device). The edits:
-the camera, a light, a material (where the module has set_material), one instance transform
-(on the second scene, the 10,000-instance swarm), the mesh's vertices (on the first, moved by a
-millionth of their extent). Nothing is asserted: the figures depend on the machine and its load.
+the camera, a light, a material (where the module has set_material), the mesh's vertices (on the
+first scene, moved by a millionth of their extent), an added mesh (a small tetrahedron) with an
+instance of it; one instance transform and an added instance (on the second scene, the
+10,000-instance swarm). Nothing is asserted: the figures depend on the machine and its load.
 """
 import argparse
 import statistics
@@ -57,9 +58,17 @@ def main():
     v = obj_vertices(a.mesh)
     extent = float(np.max(v.max(axis=0) - v.min(axis=0)))
     row("vertices", mesh, lambda k: mesh.set_vertices(0, v + np.float32(1e-6 * extent * (k + 1))), a.reps, a.device)
+    tet_v = np.float32(0.02 * extent) * np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], dtype=np.float32)
+    tet_f = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]], dtype=np.uint32)
+    row("added mesh (a tetrahedron) + instance", mesh,
+        lambda k: mesh.add_instance(mesh.add_mesh(tet_v + v.min(axis=0), tet_f)), a.reps, a.device)
     swarm = clrt.Scene.load(a.instanced)
-    row("one transform of " + a.instanced.split("/")[-1], swarm,
+    name = a.instanced.split("/")[-1]
+    row("one transform of " + name, swarm,
         lambda k: swarm.set_transform(0, np.diag([1.0, 1.0, 1.0, 1.0]) + np.eye(4, k=3) * 0.01 * (k + 1)), a.reps,
+        a.device)
+    row("added instance in " + name, swarm,
+        lambda k: swarm.add_instance(0, np.diag([1.0, 1.0, 1.0, 1.0]) + np.eye(4, k=3) * 0.5 * (k + 1)), a.reps,
         a.device)
 
 

@@ -214,7 +214,7 @@ TEST_CASE("edits: each kind gives the hits and renders of the edited scene built
     }
 }
 
-TEST_CASE("edits: the camera, lights, sky and materials do no BVH work; a transform rebuilds the TLAS alone; vertices refit their BLAS") {
+TEST_CASE("edits: the camera, lights, sky and materials do no BVH work; a transform or an added instance rebuilds the TLAS alone; vertices refit their BLAS; an added mesh builds its BLAS alone") {
   SceneSpec s = base_spec();
   Scene scene = build(s);
   const World& w = *scene.impl().world;
@@ -236,11 +236,30 @@ TEST_CASE("edits: the camera, lights, sky and materials do no BVH work; a transf
     CHECK_MESSAGE((after.first != before.first) == (std::string(edit.name) == "vertices"), "BLAS arrays changed");
     if (shading) CHECK(ft.tlas_ms == 0);
   }
-  // An added instance or mesh builds the scene again from its description.
-  uint64_t generation = scene.impl().generation;
-  scene.add_instance(0, placed(0, 3, 0, 0.5));
-  scene.update();
-  CHECK(scene.impl().generation != generation);
+  // An added instance: the TLAS alone. An added mesh: its BLAS alone, appended to the others'
+  // arrays, which keep their contents; then the TLAS.
+  const SceneBuffers& b = w.buffers();
+  const std::vector<RtWideNode> wide_before = b.wide_nodes;
+  const std::vector<RtTriPacket> packets_before = b.packets;
+  for (const char* what : {"added instance", "added mesh"}) {
+    INFO(what);
+    auto before = versions();
+    const bool mesh = std::string(what) == "added mesh";
+    if (mesh) scene.add_mesh(arrays(mesh_spec(test::uv_sphere({0, 0, 0}, 0.5, 12, 8))));
+    scene.add_instance(mesh ? 2 : 0, placed(0, 3, 0, 0.5));
+    CHECK(scene.pending());
+    FrameTimings ft = scene.update();
+    CHECK(&w == scene.impl().world.get());
+    CHECK(ft.refits == 0);
+    CHECK(ft.rebuilds == (mesh ? 1u : 0u));
+    auto after = versions();
+    CHECK(after.second != before.second);
+    CHECK_MESSAGE((after.first != before.first) == mesh, "BLAS arrays changed");
+  }
+  REQUIRE(w.blases().size() == 3);
+  CHECK(b.wide_nodes.size() == wide_before.size() + w.blases()[2].wide().nodes.size());
+  CHECK(std::memcmp(b.wide_nodes.data(), wide_before.data(), wide_before.size() * sizeof(RtWideNode)) == 0);
+  CHECK(std::memcmp(b.packets.data(), packets_before.data(), packets_before.size() * sizeof(RtTriPacket)) == 0);
 }
 
 TEST_CASE("edits: a device uploads what an edit changed, and nothing for a camera move" * doctest::test_suite("opencl")) {
@@ -284,4 +303,14 @@ TEST_CASE("edits: a device uploads what an edit changed, and nothing for a camer
   transform["wide TLAS nodes"] = 1, transform["instances"] = 1;
   transform["instance transforms"] = 1, transform["materials"] = 1;
   expect("transform", transform, [&] { scene.set_transform(0, placed(-1.5, 1, 1, 0.8)); });
+  // An added instance: what a transform uploads. An added mesh: the BLAS arrays too (they grew),
+  // and the shading attributes and lights, which follow the BLAS arrays; no texture (none).
+  expect("added instance", transform, [&] { scene.add_instance(1, placed(-1, 2.5, 1, 0.6)); });
+  std::map<std::string, size_t> mesh = transform;
+  mesh["wide BLAS nodes"] = 1, mesh["triangle packets"] = 1, mesh["triangles"] = 1;
+  mesh["attributes"] = 1, mesh["lights"] = 1;
+  expect("added mesh", mesh, [&] {
+    scene.add_mesh(arrays(mesh_spec(test::uv_sphere({0, 0, 0}, 0.5, 12, 8))));
+    scene.add_instance(2, placed(1, 2, 2, 1));
+  });
 }

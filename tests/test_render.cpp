@@ -234,6 +234,7 @@ TEST_CASE("a Renderer kept across frames renders each frame as a fresh render do
         RenderOptions o;
         o.width = sizes[f][0], o.height = sizes[f][1], o.spp = 2;
         RenderStats a, b;
+        tracer->set_scene(world.buffers());  // what Device::bind does before each render
         Image x = kept.render(world, o, a);
         Image y = render(world, *tracer, o, b);
         size_t differ = 0;

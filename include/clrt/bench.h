@@ -44,6 +44,9 @@ struct BenchOptions {
   std::string assets_dir;
 };
 
+/// Whether clrt was built with Embree (libembree-dev), the benchmark's peer.
+bool embree_available();
+
 /// The tracer comparison on one scene (.json, .obj, .gltf, .glb or .clrt): {"scene",
 /// "load_ms", "build": {...}, "tracers": [{"name", "setup_ms", "kinds": {"camera",
 /// "shadow", "diffuse", ...: {"rays", "mrays_median", ..., "error": {...}}}}]}.

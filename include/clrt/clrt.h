@@ -77,6 +77,9 @@ struct MeshInfo {
   size_t triangles = 0, vertices = 0;
   size_t references = 0;  ///< triangle references in the BVH (more than triangles after spatial splits)
   BuildQuality quality = BuildQuality::medium;
+  /// The mesh asked for its own quality ("quality" in the scene file, add_mesh's argument); else
+  /// it has SceneOptions::quality or default_quality.
+  bool quality_given = false;
   size_t nodes = 0, leaves = 0, max_leaf = 0;
   int depth = 0;
   double sah_cost = 0, build_ms = 0;
@@ -88,6 +91,10 @@ struct SceneInfo {
   std::string path;  ///< the file it was loaded from ("" for a scene built in memory)
   std::vector<MeshInfo> meshes;
   size_t instances = 0, lights = 0, cameras = 1;
+  /// Meshes whose vertices change with time (per-frame mesh files): whether such a mesh's BLAS
+  /// is refit or rebuilt at a frame depends on the frames before it, so a sequence that starts
+  /// late first steps through the earlier frames (clrt render --frames A:B does).
+  size_t deforming_meshes = 0;
   size_t unique_triangles = 0, instanced_triangles = 0;
   bool tlas = false;  ///< a TLAS is walked (false for one identity instance or none)
   size_t tlas_nodes = 0, tlas_leaves = 0, tlas_max_leaf = 0;
@@ -172,6 +179,9 @@ class Scene {
   SceneInfo info() const;
   /// Writes the built scene as a .clrt file (scene and BVHs), atomically.
   void save(const std::string& path) const;
+  /// A hash of what decides the scene's pixels (meshes, instances, camera, lights, sky, motion),
+  /// as 16 hex digits: the tiles of a split render carry it, and stitching compares it.
+  std::string hash() const;
 
   /// The internal state (src/api/api_impl.h), not part of the API.
   struct Impl;
@@ -198,6 +208,12 @@ struct DeviceInfo {
 std::vector<DeviceInfo> list_devices();
 /// What Device("auto") picks and why: {"host" or "cl:P:D", reason}.
 std::pair<std::string, std::string> auto_device();
+/// What Device("cl") picks and why: {"cl:P:D", reason}, or {"", why none} when no device
+/// qualifies (a simulator such as Oclgrind is never picked).
+std::pair<std::string, std::string> cl_device();
+/// The names of the OpenCL platforms that list no device (each one's ICD loaded, but it
+/// offers nothing: Mesa's rusticl without RUSTICL_ENABLE, for example).
+std::vector<std::string> platforms_without_devices();
 
 /// Closest hits as separate arrays (structure of arrays, e.g. NumPy columns), each of the
 /// batch's length; the same values as Hit's fields.
@@ -277,6 +293,8 @@ class Device {
 /// Camera rays of a scene, one through each pixel centre (row by row from the top left),
 /// the rays of `clrt rays --kind camera` and of the benchmark.
 std::vector<Ray> camera_rays(const Scene& scene, int width, int height);
+/// The same for a scene file, read but not built (a .clrt file's built scene is read whole).
+std::vector<Ray> camera_rays(const std::string& scene_path, int width, int height, const SceneOptions& options = {});
 
 /// Runs body(begin, end) over [0, n) in chunks of 1024 on the library's own thread pool (the
 /// one its builders, host tracer and renderer use; its threads start once and are kept), on up

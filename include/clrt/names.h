@@ -17,6 +17,8 @@ const char* layout_name(Layout layout);
 std::vector<std::string> layout_names();
 /// The layout of a name; Error(argument, ...) for any other string.
 Layout parse_layout(const std::string& name, const std::string& argument = "layout");
+/// Why the default layout (wide, for every device) is the default: the measurement it rests on.
+const char* default_layout_reason();
 
 /// "fast", "medium", "high".
 const char* quality_name(BuildQuality quality);

@@ -58,11 +58,12 @@ enum class TlasBuilder {
   ploc,
 };
 
-/// Time spent on one update of a scene, in milliseconds.
+/// The BVH work of one update of a scene, and its time in milliseconds.
 struct FrameTimings {
   double tlas_ms = 0, refit_ms = 0, rebuild_ms = 0;
   double tlas_collapse_ms = 0;  ///< the TLAS collapsed into the wide layout (part of tlas_ms)
-  size_t refits = 0, rebuilds = 0;
+  size_t refits = 0;    ///< BLASes refit (deformed meshes)
+  size_t rebuilds = 0;  ///< BLASes built: added meshes (all of them at the first build) and deformed meshes past the threshold
 };
 
 /// Times of the last batch of rays, in milliseconds.

@@ -14,32 +14,33 @@ namespace clrt {
 
 struct Scene::Impl {
   SceneOptions options;
-  /// The scene while it is being built in memory (before the first update, or after a
-  /// structural change); empty once `world` holds it.
+  /// The scene built in memory until its first update(); empty for good once `world` exists.
   SceneDesc desc;
+  /// The scene and its BVHs: from the first update() (or the load) on, every edit goes here,
+  /// and the scene description is never copied out of it.
   std::unique_ptr<World> world;
   bool camera_set = false;          ///< set_camera was called (else a built-in-memory scene frames its bounds)
   size_t auto_lights = 0;           ///< lights the build added (the default light), last in world's list
-  bool rebuild = true;              ///< desc must be built into a new world
-  bool changed = false;             ///< transforms or vertices set since the last update
+  bool changed = false;             ///< transforms, vertices, meshes or instances since the last update
+  bool added = false;               ///< meshes or instances added since the last update
   bool time_set = false;            ///< set_time since the last update
   double time = 0;
-  /// Bumped each time `world` is replaced, so devices know their copy of the buffers is stale
-  /// even when the new world lies where the old one did; unique across scenes.
+  /// Set when `world` is made, so devices know their copy of the buffers belongs to another
+  /// world even when the new one lies where an old one did; unique across scenes.
   uint64_t generation = 0;
 
   WorldOptions world_options() const;
   /// The built world; throws Error when the scene has changes update() has not applied.
   const World& built(const char* what) const;
-  /// Moves the built world's scene back into desc for a structural change (add_mesh, ...).
-  SceneDesc& editable();
+  /// The scene as it stands: the world's, or the description before the first update.
+  const SceneDesc& current() const { return world ? world->scene() : desc; }
+  /// A scene built in memory without a camera frames its bounds, and without lights gets the
+  /// default light, as a bare .obj does: again after meshes or instances were added.
+  void frame_and_light();
   /// A name for messages: the file, or "scene".
   std::string where() const;
   /// Checks a light and adds it (the lights a build added do not count).
   void add_light(const Light& l);
-  /// Whether shading edits (camera, lights, sky, materials) go to the built world, which takes
-  /// them without any BVH work, rather than to the description of a scene still to be built.
-  bool shading_in_world() const;
 };
 
 struct Device::Impl {

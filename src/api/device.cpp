@@ -67,6 +67,18 @@ std::pair<std::string, std::string> auto_device() {
   return {best.host() ? "host" : devices[size_t(best.index)].spec(), best.why};
 }
 
+std::pair<std::string, std::string> cl_device() {
+  std::vector<ClDeviceInfo> devices = list_cl_devices();
+  RunnerChoice cl = choose_cl_device(devices);
+  return {cl.host() ? "" : devices[size_t(cl.index)].spec(), cl.why};
+}
+
+std::vector<std::string> platforms_without_devices() {
+  std::vector<std::string> empty;
+  list_cl_devices(&empty);
+  return empty;
+}
+
 const World& Device::Impl::bind(const Scene& scene, const char* what) {
   const Scene::Impl& s = scene.impl();
   const World& world = s.built(what);
@@ -167,8 +179,8 @@ namespace {
 Image render_image(Device::Impl& im, const Scene& scene, const RenderOptions& options, RenderStats& stats) {
   const World& world = im.bind(scene, "render");
   if (!im.renderer) im.renderer = std::make_unique<Renderer>(*im.tracer);
-  // The host path sets the same buffers on the tracer, and the device path's render program
-  // shares the tracer's (ClTracer::share_scene), so the tracer holds what bind() recorded.
+  // bind() is the one place the tracer is given the scene: the renderer traces through it, and
+  // the device path's render program shares its buffers (ClTracer::share_scene).
   return im.renderer->render(world, options, stats);
 }
 

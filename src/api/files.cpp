@@ -36,12 +36,22 @@ void write_occlusion_file(const std::string& path, const uint8_t* occluded, size
   write_file_atomic(path, occluded, count);
 }
 
-std::vector<Ray> camera_rays(const Scene& scene, int width, int height) {
-  const Scene::Impl& im = scene.impl();
-  std::vector<RtRay> rays = camera_rays(im.built("camera_rays").scene(), width, height);
+namespace {
+std::vector<Ray> public_rays(const std::vector<RtRay>& rays) {
   std::vector<Ray> out(rays.size());
   if (!out.empty()) std::memcpy(out.data(), rays.data(), rays.size() * sizeof(Ray));
   return out;
+}
+}  // namespace
+
+std::vector<Ray> camera_rays(const Scene& scene, int width, int height) {
+  return public_rays(camera_rays(scene.impl().built("camera_rays").scene(), width, height));
+}
+
+std::vector<Ray> camera_rays(const std::string& scene_path, int width, int height, const SceneOptions& options) {
+  // A .clrt file holds a built world with its scene inside; other files need no build for this.
+  if (ends_with(scene_path, ".clrt")) return camera_rays(Scene::load(scene_path, options), width, height);
+  return public_rays(camera_rays(load_scene(scene_path, {options.camera, options.camera_argument}), width, height));
 }
 
 }  // namespace clrt

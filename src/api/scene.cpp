@@ -91,25 +91,30 @@ WorldOptions Scene::Impl::world_options() const {
 }
 
 std::string Scene::Impl::where() const {
-  const std::string& path = world ? world->scene().path : desc.path;
+  const std::string& path = current().path;
   return path.empty() ? "scene" : path;
 }
 
 const World& Scene::Impl::built(const char* what) const {
-  if (!world || rebuild || changed || time_set)
+  if (!world || changed || time_set)
     throw Error(where(), std::string(what) + ": the scene has changes not yet applied; call update() first");
   return *world;
 }
 
-SceneDesc& Scene::Impl::editable() {
+void Scene::Impl::frame_and_light() {
+  const SceneDesc& s = current();
+  if (s.instances.empty()) return;
+  const Aabb b = s.world_bounds();
+  const bool light = s.lights.size() == auto_lights;  // none of the caller's
   if (world) {
-    desc = world->scene();
-    desc.lights.resize(desc.lights.size() - auto_lights);
-    auto_lights = 0;
-    world.reset();
+    // Shading edits: no BVH work.
+    if (!camera_set) world->set_camera(frame_bounds(b));
+    if (light) world->set_lights({default_light(b)});
+  } else {
+    if (!camera_set) desc.camera = frame_bounds(b);
+    if (light) desc.lights.assign(1, default_light(b));
   }
-  rebuild = true;
-  return desc;
+  if (light) auto_lights = 1;
 }
 
 Scene::Scene(const SceneOptions& options) : impl_(std::make_unique<Impl>()) {
@@ -130,7 +135,6 @@ Scene Scene::load(const std::string& path, const SceneOptions& options) {
     im.world = std::make_unique<World>(load_scene(path, camera), im.world_options());
   }
   im.camera_set = true;
-  im.rebuild = false;
   im.generation = next_generation();
   return s;
 }
@@ -144,11 +148,17 @@ uint32_t Scene::add_mesh(const MeshArrays& mesh, std::optional<BuildQuality> qua
   const size_t count = mesh_count();
   if (count >= kMaxMeshes) throw Error(impl_->where(), "more than " + std::to_string(kMaxMeshes) + " meshes");
   Mesh m = mesh_from_arrays(mesh, impl_->where() + ": meshes[" + std::to_string(count) + "]");
-  SceneDesc& d = impl_->editable();
-  d.meshes.push_back(std::move(m));
-  d.frame_patterns.emplace_back();
-  d.mesh_quality.push_back(quality ? quality_name(*quality) : "");
-  return uint32_t(d.meshes.size() - 1);
+  const std::string q = quality ? quality_name(*quality) : "";
+  Impl& im = *impl_;
+  if (im.world) {
+    // Built: the next update() builds this mesh's BLAS alone.
+    im.changed = im.added = true;
+    return uint32_t(im.world->add_mesh(std::move(m), q));
+  }
+  im.desc.meshes.push_back(std::move(m));
+  im.desc.frame_patterns.emplace_back();
+  im.desc.mesh_quality.push_back(q);
+  return uint32_t(count);
 }
 
 uint32_t Scene::add_instance(uint32_t mesh, const Matrix4& world_from_object, const Material& material) {
@@ -166,17 +176,20 @@ uint32_t Scene::add_instance(uint32_t mesh, const Matrix4& world_from_object, co
   check_rgb(inst.color, where, "color");
   check_mirror(material.mirror, where, "mirror");
   inst.mirror = material.mirror;
-  SceneDesc& d = impl_->editable();
-  d.instances.push_back(inst);
-  return uint32_t(d.instances.size() - 1);
+  Impl& im = *impl_;
+  if (im.world) {
+    // Built: the next update() places it and rebuilds the TLAS.
+    im.changed = im.added = true;
+    return uint32_t(im.world->add_instance(inst));
+  }
+  im.desc.instances.push_back(inst);
+  return uint32_t(im.desc.instances.size() - 1);
 }
-
-bool Scene::Impl::shading_in_world() const { return world && !rebuild; }
 
 void Scene::set_camera(const Double3& eye, const Double3& target, const Double3& up, double fov_y) {
   Camera c{vec(eye), vec(target), vec(up), fov_y};
   check_camera(c, impl_->where());
-  if (impl_->shading_in_world())
+  if (impl_->world)
     impl_->world->set_camera(c);
   else
     impl_->desc.camera = c;
@@ -201,10 +214,10 @@ void Scene::add_directional_light(const Double3& direction, const Double3& inten
 }
 
 void Scene::Impl::add_light(const Light& l) {
-  const size_t count = shading_in_world() ? world->scene().lights.size() - auto_lights : desc.lights.size();
+  const size_t count = current().lights.size() - auto_lights;
   if (count >= kMaxLights) throw Error(where(), "more than " + std::to_string(kMaxLights) + " lights");
   check_light(l, where(), "lights[" + std::to_string(count) + "]");
-  if (!shading_in_world()) {
+  if (!world) {
     desc.lights.push_back(l);
     return;
   }
@@ -219,7 +232,7 @@ void Scene::Impl::add_light(const Light& l) {
 void Scene::set_sky(const Double3& top, const Double3& bottom) {
   check_rgb(vec(top), impl_->where(), "sky top");
   check_rgb(vec(bottom), impl_->where(), "sky bottom");
-  if (impl_->shading_in_world())
+  if (impl_->world)
     impl_->world->set_sky(vec(top), vec(bottom));
   else
     impl_->desc.sky_top = vec(top), impl_->desc.sky_bottom = vec(bottom);
@@ -232,7 +245,7 @@ void Scene::set_material(uint32_t instance, const Material& material) {
     throw Error(where, "does not exist (the scene has " + std::to_string(instance_count()) + ")");
   check_rgb(vec(material.color), where, "color");
   check_mirror(material.mirror, where, "mirror");
-  if (im.shading_in_world()) {
+  if (im.world) {
     im.world->set_material(instance, vec(material.color), material.mirror);
   } else {
     im.desc.instances[instance].color = vec(material.color);
@@ -242,7 +255,7 @@ void Scene::set_material(uint32_t instance, const Material& material) {
 
 void Scene::set_transform(uint32_t instance, const Matrix4& world_from_object) {
   Impl& im = *impl_;
-  if (im.world && !im.rebuild) {
+  if (im.world) {
     im.world->set_transform(instance, mat(world_from_object));
     im.changed = true;
   } else {
@@ -255,7 +268,7 @@ void Scene::set_vertices(uint32_t mesh, const float* positions, size_t vertex_co
   if (!positions) throw Error(im.where() + ": meshes[" + std::to_string(mesh) + "]", "no positions given");
   std::vector<Vec3> p(vertex_count);
   for (size_t v = 0; v < vertex_count; ++v) p[v] = Vec3{positions[3 * v], positions[3 * v + 1], positions[3 * v + 2]};
-  if (im.world && !im.rebuild) {
+  if (im.world) {
     im.world->set_positions(mesh, std::move(p));
     im.changed = true;
   } else {
@@ -272,45 +285,40 @@ void Scene::set_time(double seconds) {
 FrameTimings Scene::update() {
   Impl& im = *impl_;
   FrameTimings ft;
-  if (im.rebuild || !im.world) {
-    SceneDesc d = im.desc;
-    Aabb b = d.world_bounds();
-    if (!im.camera_set && !d.instances.empty()) d.camera = frame_bounds(b);
-    im.auto_lights = 0;
-    if (d.lights.empty() && !d.instances.empty()) {
-      d.lights.push_back(default_light(b));
-      im.auto_lights = 1;
-    }
-    im.world = std::make_unique<World>(std::move(d), im.world_options());
+  if (!im.world) {
+    im.frame_and_light();
+    SceneDesc d = std::move(im.desc);
     im.desc = SceneDesc{};
-    im.rebuild = false;
+    im.world = std::make_unique<World>(std::move(d), im.world_options());
     im.generation = next_generation();
     ft.tlas_ms = im.world->tlas().build_ms;
+    ft.rebuilds = im.world->blases().size();
+    ft.rebuild_ms = im.world->blas_build_ms();
     if (im.time_set && im.time != 0) ft = im.world->set_time(im.time);
-  } else if (im.time_set) {
+    im.changed = im.added = im.time_set = false;
+    return ft;
+  }
+  if (im.added) im.frame_and_light();  // the new bounds, as a fresh build frames them
+  if (im.time_set) {
     ft = im.world->set_time(im.time);
   } else if (im.changed) {
     ft = im.world->update();
   }
-  im.changed = im.time_set = false;
+  im.changed = im.added = im.time_set = false;
   return ft;
 }
 
-bool Scene::pending() const { return impl_->rebuild || impl_->changed || impl_->time_set || !impl_->world; }
+bool Scene::pending() const { return !impl_->world || impl_->changed || impl_->time_set; }
 
-size_t Scene::mesh_count() const {
-  return impl_->world && !impl_->rebuild ? impl_->world->scene().meshes.size() : impl_->desc.meshes.size();
-}
+size_t Scene::mesh_count() const { return impl_->current().meshes.size(); }
 
-size_t Scene::instance_count() const {
-  return impl_->world && !impl_->rebuild ? impl_->world->scene().instances.size() : impl_->desc.instances.size();
-}
+size_t Scene::instance_count() const { return impl_->current().instances.size(); }
 
 double Scene::time() const { return impl_->world ? impl_->world->time() : 0; }
 
-double Scene::fps() const { return impl_->world ? impl_->world->scene().fps : impl_->desc.fps; }
+double Scene::fps() const { return impl_->current().fps; }
 
-bool Scene::animated() const { return impl_->world ? impl_->world->scene().animated() : impl_->desc.animated(); }
+bool Scene::animated() const { return impl_->current().animated(); }
 
 SceneInfo Scene::info() const {
   const World& w = impl_->built("info");
@@ -325,11 +333,13 @@ SceneInfo Scene::info() const {
     mi.triangles = m.triangle_count(), mi.vertices = m.positions.size();
     mi.references = b.triangles().size();
     mi.quality = b.quality();
+    mi.quality_given = i < s.mesh_quality.size() && !s.mesh_quality[i].empty();
     mi.nodes = b.stats().nodes, mi.leaves = b.stats().leaves, mi.max_leaf = b.stats().max_leaf_size;
     mi.depth = b.stats().depth, mi.sah_cost = b.stats().sah_cost, mi.build_ms = b.stats().build_ms;
     mi.normals = !m.corner_normals.empty(), mi.uvs = !m.corner_uvs.empty();
     r.meshes.push_back(mi);
   }
+  for (const std::string& p : s.frame_patterns) r.deforming_meshes += !p.empty();
   r.instances = s.instances.size(), r.lights = s.lights.size(), r.cameras = s.camera_count;
   r.unique_triangles = s.unique_triangle_count(), r.instanced_triangles = s.instanced_triangle_count();
   const BuildStats ts = tlas_stats(w.tlas());
@@ -341,11 +351,13 @@ SceneInfo Scene::info() const {
   r.node_bytes = sb.nodes.size() * sizeof(RtNode), r.triangle_bytes = sb.tris.size() * sizeof(RtTriangle);
   r.tlas_bytes = sb.tlas.size() * sizeof(RtNode), r.instance_bytes = sb.instances.size() * sizeof(RtInstance);
   r.kernel_variant = choose_variant(sb, !s.lights.empty(), Layout::wide).describe();
-  r.shading = make_shade_buffers(w).describe();
+  r.shading = shade_features(w).describe();
   r.load_note = s.load_note;
   return r;
 }
 
 void Scene::save(const std::string& path) const { save_world(impl_->built("save"), path); }
+
+std::string Scene::hash() const { return scene_hash(impl_->built("hash").scene()); }
 
 }  // namespace clrt

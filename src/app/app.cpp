@@ -6,8 +6,6 @@
 #include <cstdio>
 #include <set>
 
-#include "core/file_util.h"
-#include "core/timer.h"
 
 namespace clrt {
 
@@ -33,8 +31,7 @@ void SceneArgs::announce_quality(const Scene& scene) const {
     if (levels.find(q) == std::string::npos) levels += (levels.empty() ? "" : ", ") + q;
   }
   if (levels.empty()) return;
-  const SceneDesc& s = scene.impl().world->scene();
-  bool from_file = std::any_of(s.mesh_quality.begin(), s.mesh_quality.end(), [](const std::string& q) { return !q.empty(); });
+  bool from_file = std::any_of(info.meshes.begin(), info.meshes.end(), [](const MeshInfo& m) { return m.quality_given; });
   const std::string why = !quality.empty() ? "--quality"
                           : from_file      ? "the meshes' \"quality\" in the scene file, else " + default_reason
                                            : default_reason;

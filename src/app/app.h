@@ -1,12 +1,13 @@
 #pragma once
 /// Shared pieces of the clrt subcommands.
 #include <CLI/CLI.hpp>
+#include <clrt/clrt.h>
+#include <clrt/files.h>
 
+#include <chrono>
 #include <memory>
 #include <string>
 #include <vector>
-
-#include "api/api_impl.h"
 
 namespace clrt {
 
@@ -51,6 +52,21 @@ struct DeviceArgs {
   /// The layout make() uses (auto resolved).
   Layout resolved_layout() const;
 };
+
+/// Wall-clock stopwatch in milliseconds, for the figures the commands print.
+class Timer {
+ public:
+  void reset() { start_ = std::chrono::steady_clock::now(); }
+  double ms() const { return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start_).count(); }
+
+ private:
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+};
+
+/// Whether s ends with suffix.
+inline bool ends_with(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
 
 /// `names` and one more choice (the layout options' "auto" or "all"), for CLI::IsMember.
 std::vector<std::string> with_choice(std::vector<std::string> names, const char* extra);

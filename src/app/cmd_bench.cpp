@@ -6,22 +6,23 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 #include "app.h"
 
+#include <clrt/bench.h>
 #include <clrt/names.h>
-#include "bench/bench.h"
-#include "core/build_quality.h"
-#include "core/file_util.h"
-#include "core/format.h"
-#include "trace/embree_tracer.h"
 
 namespace clrt {
 
 namespace {
 
 using nlohmann::json;
+
+/// A figure of the library's report. Its JSON text writes a figure that is not finite (a rate
+/// over no time) as null: that prints as nan.
+double num(const json& j) { return j.is_number() ? j.get<double>() : std::nan(""); }
 
 /// The command's arguments: the library's options, the scenes and what to run on them.
 struct BenchArgs {
@@ -58,14 +59,14 @@ void print_quality(const json& s) {
               "Mrays/s camera / shadow per tracer");
   for (const json& l : s["levels"]) {
     std::printf("%-8s %10.1f %10.1f %8.2f %8.2f %8.3f ", l["quality"].get<std::string>().c_str(),
-                l["build_ms_median"].get<double>(), l["binary_build_ms"].get<double>(), l["sah"].get<double>(),
-                l["wide_sah"].get<double>(), l["references_per_triangle"].get<double>());
+                num(l["build_ms_median"]), num(l["binary_build_ms"]), num(l["sah"]),
+                num(l["wide_sah"]), num(l["references_per_triangle"]));
     std::string notes;
     for (const json& t : l["tracers"]) {
       std::string note = clock_note_of(t);
       std::printf(" %s %s / %s%s;", t["name"].get<std::string>().substr(0, 14).c_str(),
-                  format_significant(t["kinds"]["camera"]["mrays_median"].get<double>()).c_str(),
-                  t["kinds"].contains("shadow") ? format_significant(t["kinds"]["shadow"]["mrays_median"].get<double>()).c_str() : "-",
+                  format_significant(num(t["kinds"]["camera"]["mrays_median"])).c_str(),
+                  t["kinds"].contains("shadow") ? format_significant(num(t["kinds"]["shadow"]["mrays_median"])).c_str() : "-",
                   note.empty() ? "" : " (*)");
       if (!note.empty()) notes += "  (*) " + t["name"].get<std::string>() + ": " + note + "\n";
     }
@@ -73,13 +74,13 @@ void print_quality(const json& s) {
   }
   for (const json& e : s["embree"])
     std::printf("%-24s build %10.1f ms, camera %s, shadow %s Mrays/s\n", e["name"].get<std::string>().c_str(),
-                e["build_ms_median"].get<double>(), format_significant(e["kinds"]["camera"]["mrays_median"].get<double>()).c_str(),
-                e["kinds"].contains("shadow") ? format_significant(e["kinds"]["shadow"]["mrays_median"].get<double>()).c_str() : "-");
+                num(e["build_ms_median"]), format_significant(num(e["kinds"]["camera"]["mrays_median"])).c_str(),
+                e["kinds"].contains("shadow") ? format_significant(num(e["kinds"]["shadow"]["mrays_median"])).c_str() : "-");
   if (s.contains("break_even"))
     for (const json& b : s["break_even"])
       std::printf("break-even %s -> %s: %s\n", b["from"].get<std::string>().c_str(), b["to"].get<std::string>().c_str(),
                   b["rays"].is_null() ? "never (no faster on camera rays)"
-                                      : (format_significant(b["rays"].get<double>() / 1e6) + " M camera rays").c_str());
+                                      : (format_significant(num(b["rays"]) / 1e6) + " M camera rays").c_str());
 }
 
 void print_scene(const json& s) {
@@ -88,20 +89,20 @@ void print_scene(const json& s) {
               s["scene"].get<std::string>().c_str(), b["instances"].get<size_t>(), b["unique_triangles"].get<size_t>(),
               b["instanced_triangles"].get<size_t>(), b["variant"].get<std::string>().c_str());
   std::printf("build: BLAS %.1f ms (max SAH %.2f, %zu nodes), TLAS %.3f ms median (SAH %.2f, %zu nodes), memory %.2f MiB\n",
-              b["blas_ms"].get<double>(), b["blas_sah_max"].get<double>(), b["blas_nodes"].get<size_t>(),
-              b["tlas_ms_median"].get<double>(), b["tlas_sah"].get<double>(), b["tlas_nodes"].get<size_t>(),
-              b["memory_bytes"].get<double>() / 1048576.0);
-  double tris = std::max(1.0, b["unique_triangles"].get<double>());
+              num(b["blas_ms"]), num(b["blas_sah_max"]), b["blas_nodes"].get<size_t>(),
+              num(b["tlas_ms_median"]), num(b["tlas_sah"]), b["tlas_nodes"].get<size_t>(),
+              num(b["memory_bytes"]) / 1048576.0);
+  double tris = std::max(1.0, num(b["unique_triangles"]));
   std::printf("layouts: binary %.1f B/triangle; wide %.1f B/triangle, compressed %.1f (%zu nodes, %zu packets, max "
               "SAH %.2f), collapse BLAS %.1f ms (in the BLAS time), TLAS %.3f ms median (in the TLAS time)\n",
-              b["memory_bytes"].get<double>() / tris, b["wide_memory_bytes"].get<double>() / tris,
-              b["compressed_memory_bytes"].get<double>() / tris,
-              b["wide_nodes"].get<size_t>(), b["packets"].get<size_t>(), b["wide_sah_max"].get<double>(),
-              b["blas_collapse_ms"].get<double>(), b["tlas_collapse_ms_median"].get<double>());
+              num(b["memory_bytes"]) / tris, num(b["wide_memory_bytes"]) / tris,
+              num(b["compressed_memory_bytes"]) / tris,
+              b["wide_nodes"].get<size_t>(), b["packets"].get<size_t>(), num(b["wide_sah_max"]),
+              num(b["blas_collapse_ms"]), num(b["tlas_collapse_ms_median"]));
   if (s.contains("offset_ns_per_origin"))
     std::printf("offset origin (Waechter-Binder): %.2f ns each; shadow0/diffuse0 are the shadow/diffuse rays leaving "
                 "the hit point itself, checked against the answers for the offset rays\n",
-                s["offset_ns_per_origin"].get<double>());
+                num(s["offset_ns_per_origin"]));
   std::printf("%-52s %-8s %9s %9s %9s %9s %9s %10s %10s %10s %10s %10s %10s\n", "tracer", "rays", "Mrays/s", "min", "max",
               "kern ms", "xfer ms", "hit/miss", "id diff", "max rel t", "mean rel t", "occ flips", "self hits");
   for (const json& t : s["tracers"]) {
@@ -111,21 +112,21 @@ void print_scene(const json& s) {
       const json& e = k["error"];
       std::printf("%-52s %-8s %9s %9s %9s %9.1f %9.1f %10.2e %10.2e %10.2e %10.2e %10.2e %10.2e\n",
                   t["name"].get<std::string>().substr(0, 52).c_str(), kind,
-                  format_significant(k["mrays_median"].get<double>()).c_str(),
-                  format_significant(k["mrays_min"].get<double>()).c_str(),
-                  format_significant(k["mrays_max"].get<double>()).c_str(), k["kernel_ms_median"].get<double>(),
-                  k["transfer_ms_median"].get<double>(), e["hit_miss_differs"].get<double>(),
-                  e["id_differs"].get<double>(), e["max_rel_t_error"].get<double>(),
-                  e["mean_rel_t_error"].get<double>(), e["occlusion_flips"].get<double>(), e["self_hits"].get<double>());
+                  format_significant(num(k["mrays_median"])).c_str(),
+                  format_significant(num(k["mrays_min"])).c_str(),
+                  format_significant(num(k["mrays_max"])).c_str(), num(k["kernel_ms_median"]),
+                  num(k["transfer_ms_median"]), num(e["hit_miss_differs"]),
+                  num(e["id_differs"]), num(e["max_rel_t_error"]),
+                  num(e["mean_rel_t_error"]), num(e["occlusion_flips"]), num(e["self_hits"]));
     }
     if (t.contains("compile_ms"))
       std::printf("%-52s kernel build %.1f ms (0 = reused this run), upload %.2f ms, %s\n", "",
-                  t["compile_ms"].get<double>(), t["upload_ms"].get<double>(), t["variant"].get<std::string>().c_str());
+                  num(t["compile_ms"]), num(t["upload_ms"]), t["variant"].get<std::string>().c_str());
     std::string note = clock_note_of(t);
     if (!note.empty()) std::printf("%-52s note: %s\n", "", note.c_str());
     if (t.contains("embree_blas_ms"))
-      std::printf("%-52s Embree build: BLAS %.1f ms, TLAS %.3f ms\n", "", t["embree_blas_ms"].get<double>(),
-                  t["embree_tlas_ms"].get<double>());
+      std::printf("%-52s Embree build: BLAS %.1f ms, TLAS %.3f ms\n", "", num(t["embree_blas_ms"]),
+                  num(t["embree_tlas_ms"]));
   }
 }
 
@@ -133,24 +134,24 @@ void print_scaling(const json& s, const BenchOptions& o) {
   std::printf("\n== scaling with mesh size (host float, %dx%d camera rays)\n%-18s %10s %10s %10s\n", o.width, o.height,
               "mesh", "triangles", "build ms", "Mrays/s");
   for (const json& m : s["meshes"])
-    std::printf("%-18s %10zu %10.1f %10s\n", m["mesh"].get<std::string>().c_str(), size_t(m["triangles"].get<double>()),
-                m["build_ms"].get<double>(), format_significant(m["mrays"].get<double>()).c_str());
-  std::printf("fit: build ms ~ N^%.2f, time per ray ~ N^%.3f\n", s["mesh_build_exponent"].get<double>(),
-              s["mesh_ray_cost_exponent"].get<double>());
+    std::printf("%-18s %10zu %10.1f %10s\n", m["mesh"].get<std::string>().c_str(), size_t(num(m["triangles"])),
+                num(m["build_ms"]), format_significant(num(m["mrays"])).c_str());
+  std::printf("fit: build ms ~ N^%.2f, time per ray ~ N^%.3f\n", num(s["mesh_build_exponent"]),
+              num(s["mesh_ray_cost_exponent"]));
   std::printf("\n== scaling with instances (swarm.json prefixes, host float)\n%-10s %12s %10s %10s\n", "instances",
               "triangles", "TLAS ms", "Mrays/s");
   for (const json& i : s["instances"])
     std::printf("%-10zu %12zu %10.3f %10s\n", i["instances"].get<size_t>(), i["triangles"].get<size_t>(),
-                i["tlas_ms"].get<double>(), format_significant(i["mrays"].get<double>()).c_str());
-  std::printf("fit: TLAS ms ~ N^%.2f (10 to 10,000), time per ray ~ N^%.3f\n", s["tlas_build_exponent"].get<double>(),
-              s["instance_ray_cost_exponent"].get<double>());
+                num(i["tlas_ms"]), format_significant(num(i["mrays"])).c_str());
+  std::printf("fit: TLAS ms ~ N^%.2f (10 to 10,000), time per ray ~ N^%.3f\n", num(s["tlas_build_exponent"]),
+              num(s["instance_ray_cost_exponent"]));
 }
 
 void print_convergence(const json& c, const BenchOptions& o, const Device& device) {
   std::printf("\n== convergence: default.json at %dx%d on %s, RMSE (linear RGB) against 256 spp\n%6s %10s %12s\n",
               o.convergence_width, o.convergence_height, device.name().c_str(), "spp", "render ms", "RMSE");
   for (const json& r : c)
-    std::printf("%6d %10.1f %12.5f\n", r["spp"].get<int>(), r["render_ms"].get<double>(), r["rmse"].get<double>());
+    std::printf("%6d %10.1f %12.5f\n", r["spp"].get<int>(), num(r["render_ms"]), num(r["rmse"]));
 }
 
 }  // namespace
@@ -192,17 +193,17 @@ void add_bench(CLI::App& app) {
                 "ray leaves\n");
     for (const std::string& s : o->scenes) {
       if (!o->qualities.empty()) {
-        json r = bench_quality_json(s, bo);
+        json r = json::parse(bench_quality(s, bo));
         print_quality(r);
         all["quality"].push_back(r);
         continue;
       }
-      json r = bench_scene_json(s, bo);
+      json r = json::parse(bench_scene(s, bo));
       print_scene(r);
       all["scenes"].push_back(r);
     }
     if (o->scaling) {
-      all["scaling"] = bench_scaling_json(bo);
+      all["scaling"] = json::parse(bench_scaling(bo));
       print_scaling(all["scaling"], bo);
     }
     if (o->convergence) {
@@ -210,7 +211,7 @@ void add_bench(CLI::App& app) {
       d.device = o->device == "all" ? "auto" : (o->device == "none" ? "host" : o->device);
       d.threads = bo.threads;
       Device device = d.make();
-      all["convergence"] = bench_convergence_json(bo, device);
+      all["convergence"] = json::parse(bench_convergence(bo, device));
       print_convergence(all["convergence"], bo, device);
     }
     if (!o->json_path.empty()) {

@@ -1,9 +1,6 @@
 #include <cstdio>
 
 #include "app.h"
-#include "core/file_util.h"
-#include "world/clrt_file.h"
-#include "core/timer.h"
 
 namespace clrt {
 

@@ -1,8 +1,6 @@
 #include <cstdio>
 
 #include "app.h"
-#include "trace/cl_context.h"
-#include "trace/runner_choice.h"
 
 namespace clrt {
 
@@ -23,16 +21,14 @@ void add_devices(CLI::App& app) {
                   d.max_work_group, d.fp64 ? "yes" : "no", d.correctly_rounded_div ? "yes" : "no",
                   d.unified_memory ? "yes" : "no");
     }
-    std::vector<std::string> empty;
-    list_cl_devices(&empty);
-    for (const std::string& name : empty)
+    for (const std::string& name : platforms_without_devices())
       std::printf("platform %s: no device%s\n", name.c_str(),
                   name == "rusticl" ? " (Mesa's rusticl lists its CPU device with RUSTICL_ENABLE=llvmpipe)" : "");
     auto [best, why] = auto_device();
     std::printf("--device auto: %s (%s)\n", best.c_str(), why.c_str());
     if (!devices.empty()) {
-      RunnerChoice cl = choose_cl_device(list_cl_devices());
-      std::printf("--device cl: %s\n", cl.host() ? ("none: " + cl.why).c_str() : devices[size_t(cl.index)].spec.c_str());
+      auto [cl, cl_why] = cl_device();
+      std::printf("--device cl: %s\n", cl.empty() ? ("none: " + cl_why).c_str() : cl.c_str());
     }
   });
 }

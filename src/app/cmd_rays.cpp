@@ -3,9 +3,6 @@
 #include <cstdio>
 
 #include "app.h"
-#include "core/file_util.h"
-#include "render/render.h"
-#include "trace/ray_io.h"
 
 namespace clrt {
 
@@ -27,11 +24,8 @@ void add_rays(CLI::App& app) {
   cmd->callback([=] {
     check_writable(*out);  // before the work; write_file_atomic checks again
     if (*kind == "camera") {
-      // A .clrt holds a built world (its scene inside); other scenes need no build for this.
-      std::vector<RtRay> rays = ends_with(args->scene, ".clrt")
-                                    ? camera_rays(args->load().impl().world->scene(), *width, *height)
-                                    : camera_rays(load_scene(args->scene, {args->camera, args->options().camera_argument}), *width, *height);
-      write_rays(*out, rays);
+      std::vector<Ray> rays = camera_rays(args->scene, *width, *height, args->options());
+      write_ray_file(*out, rays.data(), rays.size());
       std::printf("wrote %zu camera rays (%dx%d, pixel centres) to %s\n", rays.size(), *width, *height, out->c_str());
       return;
     }

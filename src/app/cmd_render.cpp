@@ -3,15 +3,6 @@
 #include <utility>
 
 #include "app.h"
-#include "world/clrt_file.h"
-#include "core/error.h"
-#include "core/file_util.h"
-#include "core/format.h"
-#include "core/timer.h"
-#include "render/image_io.h"
-#include "render/render.h"
-#include "render/shade_buffers.h"
-#include "render/tiles.h"
 
 namespace clrt {
 
@@ -104,7 +95,7 @@ void add_render(CLI::App& app) {
     TileInfo info;
     if (tiled) {
       total.reset();
-      info.scene = args->scene, info.scene_hash = scene_hash(scene.impl().world->scene());
+      info.scene = args->scene, info.scene_hash = scene.hash();
       info.width = opt->width, info.height = opt->height, info.spp = opt->spp, info.seed = opt->seed;
       info.depth = opt->max_depth, info.tile = opt->tile;
       info.layout = layout_name(dev->resolved_layout());
@@ -117,9 +108,7 @@ void add_render(CLI::App& app) {
     // A range that starts late first replays the earlier frames of meshes with per-frame
     // files (load and refit, no render): whether a frame's BLAS is refit or rebuilt depends on
     // the frames before it, and the tree decides which of two triangles an edge ray hits.
-    const std::vector<std::string>& patterns = scene.impl().world->scene().frame_patterns;
-    bool deforming = std::any_of(patterns.begin(), patterns.end(), [](const std::string& p) { return !p.empty(); });
-    if (deforming && first > 1) {
+    if (scene.info().deforming_meshes > 0 && first > 1) {
       total.reset();
       for (int f = 1; f < first; ++f) scene.set_time(f / scene.fps()), scene.update();
       if (args->verbose) std::printf("replayed mesh frames 1..%d in %.1f ms\n", first - 1, total.ms());

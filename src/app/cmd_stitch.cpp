@@ -1,11 +1,6 @@
 #include <cstdio>
 
 #include "app.h"
-#include "core/error.h"
-#include "core/file_util.h"
-#include "core/timer.h"
-#include "render/image_io.h"
-#include "render/tiles.h"
 
 namespace clrt {
 

@@ -3,9 +3,6 @@
 #include <cstring>
 
 #include "app.h"
-#include "core/error.h"
-#include "core/file_util.h"
-#include "core/format.h"
 
 namespace clrt {
 

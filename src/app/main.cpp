@@ -11,7 +11,6 @@
 #include <vector>
 
 #include "app.h"
-#include "core/error.h"
 
 namespace {
 

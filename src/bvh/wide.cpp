@@ -10,11 +10,6 @@
 
 namespace clrt {
 
-const char* default_layout_reason() {
-  return "auto: the wide layout traced faster than the binary one on the host and on PoCL for every "
-         "anchor scene and ray kind (clrt bench, README)";
-}
-
 namespace {
 
 constexpr float kInf = std::numeric_limits<float>::infinity();

@@ -11,9 +11,6 @@
 
 namespace clrt {
 
-/// Why the default layout (wide, on every runner) is the default: the measurement it rests on.
-const char* default_layout_reason();
-
 /// A collapsed tree; for a BLAS also its triangle packets. Root at node 0; children after
 /// their parents. Empty when the binary tree is.
 struct WideTree {

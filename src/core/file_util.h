@@ -1,6 +1,8 @@
 #pragma once
-/// Small file helpers: paths, readability checks and atomic writes (temporary + rename), so a
-/// failed command never leaves a half-written output behind.
+/// Small file helpers: paths and readability checks. The atomic writes and frame patterns are
+/// public (include/clrt/files.h).
+#include <clrt/files.h>
+
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -38,27 +40,5 @@ constexpr size_t kMaxSceneBytes = size_t(1) << 30;
 /// Error("path:line", ...) for a UTF-16 or UTF-32 byte-order mark or a NUL byte anywhere, which
 /// mean the file is binary or in an encoding the text loaders cannot read.
 size_t text_start(const std::string& text, const std::string& path);
-/// Checks a printf pattern for numbered files (frame sequences): exactly one integer
-/// conversion such as %04d, %% for a literal percent sign, nothing else; so that formatting
-/// it with one int is safe. Throws Error(where, ...) otherwise.
-void check_frame_pattern(const std::string& pattern, const std::string& where);
-/// Writes data to path via a temporary file in the same directory and a rename; on any
-/// failure the temporary is removed and Error(path, "cannot write: reason") thrown, so the
-/// path holds either its old contents or all of the new.
-/// A symbolic link is followed (through chains, relative to each link's directory): the file
-/// it names is written atomically (temporary in that file's directory) and the link stays; a
-/// dangling link whose target directory exists creates its target. A path that is, or links
-/// to, anything but a regular file (directory, device, FIFO, socket) is refused before anything
-/// is written, naming what it is. That includes /dev/null: clrt never opens a device or FIFO
-/// for writing (a FIFO would block; a rename would replace the device node when run as root),
-/// so outputs are regular files only and discarding one means writing it to a scratch file.
-void write_file_atomic(const std::string& path, const std::string& data);
-/// The checks write_file_atomic makes before writing, for commands to run before their work so
-/// a bad output path fails fast: throws Error(path, "cannot write: ...") for what
-/// write_file_atomic refuses, or when the directory to write in does not exist. Returns the
-/// file that would be replaced (path, or a symbolic link's resolved target). Uses stat only.
-std::string check_writable(const std::string& path);
-/// The same for size bytes at data.
-void write_file_atomic(const std::string& path, const void* data, size_t size);
 
 }  // namespace clrt

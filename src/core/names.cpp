@@ -54,6 +54,11 @@ Layout parse_layout(const std::string& name, const std::string& argument) {
   return parse(name, argument, kLayouts, layout_name);
 }
 
+const char* default_layout_reason() {
+  return "auto: the wide layout traced faster than the binary one on the host and on PoCL for every "
+         "anchor scene and ray kind (clrt bench, README)";
+}
+
 const char* quality_name(BuildQuality q) {
   return q == BuildQuality::fast ? "fast" : q == BuildQuality::high ? "high" : "medium";
 }

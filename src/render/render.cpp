@@ -167,14 +167,12 @@ Image Renderer::render_host(const World& world, const ShadeBuffers& sb, const Re
   sh.width = uint32_t(r.width);
   const SceneBuffers& bufs = world.buffers();
   RtShadeView v{bufs.tris.data(), bufs.instances.data(), sb.world_from_object.data(), data_or_null(sb.attribs),
-                sb.materials.data(), data_or_null(sb.lights), data_or_null(sb.texels)};
+                sb.materials.data(), data_or_null(sb.lights), data_or_null(world.textures().texels)};
   std::vector<RtRay> rays(n), shadow(n * L);
   std::vector<RtHit> hits;
   std::vector<float> weight(4 * n), accum(4 * n, 0.0f), shadow_w(4 * n * L);
   std::vector<uint8_t> occ;
   Timer t;
-  tracer.set_scene(bufs);
-  st.upload_ms += t.ms();
   st.variant = "host shading (" + sb.describe() + ")";
   for (int s = 0; s < opt.spp; ++s) {
     t.reset();
@@ -230,8 +228,10 @@ static void set_buffers(cl::Kernel& k, cl_uint first, std::initializer_list<cons
 struct Renderer::KernelPath {
   std::unique_ptr<ClTracer> tracer;  ///< the render program (render.cl, shading switches)
   std::vector<std::string> defines;
-  const World* attr_world = nullptr;    ///< world and BLAS version the attribute, texture and
-  uint64_t attr_version = 0;            ///< light buffers were made for
+  const World* attr_world = nullptr;    ///< world and BLAS version the attribute and light
+  uint64_t attr_version = 0;            ///< buffers were made for
+  const World* tex_world = nullptr;     ///< world and Textures::version of the texture buffer
+  uint64_t tex_version = 0;
   uint64_t lights_version = 0;          ///< World::lights_version the light buffer holds
   const World* slots_world = nullptr;   ///< world, TLAS and shading versions of the per
   uint64_t slots_tlas = 0, slots_materials = 0;  ///< instance slot buffers
@@ -258,8 +258,8 @@ Image Renderer::KernelPath::render(const World& world, const ShadeBuffers& sb, C
   sh.width = uint32_t(r.width);
   RtCamera cam = make_camera(scene.camera, opt.width, opt.height);
   Timer t;
-  // The render program traces the base tracer's arrays: one copy of them on the device.
-  base.set_scene(world.buffers());
+  // The render program traces the base tracer's arrays (Device::bind gave them): one copy of
+  // them on the device.
   tracer->share_scene(base);
   cl::CommandQueue& q = cl.queue();
   // The per-pixel buffers first: the largest, so a device too small fails before the uploads.
@@ -278,10 +278,15 @@ Image Renderer::KernelPath::render(const World& world, const ShadeBuffers& sb, C
     pixels = n, light_count = L;
   }
   auto upload = [&](const void* data, size_t bytes, const char* what) { return cl.upload(CL_MEM_READ_ONLY, data, bytes, what); };
+  const Textures& textures = world.textures();
+  if (tex_world != &world || tex_version != textures.version) {
+    tex_world = nullptr;
+    tex = upload(data_or_null(textures.texels), textures.texels.size() * 4, "textures");
+    tex_world = &world, tex_version = textures.version;
+  }
   if (attr_world != &world || attr_version != world.buffers().blas_version) {
     attr_world = nullptr;
     attr = upload(data_or_null(sb.attribs), sb.attribs.size() * sizeof(RtTriAttrib), "attributes");
-    tex = upload(data_or_null(sb.texels), sb.texels.size() * 4, "textures");
     lights = upload(data_or_null(sb.lights), sb.lights.size() * sizeof(RtLight), "lights");
     attr_world = &world, attr_version = world.buffers().blas_version;
     lights_version = world.lights_version();
@@ -380,6 +385,9 @@ size_t render_host_bytes(size_t pixels, size_t lights, bool device) {
 }
 
 Image Renderer::render(const World& world, const RenderOptions& opt, RenderStats& st) {
+  // Whoever owns the tracer gives it the scene (Device::bind); the renderer uploads no BVH.
+  if (!tracer_.holds(world.buffers()))
+    throw Error(tracer_.name(), "render: the tracer does not hold the world's current buffers (set_scene first)");
   const ShadeBuffers& sb = shade_buffers(world);
   bool device = dynamic_cast<ClTracer*>(&tracer_) != nullptr;
   const PixelRect r = opt.region();
@@ -412,6 +420,7 @@ std::string tile_problem(const PixelRect& t, int width, int height) {
 }
 
 Image render(const World& world, Tracer& tracer, const RenderOptions& opt, RenderStats& st) {
+  tracer.set_scene(world.buffers());
   Renderer r(tracer);
   return r.render(world, opt, st);
 }

@@ -2,6 +2,7 @@
 /// The renderer: camera rays, closest hits, Lambert shading from point and directional lights
 /// with one shadow ray per light, Whitted mirror reflection to a bounded depth, sRGB PNG out.
 /// Rays are traced in batches through any Tracer, so host and device render the same image.
+#include <clrt/files.h>
 #include <clrt/types.h>
 #include <functional>
 #include <memory>
@@ -12,12 +13,6 @@
 #include "trace/tracer.h"
 
 namespace clrt {
-
-/// Linear RGB image, row-major, y down.
-struct Image {
-  int width = 0, height = 0;
-  std::vector<float> rgb;
-};
 
 /// What shading needs to know about a hit, in world space.
 struct SurfacePoint {
@@ -53,6 +48,8 @@ class Renderer {
  public:
   explicit Renderer(Tracer& tracer);
   ~Renderer();
+  /// The tracer must hold the world's current buffers (Tracer::holds): its owner gives them
+  /// (Device::bind), and the renderer uploads no BVH array of its own.
   Image render(const World& world, const RenderOptions& options, RenderStats& stats);
 
  private:
@@ -75,20 +72,8 @@ size_t render_host_bytes(size_t pixels, size_t lights, bool device);
 /// MemAvailable of /proc/meminfo in bytes, or 0 where it cannot be read.
 size_t available_host_memory();
 
-/// Why `tile` is not a non-empty rectangle inside a width x height image, or "" when it is.
-std::string tile_problem(const PixelRect& tile, int width, int height);
-
-/// One image with a fresh Renderer.
+/// One image with a fresh Renderer, after giving the tracer the world's buffers.
 Image render(const World& world, Tracer& tracer, const RenderOptions& options, RenderStats& stats);
-
-/// 8-bit sRGB pixels, RGB, row-major, y down: what a PNG of the renderer holds.
-struct Image8 {
-  int width = 0, height = 0;
-  std::vector<uint8_t> rgb;
-};
-
-/// The 8-bit sRGB encoding of an image (what write_png stores).
-Image8 to_srgb8(const Image& image);
 
 /// Writes 8-bit sRGB PNG via stb_image_write, atomically (temporary + rename).
 void write_png(const Image& image, const std::string& path);

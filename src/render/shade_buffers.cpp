@@ -1,8 +1,5 @@
 #include "shade_buffers.h"
 
-#include <stb/stb_image.h>
-
-#include <climits>
 #include <map>
 #include <string>
 
@@ -42,14 +39,19 @@ void update_shading(const World& world, ShadeBuffers& sb) {
   }
 }
 
-ShadeBuffers make_shade_buffers(const World& world) {
+ShadeBuffers shade_features(const World& world) {
   ShadeBuffers sb;
-  const SceneDesc& scene = world.scene();
-  for (const Mesh& m : scene.meshes) {
+  for (const Mesh& m : world.scene().meshes) {
     sb.normals = sb.normals || !m.corner_normals.empty();
     sb.textures = sb.textures || (!m.diffuse_texture.empty() && !m.corner_uvs.empty());
   }
   update_shading(world, sb);
+  return sb;
+}
+
+ShadeBuffers make_shade_buffers(const World& world) {
+  ShadeBuffers sb = shade_features(world);
+  const SceneDesc& scene = world.scene();
   if (sb.normals || sb.textures) {
     const SceneBuffers& bufs = world.buffers();
     sb.attribs.assign(bufs.tris.size(), RtTriAttrib{});
@@ -79,34 +81,6 @@ ShadeBuffers make_shade_buffers(const World& world) {
 void update_shade_buffers(const World& world, ShadeBuffers& sb) {
   const SceneDesc& scene = world.scene();
   const SceneBuffers& bufs = world.buffers();
-  std::map<uint32_t, std::array<uint32_t, 3>> texture_of_mesh;
-  if (sb.textures && sb.texels.empty()) {
-    std::map<std::string, std::array<uint32_t, 3>> loaded;
-    for (uint32_t mi = 0; mi < scene.meshes.size(); ++mi) {
-      const Mesh& m = scene.meshes[mi];
-      if (m.diffuse_texture.empty() || m.corner_uvs.empty()) continue;
-      auto it = loaded.find(m.diffuse_texture);
-      if (it == loaded.end()) {
-        int w, h, n;
-        // Read through read_file (regular files only, size-capped) rather than stbi_load's own
-        // fopen, so a texture swapped for a device or FIFO since load_obj checked it is refused.
-        std::string file = m.texture_data ? *m.texture_data
-                                          : read_file(m.diffuse_texture, kMaxTextureBytes, Pipes::refused, "a texture");
-        if (file.size() > size_t(INT_MAX)) throw Error(m.diffuse_texture, "is too large for a texture");
-        unsigned char* px = stbi_load_from_memory(reinterpret_cast<const unsigned char*>(file.data()),
-                                                  int(file.size()), &w, &h, &n, 4);
-        if (!px) throw Error(m.diffuse_texture, std::string("cannot load texture: ") + stbi_failure_reason());
-        std::array<uint32_t, 3> rec{uint32_t(sb.texels.size()), uint32_t(w), uint32_t(h)};
-        for (int i = 0; i < w * h; ++i)
-          sb.texels.push_back(uint32_t(px[4 * i]) | uint32_t(px[4 * i + 1]) << 8 | uint32_t(px[4 * i + 2]) << 16 |
-                              uint32_t(px[4 * i + 3]) << 24);
-        stbi_image_free(px);
-        it = loaded.emplace(m.diffuse_texture, rec).first;
-      }
-      texture_of_mesh[mi] = it->second;
-    }
-    sb.texture_of_mesh = std::move(texture_of_mesh);
-  }
   size_t slots = bufs.instances.size();
   sb.materials.assign(slots, RtMaterial{});
   sb.world_from_object.assign(12 * slots, 0.0f);
@@ -117,8 +91,8 @@ void update_shade_buffers(const World& world, ShadeBuffers& sb) {
     m.r = float(inst.color.x), m.g = float(inst.color.y), m.b = float(inst.color.z);
     m.mirror = float(inst.mirror);
     m.texture = RT_INVALID;
-    auto t = sb.texture_of_mesh.find(inst.mesh);
-    if (t != sb.texture_of_mesh.end()) m.texture = t->second[0], m.tex_width = t->second[1], m.tex_height = t->second[2];
+    auto t = world.textures().of_mesh.find(inst.mesh);
+    if (t != world.textures().of_mesh.end()) m.texture = t->second[0], m.tex_width = t->second[1], m.tex_height = t->second[2];
     m.flags = scene.meshes[inst.mesh].corner_normals.empty() ? 0u : RT_MATERIAL_NORMALS;
     const Mat4& w = world.world_from_object(id);
     for (int r = 0; r < 3; ++r)

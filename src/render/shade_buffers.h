@@ -16,15 +16,17 @@ struct ShadeBuffers {
   std::vector<RtMaterial> materials;     ///< per instance slot
   std::vector<float> world_from_object;  ///< 12 per instance slot
   std::vector<RtLight> lights;
-  std::vector<uint32_t> texels;          ///< RGBA8 sRGB, all textures back to back
-  bool normals = false, textures = false, mirror = false;
-  std::map<uint32_t, std::array<uint32_t, 3>> texture_of_mesh;  ///< mesh -> {first texel, w, h}
+  bool normals = false, textures = false, mirror = false;  ///< the texels are the world's (World::textures)
   /// -D switches for the render kernels beyond the trace variant.
   std::vector<std::string> defines() const;
   std::string describe() const;
 };
 
-/// Builds the shading arrays; textures are loaded with stb_image (Error naming the file).
+/// The shading features alone (normals, textures, mirror) and the lights: what describe() and
+/// defines() read, without the per-triangle and per-instance arrays.
+ShadeBuffers shade_features(const World& world);
+
+/// Builds the shading arrays.
 ShadeBuffers make_shade_buffers(const World& world);
 
 /// Refreshes the per-instance-slot arrays after World::set_time (the TLAS order changes).

@@ -30,6 +30,10 @@ class ClTracer : public Tracer {
            std::vector<std::string> extra_defines = {}, Layout layout = Layout::wide);
   std::string name() const override;
   void set_scene(const SceneBuffers& scene) override;
+  bool holds(const SceneBuffers& scene) const override {
+    return scene_ == &scene && blas_version_ == scene.blas_version && blas_source_ == scene.nodes.data() &&
+           tlas_version_ == scene.tlas_version && tlas_source_ == &scene;
+  }
   /// Traces the scene `from` has (the same context and layout) in `from`'s device buffers,
   /// uploading nothing: one copy of the BVH arrays serves the trace and the render programs.
   /// Call it again after `from` is given another scene or changed arrays.

@@ -226,7 +226,7 @@ void EmbreeTracer::closest(RaySpan rays, std::vector<RtHit>& hits) {
   parallel_for(rays.size(), threads_, [&](size_t b, size_t e) {
     for (size_t i = b; i < e; ++i) hits[i] = closest(rays[i]);
   });
-  timings_ = {timer.ms(), 0};
+  timings_ = {timer.ms(), 0, {}};
 }
 
 void EmbreeTracer::occluded(RaySpan rays, std::vector<uint8_t>& occ) {
@@ -235,7 +235,7 @@ void EmbreeTracer::occluded(RaySpan rays, std::vector<uint8_t>& occ) {
   parallel_for(rays.size(), threads_, [&](size_t b, size_t e) {
     for (size_t i = b; i < e; ++i) occ[i] = occluded(rays[i]) ? 1 : 0;
   });
-  timings_ = {timer.ms(), 0};
+  timings_ = {timer.ms(), 0, {}};
 }
 
 #endif

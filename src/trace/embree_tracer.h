@@ -2,6 +2,8 @@
 /// A peer tracer on Intel Embree 3 (rtcIntersect1 / rtcOccluded1), the yardstick for the
 /// host and device tracers' throughput and a second, independent check of their hits.
 /// Compiled in when CMake finds Embree (CLRT_HAVE_EMBREE); the factory works either way.
+#include <clrt/bench.h>
+
 #include <memory>
 #include <mutex>
 #include <string>
@@ -14,9 +16,6 @@
 #endif
 
 namespace clrt {
-
-/// True when clrt was built with Embree.
-bool embree_available();
 
 /// An EmbreeTracer for the world's meshes and current instance transforms on the given
 /// number of threads (0 = hardware). Throws Error("embree", ...) when clrt was built without
@@ -44,6 +43,8 @@ class EmbreeTracer : public Tracer {
   std::string name() const override;
   /// No-op: the Embree scene was built from the World in the constructor.
   void set_scene(const SceneBuffers&) override {}
+  /// Embree holds its own copy of the world it was made for.
+  bool holds(const SceneBuffers&) const override { return true; }
   /// rtcIntersect1 per ray. u, v are Embree's barycentrics, which are clrt's; steps is 0.
   void closest(RaySpan rays, std::vector<RtHit>& hits) override;
   /// rtcOccluded1 per ray.

@@ -141,7 +141,7 @@ void HostTracer::closest(RaySpan rays, std::vector<RtHit>& hits) {
       return 0;
     });
   });
-  timings_ = {timer.ms(), 0};
+  timings_ = {timer.ms(), 0, {}};
 }
 
 void HostTracer::closest_exact(RaySpan rays, std::vector<ExactHit>& hits) {
@@ -154,7 +154,7 @@ void HostTracer::closest_exact(RaySpan rays, std::vector<ExactHit>& hits) {
       return 0;
     });
   });
-  timings_ = {timer.ms(), 0};
+  timings_ = {timer.ms(), 0, {}};
 }
 
 void HostTracer::occluded(RaySpan rays, std::vector<uint8_t>& occ) {
@@ -167,7 +167,7 @@ void HostTracer::occluded(RaySpan rays, std::vector<uint8_t>& occ) {
       return 0;
     });
   });
-  timings_ = {timer.ms(), 0};
+  timings_ = {timer.ms(), 0, {}};
 }
 
 }  // namespace clrt

@@ -31,6 +31,7 @@ class HostTracer : public Tracer {
     scene_ = &scene;
     if (layout_ == Layout::compressed) scene.ensure_compressed();
   }
+  bool holds(const SceneBuffers& scene) const override { return scene_ == &scene; }
   void closest(RaySpan rays, std::vector<RtHit>& hits) override;
   void occluded(RaySpan rays, std::vector<uint8_t>& occluded) override;
   /// Closest hits with t kept in double (Precision::dual: the reference of the error reports).

@@ -36,6 +36,8 @@ class Tracer {
   /// Makes the tracer trace this scene (uploads it, for devices). Must be called again after
   /// the buffers change (a new frame).
   virtual void set_scene(const SceneBuffers& scene) = 0;
+  /// Whether it traces these buffers as they are now (set_scene since they last changed).
+  virtual bool holds(const SceneBuffers& scene) const = 0;
   /// Closest hit per ray. A miss is t = +inf with both ids RT_INVALID.
   virtual void closest(RaySpan rays, std::vector<RtHit>& hits) = 0;
   /// Any hit in (tmin, tmax) per ray: 1 = occluded.

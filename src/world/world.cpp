@@ -1,7 +1,10 @@
 #include "world.h"
 #include "bvh/index_limits.h"
 
+#include <stb/stb_image.h>
+
 #include <atomic>
+#include <climits>
 #include <cstdio>
 
 #include "core/error.h"
@@ -84,14 +87,48 @@ void World::init() {
   if (scene_.instances.size() >= size_t(RT_INVALID))
     throw Error(scene_.path, "too many instances for 32-bit indices");
   buffers_.instance_count = uint32_t(scene_.instances.size());
+  decode_textures(0);
   set_time(0);
 }
 
-void World::lay_out() {
+void World::decode_textures(size_t first) {
+  const size_t before = textures_.texels.size();
+  for (size_t mi = first; mi < scene_.meshes.size(); ++mi) {
+    const Mesh& m = scene_.meshes[mi];
+    if (m.diffuse_texture.empty() || m.corner_uvs.empty()) continue;
+    auto it = textures_.of_file.find(m.diffuse_texture);
+    if (it == textures_.of_file.end()) {
+      int w, h, n;
+      // Read through read_file (regular files only, size-capped) rather than stbi_load's own
+      // fopen, so a texture swapped for a device or FIFO since load_obj checked it is refused.
+      std::string file = m.texture_data ? *m.texture_data
+                                        : read_file(m.diffuse_texture, kMaxTextureBytes, Pipes::refused, "a texture");
+      if (file.size() > size_t(INT_MAX)) throw Error(m.diffuse_texture, "is too large for a texture");
+      unsigned char* px =
+          stbi_load_from_memory(reinterpret_cast<const unsigned char*>(file.data()), int(file.size()), &w, &h, &n, 4);
+      if (!px) throw Error(m.diffuse_texture, std::string("cannot load texture: ") + stbi_failure_reason());
+      std::array<uint32_t, 3> rec{uint32_t(textures_.texels.size()), uint32_t(w), uint32_t(h)};
+      for (int i = 0; i < w * h; ++i)
+        textures_.texels.push_back(uint32_t(px[4 * i]) | uint32_t(px[4 * i + 1]) << 8 |
+                                   uint32_t(px[4 * i + 2]) << 16 | uint32_t(px[4 * i + 3]) << 24);
+      stbi_image_free(px);
+      it = textures_.of_file.emplace(m.diffuse_texture, rec).first;
+    }
+    textures_.of_mesh[uint32_t(mi)] = it->second;
+  }
+  if (textures_.texels.size() != before || textures_.version == 0) textures_.version = next_buffer_version();
+}
+
+void World::lay_out(size_t first) {
   size_t m = scene_.meshes.size();
   size_t nodes = 0, tris = 0, wide = 0, packets = 0;
-  node_offset_.clear(), tri_offset_.clear(), wide_offset_.clear(), packet_offset_.clear();
-  for (size_t i = 0; i < m; ++i) {
+  if (first > 0) {
+    const Blas& b = blas_[first - 1];
+    nodes = node_offset_[first - 1] + b.nodes().size(), tris = tri_offset_[first - 1] + b.triangles().size();
+    wide = wide_offset_[first - 1] + b.wide().nodes.size(), packets = packet_offset_[first - 1] + b.wide().packets.size();
+  }
+  node_offset_.resize(first), tri_offset_.resize(first), wide_offset_.resize(first), packet_offset_.resize(first);
+  for (size_t i = first; i < m; ++i) {
     node_offset_.push_back(uint32_t(nodes));
     tri_offset_.push_back(uint32_t(tris));
     wide_offset_.push_back(uint32_t(wide));
@@ -108,7 +145,7 @@ void World::lay_out() {
   buffers_.tris.resize(tris);
   buffers_.wide_nodes.resize(wide);
   buffers_.packets.resize(packets);
-  for (size_t i = 0; i < m; ++i) flatten_mesh(i);
+  for (size_t i = first; i < m; ++i) flatten_mesh(i);
 }
 
 void World::flatten_mesh(size_t mesh) {
@@ -145,13 +182,12 @@ void World::update_instances(double t) {
     world_from_object_[i] = m;
     object_from_world_[i] = m.inverse();
   };
-  if (all_instances_ || world_from_object_.size() != n) {
-    world_from_object_.resize(n);
-    object_from_world_.resize(n);
-    for (size_t i = 0; i < n; ++i) place(i);
-  } else {
+  const size_t placed = all_instances_ ? 0 : world_from_object_.size();  // instances added since are placed too
+  world_from_object_.resize(n);
+  object_from_world_.resize(n);
+  for (size_t i = placed; i < n; ++i) place(i);
+  if (placed > 0)
     for (size_t i : moved_instances_) place(i);
-  }
   all_instances_ = false;
   moved_instances_.clear();
 }
@@ -164,6 +200,24 @@ void World::set_transform(size_t i, const Mat4& world_from_object) {
 void World::set_positions(size_t m, std::vector<Vec3> positions) {
   set_mesh_positions(scene_, m, std::move(positions));
   mesh_moved_[m] = true;
+}
+
+size_t World::add_mesh(Mesh mesh, const std::string& quality) {
+  scene_.meshes.push_back(std::move(mesh));
+  scene_.frame_patterns.emplace_back();
+  scene_.mesh_quality.resize(scene_.meshes.size() - 1);  // a scene file may leave the list short
+  scene_.mesh_quality.push_back(quality);
+  mesh_frame_.push_back(-1);
+  mesh_moved_.push_back(false);
+  return scene_.meshes.size() - 1;
+}
+
+size_t World::add_instance(const Instance& instance) {
+  if (scene_.instances.size() + 1 >= size_t(RT_INVALID))
+    throw Error(scene_.path, "too many instances for 32-bit indices");
+  scene_.instances.push_back(instance);
+  buffers_.instance_count = uint32_t(scene_.instances.size());
+  return scene_.instances.size() - 1;
 }
 
 void World::set_camera(const Camera& camera) { scene_.camera = camera; }
@@ -208,6 +262,20 @@ FrameTimings World::set_time(double t) {
 FrameTimings World::update() {
   const double t = time_;
   FrameTimings ft;
+  // Added meshes: their BLASes, and their arrays after the others'.
+  const size_t added = blas_.size();
+  for (size_t m = added; m < scene_.meshes.size(); ++m) {
+    Timer timer;
+    blas_.push_back(Blas::build(scene_.meshes[m], build_options(m)));
+    rebuild_sah_.push_back(blas_[m].stats().sah_cost);
+    mesh_moved_[m] = false;
+    ft.rebuilds++;
+    ft.rebuild_ms += timer.ms();
+  }
+  if (added < blas_.size()) {
+    lay_out(added);
+    decode_textures(added);
+  }
   bool resized = false;
   for (size_t m = 0; m < scene_.meshes.size(); ++m) {
     if (!mesh_moved_[m]) continue;

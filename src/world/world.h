@@ -1,6 +1,8 @@
 #pragma once
 /// The world: a scene with one BLAS per mesh, a TLAS over its instances at the current time,
 /// and the flattened arrays (SceneBuffers) that both tracers read.
+#include <array>
+#include <map>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -77,6 +79,17 @@ struct SceneBuffers {
   }
 };
 
+/// The decoded textures of a world's meshes, which every renderer of it shares: RGBA8 sRGB
+/// texels back to back and, per textured mesh, {first texel, width, height}. Decoded once, when
+/// the world is built and when a mesh is added, each file once.
+struct Textures {
+  std::vector<uint32_t> texels;
+  std::map<uint32_t, std::array<uint32_t, 3>> of_mesh;
+  std::map<std::string, std::array<uint32_t, 3>> of_file;
+  /// Unique in the process, set whenever texels change: a device keeps its copy while it stays.
+  uint64_t version = 0;
+};
+
 /// Options for building a world.
 struct WorldOptions {
   TlasBuilder tlas_builder = TlasBuilder::binned_sah;
@@ -103,9 +116,15 @@ class World {
   /// Replaces mesh m's positions (the same count, finite); applied by the next update() or
   /// set_time().
   void set_positions(size_t m, std::vector<Vec3> positions);
-  /// Applies the changes: meshes whose positions changed are refit, or rebuilt when their SAH
-  /// cost passes rebuild_threshold times the cost of their last build; then the instances at
-  /// time() and one TLAS rebuild.
+  /// Adds a mesh (checked by the caller) with its own quality name ("" for the world's) and
+  /// returns its index; the next update() builds its BLAS alone and appends its arrays.
+  size_t add_mesh(Mesh mesh, const std::string& quality);
+  /// Adds an instance (checked by the caller) and returns its index; the next update() places
+  /// it and rebuilds the TLAS.
+  size_t add_instance(const Instance& instance);
+  /// Applies the changes: added meshes get their BLAS; meshes whose positions changed are
+  /// refit, or rebuilt when their SAH cost passes rebuild_threshold times the cost of their
+  /// last build; then the instances at time() and one TLAS rebuild.
   FrameTimings update();
   /// The time of the last set_time (0 after construction).
   double time() const { return time_; }
@@ -135,17 +154,22 @@ class World {
   const Mat4& world_from_object(size_t i) const { return world_from_object_[i]; }
   const Mat4& object_from_world(size_t i) const { return object_from_world_[i]; }
   double blas_build_ms() const { return blas_build_ms_; }
+  /// The meshes' textures, decoded at the build (Error naming a file that cannot be decoded).
+  const Textures& textures() const { return textures_; }
 
  private:
   double time_ = 0;
   void init();
-  /// Places every mesh's arrays in the flattened buffers (offsets, sizes) and fills them.
-  void lay_out();
+  /// Places the arrays of meshes `first` onwards in the flattened buffers after the meshes
+  /// before them (offsets, sizes) and fills them: all of them for 0.
+  void lay_out(size_t first = 0);
   void flatten_mesh(size_t mesh);
   /// world_from_object and its inverse at time t: of every instance, or of the instances whose
   /// transform set_transform changed since the last update (none moves by itself between two
   /// set_time calls).
   void update_instances(double t);
+  /// Decodes the textures of meshes `first` onwards (with stb_image) into textures_.
+  void decode_textures(size_t first);
 
   SceneDesc scene_;
   WorldOptions options_;
@@ -160,6 +184,7 @@ class World {
   Tlas tlas_;
   SceneBuffers buffers_;
   double blas_build_ms_ = 0;
+  Textures textures_;
   uint64_t lights_version_ = 0, materials_version_ = 0;
 };
 
@@ -167,7 +192,5 @@ class World {
 RtInstance make_instance(const Mat4& object_from_world, uint32_t instance_id,
                          uint32_t node_offset, uint32_t wide_root);
 
-/// Expands a printf-style frame pattern ("wave_%03d.obj") for frame f.
-std::string frame_path(const std::string& pattern, int frame);
 
 }  // namespace clrt
