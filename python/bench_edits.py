@@ -58,10 +58,11 @@ def main():
     v = obj_vertices(a.mesh)
     extent = float(np.max(v.max(axis=0) - v.min(axis=0)))
     row("vertices", mesh, lambda k: mesh.set_vertices(0, v + np.float32(1e-6 * extent * (k + 1))), a.reps, a.device)
-    tet_v = np.float32(0.02 * extent) * np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], dtype=np.float32)
+    tet_v = v.min(axis=0) + np.float32(0.02 * extent) * np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]],
+                                                                  dtype=np.float32)
     tet_f = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]], dtype=np.uint32)
-    row("added mesh (a tetrahedron) + instance", mesh,
-        lambda k: mesh.add_instance(mesh.add_mesh(tet_v + v.min(axis=0), tet_f)), a.reps, a.device)
+    row("added mesh (a tetrahedron) + instance", mesh, lambda k: mesh.add_instance(mesh.add_mesh(tet_v, tet_f)),
+        a.reps, a.device)
     swarm = clrt.Scene.load(a.instanced)
     name = a.instanced.split("/")[-1]
     row("one transform of " + name, swarm,

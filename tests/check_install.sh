@@ -2,7 +2,7 @@
 # tests/check_install.sh BUILD SOURCE WORK - the installed package as a user meets it: installs
 # BUILD into WORK/prefix (cmake --install), builds examples/consumer and the README's C++
 # example against it with find_package(clrt), runs both on the bunny, and, where the Python
-# module was built, runs the README's Python example with only the installed files on its path.
+# module was built, runs the README's Python example with only the installed files on its path. Runs the installed clrt command, which links the installed libclrt.so.
 # Prints the install footprint (files, bytes) and the consumer's configure + build time.
 set -euo pipefail
 build=$1 source=$2 work=$3 python=${4:-}
@@ -41,6 +41,14 @@ case "$libs" in
 esac
 (cd "$work" && "$work/consumer/consumer" "$bunny")
 (cd "$work" && "$work/consumer/readme_example" "$bunny")
+# The installed clrt command is a client of the same libclrt.so (RUNPATH $ORIGIN/../lib).
+libs=$(ldd "$prefix/bin/clrt")
+case "$libs" in
+  *"libclrt.so.0 => $prefix/"*"lib/libclrt.so.0"*) ;;
+  *) echo "the installed clrt does not link $prefix/lib/libclrt.so: $libs" >&2; exit 1 ;;
+esac
+"$prefix/bin/clrt" info "$bunny" > "$work/clrt_info.txt"
+grep -q '^instances 1, lights 1$' "$work/clrt_info.txt" || { echo "installed clrt info: unexpected output" >&2; cat "$work/clrt_info.txt" >&2; exit 1; }
 
 module=$(find "$prefix" -name 'clrt*.so' -path '*python*' -print -quit)
 if [ -n "$python" ] && [ -n "$module" ]; then

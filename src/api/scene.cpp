@@ -103,9 +103,9 @@ const World& Scene::Impl::built(const char* what) const {
 
 void Scene::Impl::frame_and_light() {
   const SceneDesc& s = current();
-  if (s.instances.empty()) return;
-  const Aabb b = s.world_bounds();
   const bool light = s.lights.size() == auto_lights;  // none of the caller's
+  if (s.instances.empty() || (camera_set && !light)) return;
+  const Aabb b = s.world_bounds();
   if (world) {
     // Shading edits: no BVH work.
     if (!camera_set) world->set_camera(frame_bounds(b));

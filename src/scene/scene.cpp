@@ -95,8 +95,14 @@ bool SceneDesc::animated() const {
 }
 
 Aabb SceneDesc::world_bounds() const {
+  // Each mesh's bounds once, not once per instance (10,000 instances of one mesh).
+  std::vector<Aabb> mesh_bounds(meshes.size());
+  std::vector<bool> known(meshes.size(), false);
   Aabb b;
-  for (const Instance& i : instances) b.grow(i.world_from_object.transform_box(meshes[i.mesh].bounds()));
+  for (const Instance& i : instances) {
+    if (!known[i.mesh]) mesh_bounds[i.mesh] = meshes[i.mesh].bounds(), known[i.mesh] = true;
+    b.grow(i.world_from_object.transform_box(mesh_bounds[i.mesh]));
+  }
   return b;
 }
 
