@@ -2,7 +2,8 @@
 # tests/check_install.sh BUILD SOURCE WORK - the installed package as a user meets it: installs
 # BUILD into WORK/prefix (cmake --install), builds examples/consumer and the README's C++
 # example against it with find_package(clrt), runs both on the bunny, and, where the Python
-# module was built, runs the README's Python example with only the installed files on its path. Runs the installed clrt command, which links the installed libclrt.so.
+# module was built, runs the README's Python example with only the installed files on its path;
+# runs the installed clrt command, which must link the installed libclrt.so.
 # Prints the install footprint (files, bytes) and the consumer's configure + build time.
 set -euo pipefail
 build=$1 source=$2 work=$3 python=${4:-}
