@@ -5,7 +5,8 @@
         assets/scenes/swarm.json --reps 5
 
 For each edit it prints the median ms of the edit call with update(), and of the render(320, 180)
-after it, beside a render with no edit before it (each render on the same device). The edits:
+after it, beside a render with no edit before it (each render on the same device; the camera edit
+sets the view the renders without an edit see, so its two columns compare the same image). The edits:
 the camera, a light, a material (where the module has set_material), the mesh's vertices (on the
 first scene, moved by a millionth of their extent), an added mesh (a small tetrahedron) with an
 instance of it; one instance transform and an added instance (on the second scene, the
@@ -51,7 +52,11 @@ def main():
     a = ap.parse_args()
     print(f"{'edit':<34} {'edit+update':>10} {'next render':>10} {'no edit':>10}   (ms, medians of {a.reps})")
     mesh = clrt.Scene.load(a.mesh)
-    row("camera", mesh, lambda k: mesh.set_camera((0.1 * k, 0.2, 3), (0, 0.1, 0), (0, 1, 0), 40), a.reps, a.device)
+    # The camera is set to one view before the row, and again as the edit: the next render and
+    # the render without an edit see the same view, so they compare like with like.
+    view = ((0.1, 0.2, 3), (0, 0.1, 0), (0, 1, 0), 40)
+    mesh.set_camera(*view)
+    row("camera", mesh, lambda k: mesh.set_camera(*view), a.reps, a.device)
     row("light", mesh, lambda k: mesh.add_point_light((1 + k, 3, 2), (5, 5, 5)), a.reps, a.device)
     if hasattr(mesh, "set_material"):
         row("material", mesh, lambda k: mesh.set_material(0, (0.2, 0.1 * k, 0.7)), a.reps, a.device)
