@@ -122,6 +122,19 @@ add_executable(clrt ${CLRT_APP_SOURCES})
 # from src/ or a call into the internals fails its build.
 target_link_libraries(clrt PRIVATE clrt_shared CLI11::CLI11 nlohmann_json::nlohmann_json)
 set_target_properties(clrt PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+# clrt view's window: GLFW 3.3 and OpenGL (libglfw3-dev, libgl-dev). Without them the command
+# stays and says in one line that this build has no window.
+find_package(glfw3 3.3 CONFIG QUIET)
+find_package(OpenGL QUIET)
+if(glfw3_FOUND AND OpenGL_FOUND)
+  target_sources(clrt PRIVATE src/app/view/window.cpp)
+  target_link_libraries(clrt PRIVATE glfw OpenGL::GL)
+  set(CLRT_VIEW_BUILT ON)
+  message(STATUS "clrt view: GLFW ${glfw3_VERSION} and OpenGL")
+else()
+  target_sources(clrt PRIVATE src/app/view/no_window.cpp)
+  message(STATUS "clrt view: left out (no GLFW 3.3 or OpenGL: libglfw3-dev, libgl-dev)")
+endif()
 
 # The Python module (python/, issue #13 item 4): built on the public API when pybind11 and the
 # Python 3 headers are found; it links clrt_lib's (position independent) objects.

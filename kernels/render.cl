@@ -6,18 +6,27 @@
 #include "rt_shade.h"
 
 /// Camera ray of sample `sample` for every pixel of a tile (first_x, first_y, tile_width wide,
-/// pixel_count pixels; the whole image when it is one tile); all slots active with weight 1/spp.
-__kernel void rt_camera_kernel(__global const RtCamera* camera, uint sample, uint spp, uint seed,
-                               __global RtRay* rays, __global float* weight, float w, uint first_x,
+/// pixel_count pixels; the whole image when it is one tile); all slots active with weight w,
+/// and the slot's sample sum zeroed.
+__kernel void rt_camera_kernel(__global const RtCamera* camera, uint sample, uint seed, __global RtRay* rays,
+                               __global float* weight, __global float* sample_sum, float w, uint first_x,
                                uint first_y, uint tile_width, uint pixel_count) {
   uint i = (uint)get_global_id(0);
   RtCamera cam = camera[0];
   if (i >= pixel_count) return;
-  rays[i] = rt_camera_ray(&cam, first_x + i % tile_width, first_y + i / tile_width, sample, spp, seed);
+  rays[i] = rt_camera_ray(&cam, first_x + i % tile_width, first_y + i / tile_width, sample, seed);
   weight[4 * i] = w;
   weight[4 * i + 1] = w;
   weight[4 * i + 2] = w;
   weight[4 * i + 3] = 1.0f;
+  rt_zero_sample(i, sample_sum);
+}
+
+/// rt_add_sample for every slot, after the last bounce of a sample.
+__kernel void rt_add_sample_kernel(__global const float* sample_sum, __global float* image, uint pixel_count) {
+  uint i = (uint)get_global_id(0);
+  if (i >= pixel_count) return;
+  rt_add_sample(i, sample_sum, image);
 }
 
 /// rt_shade_slot for every slot; counters[0] += shadow rays, counters[1] += reflection rays.

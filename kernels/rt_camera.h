@@ -1,7 +1,11 @@
-/// Primary ray generation, shared by the host renderer and the device kernels: pixel centres
-/// for one sample per pixel, otherwise stratified jitter on a k x k grid (k = ceil(sqrt(spp)))
-/// from a counter-based hash of (pixel, sample, seed), so reruns give identical images; the pixel is
-/// x + width y in the whole image, so a tile rendered alone gets the same samples.
+/// Primary ray generation, shared by the host renderer and the device kernels. Sample 0 goes
+/// through the pixel centre; sample s >= 1 through the point s of the R2 sequence (Roberts 2018,
+/// the plastic number's additive recurrence, in 32-bit fixed point), rotated per pixel by a
+/// counter-based hash of (pixel, seed) (Cranley-Patterson rotation). A sample's position does
+/// not depend on how many samples the render takes, so the samples of a render of N are those
+/// of N renders of one sample each (clrt view accumulates them), and reruns give identical
+/// images; the pixel is x + width y in the whole image, so a tile rendered alone gets the same
+/// samples.
 #ifndef RT_CAMERA_H
 #define RT_CAMERA_H
 #include "rt_types.h"
@@ -16,20 +20,15 @@ RT_FN uint rt_hash(uint v) {
 /// Uniform float in [0, 1) from a hash value (24 significant bits).
 RT_FN float rt_unit(uint h) { return (float)(h >> 8) * (1.0f / 16777216.0f); }
 
-/// Camera ray through pixel (x, y) for sample s of spp; tmin 0, tmax +inf.
-RT_FN RtRay rt_camera_ray(const RtCamera* cam, uint x, uint y, uint s, uint spp, uint seed) {
+/// Camera ray through pixel (x, y) for sample s; tmin 0, tmax +inf.
+RT_FN RtRay rt_camera_ray(const RtCamera* cam, uint x, uint y, uint s, uint seed) {
   float jx = 0.5f, jy = 0.5f;
-  if (spp > 1) {
-    /* k x k strata; sample s takes cell (offset + s (k + 1)) mod k^2 with a per-pixel offset:
-       k + 1 is coprime to k^2, so a square spp covers every cell once, and any other spp
-       picks cells spread over the pixel without favouring any (unbiased). */
-    uint k = 1;
-    while (k * k < spp) k++;
+  if (s > 0) {
+    /* R2: (s a1, s a2) mod 1 with a1 = 1/g, a2 = 1/g^2, g^3 = g + 1; as 32-bit fractions the
+       recurrence is exact and wraps for free. */
     uint h = rt_hash(rt_hash(x + cam->width * y) ^ seed);
-    uint c = (h + s * (k + 1)) % (k * k);
-    uint hj = rt_hash(h ^ (s * 0x9E3779B9u));
-    jx = ((float)(c % k) + rt_unit(hj)) / (float)k;
-    jy = ((float)(c / k) + rt_unit(rt_hash(hj))) / (float)k;
+    jx = rt_unit(h + s * 3242174889u);
+    jy = rt_unit(rt_hash(h) + s * 2447445414u);
   }
   float sx = (2.0f * ((float)x + jx) / (float)cam->width - 1.0f) * cam->tan_half_fov * cam->aspect;
   float sy = (1.0f - 2.0f * ((float)y + jy) / (float)cam->height) * cam->tan_half_fov;

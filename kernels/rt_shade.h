@@ -208,4 +208,21 @@ RT_FN void rt_accumulate_slot(uint i, const RtShade* sh, RT_GLOBAL const uchar_t
   }
 }
 
+/// Clears slot i's sample sum before a sample's first bounce.
+RT_FN void rt_zero_sample(uint i, RT_GLOBAL float* sample_sum) {
+  sample_sum[4 * i] = 0.0f;
+  sample_sum[4 * i + 1] = 0.0f;
+  sample_sum[4 * i + 2] = 0.0f;
+  sample_sum[4 * i + 3] = 0.0f;
+}
+
+/// Adds slot i's finished sample to its pixel. The image is the sum of its samples in sample
+/// order, scaled by 1/spp once at the end: a render of samples [0, N) then equals, bit for bit,
+/// the one-sample renders of samples 0 .. N-1 summed in that order and scaled alike.
+RT_FN void rt_add_sample(uint i, RT_GLOBAL const float* sample_sum, RT_GLOBAL float* image) {
+  image[4 * i] += sample_sum[4 * i];
+  image[4 * i + 1] += sample_sum[4 * i + 1];
+  image[4 * i + 2] += sample_sum[4 * i + 2];
+}
+
 #endif

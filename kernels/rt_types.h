@@ -169,7 +169,7 @@ typedef struct RtShade {
   uint width;           /* image width: ray slot i is pixel i */
   uint pixel_count;     /* width * height */
   float ambient;        /* ambient fraction of the diffuse colour */
-  float sky_top_r, sky_top_g, sky_top_b, weight; /* sky towards +y; sample weight (1/spp) */
+  float sky_top_r, sky_top_g, sky_top_b, weight; /* sky towards +y; a camera ray's weight (1: samples are summed, the sum scaled by 1/spp once) */
   float sky_bottom_r, sky_bottom_g, sky_bottom_b, pad; /* sky towards -y */
 } RtShade;
 

@@ -16,6 +16,8 @@ PKGS+=(pybind11-dev python3-dev python3-numpy python3-pytest)
 PKGS+=(mesa-opencl-icd libclc-15)
 # the Slurm recipe run on a one-node cluster of this machine (tests/check_slurm.sh)
 PKGS+=(slurm-wlm munge)
+# clrt view (GLFW and OpenGL), and its tests: a virtual X server and real X input events
+PKGS+=(libglfw3-dev libgl-dev xvfb xauth xdotool)
 
 # ---- 1. Debian packages ------------------------------------------------------
 if command -v dpkg-query >/dev/null 2>&1; then

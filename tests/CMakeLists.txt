@@ -102,6 +102,22 @@ if(NOT CLRT_SANITIZE)
   endforeach()
 endif()
 
+# clrt view in a real window (tests/check_view.sh): Xvfb and xdotool from Debian (scripts/setup.sh
+# installs them). Each case runs the command, which lists the OpenCL devices: label opencl.
+if(CLRT_VIEW_BUILT AND NOT CLRT_SANITIZE)
+  find_program(CLRT_XVFB_RUN xvfb-run)
+  find_program(CLRT_XDOTOOL xdotool)
+  if(CLRT_XVFB_RUN AND CLRT_XDOTOOL)
+    foreach(case open progressive xkey runner animated fallback refusals)
+      add_test(NAME "view:${case}" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_view.sh $<TARGET_FILE:clrt>
+        ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/view_${case} ${case})
+      set_tests_properties("view:${case}" PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS opencl)
+    endforeach()
+  else()
+    message(FATAL_ERROR "clrt view is built but xvfb-run or xdotool is missing for its tests: scripts/setup.sh installs them")
+  endif()
+endif()
+
 # The installed package as a user meets it (tests/check_install.sh): cmake --install into a
 # staging prefix, examples/consumer and the README's C++ example built against it with
 # find_package(clrt) and run; the README's Python example too where the module is built.

@@ -48,6 +48,12 @@ struct MeshArrays {
   std::string name;                ///< for messages; "mesh N" when empty
 };
 
+/// A pinhole camera: what Scene::set_camera takes and Scene::camera returns (fov_y in degrees).
+struct CameraView {
+  Double3 eye{0, 0, 5}, target{0, 0, 0}, up{0, 1, 0};
+  double fov_y = 45;
+};
+
 /// The look of an instance: diffuse colour (linear RGB, 0..1) and mirror weight (0..1).
 struct Material {
   Double3 color{0.8, 0.8, 0.8};
@@ -91,6 +97,8 @@ struct SceneInfo {
   std::string path;  ///< the file it was loaded from ("" for a scene built in memory)
   std::vector<MeshInfo> meshes;
   size_t instances = 0, lights = 0, cameras = 1;
+  /// The box around every placed instance at the scene's current time (world space).
+  Double3 bounds_min{0, 0, 0}, bounds_max{0, 0, 0};
   /// Meshes whose vertices change with time (per-frame mesh files): whether such a mesh's BLAS
   /// is refit or rebuilt at a frame depends on the frames before it, so a sequence that starts
   /// late first steps through the earlier frames (clrt render --frames A:B does).
@@ -139,6 +147,9 @@ class Scene {
   /// The pinhole camera renders use (fov_y in degrees). Without one, a scene built in memory
   /// frames its bounds, as a bare .obj does.
   void set_camera(const Double3& eye, const Double3& target, const Double3& up, double fov_y);
+  /// The camera renders use now (for a scene built in memory without one: after update(),
+  /// the one framing its bounds).
+  CameraView camera() const;
   /// A point light at `position`, intensity as linear RGB. A scene built in memory without
   /// lights gets the light a bare .obj gets (above, right and in front of the bounds).
   void add_point_light(const Double3& position, const Double3& intensity);

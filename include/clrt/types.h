@@ -91,6 +91,13 @@ struct RenderOptions {
   /// so tiles rendered apart assemble into the image of one render, bit for bit.
   PixelRect tile;
   int spp = 1;
+  /// The index of the first sample: the render takes samples first_sample .. first_sample +
+  /// spp - 1. Sample 0 goes through the pixel centre, later ones are jittered; where a sample
+  /// falls does not depend on spp. The image is the sum of the samples in order, scaled by
+  /// 1/spp once, so a render of spp = N equals, bit for bit, the renders of samples 0 .. N-1
+  /// one at a time (spp = 1), summed in that order in float and each value multiplied by
+  /// 1.0f / N: a progressive viewer accumulates them (clrt view).
+  int first_sample = 0;
   uint32_t seed = 1;
   int max_depth = 3;  ///< mirror bounces
   /// Called after each sample pass with (done, total), e.g. for a progress line.

@@ -196,6 +196,14 @@ void Scene::set_camera(const Double3& eye, const Double3& target, const Double3&
   impl_->camera_set = true;
 }
 
+CameraView Scene::camera() const {
+  const Camera& c = impl_->current().camera;
+  CameraView v;
+  v.eye = {c.eye.x, c.eye.y, c.eye.z}, v.target = {c.target.x, c.target.y, c.target.z};
+  v.up = {c.up.x, c.up.y, c.up.z}, v.fov_y = c.fov_y;
+  return v;
+}
+
 void Scene::add_point_light(const Double3& position, const Double3& intensity) {
   Light l;
   l.type = Light::Type::point;
@@ -340,6 +348,14 @@ SceneInfo Scene::info() const {
     r.meshes.push_back(mi);
   }
   for (const std::string& p : s.frame_patterns) r.deforming_meshes += !p.empty();
+  {
+    // Each instance's box at the current time (its transform as placed, motion included).
+    Aabb b;
+    for (size_t i = 0; i < s.instances.size(); ++i)
+      if (const Blas& blas = w.blases()[s.instances[i].mesh]; !blas.empty())
+        b.grow(instance_world_box(w.world_from_object(i), blas.bounds()));
+    if (!b.empty()) r.bounds_min = {b.min.x, b.min.y, b.min.z}, r.bounds_max = {b.max.x, b.max.y, b.max.z};
+  }
   r.instances = s.instances.size(), r.lights = s.lights.size(), r.cameras = s.camera_count;
   r.unique_triangles = s.unique_triangle_count(), r.instanced_triangles = s.instanced_triangle_count();
   const BuildStats ts = tlas_stats(w.tlas());

@@ -83,5 +83,6 @@ void add_rays(CLI::App& app);
 void add_build(CLI::App& app);
 void add_bench(CLI::App& app);
 void add_stitch(CLI::App& app);
+void add_view(CLI::App& app);
 
 }  // namespace clrt

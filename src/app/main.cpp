@@ -46,6 +46,7 @@ int main(int argc, char** argv) {
   clrt::add_build(app);
   clrt::add_bench(app);
   clrt::add_stitch(app);
+  clrt::add_view(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

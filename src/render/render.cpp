@@ -45,7 +45,7 @@ std::vector<RtRay> camera_rays(const SceneDesc& scene, int width, int height) {
   RtCamera cam = make_camera(scene.camera, width, height);
   std::vector<RtRay> rays(size_t(width) * size_t(height));
   for (int y = 0; y < height; ++y)
-    for (int x = 0; x < width; ++x) rays[size_t(y) * width + x] = rt_camera_ray(&cam, x, y, 0, 1, 0);
+    for (int x = 0; x < width; ++x) rays[size_t(y) * width + x] = rt_camera_ray(&cam, x, y, 0, 0);
   return rays;
 }
 
@@ -117,7 +117,8 @@ RtShade shade_params(const SceneDesc& scene, const ShadeBuffers& sb, size_t pixe
   sh.sky_top_r = float(scene.sky_top.x), sh.sky_top_g = float(scene.sky_top.y), sh.sky_top_b = float(scene.sky_top.z);
   sh.sky_bottom_r = float(scene.sky_bottom.x), sh.sky_bottom_g = float(scene.sky_bottom.y);
   sh.sky_bottom_b = float(scene.sky_bottom.z);
-  sh.weight = 1.0f / float(spp);
+  sh.weight = 1.0f;  // samples are summed, and the sum scaled by 1/spp once (to_image)
+  (void)spp;
   return sh;
 }
 
@@ -131,13 +132,15 @@ size_t active(const std::vector<float>& w4) {
   return n;
 }
 
-Image to_image(const std::vector<float>& accum, int width, int height) {
+/// The image of the samples' sum: each value times 1/spp (one rounding, the same on every path).
+Image to_image(const std::vector<float>& accum, int width, int height, int spp) {
+  const float scale = 1.0f / float(spp);
   Image img;
   img.width = width;
   img.height = height;
   img.rgb.resize(size_t(width) * height * 3);
   for (size_t i = 0; i < size_t(width) * height; ++i)
-    for (int c = 0; c < 3; ++c) img.rgb[3 * i + c] = accum[4 * i + c];
+    for (int c = 0; c < 3; ++c) img.rgb[3 * i + c] = accum[4 * i + c] * scale;
   return img;
 }
 
@@ -170,18 +173,20 @@ Image Renderer::render_host(const World& world, const ShadeBuffers& sb, const Re
                 sb.materials.data(), data_or_null(sb.lights), data_or_null(world.textures().texels)};
   std::vector<RtRay> rays(n), shadow(n * L);
   std::vector<RtHit> hits;
-  std::vector<float> weight(4 * n), accum(4 * n, 0.0f), shadow_w(4 * n * L);
+  // accum: the current sample's sum per slot; image: the samples' sum.
+  std::vector<float> weight(4 * n), accum(4 * n), image(4 * n, 0.0f), shadow_w(4 * n * L);
   std::vector<uint8_t> occ;
   Timer t;
   st.variant = "host shading (" + sb.describe() + ")";
   for (int s = 0; s < opt.spp; ++s) {
     t.reset();
+    const uint32_t sample = uint32_t(opt.first_sample + s);
     parallel_for(n, 0, [&](size_t b, size_t e) {
       for (size_t i = b; i < e; ++i) {
-        rays[i] = rt_camera_ray(&cam, uint32_t(r.x + i % r.width), uint32_t(r.y + i / r.width), uint32_t(s),
-                                uint32_t(opt.spp), opt.seed);
+        rays[i] = rt_camera_ray(&cam, uint32_t(r.x + i % r.width), uint32_t(r.y + i / r.width), sample, opt.seed);
         weight[4 * i] = weight[4 * i + 1] = weight[4 * i + 2] = sh.weight;
         weight[4 * i + 3] = 1.0f;
+        rt_zero_sample(uint32_t(i), accum.data());
       }
     });
     st.shade_ms += t.ms();
@@ -213,9 +218,14 @@ Image Renderer::render_host(const World& world, const ShadeBuffers& sb, const Re
       });
       st.shade_ms += t.ms();
     }
+    t.reset();
+    parallel_for(n, 0, [&](size_t b, size_t e) {
+      for (size_t i = b; i < e; ++i) rt_add_sample(uint32_t(i), accum.data(), image.data());
+    });
+    st.shade_ms += t.ms();
     if (opt.progress) opt.progress(s + 1, opt.spp);
   }
-  return to_image(accum, r.width, r.height);
+  return to_image(image, r.width, r.height, opt.spp);
 }
 
 /// Sets kernel arguments first, first + 1, ... to the buffers.
@@ -238,8 +248,8 @@ struct Renderer::KernelPath {
   cl::Buffer wfo_b, mat_b;              ///< world_from_object and material per instance slot
   cl::Buffer attr, tex, lights;         ///< per triangle slot, per texel, per light
   size_t pixels = 0, light_count = 0;   ///< what the per-pixel buffers were made for
-  cl::Buffer rays, hits, weight, shadow, shadow_w, occ, accum, counters;
-  cl::Kernel camera_k, shade_k, accum_k;
+  cl::Buffer rays, hits, weight, shadow, shadow_w, occ, accum, image, counters;  ///< accum: a sample's sum
+  cl::Kernel camera_k, shade_k, accum_k, add_k;
 
   Image render(const World& world, const ShadeBuffers& sb, ClTracer& base, const RenderOptions& opt, RenderStats& st);
 };
@@ -266,14 +276,15 @@ Image Renderer::KernelPath::render(const World& world, const ShadeBuffers& sb, C
   bool fresh = pixels != n || light_count != L;
   if (fresh) {
     pixels = 0;
-    rays = hits = weight = shadow = shadow_w = occ = accum = cl::Buffer();  // give the memory back first
+    rays = hits = weight = shadow = shadow_w = occ = accum = image = cl::Buffer();  // give the memory back first
     rays = cl.buffer(CL_MEM_READ_WRITE, n * sizeof(RtRay), "rays");
     hits = cl.buffer(CL_MEM_READ_WRITE, n * sizeof(RtHit), "hits");
     weight = cl.buffer(CL_MEM_READ_WRITE, n * 16, "ray weights");
     shadow = cl.buffer(CL_MEM_READ_WRITE, n * L * sizeof(RtRay), "shadow rays");
     shadow_w = cl.buffer(CL_MEM_READ_WRITE, n * L * 16, "shadow weights");
     occ = cl.buffer(CL_MEM_READ_WRITE, n * L, "occlusion flags");
-    accum = cl.buffer(CL_MEM_READ_WRITE, n * 16, "image");
+    accum = cl.buffer(CL_MEM_READ_WRITE, n * 16, "sample sums");
+    image = cl.buffer(CL_MEM_READ_WRITE, n * 16, "image");
     counters = cl.buffer(CL_MEM_READ_WRITE, 2 * sizeof(cl_uint), "ray counters");
     pixels = n, light_count = L;
   }
@@ -308,7 +319,7 @@ Image Renderer::KernelPath::render(const World& world, const ShadeBuffers& sb, C
   }
   const cl_uint zero = 0;
   cl.guard("clEnqueueFillBuffer", [&] {
-    q.enqueueFillBuffer(accum, 0.0f, 0, n * 16);
+    q.enqueueFillBuffer(image, 0.0f, 0, n * 16);
     q.enqueueFillBuffer(counters, zero, 0, 2 * sizeof(cl_uint));
     // The shading kernel marks a slot's unused shadow ray invalid by its tmin alone; the trace
     // kernel reads the whole record, so the buffer starts out zeroed rather than undefined.
@@ -322,14 +333,17 @@ Image Renderer::KernelPath::render(const World& world, const ShadeBuffers& sb, C
     camera_k = cl::Kernel(tracer->program(), "rt_camera_kernel");
     shade_k = cl::Kernel(tracer->program(), "rt_shade_kernel");
     accum_k = cl::Kernel(tracer->program(), "rt_accumulate_kernel");
+    add_k = cl::Kernel(tracer->program(), "rt_add_sample_kernel");
     set_buffers(shade_k, 0, {&tracer->tris_buffer(), &tracer->instances_buffer(), &wfo_b, &attr, &mat_b, &lights, &tex, &shade_b});
     set_buffers(shade_k, 9, {&rays, &hits, &weight, &accum, &shadow, &shadow_w, &counters});
     set_buffers(accum_k, 0, {&shade_b, &occ, &shadow_w, &accum});
+    set_buffers(add_k, 0, {&accum, &image});
+    add_k.setArg(2, cl_uint(n));
     camera_k.setArg(0, cam_b);
-    camera_k.setArg(2, cl_uint(opt.spp));
-    camera_k.setArg(3, cl_uint(opt.seed));
-    camera_k.setArg(4, rays);
-    camera_k.setArg(5, weight);
+    camera_k.setArg(2, cl_uint(opt.seed));
+    camera_k.setArg(3, rays);
+    camera_k.setArg(4, weight);
+    camera_k.setArg(5, accum);
     camera_k.setArg(6, sh.weight);
     camera_k.setArg(7, cl_uint(r.x));
     camera_k.setArg(8, cl_uint(r.y));
@@ -338,7 +352,7 @@ Image Renderer::KernelPath::render(const World& world, const ShadeBuffers& sb, C
     return 0;
   });
   for (int s = 0; s < opt.spp; ++s) {
-    camera_k.setArg(1, cl_uint(s));
+    camera_k.setArg(1, cl_uint(opt.first_sample + s));
     st.shade_ms += tracer->run(camera_k, n);
     st.primary_rays += n;
     for (int depth = 0; depth <= opt.max_depth; ++depth) {
@@ -350,16 +364,17 @@ Image Renderer::KernelPath::render(const World& world, const ShadeBuffers& sb, C
       st.trace_ms += tracer->occluded_on_device(shadow, occ, n * L);
       st.shade_ms += tracer->run(accum_k, n);
     }
+    st.shade_ms += tracer->run(add_k, n);
     if (opt.progress) opt.progress(s + 1, opt.spp);
   }
-  std::vector<float> image(4 * n);
+  std::vector<float> sum(4 * n);
   cl_uint counts[2] = {0, 0};
-  cl.guard("clEnqueueReadBuffer", [&] { return q.enqueueReadBuffer(accum, CL_TRUE, 0, image.size() * 4, image.data()); });
+  cl.guard("clEnqueueReadBuffer", [&] { return q.enqueueReadBuffer(image, CL_TRUE, 0, sum.size() * 4, sum.data()); });
   cl.guard("clEnqueueReadBuffer", [&] { return q.enqueueReadBuffer(counters, CL_TRUE, 0, sizeof counts, counts); });
   st.shadow_rays += counts[0];
   st.secondary_rays += counts[1];
   st.clock_note = cl.kernel_clock_note();
-  return to_image(image, r.width, r.height);
+  return to_image(sum, r.width, r.height, opt.spp);
 }
 
 Renderer::Renderer(Tracer& tracer) : tracer_(tracer) {}
@@ -377,10 +392,10 @@ size_t available_host_memory() {
 }
 
 size_t render_host_bytes(size_t pixels, size_t lights, bool device) {
-  // Host path: rays, hits, weights, image accumulator, shadow rays, their weights and flags;
-  // both paths: the accumulator read back, linear RGB and the 8-bit PNG rows.
+  // Host path: rays, hits, weights, the sample sums, shadow rays, their weights and flags;
+  // both paths: the image sum (read back), linear RGB and the 8-bit PNG rows.
   size_t per_pixel = 16 + 12 + 3;
-  if (!device) per_pixel += sizeof(RtRay) + sizeof(RtHit) + 16 + lights * (sizeof(RtRay) + 16 + 1);
+  if (!device) per_pixel += sizeof(RtRay) + sizeof(RtHit) + 16 + 16 + lights * (sizeof(RtRay) + 16 + 1);
   return pixels * per_pixel;
 }
 
@@ -393,6 +408,9 @@ Image Renderer::render(const World& world, const RenderOptions& opt, RenderStats
   const PixelRect r = opt.region();
   std::string problem = tile_problem(r, opt.width, opt.height);
   if (!problem.empty()) throw Error("render tile", problem);
+  if (opt.spp < 1) throw Error("render spp", std::to_string(opt.spp) + " is not a positive number of samples");
+  if (opt.first_sample < 0 || opt.first_sample > INT_MAX - opt.spp)
+    throw Error("render first_sample", std::to_string(opt.first_sample) + " is negative or too large");
   size_t need = render_host_bytes(r.pixel_count(), sb.lights.size(), device);
   size_t have = available_host_memory();
   if (have && need > have) {
