@@ -1,7 +1,8 @@
 #!/bin/bash
 # tests/check_view.sh CLRT SOURCE WORK CASE - clrt view in a real window: a virtual X server
 # (Debian's xvfb) and real X input events (xdotool). Cases:
-#   open        the window opens, a script presses Esc: exit 0; --help lists the controls
+#   open        the window opens, a script presses Esc: exit 0; --help lists the controls; an
+#               .obj, a .glb and a .clrt open too
 #   progressive after N still frames the screenshot equals clrt render --spp N, byte for byte,
 #               on the host and on the first OpenCL device
 #   xkey        a key pressed through X (not the script) moves the camera one step forward: the
@@ -27,6 +28,14 @@ open)
   xrun "$clrt" view "$scene" "${size[@]}" --device host --script esc.txt > out.txt
   grep -q 'Esc            quit' out.txt || fail "H printed no controls: $(cat out.txt)"
   "$clrt" view --help | grep -q 'Tab            next runner' || fail "--help lists no controls"
+  # Every kind of scene clrt loads: a mesh, glTF (assimp's export of it) and a built .clrt.
+  assimp export "$source/assets/textured_box.obj" box.glb > /dev/null
+  cp "$source/assets/checker.png" .  # the .glb names its texture beside it
+  "$clrt" build "$scene" -o built.clrt > /dev/null
+  for s in "$source/assets/textured_box.obj" box.glb built.clrt; do
+    xrun "$clrt" view "$s" "${size[@]}" --device host --exit-after 2 --screenshot "kind.png" > /dev/null
+    grep -q '"spp": 2' kind.png.json || fail "$s: $(cat kind.png.json)"
+  done
   ;;
 progressive)
   for device in host cl; do

@@ -159,6 +159,15 @@ const ShadeBuffers& Renderer::shade_buffers(const World& world) {
   return sb_;
 }
 
+/// The host path's per-pixel arrays. Kept across frames, so a frame of the same size allocates
+/// (and page-faults in) nothing: rt_shade_slot rewrites every slot's shadow records before use.
+struct Renderer::HostArrays {
+  std::vector<RtRay> rays, shadow;
+  std::vector<RtHit> hits;
+  std::vector<float> weight, accum, image, shadow_w;  ///< accum: the current sample's sum; image: the samples'
+  std::vector<uint8_t> occ;
+};
+
 /// Host path: the same stages as the kernels, as loops over slots, tracing with any tracer.
 Image Renderer::render_host(const World& world, const ShadeBuffers& sb, const RenderOptions& opt, RenderStats& st) {
   Tracer& tracer = tracer_;
@@ -171,11 +180,15 @@ Image Renderer::render_host(const World& world, const ShadeBuffers& sb, const Re
   const SceneBuffers& bufs = world.buffers();
   RtShadeView v{bufs.tris.data(), bufs.instances.data(), sb.world_from_object.data(), data_or_null(sb.attribs),
                 sb.materials.data(), data_or_null(sb.lights), data_or_null(world.textures().texels)};
-  std::vector<RtRay> rays(n), shadow(n * L);
-  std::vector<RtHit> hits;
-  // accum: the current sample's sum per slot; image: the samples' sum.
-  std::vector<float> weight(4 * n), accum(4 * n), image(4 * n, 0.0f), shadow_w(4 * n * L);
-  std::vector<uint8_t> occ;
+  if (!host_) host_ = std::make_unique<HostArrays>();
+  HostArrays& a = *host_;
+  a.rays.resize(n), a.shadow.resize(n * L), a.weight.resize(4 * n), a.accum.resize(4 * n);
+  a.shadow_w.resize(4 * n * L);
+  a.image.assign(4 * n, 0.0f);
+  std::vector<RtRay>&rays = a.rays, &shadow = a.shadow;
+  std::vector<RtHit>& hits = a.hits;
+  std::vector<float>&weight = a.weight, &accum = a.accum, &image = a.image, &shadow_w = a.shadow_w;
+  std::vector<uint8_t>& occ = a.occ;
   Timer t;
   st.variant = "host shading (" + sb.describe() + ")";
   for (int s = 0; s < opt.spp; ++s) {

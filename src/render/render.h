@@ -54,6 +54,7 @@ class Renderer {
 
  private:
   struct KernelPath;  ///< the render kernels' buffers and programs (render.cpp)
+  struct HostArrays;  ///< the host path's per-pixel arrays, kept from frame to frame (render.cpp)
   /// The shading arrays of the world at its current time.
   const ShadeBuffers& shade_buffers(const World& world);
   Image render_host(const World& world, const ShadeBuffers& sb, const RenderOptions& options, RenderStats& stats);
@@ -63,6 +64,7 @@ class Renderer {
   uint64_t sb_version_ = 0;
   uint64_t sb_lights_ = 0, sb_materials_ = 0;  ///< the world's lights and materials versions in sb_
   std::unique_ptr<KernelPath> kernels_;
+  std::unique_ptr<HostArrays> host_;
 };
 
 /// Bytes of host memory a render of `pixels` pixels with `lights` lights allocates (the host

@@ -77,6 +77,26 @@ struct Fly {
   }
 };
 
+/// The sRGB bytes the window shows: a table of the encoding at 2^16 steps of linear [0, 1]
+/// (screenshots go through write_image, which encodes each value exactly as clrt render does).
+Image8 display_srgb8(const Image& linear) {
+  static const std::vector<uint8_t> table = [] {
+    std::vector<uint8_t> t(65536);
+    Image one{1, 1, {0, 0, 0}};
+    for (size_t i = 0; i < t.size(); ++i) {
+      one.rgb[0] = float(i) / 65535.0f;
+      t[i] = to_srgb8(one).rgb[0];
+    }
+    return t;
+  }();
+  Image8 out{linear.width, linear.height, std::vector<uint8_t>(linear.rgb.size())};
+  for (size_t i = 0; i < linear.rgb.size(); ++i) {
+    const float c = std::min(1.0f, std::max(0.0f, linear.rgb[i]));  // NaN becomes 0
+    out.rgb[i] = table[size_t(c * 65535.0f + 0.5f)];
+  }
+  return out;
+}
+
 /// One frame the worker rendered.
 struct Frame {
   uint64_t index = 0;  ///< frames rendered before it, plus one
@@ -86,7 +106,8 @@ struct Frame {
   int spp = 0;
   double time = 0;
   std::string device;
-  double render_ms = 0;
+  double device_ms = 0;  ///< Device::render's part of it
+  double render_ms = 0;  ///< the worker's time for it: the render, the accumulation and the sRGB encoding
   size_t rays = 0;
 };
 
@@ -220,7 +241,7 @@ class Worker {
         f->linear.rgb.resize(sum.size());
         Timer t;
         const RenderStats st = device_->render(scene_, ro, f->linear.rgb.data());
-        f->render_ms = t.ms();
+        f->device_ms = t.ms();
         // The samples' sum in sample order, scaled once: what clrt render --spp k computes.
         ++k;
         const float scale = 1.0f / float(k);
@@ -228,7 +249,8 @@ class Worker {
           sum[i] += f->linear.rgb[i];
           f->linear.rgb[i] = sum[i] * scale;
         }
-        f->srgb = to_srgb8(f->linear);
+        f->srgb = display_srgb8(f->linear);
+        f->render_ms = t.ms();  // the whole frame: render, accumulation, sRGB
         f->camera = r.camera, f->spp = k, f->time = scene_.time(), f->device = name;
         f->rays = st.primary_rays + st.shadow_rays + st.secondary_rays;
         f->index = ++rendered;
@@ -430,8 +452,8 @@ class Window {
     glfwSetScrollCallback(window_, [](GLFWwindow* w, double, double dy) { self(w).scroll(dy); });
     glGenTextures(1, &texture_);
     glBindTexture(GL_TEXTURE_2D, texture_);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);  // pixels as they are: no filtering cost
     glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
     glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB8, o_.width, o_.height, 0, GL_RGB, GL_UNSIGNED_BYTE, nullptr);
     glEnable(GL_TEXTURE_2D);
@@ -583,6 +605,7 @@ class Window {
       glfwPollEvents();
       play_script();
       events_ms_.push_back(t.ms());
+      double busy = t.ms();  // the window's own work in this loop (not its wait for a frame)
       const auto now = std::chrono::steady_clock::now();
       if (playing_) {
         time_ += std::chrono::duration<double>(now - last_tick).count();
@@ -600,10 +623,19 @@ class Window {
       const std::string fatal = worker_->fatal();
       if (!fatal.empty()) throw Error("view", fatal);
       // Waits for the worker's next frame, but never long: events are handled every 4 ms.
+      busy += t.ms();
       std::shared_ptr<const Frame> f = worker_->next_frame(shown_, 4);
+      t.reset();
       if (f && f != shown_) {
         show(*f);
-        if (shown_) frame_gap_ms_.push_back(f->render_ms);
+        const auto shown_at = std::chrono::steady_clock::now();
+        if (++shown_count_ == kWarmup) measure_start_ = shown_at;
+        if (shown_count_ > kWarmup) {
+          interval_ms_.push_back(std::chrono::duration<double, std::milli>(shown_at - last_shown_).count());
+          frame_ms_.push_back(f->render_ms);
+          device_ms_.push_back(f->device_ms);
+        }
+        last_shown_ = shown_at;
         shown_ = f;
         second_ms.push_back(f->render_ms);
         second_rays += f->rays;
@@ -624,21 +656,26 @@ class Window {
         second_ms.clear(), second_rays = 0;
         last_title = now;
       }
+      if (shown_count_ >= kWarmup) window_ms_ += busy + t.ms();
     }
+    measure_end_ = std::chrono::steady_clock::now();
   }
 
+  /// The frames after the first kWarmup shown (kernel builds, caches): how often a new frame
+  /// came, what one cost the worker, and how much of the time the window's own work took.
   void print_stats() const {
-    // The first 10 frames are the warm-up (kernel builds, caches); the rest are reported.
-    auto tail = [](const std::vector<double>& v) {
-      return v.size() > 20 ? std::vector<double>(v.begin() + 10, v.end()) : v;
-    };
-    const double render = median(tail(frame_gap_ms_)), upload = median(tail(upload_ms_)),
-                 present = median(tail(present_ms_)), events = median(tail(events_ms_));
-    std::printf("view stats: %zu frames shown; render median %.2f ms a frame; window: upload %.3f ms, present %.3f "
-                "ms, events %.3f ms a loop (medians), %.1f%% of a frame\n",
-                upload_ms_.size(), render, upload, present, events,
-                render > 0 ? 100 * (upload + present + events) / render : 0.0);
+    if (interval_ms_.empty()) {
+      std::printf("view stats: fewer than %d frames shown: nothing measured\n", kWarmup + 1);
+      return;
+    }
+    const double wall = std::chrono::duration<double, std::milli>(measure_end_ - measure_start_).count();
+    std::printf("view stats: %zu frames after %d of warm-up: a new frame every %.2f ms (median; %.1f frames/s), the "
+                "worker's frame %.2f ms (median; %.2f of it in Device::render); window: upload %.3f ms and present %.3f ms a frame, events %.3f "
+                "ms a loop (medians); the window's own work %.1f%% of the time\n",
+                interval_ms_.size(), kWarmup, median(interval_ms_), 1000 / median(interval_ms_), median(frame_ms_), median(device_ms_),
+                median(upload_ms_), median(present_ms_), median(events_ms_), wall > 0 ? 100 * window_ms_ / wall : 0.0);
   }
+  static constexpr int kWarmup = 10;
 
   const ViewOptions& o_;
   Scene& scene_;
@@ -661,7 +698,10 @@ class Window {
   bool waiting_ = false;
   std::chrono::steady_clock::time_point wait_start_, error_until_;
   uint64_t wait_version_ = 0;  ///< the request a `frames` event counts frames of (or of later ones)
-  std::vector<double> upload_ms_, present_ms_, events_ms_, frame_gap_ms_;
+  std::vector<double> upload_ms_, present_ms_, events_ms_, interval_ms_, frame_ms_, device_ms_;
+  int shown_count_ = 0;
+  double window_ms_ = 0;
+  std::chrono::steady_clock::time_point last_shown_, measure_start_, measure_end_;
 };
 
 }  // namespace
