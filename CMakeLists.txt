@@ -26,6 +26,8 @@ find_package(doctest REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(TINYOBJ REQUIRED IMPORTED_TARGET tinyobjloader)
 pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
+# xxHash (libxxhash-dev): the .clrt checksum, at memory speed.
+pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 find_path(CLHPP_INCLUDE CL/opencl.hpp REQUIRED)
 # Debian's libtinygltf-dev: the header is compiled into clrt (src/scene/tiny_gltf.cpp), so the
 # sanitizer and fuzzer builds instrument it too.
@@ -67,7 +69,7 @@ target_include_directories(clrt_config INTERFACE include src kernels ${CLHPP_INC
 target_compile_definitions(clrt_config INTERFACE
   CL_HPP_TARGET_OPENCL_VERSION=120 CL_HPP_MINIMUM_OPENCL_VERSION=120 CL_HPP_ENABLE_EXCEPTIONS)
 target_link_libraries(clrt_config INTERFACE OpenCL::OpenCL nlohmann_json::nlohmann_json
-  PkgConfig::TINYOBJ PkgConfig::STB Threads::Threads)
+  PkgConfig::TINYOBJ PkgConfig::STB PkgConfig::XXHASH Threads::Threads)
 if(embree_FOUND)
   target_compile_definitions(clrt_config INTERFACE CLRT_HAVE_EMBREE=1)
   target_link_libraries(clrt_config INTERFACE embree)

@@ -18,6 +18,8 @@ PKGS+=(mesa-opencl-icd libclc-15)
 PKGS+=(slurm-wlm munge)
 # clrt view (GLFW and OpenGL), and its tests: a virtual X server and real X input events
 PKGS+=(libglfw3-dev libgl-dev xvfb xauth xdotool)
+# the .clrt checksum (xxHash)
+PKGS+=(libxxhash-dev)
 
 # ---- 1. Debian packages ------------------------------------------------------
 if command -v dpkg-query >/dev/null 2>&1; then

@@ -117,6 +117,16 @@ TEST_CASE("truncated, corrupt and other-version .clrt files are rejected with a 
   std::string old = good;
   old[8] = 1;  // the format before the wide layout's sections: refused, saying to rebuild
   expect_error(old, "rebuild it with clrt build", "a format version 1 file");
+  std::string v2 = good;
+  v2[8] = 2;  // the format whose checksum was FNV-1a: refused, saying to rebuild
+  expect_error(v2, "format version 2, this clrt reads 3; rebuild it with clrt build", "a format version 2 file");
+  std::string last = good;
+  last[good.size() - 1] ^= 0x01;  // the last byte of the last section
+  expect_error(last, "checksum", "a flipped last byte");
+  std::string header_sum = good;
+  header_sum[48] ^= 0x01;  // the checksum field itself
+  expect_error(header_sum, "checksum", "a flipped checksum");
+  expect_error(good + std::string(8, '\0'), "padded", "bytes past the payload");
   std::string layout = good;
   layout[12] = 99;  // layout version
   expect_error(layout, "layout version", "another layout version");

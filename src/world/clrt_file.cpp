@@ -2,7 +2,12 @@
 
 #include "scene/json_parse.h"
 
+#include <fcntl.h>
 #include <nlohmann/json.hpp>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+#include <xxhash.h>
 
 #include <cstdio>
 #include <cstring>
@@ -18,7 +23,7 @@ namespace {
 using nlohmann::json;
 
 constexpr char kMagic[8] = {'C', 'L', 'R', 'T', 'S', 'C', 'N', 0};
-constexpr uint32_t kFormatVersion = 2;  // 2: wide BVH sections after each BLAS
+constexpr uint32_t kFormatVersion = 3;  // 2: wide BVH sections after each BLAS; 3: XXH3-64 checksum
 constexpr uint32_t kByteOrderMark = 0x01020304u;
 
 struct Header {
@@ -31,10 +36,37 @@ static_assert(sizeof(Header) == 56, "header layout");
 
 enum Tag : uint32_t { scene_json = 1, positions, indices, normals, uvs, nodes, triangles, wide_nodes, packets };
 
-uint64_t fnv1a(const char* p, size_t n, uint64_t h = 1469598103934665603ull) {
-  for (size_t i = 0; i < n; ++i) h = (h ^ uint8_t(p[i])) * 1099511628211ull;
-  return h;
-}
+/// The payload checksum: XXH3-64 (xxHash), at memory speed.
+uint64_t checksum(const char* p, size_t n) { return XXH3_64bits(p, n); }
+
+/// A file's bytes: mapped read-only when it is a regular file (the page cache's pages, no
+/// copy), else (a pipe) read whole.
+class FileBytes {
+ public:
+  explicit FileBytes(const std::string& path) {
+    check_readable(path);
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+    struct stat st {};
+    if (fd >= 0 && ::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0) {
+      void* m = ::mmap(nullptr, size_t(st.st_size), PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
+      if (m != MAP_FAILED) map_ = m, size_ = size_t(st.st_size);
+    }
+    if (fd >= 0) ::close(fd);
+    if (!map_) copy_ = read_file(path);  // a pipe, or an empty or unmappable file: read_file says why
+  }
+  ~FileBytes() {
+    if (map_) ::munmap(map_, size_);
+  }
+  FileBytes(const FileBytes&) = delete;
+  FileBytes& operator=(const FileBytes&) = delete;
+  const char* data() const { return map_ ? static_cast<const char*>(map_) : copy_.data(); }
+  size_t size() const { return map_ ? size_ : copy_.size(); }
+
+ private:
+  void* map_ = nullptr;
+  size_t size_ = 0;
+  std::string copy_;
+};
 
 json vec(const Vec3d& v) { return json::array({v.x, v.y, v.z}); }
 Vec3d vec(const json& j) { return {j.at(0).get<double>(), j.at(1).get<double>(), j.at(2).get<double>()}; }
@@ -138,8 +170,15 @@ void check_scene(SceneDesc& s, const std::string& path) {
   check_fps(s.fps, path);
 }
 
+/// The file in one buffer: the header's room first, then each section (16 bytes of tag and
+/// size, then its bytes). Sized before the first byte is written, so nothing is copied twice.
 class Writer {
  public:
+  /// Counts a section (the first pass); then write() it (the second).
+  void plan(size_t bytes) { total_ += 16 + bytes; }
+  template <typename T>
+  void plan(const std::vector<T>& v) { plan(v.size() * sizeof(T)); }
+  void start() { out.reserve(sizeof(Header) + total_), out.assign(sizeof(Header), '\0'); }
   template <typename T>
   void section(Tag tag, const std::vector<T>& v) {
     section(tag, v.data(), v.size() * sizeof(T));
@@ -154,36 +193,41 @@ class Writer {
   }
   std::string out;
   uint32_t count = 0;
+
+ private:
+  size_t total_ = 0;
 };
 
+/// Reads the sections in order from the file's bytes, each copied once, into its array.
 class Reader {
  public:
-  Reader(const std::string& data, size_t offset, const std::string& path) : d_(data), p_(offset), path_(path) {}
+  Reader(const char* data, size_t size, size_t offset, const std::string& path)
+      : d_(data), size_(size), p_(offset), path_(path) {}
   template <typename T>
   std::vector<T> section(Tag tag, const char* what) {
-    std::string bytes = raw(tag, what);
-    if (bytes.size() % sizeof(T) != 0) throw Error(path_, std::string("corrupt file: section '") + what + "' has a bad size");
-    std::vector<T> v(bytes.size() / sizeof(T));
-    if (!v.empty()) std::memcpy(v.data(), bytes.data(), bytes.size());
+    auto [bytes, n] = raw(tag, what);
+    if (n % sizeof(T) != 0) throw Error(path_, std::string("corrupt file: section '") + what + "' has a bad size");
+    std::vector<T> v(n / sizeof(T));
+    if (!v.empty()) std::memcpy(v.data(), bytes, n);
     return v;
   }
-  std::string raw(Tag tag, const char* what) {
-    if (d_.size() - p_ < 16) throw Error(path_, std::string("truncated file: section '") + what + "' missing");
+  std::pair<const char*, size_t> raw(Tag tag, const char* what) {
+    if (size_ - p_ < 16) throw Error(path_, std::string("truncated file: section '") + what + "' missing");
     uint32_t head[2];
     uint64_t n;
-    std::memcpy(head, d_.data() + p_, 8);
-    std::memcpy(&n, d_.data() + p_ + 8, 8);
+    std::memcpy(head, d_ + p_, 8);
+    std::memcpy(&n, d_ + p_ + 8, 8);
     p_ += 16;
     if (head[0] != tag) throw Error(path_, std::string("corrupt file: expected section '") + what + "'");
-    if (n > d_.size() - p_) throw Error(path_, std::string("truncated file: section '") + what + "' cut short");
-    std::string s = d_.substr(p_, size_t(n));
+    if (n > size_ - p_) throw Error(path_, std::string("truncated file: section '") + what + "' cut short");
+    const char* at = d_ + p_;
     p_ += size_t(n);
-    return s;
+    return {at, size_t(n)};
   }
 
  private:
-  const std::string& d_;
-  size_t p_;
+  const char* d_;
+  size_t size_, p_;
   const std::string& path_;
 };
 
@@ -194,7 +238,7 @@ void reseal_clrt(std::string& bytes) {
   Header h;
   std::memcpy(&h, bytes.data(), sizeof h);
   h.payload_bytes = bytes.size() - sizeof h;
-  h.checksum = fnv1a(bytes.data() + sizeof h, bytes.size() - sizeof h);
+  h.checksum = checksum(bytes.data() + sizeof h, bytes.size() - sizeof h);
   std::memcpy(&bytes[0], &h, sizeof h);
 }
 
@@ -208,8 +252,8 @@ std::string scene_hash(const SceneDesc& s) {
       m[key] = std::filesystem::path(m[key].get<std::string>()).filename().string();
   }
   std::string text = j.dump();
-  uint64_t h = fnv1a(text.data(), text.size());
-  auto add = [&h](const auto& v) { h = fnv1a(reinterpret_cast<const char*>(v.data()), v.size() * sizeof v[0], h); };
+  uint64_t h = XXH3_64bits(text.data(), text.size());
+  auto add = [&h](const auto& v) { h = XXH3_64bits_withSeed(v.data(), v.size() * sizeof v[0], h); };
   for (const Mesh& mesh : s.meshes) {
     add(mesh.positions);
     add(mesh.indices);
@@ -234,18 +278,21 @@ void save_world(const World& world, const std::string& path) {
   // the quality each BLAS was built at, for rebuilds of deforming meshes and for info
   for (size_t m = 0; m < s.meshes.size(); ++m) sj["meshes"][m]["quality"] = quality_name(world.blases()[m].quality());
   std::string j = sj.dump();
+  // Two passes over the same sections: their sizes, then their bytes into the sized buffer.
+  auto sections = [&](auto&& put) {
+    for (size_t m = 0; m < s.meshes.size(); ++m) {
+      const Mesh& mesh = s.meshes[m];
+      const Blas& b = world.blases()[m];
+      put(positions, mesh.positions), put(indices, mesh.indices), put(normals, mesh.corner_normals);
+      put(uvs, mesh.corner_uvs), put(nodes, b.nodes()), put(triangles, b.triangles());
+      put(wide_nodes, b.wide().nodes), put(packets, b.wide().packets);
+    }
+  };
+  w.plan(j.size());
+  sections([&](Tag, const auto& v) { w.plan(v); });
+  w.start();
   w.section(scene_json, j.data(), j.size());
-  for (size_t m = 0; m < s.meshes.size(); ++m) {
-    const Mesh& mesh = s.meshes[m];
-    w.section(positions, mesh.positions);
-    w.section(indices, mesh.indices);
-    w.section(normals, mesh.corner_normals);
-    w.section(uvs, mesh.corner_uvs);
-    w.section(nodes, world.blases()[m].nodes());
-    w.section(triangles, world.blases()[m].triangles());
-    w.section(wide_nodes, world.blases()[m].wide().nodes);
-    w.section(packets, world.blases()[m].wide().packets);
-  }
+  sections([&](Tag tag, const auto& v) { w.section(tag, v); });
   Header h{};
   std::memcpy(h.magic, kMagic, 8);
   h.format_version = kFormatVersion;
@@ -255,18 +302,19 @@ void save_world(const World& world, const std::string& path) {
   h.triangle_size = sizeof(RtTriangle);
   h.instance_size = sizeof(RtInstance);
   h.section_count = w.count;
-  h.payload_bytes = w.out.size();
-  h.checksum = fnv1a(w.out.data(), w.out.size());
-  std::string file(reinterpret_cast<const char*>(&h), sizeof h);
-  file += w.out;
-  write_file_atomic(path, file);
+  h.payload_bytes = w.out.size() - sizeof h;
+  h.checksum = checksum(w.out.data() + sizeof h, w.out.size() - sizeof h);
+  std::memcpy(&w.out[0], &h, sizeof h);
+  write_file_atomic(path, w.out);
 }
 
 std::unique_ptr<World> load_world(const std::string& path, const WorldOptions& options) {
-  std::string data = read_file(path);
+  const FileBytes file(path);
+  const char* data = file.data();
+  const size_t size = file.size();
   Header h;
-  if (data.size() < sizeof h) throw Error(path, "not a .clrt file (too short for the header)");
-  std::memcpy(&h, data.data(), sizeof h);
+  if (size < sizeof h) throw Error(path, "not a .clrt file (too short for the header)");
+  std::memcpy(&h, data, sizeof h);
   if (std::memcmp(h.magic, kMagic, 8) != 0) throw Error(path, "not a .clrt file (bad magic)");
   if (h.byte_order != kByteOrderMark) throw Error(path, "written on a machine of the other byte order");
   if (h.format_version != kFormatVersion)
@@ -276,14 +324,15 @@ std::unique_ptr<World> load_world(const std::string& path, const WorldOptions& o
       h.instance_size != sizeof(RtInstance))
     throw Error(path, "layout version " + std::to_string(h.layout_version) + " differs from this clrt's " +
                           std::to_string(kLayoutVersion) + "; rebuild it with clrt build");
-  if (h.payload_bytes != data.size() - sizeof h)
-    throw Error(path, "truncated or padded file (" + std::to_string(data.size() - sizeof h) + " payload bytes, header says " +
+  if (h.payload_bytes != size - sizeof h)
+    throw Error(path, "truncated or padded file (" + std::to_string(size - sizeof h) + " payload bytes, header says " +
                           std::to_string(h.payload_bytes) + ")");
-  if (fnv1a(data.data() + sizeof h, data.size() - sizeof h) != h.checksum) throw Error(path, "corrupt file (checksum mismatch)");
-  Reader r(data, sizeof h, path);
+  if (checksum(data + sizeof h, size - sizeof h) != h.checksum) throw Error(path, "corrupt file (checksum mismatch)");
+  Reader r(data, size, sizeof h, path);
   SceneDesc scene;
   try {
-    scene = scene_from_json(parse_json(r.raw(scene_json, "scene"), path));
+    const auto [text, length] = r.raw(scene_json, "scene");
+    scene = scene_from_json(parse_json(std::string(text, length), path));
   } catch (const json::exception& e) {
     throw Error(path, std::string("corrupt scene section: ") + e.what());
   }

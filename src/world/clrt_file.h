@@ -3,11 +3,13 @@
 /// tracing commands skip loading OBJ files and building. Layout:
 ///   header  magic "CLRTSCN\\0", format version, layout version (RT_LAYOUT_VERSION), byte-order
 ///           mark 0x01020304, sizeof(RtNode/RtTriangle/RtInstance), section count, payload
-///           bytes, FNV-1a 64 checksum of the payload
+///           bytes, XXH3-64 checksum of the payload (xxHash)
 ///   payload sections {uint32 tag, uint32 reserved, uint64 bytes, bytes...}: the scene as JSON
 ///           (instances with their double matrices, camera, lights, materials), then per mesh
 ///           positions, indices, corner normals, corner uvs, BLAS nodes, BLAS triangles,
-///           wide BVH nodes, triangle packets (format version 2).
+///           wide BVH nodes, triangle packets (format version 3: version 2 with the FNV-1a
+///           checksum is refused, saying to rebuild). Loading maps the file and copies each
+///           section once, into its array.
 /// No pointers; all integers little-endian. The TLAS is rebuilt on load (it is per frame).
 #include <memory>
 #include <string>
@@ -29,7 +31,7 @@ void save_world(const World& world, const std::string& path);
 /// ones about the loaded scene (its Scene::path becomes `path`).
 std::unique_ptr<World> load_world(const std::string& path, const WorldOptions& options = {});
 
-/// What a scene renders, as 16 hex digits independent of where its files lie: FNV-1a 64 over
+/// What a scene renders, as 16 hex digits independent of where its files lie: XXH3-64 over
 /// the scene section of a .clrt file less its paths (a texture and a per-frame file pattern
 /// count by file name), then each mesh's positions, indices, corner normals and uvs as loaded. A scene file, its copy in another
 /// directory and its .clrt file hash alike; tile renders record it so stitching can compare.
