@@ -31,6 +31,7 @@ TEST_CASE("embree vs oracle and host tracer: bunny") { skip_without_embree(); }
 TEST_CASE("embree vs oracle and host tracer: 50 mirrored, scaled, rotated instances") {
   skip_without_embree();
 }
+TEST_CASE("embree packets of 8 and 16 (the bench's peer rows) vs oracle and host tracer") { skip_without_embree(); }
 
 // What can be tested without Embree: the factory refuses with clrt's error.
 TEST_CASE("embree: factory without Embree") {
@@ -136,9 +137,9 @@ double obliquity(const World& world, const RtRay& r, uint32_t instance, uint32_t
 /// comparison with the oracle is test_host_tracer's) and at most max_differ of the rays;
 /// barycentrics against the host's; any-hit against closest-hit.
 void check_world(const World& world, const std::vector<RtRay>& rays, const std::string& what,
-                 double max_differ) {
+                 double max_differ, int packet = 1) {
   test::Oracle oracle(world);
-  EmbreeTracer embree(world, 0);
+  EmbreeTracer embree(world, 0, false, packet);
   HostTracer host;
   host.set_scene(world.buffers());
   std::vector<RtHit> eh, hh;
@@ -210,6 +211,21 @@ TEST_CASE("embree vs oracle and host tracer: 50 mirrored, scaled, rotated instan
   for (uint32_t m = 0; m < 2; ++m)
     check_world(world, test::test_rays(world.scene().meshes[m], oracle.bounds(), 50000, 99 + m),
                 "instances test rays (mesh " + std::to_string(m) + ")", 0.06);
+}
+
+TEST_CASE("embree packets of 8 and 16 (the bench's peer rows) vs oracle and host tracer") {
+  World bunny(load_scene(test::cached_mesh("bunny.obj")));
+  World instances(instanced_scene());
+  for (int packet : {8, 16}) {
+    const std::string k = " (packets of " + std::to_string(packet) + ")";
+    check_world(bunny, camera_rays(bunny.scene(), 320, 180), "bunny camera rays" + k, 1e-3, packet);
+    check_world(instances, camera_rays(instances.scene(), 320, 180), "instances camera rays" + k, 1e-3, packet);
+    test::Oracle oracle(instances);
+    check_world(instances, test::test_rays(instances.scene().meshes[0], oracle.bounds(), 20000, 7), "instances test rays" + k,
+                0.06, packet);
+  }
+  CHECK(EmbreeTracer(bunny, 1, false, 8).name().find("packets of 8") != std::string::npos);
+  CHECK_THROWS_AS(EmbreeTracer(bunny, 1, false, 4), Error);
 }
 
 TEST_CASE("embree: factory, name and build times") {

@@ -162,7 +162,11 @@ std::vector<std::unique_ptr<Tracer>> make_tracers(const BenchOptions& o, const W
                                        {"RT_PLAIN_SLAB", "RT_PLAIN_TRIANGLE"}})
       t.push_back(std::make_unique<ClTracer>(context, true, "trace.cl", d, Layout::binary));
   }
-  if (o.embree && embree_available()) t.push_back(make_embree_tracer(world, o.threads));
+  if (o.embree && embree_available()) {
+    // Embree's single-ray API, and its packet API over consecutive rays of the set (a scan
+    // line's camera rays, the shadow rays of neighbouring hits), the coherent flag set.
+    for (int packet : {1, 8, 16}) t.push_back(make_embree_tracer(world, o.threads, false, packet));
+  }
   return t;
 }
 

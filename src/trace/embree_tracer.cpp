@@ -12,7 +12,7 @@ namespace clrt {
 
 bool embree_available() { return false; }
 
-std::unique_ptr<Tracer> make_embree_tracer(const World&, int, bool) {
+std::unique_ptr<Tracer> make_embree_tracer(const World&, int, bool, int) {
   throw Error("embree", "clrt was built without Embree (CMake did not find libembree-dev 3)");
 }
 
@@ -20,8 +20,8 @@ std::unique_ptr<Tracer> make_embree_tracer(const World&, int, bool) {
 
 bool embree_available() { return true; }
 
-std::unique_ptr<Tracer> make_embree_tracer(const World& world, int threads, bool high) {
-  return std::make_unique<EmbreeTracer>(world, threads, high);
+std::unique_ptr<Tracer> make_embree_tracer(const World& world, int threads, bool high, int packet) {
+  return std::make_unique<EmbreeTracer>(world, threads, high, packet);
 }
 
 namespace {
@@ -62,8 +62,9 @@ RTCRay embree_ray(const RtRay& r) {
 
 }  // namespace
 
-EmbreeTracer::EmbreeTracer(const World& world, int threads, bool high)
-    : threads_(int(thread_count(threads))), high_(high) {
+EmbreeTracer::EmbreeTracer(const World& world, int threads, bool high, int packet)
+    : threads_(int(thread_count(threads))), high_(high), packet_(packet) {
+  if (packet != 1 && packet != 8 && packet != 16) throw Error("embree", "packets of 1, 8 or 16 rays, not " + std::to_string(packet));
   try {
     build(world);
   } catch (...) {
@@ -184,8 +185,93 @@ void EmbreeTracer::build(const World& world) {
 }
 
 std::string EmbreeTracer::name() const {
-  return std::string("embree ") + RTC_VERSION_STRING + (high_ ? " high" : "") + " (" + std::to_string(threads_) +
+  return std::string("embree ") + RTC_VERSION_STRING + (high_ ? " high" : "") +
+         (packet_ > 1 ? ", packets of " + std::to_string(packet_) : std::string()) + " (" + std::to_string(threads_) +
          (threads_ == 1 ? " thread)" : " threads)");
+}
+
+namespace {
+
+/// Embree's packet types and calls by width.
+template <int K>
+struct Packet;
+template <>
+struct Packet<8> {
+  using RayHit = RTCRayHit8;
+  using Ray = RTCRay8;
+  static void intersect(const int* valid, RTCScene s, RTCIntersectContext* c, RayHit* r) { rtcIntersect8(valid, s, c, r); }
+  static void occluded(const int* valid, RTCScene s, RTCIntersectContext* c, Ray* r) { rtcOccluded8(valid, s, c, r); }
+};
+template <>
+struct Packet<16> {
+  using RayHit = RTCRayHit16;
+  using Ray = RTCRay16;
+  static void intersect(const int* valid, RTCScene s, RTCIntersectContext* c, RayHit* r) { rtcIntersect16(valid, s, c, r); }
+  static void occluded(const int* valid, RTCScene s, RTCIntersectContext* c, Ray* r) { rtcOccluded16(valid, s, c, r); }
+};
+
+/// Lane l of a packet's ray fields from a clrt ray (as embree_ray does for one ray).
+template <typename R>
+void put_lane(R& r, int l, const RtRay& ray) {
+  r.org_x[l] = ray.o_x, r.org_y[l] = ray.o_y, r.org_z[l] = ray.o_z, r.tnear[l] = ray.tmin;
+  r.dir_x[l] = ray.d_x, r.dir_y[l] = ray.d_y, r.dir_z[l] = ray.d_z, r.time[l] = 0;
+  r.tfar[l] = ray.tmax, r.mask[l] = ~0u, r.id[l] = unsigned(l), r.flags[l] = 0;
+}
+
+}  // namespace
+
+template <int K>
+void EmbreeTracer::closest_packets(RaySpan rays, size_t b, size_t e, std::vector<RtHit>& hits) const {
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  for (size_t first = b; first < e; first += K) {
+    alignas(64) typename Packet<K>::RayHit rh;
+    alignas(64) int valid[K];
+    const int n = int(std::min<size_t>(K, e - first));
+    for (int l = 0; l < K; ++l) {
+      const RtRay& ray = rays[first + size_t(l < n ? l : 0)];
+      valid[l] = l < n ? -1 : 0;
+      put_lane(rh.ray, l, ray);
+      rh.hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;
+      rh.hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;
+    }
+    Packet<K>::intersect(valid, top_, &context, &rh);
+    for (int l = 0; l < n; ++l) {
+      RtHit& h = hits[first + size_t(l)];
+      h = RtHit{};
+      if (rh.hit.geomID[l] == RTC_INVALID_GEOMETRY_ID) {
+        h.t = INFINITY;
+        h.instance_id = h.prim_id = RT_INVALID;
+        continue;
+      }
+      h.t = rh.ray.tfar[l], h.u = rh.hit.u[l], h.v = rh.hit.v[l];
+      h.instance_id = rh.hit.instID[0][l] != RTC_INVALID_GEOMETRY_ID ? rh.hit.instID[0][l] : rh.hit.geomID[l];
+      h.prim_id = rh.hit.primID[l];
+    }
+  }
+}
+
+template <int K>
+void EmbreeTracer::occluded_packets(RaySpan rays, size_t b, size_t e, std::vector<uint8_t>& occ) const {
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  // Embree 3.13.5's coherent 16-wide occlusion walk never returned on the mixed scene's shadow
+  // rays (rtcOccluded16 spinning; the 8-wide one and rtcIntersect16 return): 16-wide occlusion
+  // goes without the coherent flag.
+  context.flags = K == 16 ? RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT : RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  for (size_t first = b; first < e; first += K) {
+    alignas(64) typename Packet<K>::Ray r;
+    alignas(64) int valid[K];
+    const int n = int(std::min<size_t>(K, e - first));
+    for (int l = 0; l < K; ++l) {
+      const RtRay& ray = rays[first + size_t(l < n ? l : 0)];
+      valid[l] = l < n ? -1 : 0;
+      put_lane(r, l, ray);
+    }
+    Packet<K>::occluded(valid, top_, &context, &r);
+    for (int l = 0; l < n; ++l) occ[first + size_t(l)] = valid[l] && r.tfar[l] == -INFINITY ? 1 : 0;
+  }
 }
 
 RtHit EmbreeTracer::closest(const RtRay& ray) const {
@@ -224,6 +310,8 @@ void EmbreeTracer::closest(RaySpan rays, std::vector<RtHit>& hits) {
   Timer timer;
   hits.resize(rays.size());
   parallel_for(rays.size(), threads_, [&](size_t b, size_t e) {
+    if (packet_ == 8) return closest_packets<8>(rays, b, e, hits);
+    if (packet_ == 16) return closest_packets<16>(rays, b, e, hits);
     for (size_t i = b; i < e; ++i) hits[i] = closest(rays[i]);
   });
   timings_ = {timer.ms(), 0, {}};
@@ -233,6 +321,8 @@ void EmbreeTracer::occluded(RaySpan rays, std::vector<uint8_t>& occ) {
   Timer timer;
   occ.resize(rays.size());
   parallel_for(rays.size(), threads_, [&](size_t b, size_t e) {
+    if (packet_ == 8) return occluded_packets<8>(rays, b, e, occ);
+    if (packet_ == 16) return occluded_packets<16>(rays, b, e, occ);
     for (size_t i = b; i < e; ++i) occ[i] = occluded(rays[i]) ? 1 : 0;
   });
   timings_ = {timer.ms(), 0, {}};

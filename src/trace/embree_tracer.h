@@ -22,7 +22,10 @@ namespace clrt {
 /// Embree or Embree fails.
 /// With `high`, Embree's BLASes are built at RTC_BUILD_QUALITY_HIGH (spatial splits) instead of
 /// its default, medium.
-std::unique_ptr<Tracer> make_embree_tracer(const World& world, int threads = 0, bool high = false);
+/// With `packet` 8 or 16, rays go to Embree's packet API (rtcIntersect8/16, rtcOccluded8/16)
+/// in groups of that many consecutive rays of the batch, with the coherent context flag: the
+/// mode Embree's users take for camera rays and shadow rays towards one light.
+std::unique_ptr<Tracer> make_embree_tracer(const World& world, int threads = 0, bool high = false, int packet = 1);
 
 #ifdef CLRT_HAVE_EMBREE
 
@@ -35,7 +38,8 @@ std::unique_ptr<Tracer> make_embree_tracer(const World& world, int threads = 0, 
 /// the vertices and indices and does not refer to the World after construction.
 class EmbreeTracer : public Tracer {
  public:
-  explicit EmbreeTracer(const World& world, int threads = 0, bool high = false);
+  /// packet: 1 (rtcIntersect1), 8 or 16 (see make_embree_tracer).
+  explicit EmbreeTracer(const World& world, int threads = 0, bool high = false, int packet = 1);
   ~EmbreeTracer() override;
   EmbreeTracer(const EmbreeTracer&) = delete;
   EmbreeTracer& operator=(const EmbreeTracer&) = delete;
@@ -45,9 +49,10 @@ class EmbreeTracer : public Tracer {
   void set_scene(const SceneBuffers&) override {}
   /// Embree holds its own copy of the world it was made for.
   bool holds(const SceneBuffers&) const override { return true; }
-  /// rtcIntersect1 per ray. u, v are Embree's barycentrics, which are clrt's; steps is 0.
+  /// rtcIntersect1 per ray, or the packet calls. u, v are Embree's barycentrics, which are
+  /// clrt's; steps is 0.
   void closest(RaySpan rays, std::vector<RtHit>& hits) override;
-  /// rtcOccluded1 per ray.
+  /// rtcOccluded1 per ray, or the packet calls.
   void occluded(RaySpan rays, std::vector<uint8_t>& occluded) override;
   /// Single-ray entry points (no threads).
   RtHit closest(const RtRay& ray) const;
@@ -70,8 +75,15 @@ class EmbreeTracer : public Tracer {
   void check(const char* what);
   static void on_error(void* self, RTCError code, const char* message);
 
+  /// Rays [b, e) of a batch through the packet API, K at a time.
+  template <int K>
+  void closest_packets(RaySpan rays, size_t b, size_t e, std::vector<RtHit>& hits) const;
+  template <int K>
+  void occluded_packets(RaySpan rays, size_t b, size_t e, std::vector<uint8_t>& occ) const;
+
   int threads_;
   bool high_;
+  int packet_ = 1;
   RTCDevice device_ = nullptr;
   RTCScene top_ = nullptr;
   std::vector<RTCScene> mesh_scenes_;           ///< per mesh; null when single or empty
