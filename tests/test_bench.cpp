@@ -244,15 +244,19 @@ TEST_CASE("bench_scene (clrt/bench.h): the report's tracers and ray kinds, and e
   }
   expected.push_back("host double");
   const bool embree = clrt::embree_available();
-  REQUIRE(r["tracers"].size() == expected.size() + (embree ? 1 : 0));
+  // Embree: its single-ray API, then its packets of 8 and 16.
+  const std::vector<std::string> peers = {"(", ", packets of 8 (", ", packets of 16 ("};
+  REQUIRE(r["tracers"].size() == expected.size() + (embree ? peers.size() : 0));
   for (size_t i = 0; i < r["tracers"].size(); ++i) {
     const nlohmann::json& t = r["tracers"][i];
     const std::string name = t["name"].get<std::string>();
     INFO("tracer " << name);
-    if (i < expected.size())
+    if (i < expected.size()) {
       CHECK(name.rfind(expected[i], 0) == 0);
-    else
+    } else {
       CHECK(name.rfind("embree", 0) == 0);
+      CHECK(name.find(peers[i - expected.size()]) != std::string::npos);
+    }
     REQUIRE(t["kinds"].size() == 3);
     CHECK(t["kinds"]["camera"]["rays"].get<size_t>() == camera.size());
     CHECK(t["kinds"]["shadow"]["rays"].get<size_t>() == sec.shadow.size());
