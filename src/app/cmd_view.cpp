@@ -8,9 +8,8 @@
 namespace clrt {
 
 void add_view(CLI::App& app) {
-  auto* cmd = app.add_subcommand(
-      "view", std::string("show a scene in a window, rendered live and refined while the camera is still\n\n") +
-                  view_controls() + "\n" + view_script_help());
+  auto* cmd = app.add_subcommand("view", "show a scene in a window, rendered live and refined while the camera is still");
+  cmd->footer(std::string("\n") + view_controls() + "\n" + view_script_help());
   auto args = std::make_shared<SceneArgs>();
   auto dev = std::make_shared<DeviceArgs>();
   auto o = std::make_shared<ViewOptions>();
