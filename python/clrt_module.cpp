@@ -456,13 +456,14 @@ py::array_t<bool> occluded_records(PyScene& s, DeviceBox& box, const RayInput* i
 }
 
 py::array render(PyScene& s, int width, int height, int spp, int64_t seed, int depth, py::handle device,
-                 bool srgb, py::handle tile) {
+                 bool srgb, py::handle tile, int64_t first_sample) {
   clrt::RenderOptions o;
   o.width = int(range_input(width, "width", 1, 16384));
   o.height = int(range_input(height, "height", 1, 16384));
   o.spp = int(range_input(spp, "spp", 1, 4096));
   o.seed = uint32_t(range_input(seed, "seed", 0, int64_t(std::numeric_limits<uint32_t>::max())));
   o.max_depth = int(range_input(depth, "depth", 0, 16));
+  o.first_sample = int(range_input(first_sample, "first_sample", 0, int64_t(std::numeric_limits<int>::max()) - o.spp));
   if (!tile.is_none()) {
     CArray<int64_t> t = convert<int64_t>(real_input(tile, "tile"), "tile");
     check_shape(t, "tile", {4}, "(4,) = (x, y, width, height)");
@@ -948,8 +949,8 @@ PYBIND11_MODULE(clrt, m) {
           "occluded_rays(rays, device='auto') -> numpy.ndarray\n\noccluded() for (N, 8) ray records, as "
           "intersect_rays.")
       .def("render", &render, "width"_a, "height"_a, "spp"_a = 1, "seed"_a = 1, "depth"_a = 3,
-           "device"_a = "auto", "srgb"_a = false, "tile"_a = py::none(),
-           "render(width, height, spp=1, seed=1, depth=3, device='auto', srgb=False, tile=None) -> "
+           "device"_a = "auto", "srgb"_a = false, "tile"_a = py::none(), "first_sample"_a = 0,
+           "render(width, height, spp=1, seed=1, depth=3, device='auto', srgb=False, tile=None, first_sample=0) -> "
            "numpy.ndarray\n\n"
            "Renders the scene's camera view: an (H, W, 3) array, rows top to bottom, of linear RGB float32, "
            "or with "
@@ -957,5 +958,7 @@ PYBIND11_MODULE(clrt, m) {
            "jitter "
            "seed; depth: mirror bounces; tile: (x, y, width, height) renders only that part of the image, as "
            "clrt "
-           "render --tile does (the result is that size).");
+           "render --tile does (the result is that size); first_sample: the index of the first sample, so that "
+           "renders of samples 0 .. N-1 one at a time, summed in order in float32 and times float32(1 / N), equal "
+           "render(spp=N) bit for bit (a progressive view).");
 }

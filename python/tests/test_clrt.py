@@ -518,6 +518,25 @@ def test_render_equals_command_line(tmp_path):
         np.testing.assert_array_equal(scene.render(WIDTH, HEIGHT, spp=2, device="cl", srgb=True), srgb)
 
 
+def test_progressive_samples_sum_to_the_render():
+    """Samples rendered one at a time (first_sample), summed in order in float32 and scaled once,
+    are render(spp=N) bit for bit, on the host and on OpenCL: what clrt view accumulates."""
+    scene = clrt.Scene.load(scene_path("mixed.json"))
+    n = 5
+    for device in ["host"] + (["cl"] if cl_available() else []):
+        total = np.zeros((HEIGHT, WIDTH, 3), dtype=np.float32)
+        for k in range(n):
+            total += scene.render(WIDTH, HEIGHT, device=device, first_sample=k)
+        want = scene.render(WIDTH, HEIGHT, spp=n, device=device)
+        np.testing.assert_array_equal(total * np.float32(1.0 / n), want,
+                                      err_msg=f"{device}: the summed samples differ from spp={n}")
+        # Sample 0 through the pixel centres is the one-sample render; later samples differ from it.
+        assert not np.array_equal(scene.render(WIDTH, HEIGHT, device=device, first_sample=1),
+                                  scene.render(WIDTH, HEIGHT, device=device))
+    with pytest.raises(ValueError, match="first_sample"):
+        scene.render(WIDTH, HEIGHT, device="host", first_sample=-1)
+
+
 # (5) Input memory: contiguous float32 read in place, anything else converted, nothing written.
 
 
