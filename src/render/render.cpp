@@ -109,7 +109,7 @@ float srgb_encode(float c) {
 
 namespace {
 
-RtShade shade_params(const SceneDesc& scene, const ShadeBuffers& sb, size_t pixels, int spp) {
+RtShade shade_params(const SceneDesc& scene, const ShadeBuffers& sb, size_t pixels) {
   RtShade sh{};
   sh.light_count = uint32_t(sb.lights.size());
   sh.pixel_count = uint32_t(pixels);
@@ -118,7 +118,6 @@ RtShade shade_params(const SceneDesc& scene, const ShadeBuffers& sb, size_t pixe
   sh.sky_bottom_r = float(scene.sky_bottom.x), sh.sky_bottom_g = float(scene.sky_bottom.y);
   sh.sky_bottom_b = float(scene.sky_bottom.z);
   sh.weight = 1.0f;  // samples are summed, and the sum scaled by 1/spp once (to_image)
-  (void)spp;
   return sh;
 }
 
@@ -175,7 +174,7 @@ Image Renderer::render_host(const World& world, const ShadeBuffers& sb, const Re
   RtCamera cam = make_camera(scene.camera, opt.width, opt.height);
   const PixelRect r = opt.region();
   const size_t n = r.pixel_count(), L = sb.lights.size();
-  RtShade sh = shade_params(scene, sb, n, opt.spp);
+  RtShade sh = shade_params(scene, sb, n);
   sh.width = uint32_t(r.width);
   const SceneBuffers& bufs = world.buffers();
   RtShadeView v{bufs.tris.data(), bufs.instances.data(), sb.world_from_object.data(), data_or_null(sb.attribs),
@@ -277,7 +276,7 @@ Image Renderer::KernelPath::render(const World& world, const ShadeBuffers& sb, C
   ClContext& cl = tracer->context();
   const PixelRect r = opt.region();
   const size_t n = r.pixel_count(), L = sb.lights.size();
-  RtShade sh = shade_params(scene, sb, n, opt.spp);
+  RtShade sh = shade_params(scene, sb, n);
   sh.width = uint32_t(r.width);
   RtCamera cam = make_camera(scene.camera, opt.width, opt.height);
   Timer t;

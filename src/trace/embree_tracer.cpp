@@ -218,6 +218,18 @@ void put_lane(R& r, int l, const RtRay& ray) {
   r.tfar[l] = ray.tmax, r.mask[l] = ~0u, r.id[l] = unsigned(l), r.flags[l] = 0;
 }
 
+/// Fills a packet with rays [first, min(first + K, e)) and its valid mask; the lanes past the
+/// end repeat the first ray, masked off. Returns the number of rays in it.
+template <int K, typename R>
+int fill_packet(R& r, int (&valid)[K], RaySpan rays, size_t first, size_t e) {
+  const int n = int(std::min<size_t>(K, e - first));
+  for (int l = 0; l < K; ++l) {
+    valid[l] = l < n ? -1 : 0;
+    put_lane(r, l, rays[first + size_t(l < n ? l : 0)]);
+  }
+  return n;
+}
+
 }  // namespace
 
 template <int K>
@@ -228,14 +240,8 @@ void EmbreeTracer::closest_packets(RaySpan rays, size_t b, size_t e, std::vector
   for (size_t first = b; first < e; first += K) {
     alignas(64) typename Packet<K>::RayHit rh;
     alignas(64) int valid[K];
-    const int n = int(std::min<size_t>(K, e - first));
-    for (int l = 0; l < K; ++l) {
-      const RtRay& ray = rays[first + size_t(l < n ? l : 0)];
-      valid[l] = l < n ? -1 : 0;
-      put_lane(rh.ray, l, ray);
-      rh.hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;
-      rh.hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;
-    }
+    const int n = fill_packet<K>(rh.ray, valid, rays, first, e);
+    for (int l = 0; l < K; ++l) rh.hit.geomID[l] = rh.hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;
     Packet<K>::intersect(valid, top_, &context, &rh);
     for (int l = 0; l < n; ++l) {
       RtHit& h = hits[first + size_t(l)];
@@ -263,12 +269,7 @@ void EmbreeTracer::occluded_packets(RaySpan rays, size_t b, size_t e, std::vecto
   for (size_t first = b; first < e; first += K) {
     alignas(64) typename Packet<K>::Ray r;
     alignas(64) int valid[K];
-    const int n = int(std::min<size_t>(K, e - first));
-    for (int l = 0; l < K; ++l) {
-      const RtRay& ray = rays[first + size_t(l < n ? l : 0)];
-      valid[l] = l < n ? -1 : 0;
-      put_lane(r, l, ray);
-    }
+    const int n = fill_packet<K>(r, valid, rays, first, e);
     Packet<K>::occluded(valid, top_, &context, &r);
     for (int l = 0; l < n; ++l) occ[first + size_t(l)] = valid[l] && r.tfar[l] == -INFINITY ? 1 : 0;
   }

@@ -6,8 +6,6 @@
 #include <clrt/files.h>
 
 #include <algorithm>
-#include <array>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -301,7 +299,6 @@ struct ScriptEvent {
   double a = 0, b = 0;  ///< frames / seconds / drag dx, dy / notches
   int key = 0;
   bool shift = false;
-  int line = 0;
 };
 
 int key_of(const std::string& name) {
@@ -327,7 +324,6 @@ std::vector<ScriptEvent> read_script(const std::string& path) {
     if (!(words >> verb)) continue;
     const std::string where = path + ":" + std::to_string(n);
     ScriptEvent e;
-    e.line = n;
     auto number = [&](double& v, double lo, double hi, const char* what) {
       if (!(words >> v) || !(v >= lo && v <= hi))
         throw Error(where, std::string("'") + verb + "' needs " + what);
