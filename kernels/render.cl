@@ -51,7 +51,7 @@ __kernel void rt_shade_kernel(__global const RtTriangle* tris, __global const Rt
   rt_shade_slot(i, v, &sh, last_bounce, rays, hits, weight, accum, shadow, shadow_w);
   /* Statistics: shadow rays and reflection rays this slot emitted. */
   uint emitted = 0;
-  for (uint l = 0; l < sh.light_count; ++l) emitted += shadow_w[4 * (i * sh.light_count + l) + 3] != 0.0f ? 1u : 0u;
+  for (uint l = 0; l < sh.light_count; ++l) emitted += shadow_w[4 * rt_shadow_slot(&sh, i, l) + 3] != 0.0f ? 1u : 0u;
   if (emitted) atomic_add(counters, emitted);
   if (weight[4 * i + 3] != 0.0f) atomic_inc(counters + 1);
 }

@@ -92,17 +92,21 @@ RT_FN RtV3 rt_sample_texture(RT_GLOBAL const uint* texels, RT_GLOBAL const RtMat
 }
 #endif
 
+/// Slot of pixel slot i's shadow ray to light l: light by light (all of light 0's, then light
+/// 1's), so that consecutive shadow rays go to one light and the host walks them as packets.
+RT_FN uint rt_shadow_slot(const RtShade* sh, uint i, uint l) { return l * sh->pixel_count + i; }
+
 /// Shades ray slot i after its closest hit: adds ambient (or sky) light times the slot's
 /// weight to accum[pixel], writes one shadow ray per light with its potential contribution
-/// (shadow_w[4 (i L + l)] = rgb, active), and for mirrors the reflection ray in rays[i] with
+/// (shadow_w[4 k] = rgb, active, k = rt_shadow_slot(i, l)), and for mirrors the reflection ray in rays[i] with
 /// the weight for the next bounce; otherwise deactivates the slot.
 RT_FN void rt_shade_slot(uint i, RtShadeView v, const RtShade* sh, int last_bounce, RT_GLOBAL RtRay* rays,
                          RT_GLOBAL const RtHit* hits, RT_GLOBAL float* weight, RT_GLOBAL float* accum,
                          RT_GLOBAL RtRay* shadow, RT_GLOBAL float* shadow_w) {
   uint L = sh->light_count;
   for (uint l = 0; l < L; ++l) {
-    shadow_w[4 * (i * L + l) + 3] = 0.0f;
-    shadow[i * L + l].tmin = INFINITY; /* an invalid ray: traced as a miss at no cost */
+    shadow_w[4 * rt_shadow_slot(sh, i, l) + 3] = 0.0f;
+    shadow[rt_shadow_slot(sh, i, l)].tmin = INFINITY; /* an invalid ray: traced as a miss at no cost */
   }
   if (weight[4 * i + 3] == 0.0f) return;
   RtRay ray = rays[i];
@@ -167,7 +171,7 @@ RT_FN void rt_shade_slot(uint i, RtShadeView v, const RtShade* sh, int last_boun
     float dist2 = lt->type == 0u ? rt_dot3(to_l, to_l) : 1.0f;
     float ndl = rt_dot3(ns, rt_norm3(to_l));
     if (!(ndl > 0.0f) || rt_dot3(ng, to_l) <= 0.0f) continue;
-    uint k = i * L + l;
+    uint k = rt_shadow_slot(sh, i, l);
     shadow[k] = rt_leaving_ray(o, to_l, lt->type == 0u ? 1.0f - 1e-4f : INFINITY);
     float f = ndl / dist2;
     shadow_w[4 * k] = w.x * albedo.x * lt->r * f;
@@ -200,7 +204,7 @@ RT_FN void rt_shade_slot(uint i, RtShadeView v, const RtShade* sh, int last_boun
 RT_FN void rt_accumulate_slot(uint i, const RtShade* sh, RT_GLOBAL const uchar_t* occluded,
                               RT_GLOBAL const float* shadow_w, RT_GLOBAL float* accum) {
   for (uint l = 0; l < sh->light_count; ++l) {
-    uint k = i * sh->light_count + l;
+    uint k = rt_shadow_slot(sh, i, l);
     if (shadow_w[4 * k + 3] == 0.0f || occluded[k]) continue;
     accum[4 * i] += shadow_w[4 * k];
     accum[4 * i + 1] += shadow_w[4 * k + 1];

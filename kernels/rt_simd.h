@@ -50,6 +50,20 @@ RT_FN int8 rt_iset8(int a, int b, int c, int d, int e, int f, int g, int h) { re
 RT_FN int8 rt_reverse8(int8 v) { return shuffle(v, (uint8)(7, 6, 5, 4, 3, 2, 1, 0)); }
 /// Eight 32-bit words of a node as an int vector.
 RT_FN int8 rt_load8u(RT_GLOBAL const uint* p) { return as_int8(vload8(0, p)); }
+/// Eight floats of a private array.
+RT_FN float8 rt_load8f(const float* p) { return vload8(0, p); }
+/// Sixteen lanes, for packets of sixteen rays.
+typedef float16 rt_float16;
+typedef int16 rt_int16;
+RT_FN float16 rt_splat16(float x) { return (float16)(x); }
+RT_FN int16 rt_isplat16(int x) { return (int16)(x); }
+RT_FN int16 rt_iset16(int a, int b, int c, int d, int e, int f, int g, int h, int i, int j, int k, int l, int m,
+                      int n, int o, int p) {
+  return (int16)(a, b, c, d, e, f, g, h, i, j, k, l, m, n, o, p);
+}
+RT_FN float16 rt_load16f(const float* p) { return vload16(0, p); }
+RT_FN uint rt_bits16(int16 m) { return rt_bits8(m.lo) | (rt_bits8(m.hi) << 8); }
+#define RT_SELECT16(a, b, m) select((a), (b), (m))
 #define RT_STORE8I(v, p) vstore8((v), 0, (p))
 #else
 #if defined(__SSE__)
@@ -124,6 +138,35 @@ RT_FN rt_int8 rt_load8u(const uint* p) {
   std::memcpy(&v, p, sizeof v);
   return v;
 }
+RT_FN rt_float8 rt_load8f(const float* p) {
+  rt_float8 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+/// Sixteen lanes, for packets of sixteen rays.
+typedef float rt_float16 __attribute__((vector_size(64)));
+typedef int rt_int16 __attribute__((vector_size(64)));
+RT_FN rt_float16 rt_splat16(float x) { return rt_float16{x, x, x, x, x, x, x, x, x, x, x, x, x, x, x, x}; }
+RT_FN rt_int16 rt_isplat16(int x) { return rt_int16{x, x, x, x, x, x, x, x, x, x, x, x, x, x, x, x}; }
+RT_FN rt_int16 rt_iset16(int a, int b, int c, int d, int e, int f, int g, int h, int i, int j, int k, int l, int m,
+                         int n, int o, int p) {
+  return rt_int16{a, b, c, d, e, f, g, h, i, j, k, l, m, n, o, p};
+}
+RT_FN rt_float16 rt_load16f(const float* p) {
+  rt_float16 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+RT_FN uint rt_bits16(rt_int16 m) {
+#if defined(__AVX512F__)
+  return uint(_mm512_cmplt_epi32_mask(reinterpret_cast<__m512i>(m), _mm512_setzero_si512()));
+#else
+  uint b = 0;
+  for (int i = 0; i < 16; ++i) b |= (m[i] < 0 ? 1u : 0u) << i;
+  return b;
+#endif
+}
+#define RT_SELECT16(a, b, m) ((m) ? (b) : (a))
 #define RT_STORE8I(v, p) std::memcpy((p), &(v), 32)
 #endif
 

@@ -35,12 +35,14 @@ void check_mesh(const char* file, size_t ray_count) {
   if (quality == BuildQuality::fast) layouts = {Layout::wide};
   if (quality == BuildQuality::high) layouts = {Layout::binary, Layout::wide};
   for (Layout layout : layouts) {
-  HostTracer tracer(Precision::single, 0, layout);
+  for (Packets packets : {Packets::off, Packets::on}) {
+  if (packets == Packets::on && layout != Layout::wide) continue;
+  HostTracer tracer(Precision::single, 0, layout, packets);
   tracer.set_scene(world.buffers());
   std::vector<RtHit> hits;
   tracer.closest(rays, hits);
   test::Comparison c = test::compare_with_oracle(*oracle, rays, hits, expected);
-  MESSAGE(std::string(file) << " (" << std::string(quality_name(quality)) << " build, " << std::string(layout_name(layout)) << " layout): " << c.summary());
+  MESSAGE(std::string(file) << " (" << std::string(quality_name(quality)) << " build, " << std::string(layout_name(layout)) << " layout, packets " << packets_name(packets) << "): " << c.summary());
   CHECK_MESSAGE(c.ok(), c.summary());
   // Any-hit agrees with closest-hit on every ray.
   std::vector<uint8_t> occ;
@@ -48,6 +50,7 @@ void check_mesh(const char* file, size_t ray_count) {
   size_t disagree = 0;
   for (size_t i = 0; i < rays.size(); ++i) disagree += (occ[i] != 0) != (hits[i].instance_id != RT_INVALID);
   CHECK_MESSAGE(disagree == 0, disagree << " rays where any-hit and closest-hit disagree");
+  }
   }
   }
 }

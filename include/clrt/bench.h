@@ -72,8 +72,9 @@ std::string bench_convergence(const BenchOptions& options, Device& device);
 /// rays) as the double-precision reference finds them: from each hit, a shadow ray to every
 /// light it faces and one cosine-weighted diffuse bounce (seeded by the primary ray's index),
 /// both leaving from the Waechter-Binder offset origin (Ray Tracing Gems, ch. 6), so that they
-/// do not hit the triangle they leave. These are the rays of `clrt rays --kind shadow|diffuse`
-/// and of bench_scene.
+/// do not hit the triangle they leave. Shadow rays come light by light (every ray to the first
+/// light, then to the next), so consecutive ones share a light. These are the rays of
+/// `clrt rays --kind shadow|diffuse` and of bench_scene.
 struct SecondaryRays {
   std::vector<Ray> shadow;                ///< trace with Device::any: occluded means in shadow
   std::vector<uint32_t> shadow_primary;   ///< per shadow ray: the index of the primary ray it starts from

@@ -241,6 +241,8 @@ struct DeviceOptions {
   int threads = 0;  ///< host threads (0: all cores)
   /// The BVH layout; unset: wide (measured fastest, README "Performance").
   std::optional<Layout> layout;
+  /// The host tracer's packet walk (types.h Packets); OpenCL devices trace single rays.
+  Packets packets = Packets::automatic;
 };
 
 /// Where rays are traced: "host" (the host tracer on CPU threads), "cl" (the best OpenCL
@@ -284,6 +286,9 @@ class Device {
   double prepare(const Scene& scene);
   /// The trace kernels' switches for the scene last traced ("" on the host).
   std::string kernel_variant() const;
+  /// How the host tracer walked the last batch and why: "packets of 8 (coherent: 98% of 256
+  /// sampled groups)", "single rays (...)"; "" on OpenCL devices and before the first batch.
+  std::string walk() const;
   /// The last kernel program build, in ms (0 on the host or when it was reused).
   double compile_ms() const;
 

@@ -20,6 +20,11 @@ Layout parse_layout(const std::string& name, const std::string& argument = "layo
 /// Why the default layout (wide, for every device) is the default: the measurement it rests on.
 const char* default_layout_reason();
 
+/// "auto", "on", "off".
+const char* packets_name(Packets packets);
+std::vector<std::string> packets_names();
+Packets parse_packets(const std::string& name, const std::string& argument = "packets");
+
 /// "fast", "medium", "high".
 const char* quality_name(BuildQuality quality);
 std::vector<std::string> quality_names();

@@ -22,7 +22,8 @@ static_assert(kInvalidId == RT_INVALID, "one invalid id");
 namespace {
 
 /// The tracer a device spec names (host, auto, cl, cl:P:D), and why it was chosen.
-std::unique_ptr<Tracer> make_tracer(const std::string& spec, int threads, Layout layout, std::string& why) {
+std::unique_ptr<Tracer> make_tracer(const std::string& spec, int threads, Layout layout, Packets packets,
+                                    std::string& why) {
   if (threads < 0) throw Error("threads", std::to_string(threads) + " is negative (0: all cores)");
   const DeviceSpec asked = parse_device_spec(spec);
   if (asked.kind == DeviceSpec::Kind::host) {
@@ -39,7 +40,7 @@ std::unique_ptr<Tracer> make_tracer(const std::string& spec, int threads, Layout
     why = context->why();
     return std::make_unique<ClTracer>(context, false, "trace.cl", std::vector<std::string>{}, layout);
   }
-  return std::make_unique<HostTracer>(Precision::single, threads, layout);
+  return std::make_unique<HostTracer>(Precision::single, threads, layout, packets);
 }
 
 }  // namespace
@@ -101,7 +102,7 @@ const World& Device::Impl::bind(const Scene& scene, const char* what) {
 Device::Device(const std::string& spec, const DeviceOptions& options) : impl_(std::make_unique<Impl>()) {
   Impl& im = *impl_;
   im.layout = options.layout.value_or(Layout::wide);
-  im.tracer = make_tracer(spec, options.threads, im.layout, im.why);
+  im.tracer = make_tracer(spec, options.threads, im.layout, options.packets, im.why);
 }
 
 Device::~Device() = default;
@@ -155,6 +156,11 @@ double Device::prepare(const Scene& scene) {
 std::string Device::kernel_variant() const {
   auto* cl = dynamic_cast<const ClTracer*>(impl_->tracer.get());
   return cl ? cl->variant().describe() : "";
+}
+
+std::string Device::walk() const {
+  auto* host = dynamic_cast<const HostTracer*>(impl_->tracer.get());
+  return host ? host->walk() : "";
 }
 
 double Device::compile_ms() const {

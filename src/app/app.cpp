@@ -96,6 +96,9 @@ void DeviceArgs::add(CLI::App* cmd) {
   cmd->add_option("--layout", layout, "BVH layout binary|wide|compressed|auto (binary: the reference tree; wide: 8-wide nodes and 4-triangle packets; compressed: the wide nodes with 8-bit child boxes; auto: wide, measured faster)")
       ->capture_default_str()
       ->check(CLI::IsMember(with_choice(layout_names(), "auto")));
+  cmd->add_option("--packets", packets, "host tracer, wide layout: auto (packets of 8 rays for batches found coherent, such as camera rays and shadow rays toward one light), on or off (single rays); the same hits in every mode")
+      ->capture_default_str()
+      ->check(CLI::IsMember(packets_names()));
 }
 
 Layout DeviceArgs::resolved_layout() const { return layout == "auto" ? Layout::wide : parse_layout(layout, "--layout"); }
@@ -104,6 +107,7 @@ Device DeviceArgs::make(bool announce) const {
   DeviceOptions o;
   o.threads = threads;
   if (layout != "auto") o.layout = parse_layout(layout, "--layout");
+  o.packets = parse_packets(packets, "--packets");
   Device d(device, o);
   if (announce) {
     std::printf("device: %s (%s)\n", d.name().c_str(), d.why().c_str());

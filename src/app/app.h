@@ -42,6 +42,7 @@ struct SceneArgs {
 struct DeviceArgs {
   std::string device = "auto";
   std::string layout = "auto";
+  std::string packets = "auto";
   int threads = 0;
   void add(CLI::App* cmd);
   /// The device chosen: host, an OpenCL device, or for auto the one the library ranks first

@@ -42,6 +42,7 @@ std::vector<T> trace_passes(Device& device, const std::vector<Ray>& rays, int re
       std::printf("%zu rays, %strace %.2f ms (transfers %.2f ms), %s Mrays/s\n", rays.size(),
                   reps ? "first pass: " : "", t.kernel_ms, t.transfer_ms, mrays(rays.size(), t.kernel_ms).c_str());
       print_clock_note(t.clock_note);
+      if (!device.walk().empty()) std::printf("walk: %s\n", device.walk().c_str());
       continue;
     }
     kernel.push_back(t.kernel_ms);

@@ -17,6 +17,7 @@
 #include "trace/cl_tracer.h"
 #include "trace/embree_tracer.h"
 #include "trace/host_tracer.h"
+#include "world/clrt_file.h"
 
 namespace clrt {
 
@@ -224,9 +225,10 @@ json bench_scene_json(const std::string& path, const BenchOptions& o) {
   json out;
   out["scene"] = path;
   Timer load;
-  SceneDesc scene = load_scene(path);
+  std::unique_ptr<World> loaded =
+      ends_with(path, ".clrt") ? load_world(path) : std::make_unique<World>(load_scene(path));
+  World& world = *loaded;
   out["load_ms"] = load.ms();
-  World world(std::move(scene));
   const TlasFrames frames = time_tlas_frames(world, o.reps);
   out["tlas_frames"] = frames.ms.size();
   const SceneBuffers& sb = world.buffers();

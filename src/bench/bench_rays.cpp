@@ -21,21 +21,26 @@ Secondary secondary_rays(const World& world, const RaySet& camera, bool bare) {
   s.shadow.kind = "shadow", s.shadow0.kind = "shadow0";
   s.shadow.occlusion = s.shadow0.occlusion = true;
   s.diffuse.kind = "diffuse", s.diffuse0.kind = "diffuse0";
-  for (size_t i = 0; i < camera.rays.size(); ++i) {
-    const ExactHit& e = camera.ref[i];
-    if (e.instance_id == RT_INVALID) continue;
-    SurfacePoint sp = surface_point(world, camera.rays[i], to_hit(e));
-    for (const Light& l : world.scene().lights) {
+  // The hits' surface points; then the shadow rays light by light (consecutive rays toward one
+  // light, as the renderer lays them out), then one diffuse ray per hit.
+  std::vector<std::pair<uint32_t, SurfacePoint>> hits;
+  for (size_t i = 0; i < camera.rays.size(); ++i)
+    if (camera.ref[i].instance_id != RT_INVALID)
+      hits.emplace_back(uint32_t(i), surface_point(world, camera.rays[i], to_hit(camera.ref[i])));
+  for (const Light& l : world.scene().lights)
+    for (const auto& [i, sp] : hits) {
       RtRay r, r0;
       double ndl, d2;
       if (!shadow_ray(sp, l, r, ndl, d2)) continue;
       s.shadow.rays.push_back(r);
-      s.shadow.primary.push_back(uint32_t(i));
+      s.shadow.primary.push_back(i);
       if (!bare) continue;
       if (!shadow_ray(sp, l, r0, ndl, d2, false)) r0 = r, r0.o_x = sp.p.x, r0.o_y = sp.p.y, r0.o_z = sp.p.z;
       s.shadow0.rays.push_back(r0);
-      s.shadow0.primary.push_back(uint32_t(i));
+      s.shadow0.primary.push_back(i);
     }
+  for (const auto& [i, sp] : hits) {
+    const ExactHit& e = camera.ref[i];
     uint32_t h = rt_hash(uint32_t(i) * 0x9E3779B9u + 17u);
     double u1 = rt_unit(h), u2 = rt_unit(rt_hash(h));
     Vec3d n = sp.n_geo;

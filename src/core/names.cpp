@@ -32,6 +32,7 @@ std::vector<std::string> names_of(std::initializer_list<E> values, const char* (
 }
 
 constexpr std::initializer_list<Layout> kLayouts = {Layout::binary, Layout::wide, Layout::compressed};
+constexpr std::initializer_list<Packets> kPackets = {Packets::automatic, Packets::on, Packets::off};
 constexpr std::initializer_list<BuildQuality> kQualities = {BuildQuality::fast, BuildQuality::medium, BuildQuality::high};
 constexpr std::initializer_list<TlasBuilder> kTlasBuilders = {TlasBuilder::binned_sah, TlasBuilder::ploc};
 
@@ -52,6 +53,12 @@ const char* layout_name(Layout l) {
 std::vector<std::string> layout_names() { return names_of(kLayouts, layout_name); }
 Layout parse_layout(const std::string& name, const std::string& argument) {
   return parse(name, argument, kLayouts, layout_name);
+}
+
+const char* packets_name(Packets p) { return p == Packets::on ? "on" : p == Packets::off ? "off" : "auto"; }
+std::vector<std::string> packets_names() { return names_of(kPackets, packets_name); }
+Packets parse_packets(const std::string& name, const std::string& argument) {
+  return parse(name, argument, kPackets, packets_name);
 }
 
 const char* default_layout_reason() {

@@ -1,5 +1,7 @@
 #include "host_tracer.h"
 
+#include <algorithm>
+#include <cmath>
 #include <functional>
 
 #include "core/error.h"
@@ -101,12 +103,132 @@ bool occluded_one(const SceneBuffers& s, const View& v, const RtRay& ray) {
   return Query<View>::template run<1>(s, v, ray, h) != 0;
 }
 
+/// Up to eight consecutive rays as one packet (rt_trace_packet.h): lanes that share the first
+/// valid lane's key walk together, the others one by one. Writes hits (closest) or occ (any).
+template <int any>
+void packet_rays(const SceneBuffers& s, const rt_float::RtWideView& v, const RtRay* rays, size_t n, RtHit* hits,
+                 uint8_t* occ) {
+  namespace F = rt_float;
+  F::RtVec o[RT_PKW], d[RT_PKW];
+  float tmin[RT_PKW], tmax[RT_PKW];
+  uint32_t lanes = 0, inst[RT_PKW], slot[RT_PKW];
+  for (size_t i = 0; i < RT_PKW; ++i) {
+    const RtRay& r = rays[i < n ? i : 0];
+    o[i] = F::rt_vec(r.o_x, r.o_y, r.o_z);
+    d[i] = F::rt_vec(r.d_x, r.d_y, r.d_z);
+    tmin[i] = r.tmin;
+    tmax[i] = r.tmax;
+    inst[i] = slot[i] = RT_INVALID;
+    if (i < n && F::rt_ray_valid(o[i], d[i], tmin[i], tmax[i])) lanes |= 1u << i;
+  }
+  F::RtPkHit h;
+  h.t = rt_pk_load(tmax);
+  h.u = h.v = rt_pk_splat(0.0f);
+  h.prim_id = h.tri_index = rt_pk_isplat(int(RT_INVALID));
+  h.steps = rt_pk_isplat(0);
+  uint32_t found = 0;
+  if (lanes != 0) {
+    if (s.single) {
+      F::RtRaySetup r[RT_PKW];
+      for (size_t i = 0; i < RT_PKW; ++i) r[i] = F::rt_setup(o[i], d[i], tmin[i]);
+      found = F::rt_pk_blas_mixed(v, 0, r, lanes, &h, any);
+      for (size_t i = 0; i < RT_PKW; ++i) inst[i] = slot[i] = (found >> i) & 1u ? 0 : RT_INVALID;
+    } else if (v.tlas_root != RT_INVALID) {
+      found = F::rt_pk_query_tlas(v, o, d, tmin, lanes, &h, inst, slot, any);
+    }
+  }
+  for (size_t i = 0; i < n; ++i) {
+    const bool hit = (found >> i) & 1u;
+    if (any) {
+      occ[i] = hit ? 1 : 0;
+      continue;
+    }
+    RtHit& out = hits[i];
+    if (hit) {
+      out.t = h.t[i];
+      out.u = h.u[i];
+      out.v = h.v[i];
+      out.instance_id = inst[i];
+      out.prim_id = uint32_t(h.prim_id[i]);
+    } else {
+      out.t = INFINITY;
+      out.instance_id = out.prim_id = RT_INVALID;
+    }
+    out.steps = uint32_t(h.steps[i]);
+    out.tri_index = uint32_t(h.tri_index[i]);
+    out.instance_slot = slot[i];
+  }
+}
+
+/// A batch as packets of RT_PKW consecutive rays on `threads` threads.
+template <int any>
+void packet_batch(const SceneBuffers& s, int threads, RaySpan rays, RtHit* hits, uint8_t* occ) {
+  const auto v = s.wide_view<rt_float::RtWideView>();
+  const size_t n = rays.size();
+  parallel_for((n + RT_PKW - 1) / RT_PKW, threads, [&](size_t b, size_t e) {
+    for (size_t g = b; g < e; ++g) {
+      const size_t i = g * RT_PKW;
+      packet_rays<any>(s, v, &rays[i], std::min<size_t>(RT_PKW, n - i), any ? nullptr : hits + i,
+                       any ? occ + i : nullptr);
+    }
+  });
+}
+
 }  // namespace
 
-HostTracer::HostTracer(Precision precision, int threads, Layout layout)
+HostTracer::HostTracer(Precision precision, int threads, Layout layout, Packets packets)
     : precision_(precision),
       threads_(int(thread_count(threads))),
-      layout_(precision == Precision::single ? layout : Layout::binary) {}
+      layout_(precision == Precision::single ? layout : Layout::binary),
+      packets_(packets) {}
+
+double coherent_groups(RaySpan rays, size_t samples, size_t& sampled) {
+  const size_t groups = rays.size() / RT_PKW;
+  sampled = 0;
+  if (groups == 0 || samples == 0) return 0;
+  const size_t step = std::max<size_t>(1, groups / samples);
+  const double cos_limit = std::cos(2.0 * M_PI / 180.0);
+  size_t coherent = 0;
+  for (size_t g = 0; g < groups && sampled < samples; g += step, ++sampled) {
+    const RtRay* r = &rays[g * RT_PKW];
+    int lead = -1;
+    double lx = 0, ly = 0, lz = 0;
+    bool ok = true;
+    for (int i = 0; i < RT_PKW && ok; ++i) {
+      const double x = r[i].d_x, y = r[i].d_y, z = r[i].d_z, len = std::sqrt(x * x + y * y + z * z);
+      if (!(len > 0) || !std::isfinite(len)) continue;  // invalid rays miss at once: they do not count
+      if (lead < 0) {
+        lead = i, lx = x / len, ly = y / len, lz = z / len;
+        continue;
+      }
+      ok = (x < 0) == (lx < 0) && (y < 0) == (ly < 0) && (z < 0) == (lz < 0) &&
+           (x * lx + y * ly + z * lz) / len >= cos_limit;
+    }
+    coherent += ok && lead >= 0;
+  }
+  return double(coherent) / double(sampled);
+}
+
+bool HostTracer::use_packets(RaySpan rays) {
+  if (layout_ != Layout::wide || precision_ != Precision::single) {
+    walk_ = "single rays (packets walk the wide layout in float)";
+    return false;
+  }
+  if (packets_ == Packets::off) {
+    walk_ = "single rays (packets off)";
+    return false;
+  }
+  if (packets_ == Packets::on) {
+    walk_ = "packets of " + std::to_string(RT_PKW) + " (packets on)";
+    return true;
+  }
+  size_t sampled = 0;
+  const double f = coherent_groups(rays, 256, sampled);
+  const bool packets = f >= 0.5;
+  walk_ = std::string(packets ? "packets of " + std::to_string(RT_PKW) : "single rays") + " (coherent: " +
+          std::to_string(int(std::lround(100 * f))) + "% of " + std::to_string(sampled) + " sampled groups)";
+  return packets;
+}
 
 std::string HostTracer::name() const {
   const char* kind = "host float";
@@ -118,6 +240,7 @@ std::string HostTracer::name() const {
     case Precision::plain: kind = "host float, plain slab+triangle"; break;
   }
   std::string layout = layout_ == Layout::binary ? "" : std::string(", ") + layout_name(layout_);
+  if (layout_ == Layout::wide && packets_ == Packets::on) layout += ", packets";
   return std::string(kind) + layout + " (" + std::to_string(threads_) + (threads_ == 1 ? " thread)" : " threads)");
 }
 
@@ -135,6 +258,11 @@ void HostTracer::closest(RaySpan rays, std::vector<RtHit>& hits) {
   hits.resize(rays.size());  // before the clock: first touch of fresh pages is not tracing
   Timer timer;
   if (!scene_) throw Error("host tracer", "no scene set");
+  if (use_packets(rays)) {
+    packet_batch<0>(*scene_, threads_, rays, hits.data(), nullptr);
+    timings_ = {timer.ms(), 0, {}};
+    return;
+  }
   parallel_for(rays.size(), threads_, [&](size_t b, size_t e) {
     with_view(precision_, layout_, *scene_, [&](const auto& v) {
       for (size_t i = b; i < e; ++i) hits[i] = closest_one(*scene_, v, rays[i]);
@@ -161,6 +289,11 @@ void HostTracer::occluded(RaySpan rays, std::vector<uint8_t>& occ) {
   occ.resize(rays.size());
   Timer timer;
   if (!scene_) throw Error("host tracer", "no scene set");
+  if (use_packets(rays)) {
+    packet_batch<1>(*scene_, threads_, rays, nullptr, occ.data());
+    timings_ = {timer.ms(), 0, {}};
+    return;
+  }
   parallel_for(rays.size(), threads_, [&](size_t b, size_t e) {
     with_view(precision_, layout_, *scene_, [&](const auto& v) {
       for (size_t i = b; i < e; ++i) occ[i] = occluded_one(*scene_, v, rays[i]) ? 1 : 0;

@@ -19,6 +19,7 @@ namespace rt_float {
 #define RT_ISNAN std::isnan
 #include "rt_trace.h"
 #include "rt_trace_wide.h"
+#include "rt_trace_packet.h"
 #undef RT_REAL
 #undef RT_REAL_IS_FLOAT
 #undef RT_REAL_INF

@@ -1,0 +1,501 @@
+/// The packet walk: eight rays that share an octant and Woop's axis permutation walk the wide
+/// BVH together, one ray per vector lane, in the SIMD subset of rt_simd.h. Include after
+/// rt_trace_wide.h (RT_REAL float, the plain RtWideNode layout).
+///
+/// Method: an active mask per packet (Wald et al., "Interactive rendering with coherent ray
+/// tracing", 2001, and the hybrid mode of Embree's BVH8), chosen over ranged traversal and a
+/// frustum test because it keeps each lane's walk the single-ray walk's: a node is entered by a
+/// lane exactly when rt_wide_next would enter it for that ray, in the same order, with the
+/// same tmax, so every lane's t, u, v, triangle, instance and step count are bit for bit the
+/// single-ray answer (ties included). Per node, each child box is slab-tested against the
+/// eight rays (rt_wide_slabs' arithmetic per lane); children hit by any active lane are taken
+/// in the shared octant's order row; the first is entered at once and the others pushed with
+/// their lane masks and per-lane entry distances. A lane whose own first child (the single-ray
+/// walk goes on into it without the stack) was pushed behind another lane's gets the entry
+/// distance -inf there, so the pop test (entry < tmax) never drops it where rt_wide_next would
+/// not have tested. Leaves test each triangle of a packet against the eight rays
+/// (rt_packet's arithmetic per lane). Any-hit lanes retire at their first hit.
+
+/* Lanes of a packet: RT_PKW rays (8 or 16), in rt_pkf / rt_pki vectors. */
+#ifndef RT_PKW
+#define RT_PKW 8
+#endif
+#if RT_PKW == 16
+#define rt_pkf rt_float16
+#define rt_pki rt_int16
+#define rt_pk_splat rt_splat16
+#define rt_pk_isplat rt_isplat16
+#define rt_pk_bits rt_bits16
+#define rt_pk_load rt_load16f
+#define RT_PK_SELECT RT_SELECT16
+#define RT_PK_POW2 rt_iset16(1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024, 2048, 4096, 8192, 16384, 32768)
+#else
+#define rt_pkf rt_float8
+#define rt_pki rt_int8
+#define rt_pk_splat rt_splat8
+#define rt_pk_isplat rt_isplat8
+#define rt_pk_bits rt_bits8
+#define rt_pk_load rt_load8f
+#define RT_PK_SELECT RT_SELECT8
+#define RT_PK_POW2 rt_iset8(1, 2, 4, 8, 16, 32, 64, 128)
+#endif
+#ifndef RT_PK_LEAF_SWITCH
+#define RT_PK_LEAF_SWITCH 3
+#endif
+#ifndef RT_PK_SWITCH
+#define RT_PK_SWITCH 2
+#endif
+/// A lane's value of a vector field (OpenCL C has no run-time vector subscripts).
+#define RT_LANE(v, i) (((const float*)&(v))[(i)])
+#define RT_GLANE(v, i) (((RT_GLOBAL const float*)&(v))[(i)])
+
+/// Eight rays in one space, lanes of the shared RtRaySetup fields; the axis permutation, the
+/// near-plane choice and the order row are the packet's (every lane has the same key).
+typedef struct RtPk {
+  rt_pkf o_x, o_y, o_z;    /* origins */
+  rt_pkf id_x, id_y, id_z; /* 1 / direction */
+  rt_pkf ok_x, ok_y, ok_z; /* origins in Woop's permutation: o[kx], o[ky], o[kz] */
+  rt_pkf sx, sy, sz;       /* Woop's shear */
+  rt_pkf tmin;
+  int kx, ky, kz;
+  int neg_x, neg_y, neg_z;
+  int order_shift, order_back;
+  const RtRaySetup* rays; /* the lanes' own setups, for the single-ray tests of sparse lanes */
+} RtPk;
+
+/// Per-lane closest-hit state of a packet.
+typedef struct RtPkHit {
+  rt_pkf t, u, v;
+  rt_pki prim_id, tri_index, steps;
+} RtPkHit;
+
+/// The packet walk's stack: node or leaf start, leaf size (0: inner), lanes, their entry t.
+typedef struct RtPkWalk {
+  uint sp;
+  uint node[RT_WIDE_STACK];
+  uint count[RT_WIDE_STACK];
+  uint lanes[RT_WIDE_STACK];
+  rt_pkf t[RT_WIDE_STACK];
+} RtPkWalk;
+
+/// What rays must share to walk as one packet: Woop's permutation (kz, and kx, which carries
+/// the swap for d[kz] < 0), the near planes (1 / d < 0) and the octant of the order row (d < 0;
+/// they differ only for a -0 component).
+RT_FN uint rt_pk_key(const RtRaySetup* r) {
+  return (uint)r->kz | ((uint)r->kx << 2) | ((uint)(r->inv_d.x < 0.0f) << 4) | ((uint)(r->inv_d.y < 0.0f) << 5) |
+         ((uint)(r->inv_d.z < 0.0f) << 6) | ((uint)(r->d.x < 0.0f) << 7) | ((uint)(r->d.y < 0.0f) << 8) |
+         ((uint)(r->d.z < 0.0f) << 9);
+}
+
+/// Lane mask (-1 / 0 per lane) from lane bits.
+RT_FN rt_pki rt_pk_mask(uint bits) {
+  return (rt_pk_isplat((int)bits) & RT_PK_POW2) != rt_pk_isplat(0);
+}
+
+/// Packs the setups of the lanes in `lanes` (all of one key) into a packet; other lanes copy
+/// lane `lead` so that they compute harmless numbers.
+RT_HOT void rt_pk_pack(const RtRaySetup* r, uint lanes, uint lead, RtPk* p) {
+  float f[15][RT_PKW];
+  for (uint i = 0; i < RT_PKW; ++i) {
+    const RtRaySetup* q = r + (((lanes >> i) & 1u) ? i : lead);
+    f[0][i] = q->o.x;
+    f[1][i] = q->o.y;
+    f[2][i] = q->o.z;
+    f[3][i] = q->inv_d.x;
+    f[4][i] = q->inv_d.y;
+    f[5][i] = q->inv_d.z;
+    f[6][i] = rt_axis(q->o, q->kx);
+    f[7][i] = rt_axis(q->o, q->ky);
+    f[8][i] = rt_axis(q->o, q->kz);
+    f[9][i] = q->sx;
+    f[10][i] = q->sy;
+    f[11][i] = q->sz;
+    f[12][i] = q->tmin;
+  }
+  p->o_x = rt_pk_load(f[0]);
+  p->o_y = rt_pk_load(f[1]);
+  p->o_z = rt_pk_load(f[2]);
+  p->id_x = rt_pk_load(f[3]);
+  p->id_y = rt_pk_load(f[4]);
+  p->id_z = rt_pk_load(f[5]);
+  p->ok_x = rt_pk_load(f[6]);
+  p->ok_y = rt_pk_load(f[7]);
+  p->ok_z = rt_pk_load(f[8]);
+  p->sx = rt_pk_load(f[9]);
+  p->sy = rt_pk_load(f[10]);
+  p->sz = rt_pk_load(f[11]);
+  p->tmin = rt_pk_load(f[12]);
+  const RtRaySetup* q = r + lead;
+  p->kx = q->kx;
+  p->ky = q->ky;
+  p->kz = q->kz;
+  p->neg_x = q->inv_d.x < 0.0f;
+  p->neg_y = q->inv_d.y < 0.0f;
+  p->neg_z = q->inv_d.z < 0.0f;
+  RtWideRay w = rt_wide_ray(q);
+  p->order_shift = w.order_shift;
+  p->order_back = w.order_back;
+  p->rays = r;
+}
+
+/// Slab test of a node's eight children against the packet's active lanes: for each child
+/// slot the lanes that enter it within [tmin, tmax] and their entry distances, each lane's
+/// numbers those of rt_wide_slabs for its ray. With more active lanes than children in use,
+/// each child is tested against the eight rays; with fewer, each active ray against the eight
+/// children (rt_wide_slabs itself), whichever takes fewer vector tests. Returns the slots some
+/// active lane enters.
+RT_HOT uint rt_pk_node(const RtPk* p, RT_GLOBAL const RtWideNode* n, rt_pkf tmax, uint act, uint* lanes,
+                      rt_pkf* entry) {
+  uint used = rt_bits8(rt_load8u(n->child) != rt_isplat8((int)RT_INVALID));
+  uint any = 0;
+  for (uint i = 0; i < RT_WIDTH; ++i) lanes[i] = 0;
+  if (rt_popcount(act) <= RT_PK_SWITCH) {
+    RtWideRay w;
+    w.neg_x = p->neg_x;
+    w.neg_y = p->neg_y;
+    w.neg_z = p->neg_z;
+    float ent[RT_WIDTH][RT_PKW];
+    uint rest = act;
+    while (rest) {
+      uint l = rt_ctz(rest);
+      rest &= rest - 1u;
+      w.o_x = rt_splat8(RT_LANE(p->o_x, l));
+      w.o_y = rt_splat8(RT_LANE(p->o_y, l));
+      w.o_z = rt_splat8(RT_LANE(p->o_z, l));
+      w.id_x = rt_splat8(RT_LANE(p->id_x, l));
+      w.id_y = rt_splat8(RT_LANE(p->id_y, l));
+      w.id_z = rt_splat8(RT_LANE(p->id_z, l));
+      rt_float8 e;
+      uint bits = rt_wide_boxes(&w, n, RT_LANE(p->tmin, l), RT_LANE(tmax, l), &e) & used;
+      if (bits == 0) continue;
+      float el[RT_WIDTH];
+      RT_STORE8(e, el);
+      any |= bits;
+      while (bits) {
+        uint c = rt_ctz(bits);
+        bits &= bits - 1u;
+        lanes[c] |= 1u << l;
+        ent[c][l] = el[c];
+      }
+    }
+    uint hit = any;
+    while (hit) {
+      uint c = rt_ctz(hit);
+      hit &= hit - 1u;
+      entry[c] = rt_pk_load(ent[c]);
+    }
+    return any;
+  }
+#ifdef RT_PLAIN_SLAB
+  const float widen = 1.0f;
+#else
+  const float widen = 1.0f + 2.0f * (3.0f * RT_REAL_EPS) / (1.0f - 3.0f * RT_REAL_EPS);
+#endif
+  const rt_pkf wv = rt_pk_splat(widen);
+  RT_GLOBAL const float* near_x = (RT_GLOBAL const float*)(p->neg_x ? &n->max_x : &n->min_x);
+  RT_GLOBAL const float* far_x = (RT_GLOBAL const float*)(p->neg_x ? &n->min_x : &n->max_x);
+  RT_GLOBAL const float* near_y = (RT_GLOBAL const float*)(p->neg_y ? &n->max_y : &n->min_y);
+  RT_GLOBAL const float* far_y = (RT_GLOBAL const float*)(p->neg_y ? &n->min_y : &n->max_y);
+  RT_GLOBAL const float* near_z = (RT_GLOBAL const float*)(p->neg_z ? &n->max_z : &n->min_z);
+  RT_GLOBAL const float* far_z = (RT_GLOBAL const float*)(p->neg_z ? &n->min_z : &n->max_z);
+  while (used) {
+    uint i = rt_ctz(used);
+    used &= used - 1u;
+    rt_pkf t0 = p->tmin, t1 = tmax, a, b;
+    a = (rt_pk_splat(near_x[i]) - p->o_x) * p->id_x;
+    b = (rt_pk_splat(far_x[i]) - p->o_x) * p->id_x * wv;
+    t0 = RT_PK_SELECT(t0, a, a > t0);
+    t1 = RT_PK_SELECT(t1, b, b < t1);
+    a = (rt_pk_splat(near_y[i]) - p->o_y) * p->id_y;
+    b = (rt_pk_splat(far_y[i]) - p->o_y) * p->id_y * wv;
+    t0 = RT_PK_SELECT(t0, a, a > t0);
+    t1 = RT_PK_SELECT(t1, b, b < t1);
+    a = (rt_pk_splat(near_z[i]) - p->o_z) * p->id_z;
+    b = (rt_pk_splat(far_z[i]) - p->o_z) * p->id_z * wv;
+    t0 = RT_PK_SELECT(t0, a, a > t0);
+    t1 = RT_PK_SELECT(t1, b, b < t1);
+    uint l = rt_pk_bits(t0 <= t1) & act;
+    lanes[i] = l;
+    entry[i] = t0;
+    any |= l ? (1u << i) : 0u;
+  }
+  return any;
+}
+
+/// Writes a pending child into stack entry j.
+RT_HOT void rt_pk_put(RtPkWalk* k, uint j, uint node, uint meta, uint lanes, rt_pkf t) {
+  k->node[j] = node;
+  k->count[j] = meta & RT_LEAF_MASK;
+  k->lanes[j] = lanes;
+  k->t[j] = t;
+}
+
+RT_FN void rt_pk_begin(RtPkWalk* k, uint root, uint lanes) {
+  k->sp = 1;
+  k->node[0] = root;
+  k->count[0] = 0;
+  k->lanes[0] = lanes;
+  k->t[0] = rt_pk_splat(-RT_REAL_INF);
+}
+
+/// Advances the packet walk to the next leaf some lane enters before its tmax; its start,
+/// size and lanes go to *first, *count and *lanes. Returns 0 when the walk is done.
+RT_HOT int rt_pk_next(RtPkWalk* k, RT_GLOBAL const RtWideNode* nodes, const RtPk* p, rt_pkf tmax, int ordered,
+                     rt_pki* steps, uint* first, uint* count, uint* lanes) {
+  const rt_pkf ninf = rt_pk_splat(-RT_REAL_INF);
+  while (k->sp > 0) {
+    k->sp--;
+    uint act = k->lanes[k->sp] & rt_pk_bits(k->t[k->sp] < tmax);
+    if (act == 0) continue;
+    uint node = k->node[k->sp], c = k->count[k->sp];
+    while (c == 0) {
+      RT_GLOBAL const RtWideNode* n = nodes + node;
+      *steps = *steps - rt_pk_mask(act); /* -1 per active lane */
+      uint cl[RT_WIDTH];
+      rt_pkf ce[RT_WIDTH];
+      uint bits = rt_pk_node(p, n, tmax, act, cl, ce);
+      if (bits == 0) {
+        act = 0;
+        break;
+      }
+      if ((bits & (bits - 1u)) == 0) {
+        uint i = rt_ctz(bits);
+        node = n->child[i];
+        c = n->meta[i] & RT_LEAF_MASK;
+        act = cl[i];
+        continue;
+      }
+      rt_int8 rank = rt_iset8(7, 6, 5, 4, 3, 2, 1, 0);
+      if (ordered) {
+        rank = (rt_load8u(n->meta) >> rt_isplat8(p->order_shift)) & rt_isplat8(7);
+        if (p->order_back) rank = rt_reverse8(rank);
+      }
+      int slot[RT_WIDTH];
+      RT_STORE8I(rank, slot);
+      bits = rt_bits8(((rt_isplat8((int)bits) >> rank) & rt_isplat8(1)) != rt_isplat8(0));
+      uint r = rt_ctz(bits);
+      bits &= bits - 1u;
+      uint i = (uint)slot[r];
+      /* lanes whose first child (in rank order) is a later one enter it unconditionally, as
+         rt_wide_next does: their pushed entry distance is -inf */
+      uint claimed = cl[i];
+      uint j = k->sp + rt_popcount(bits);
+      uint top = j;
+      uint rest = bits;
+      while (rest) {
+        r = rt_ctz(rest);
+        rest &= rest - 1u;
+        uint s = (uint)slot[r];
+        uint fresh = cl[s] & ~claimed;
+        claimed |= cl[s];
+        rt_pkf e = fresh ? RT_PK_SELECT(ce[s], ninf, rt_pk_mask(fresh)) : ce[s];
+        rt_pk_put(k, --j, n->child[s], n->meta[s], cl[s], e);
+      }
+      k->sp = top;
+      node = n->child[i];
+      c = n->meta[i] & RT_LEAF_MASK;
+      act = cl[i];
+    }
+    if (c > 0 && act != 0) {
+      *first = node;
+      *count = c;
+      *lanes = act;
+      return 1;
+    }
+  }
+  return 0;
+}
+
+/// Watertight test of a triangle packet's triangles against the packet's active lanes
+/// (rt_packet per lane: nearest hit, the lowest triangle on ties). Returns the lanes it
+/// updated; any != 0 sets their t to -inf (retired).
+RT_HOT uint rt_pk_tris(const RtPk* p, RT_GLOBAL const RtTriPacket* q, RtPkHit* h, uint act, int any) {
+  const int kx = p->kx, ky = p->ky, kz = p->kz;
+  const rt_pkf zero = rt_pk_splat(0.0f);
+  rt_pki actm = rt_pk_mask(act);
+  uint found = 0;
+  for (uint j = 0; j < RT_PACKET; ++j) {
+    if (q->prim_id[j] == RT_INVALID) continue; /* an unused lane: a zero triangle, never hit */
+    rt_pkf az = rt_pk_splat(RT_GLANE(q->v0[kz], j)) - p->ok_z;
+    rt_pkf bz = rt_pk_splat(RT_GLANE(q->v1[kz], j)) - p->ok_z;
+    rt_pkf cz = rt_pk_splat(RT_GLANE(q->v2[kz], j)) - p->ok_z;
+    rt_pkf ax = (rt_pk_splat(RT_GLANE(q->v0[kx], j)) - p->ok_x) - p->sx * az;
+    rt_pkf ay = (rt_pk_splat(RT_GLANE(q->v0[ky], j)) - p->ok_y) - p->sy * az;
+    rt_pkf bx = (rt_pk_splat(RT_GLANE(q->v1[kx], j)) - p->ok_x) - p->sx * bz;
+    rt_pkf by = (rt_pk_splat(RT_GLANE(q->v1[ky], j)) - p->ok_y) - p->sy * bz;
+    rt_pkf cx = (rt_pk_splat(RT_GLANE(q->v2[kx], j)) - p->ok_x) - p->sx * cz;
+    rt_pkf cy = (rt_pk_splat(RT_GLANE(q->v2[ky], j)) - p->ok_y) - p->sy * cz;
+    rt_pkf u = cx * by - cy * bx;
+    rt_pkf v = ax * cy - ay * cx;
+    rt_pkf w = bx * ay - by * ax;
+    rt_pki outside = ((u < zero) | (v < zero) | (w < zero)) & ((u > zero) | (v > zero) | (w > zero));
+    rt_pkf det = u + v + w;
+    rt_pkf inv_det = rt_pk_splat(1.0f) / det;
+    rt_pkf t = (u * inv_det) * (p->sz * az) + (v * inv_det) * (p->sz * bz) + (w * inv_det) * (p->sz * cz);
+    rt_pki ok = actm & ~outside & (det != zero) & (det == det) & (t > p->tmin) & (t < h->t);
+    uint bits = rt_pk_bits(ok);
+    if (bits == 0) continue;
+    found |= bits;
+    if (any) {
+      h->t = RT_PK_SELECT(h->t, rt_pk_splat(-RT_REAL_INF), ok);
+      actm = actm & ~ok;
+      act &= ~bits;
+      if (act == 0) break;
+      continue;
+    }
+    h->t = RT_PK_SELECT(h->t, t, ok);
+    h->u = RT_PK_SELECT(h->u, v * inv_det, ok);
+    h->v = RT_PK_SELECT(h->v, w * inv_det, ok);
+    h->prim_id = RT_PK_SELECT(h->prim_id, rt_pk_isplat((int)q->prim_id[j]), ok);
+    h->tri_index = RT_PK_SELECT(h->tri_index, rt_pk_isplat((int)q->tri_index[j]), ok);
+  }
+  return found;
+}
+
+/// A lane of a packet's hit state as a single-ray hit record, and back.
+RT_FN RtHitR rt_pk_get(const RtPkHit* h, uint i) {
+  RtHitR r = rt_hit_init(RT_LANE(h->t, i));
+  r.u = RT_LANE(h->u, i);
+  r.v = RT_LANE(h->v, i);
+  r.prim_id = ((const uint*)&h->prim_id)[i];
+  r.tri_index = ((const uint*)&h->tri_index)[i];
+  r.steps = ((const uint*)&h->steps)[i];
+  return r;
+}
+RT_FN void rt_pk_set(RtPkHit* h, uint i, const RtHitR* r) {
+  ((float*)&h->t)[i] = r->t;
+  ((float*)&h->u)[i] = r->u;
+  ((float*)&h->v)[i] = r->v;
+  ((uint*)&h->prim_id)[i] = r->prim_id;
+  ((uint*)&h->tri_index)[i] = r->tri_index;
+  ((uint*)&h->steps)[i] = r->steps;
+}
+
+/// The triangles of a leaf (packets first .. first + count) against the active lanes: each
+/// packet against the eight rays when more than RT_PK_LEAF_SWITCH lanes are active, else each
+/// active ray against the packets (rt_packet, four triangles a vector). Returns the lanes that
+/// found a hit; in any-hit queries their t becomes -inf (retired).
+RT_HOT uint rt_pk_leaf(RtWideView s, const RtPk* p, uint first, uint count, uint act, RtPkHit* h, int any) {
+  uint found = 0;
+  if (rt_popcount(act) > RT_PK_LEAF_SWITCH) {
+    for (uint i = 0; i < count && act != 0; ++i) {
+      uint f = rt_pk_tris(p, s.packets + first + i, h, act, any);
+      found |= f;
+      if (any) act &= ~f;
+    }
+    return found;
+  }
+  while (act) {
+    uint l = rt_ctz(act);
+    act &= act - 1u;
+    RtHitR one = rt_pk_get(h, l);
+    int hit = 0;
+    for (uint i = 0; i < count; ++i) {
+      if (rt_packet(p->rays + l, s.packets + first + i, &one, any)) {
+        hit = 1;
+        if (any) break;
+      }
+    }
+    if (!hit) continue;
+    found |= 1u << l;
+    if (any) {
+      ((float*)&h->t)[l] = -RT_REAL_INF;
+    } else {
+      rt_pk_set(h, l, &one);
+    }
+  }
+  return found;
+}
+
+/// Walks one wide BLAS with a packet in its object space. Returns the lanes that found a hit.
+RT_HOT uint rt_pk_blas(RtWideView s, uint root, const RtPk* p, uint lanes, RtPkHit* h, int any) {
+  RtPkWalk k;
+  rt_pk_begin(&k, root, lanes);
+  uint first, count, act, found = 0;
+  while (rt_pk_next(&k, s.nodes, p, h->t, !any, &h->steps, &first, &count, &act))
+    found |= rt_pk_leaf(s, p, first, count, act, h, any);
+  return found;
+}
+
+/// Traces eight rays (setups r[], one space) through one wide BLAS: the lanes in `lanes` that
+/// share lane `lead`'s key as a packet, the other lanes of `lanes` one by one (rt_wide_blas).
+/// Returns the lanes that found a hit.
+RT_HOT uint rt_pk_blas_mixed(RtWideView s, uint root, const RtRaySetup* r, uint lanes, RtPkHit* h, int any) {
+  uint lead = rt_ctz(lanes), key = rt_pk_key(r + lead), group = 0, found = 0;
+  for (uint i = 0; i < RT_PKW; ++i)
+    if (((lanes >> i) & 1u) && rt_pk_key(r + i) == key) group |= 1u << i;
+  uint rest = lanes & ~group;
+  if (rt_popcount(group) > 1) {
+    RtPk p;
+    rt_pk_pack(r, group, lead, &p);
+    found = rt_pk_blas(s, root, &p, group, h, any);
+  } else {
+    rest = lanes;
+  }
+  while (rest) {
+    uint i = rt_ctz(rest);
+    rest &= rest - 1u;
+    RtHitR one = rt_pk_get(h, i);
+    uint steps = one.steps;
+    one.steps = 0;
+    int hit = rt_wide_blas(s, root, r + i, &one, any);
+    one.steps += steps;
+    if (hit) {
+      found |= 1u << i;
+      if (any) one.t = -RT_REAL_INF;
+    }
+    rt_pk_set(h, i, &one);
+  }
+  return found;
+}
+
+/// Two-level packet query over the wide TLAS (rt_wide_query_tlas per lane): world rays o[i],
+/// d[i] with tmin[i] and tmax in h->t, the valid ones in `lanes`; instance ids and slots of
+/// the hits go to inst[] and slot[]. Returns the lanes that found a hit.
+RT_HOT uint rt_pk_query_tlas(RtWideView s, const RtVec* o, const RtVec* d, const float* tmin, uint lanes,
+                            RtPkHit* h, uint* inst, uint* slot, int any) {
+  RtRaySetup wr[RT_PKW];
+  for (uint i = 0; i < RT_PKW; ++i) wr[i] = rt_setup(o[i], d[i], tmin[i]);
+  uint lead = rt_ctz(lanes), key = rt_pk_key(wr + lead), group = 0, found = 0;
+  for (uint i = 0; i < RT_PKW; ++i)
+    if (((lanes >> i) & 1u) && rt_pk_key(wr + i) == key) group |= 1u << i;
+  uint rest = lanes & ~group;
+  if (group) {
+    RtPk p;
+    rt_pk_pack(wr, group, lead, &p);
+    RtPkWalk k;
+    rt_pk_begin(&k, s.tlas_root, group);
+    uint first, count, act;
+    while (rt_pk_next(&k, s.tlas, &p, h->t, !any, &h->steps, &first, &count, &act)) {
+      for (uint i = 0; i < count && act != 0; ++i) {
+        RT_GLOBAL const RtInstance* in = s.instances + first + i;
+        RtRaySetup orr[RT_PKW];
+        for (uint l = 0; l < RT_PKW; ++l)
+          if ((act >> l) & 1u) orr[l] = rt_instance_ray(in, o[l], d[l], tmin[l]);
+        uint f = rt_pk_blas_mixed(s, in->wide_root, orr, act, h, any);
+        found |= f;
+        while (f) {
+          uint l = rt_ctz(f);
+          f &= f - 1u;
+          inst[l] = in->instance_id;
+          slot[l] = first + i;
+        }
+        if (any) act &= ~found;
+      }
+    }
+  }
+  while (rest) {
+    uint i = rt_ctz(rest);
+    rest &= rest - 1u;
+    RtHitR one = rt_pk_get(h, i);
+    one.steps = 0;
+    if (rt_wide_query_tlas(s, o[i], d[i], tmin[i], &one, any)) {
+      found |= 1u << i;
+      inst[i] = one.instance_id;
+      slot[i] = one.instance_slot;
+      if (any) one.t = -RT_REAL_INF;
+    }
+    rt_pk_set(h, i, &one);
+  }
+  return found;
+}
