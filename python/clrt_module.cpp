@@ -275,15 +275,18 @@ auto reading(Get get) {
 
 /// The cached device for a spec and options, built on first use.
 std::shared_ptr<DeviceBox> cached_device(const std::string& spec, int threads,
-                                         const std::optional<std::string>& layout) {
+                                         const std::optional<std::string>& layout,
+                                         const std::string& packets = "auto") {
   name_input([&] { return clrt::parse_device_spec(spec); });
   if (threads < 0)
     throw py::value_error("threads: " + std::to_string(threads) + " is negative (0: all cores)");
   clrt::DeviceOptions options;
   options.threads = threads;
   if (layout && *layout != "auto") options.layout = name_input([&] { return clrt::parse_layout(*layout); });
-  const std::string key =
-      spec + "|" + std::to_string(threads) + "|" + (options.layout ? clrt::layout_name(*options.layout) : "");
+  options.packets = name_input([&] { return clrt::parse_packets(packets); });
+  const std::string key = spec + "|" + std::to_string(threads) + "|" +
+                          (options.layout ? clrt::layout_name(*options.layout) : "") + "|" +
+                          clrt::packets_name(options.packets);
   auto& cache = device_cache();
   auto it = cache.find(key);
   if (it != cache.end()) return it->second;
@@ -640,17 +643,18 @@ PYBIND11_MODULE(clrt, m) {
 
   py::class_<PyDevice>(m, "Device",
                        "Where rays are traced; devices with the same spec and options are one device.")
-      .def(py::init([](const std::string& spec, int threads, const std::optional<std::string>& layout) {
-             return PyDevice{cached_device(spec, threads, layout)};
-           }),
-           "spec"_a = "auto", "threads"_a = 0, "layout"_a = py::none(),
-           "Device(spec='auto', threads=0, layout=None)\n\nspec: host, auto, cl or cl:P:D; threads: host "
-           "tracer threads (0: all cores); layout: binary, wide, "
-           "compressed or auto (wide). Built once per (spec, threads, layout), then shared.")
+      .def(py::init([](const std::string& spec, int threads, const std::optional<std::string>& layout,
+                       const std::string& packets) { return PyDevice{cached_device(spec, threads, layout, packets)}; }),
+           "spec"_a = "auto", "threads"_a = 0, "layout"_a = py::none(), "packets"_a = "auto",
+           "Device(spec='auto', threads=0, layout=None, packets='auto')\n\nspec: host, auto, cl or cl:P:D; "
+           "threads: host tracer threads (0: all cores); layout: binary, wide, compressed or auto (wide); "
+           "packets: the host's packet walk, auto (for batches found coherent), on or off, the same hits in "
+           "every mode. Built once per (spec, threads, layout, packets), then shared.")
       .def_property_readonly("spec", [](const PyDevice& d) { return d.box->spec; })
       .def_property_readonly("name", [](const PyDevice& d) { return d.box->device.name(); })
       .def_property_readonly("why", [](const PyDevice& d) { return d.box->device.why(); })
       .def_property_readonly("layout", [](const PyDevice& d) { return clrt::layout_name(d.box->device.layout()); })
+      .def_property_readonly("walk", [](const PyDevice& d) { return d.box->device.walk(); })
       .def_property_readonly("kernel_variant",
                              [](const PyDevice& d) { return d.box->device.kernel_variant(); })
       .def_property_readonly("compile_ms", [](const PyDevice& d) { return d.box->device.compile_ms(); })

@@ -235,12 +235,18 @@ TEST_CASE("bench_scene (clrt/bench.h): the report's tracers and ray kinds, and e
   CHECK(std::is_sorted(sec.diffuse_primary.begin(), sec.diffuse_primary.end()));
   CHECK(sec.diffuse_primary.back() < camera.size());
 
-  // The tracers: the host in each layout, the double reference, Embree when built with it.
+  // The tracers: the host in each layout (the wide one also as packets), the double reference,
+  // Embree when built with it.
   std::vector<std::string> expected;
   for (clrt::Layout l : o.layouts) {
     clrt::DeviceOptions d;
     d.layout = l;
     expected.push_back(clrt::Device("host", d).name());
+    if (l == clrt::Layout::wide) {  // and the packet walk on every ray kind
+      d.packets = clrt::Packets::on;
+      expected.push_back(clrt::Device("host", d).name());
+      CHECK(expected.back().find(", packets (") != std::string::npos);
+    }
   }
   expected.push_back("host double");
   const bool embree = clrt::embree_available();
@@ -406,4 +412,23 @@ TEST_CASE("bench_convergence (clrt/bench.h): RMSE per spp, and the device traces
   const std::vector<clrt::Hit> after = device.closest(scene, camera);
   REQUIRE(after.size() == before.size());
   CHECK(std::memcmp(after.data(), before.data(), after.size() * sizeof(clrt::Hit)) == 0);
+}
+
+TEST_CASE("clrt bench: a built .clrt scene is benchmarked as its scene file is, as the help says") {
+  const std::string dir = "/tmp/clrt_bench_clrt_" + std::to_string(getpid());
+  const std::string built = dir + ".clrt", out = dir + ".json";
+  const std::string scene = std::string(CLRT_ASSET_DIR) + "/scenes/mixed.json";
+  REQUIRE(std::system((std::string(CLRT_BINARY) + " build " + scene + " -o " + built + " > /dev/null").c_str()) == 0);
+  const std::string cmd = std::string(CLRT_BINARY) + " bench " + built +
+                          " --width 32 --height 18 --reps 1 --device none --no-embree --layout wide --json " + out +
+                          " > /dev/null";
+  const int rc = std::system(cmd.c_str());
+  std::remove(built.c_str());
+  REQUIRE(rc == 0);
+  nlohmann::json j = nlohmann::json::parse(clrt::read_file(out));
+  std::remove(out.c_str());
+  const nlohmann::json& s = j["scenes"][0];
+  CHECK(s["build"]["instances"].get<size_t>() == clrt::Scene::load(scene).info().instances);
+  CHECK(s["tracers"].size() == 3);  // host wide, host wide packets, host double
+  for (const nlohmann::json& t : s["tracers"]) CHECK(t["kinds"]["camera"]["rays"].get<size_t>() == 32 * 18);
 }

@@ -374,6 +374,8 @@ def test_bad_devices(bunny):
         bunny.intersect(good, good, device=3)
     with pytest.raises(ValueError, match="layout: 'tiny' is not"):
         clrt.Device("host", layout="tiny")
+    with pytest.raises(ValueError, match="packets: 'always' is not auto, on or off"):
+        clrt.Device("host", packets="always")
     with pytest.raises(clrt.Error):
         clrt.Device("cl:97:0")
 
@@ -591,6 +593,14 @@ def test_devices_cached_and_listed(bunny):
     hits = bunny.intersect_rays(rays, device=clrt.Device("host", threads=1, layout="binary"))
     assert_hits_equal(bunny.intersect_rays(rays, device=host), hits_as_records(hits), "binary layout, one thread")
     assert host.prepare(bunny) == 0 and host.kernel_variant == ""
+    # packets="auto": 8 neighbouring pixels of 64 span 5 degrees, of 640 within the 2-degree cone
+    assert host.walk.startswith("single rays (coherent: ")
+    bunny.intersect_rays(bunny.camera_rays(640, 360), device=host)
+    assert host.walk.startswith("packets of 8 (coherent: ")
+    for mode in ("on", "off"):
+        each = clrt.Device("host", packets=mode)
+        assert_hits_equal(bunny.intersect_rays(rays, device=each), hits_as_records(hits), "packets " + mode)
+        assert each.walk == ("packets of 8 (packets on)" if mode == "on" else "single rays (packets off)")
     clrt.clear_device_cache()  # handles keep their device
     assert_hits_equal(bunny.intersect_rays(rays, device=host), hits_as_records(hits), "after clear_device_cache")
     if cl_available():

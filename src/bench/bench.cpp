@@ -150,7 +150,11 @@ std::vector<std::shared_ptr<ClContext>> bench_contexts(const BenchOptions& o) {
 /// The tracers to compare: host float, host double (reference), OpenCL devices, Embree.
 std::vector<std::unique_ptr<Tracer>> make_tracers(const BenchOptions& o, const World& world) {
   std::vector<std::unique_ptr<Tracer>> t;
-  for (Layout l : o.layouts) t.push_back(std::make_unique<HostTracer>(Precision::single, o.threads, l));
+  for (Layout l : o.layouts) {
+    t.push_back(std::make_unique<HostTracer>(Precision::single, o.threads, l));
+    // the packet walk on every ray kind (auto would walk the diffuse rays one by one)
+    if (l == Layout::wide) t.push_back(std::make_unique<HostTracer>(Precision::single, o.threads, l, Packets::on));
+  }
   t.push_back(std::make_unique<HostTracer>(Precision::dual, o.threads));
   if (o.methods)
     for (Precision p : {Precision::plain_slab, Precision::plain_triangle, Precision::plain})
