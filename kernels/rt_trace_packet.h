@@ -53,6 +53,7 @@
 /// near-plane choice and the order row are the packet's (every lane has the same key).
 typedef struct RtPk {
   rt_pkf o_x, o_y, o_z;    /* origins */
+  rt_pkf d_x, d_y, d_z;    /* directions */
   rt_pkf id_x, id_y, id_z; /* 1 / direction */
   rt_pkf ok_x, ok_y, ok_z; /* origins in Woop's permutation: o[kx], o[ky], o[kz] */
   rt_pkf sx, sy, sz;       /* Woop's shear */
@@ -60,8 +61,12 @@ typedef struct RtPk {
   int kx, ky, kz;
   int neg_x, neg_y, neg_z;
   int order_shift, order_back;
-  const RtRaySetup* rays; /* the lanes' own setups, for the single-ray tests of sparse lanes */
 } RtPk;
+
+/// Rays of a packet's lanes as they come (one space): origins, directions, tmin.
+typedef struct RtPkRays {
+  rt_pkf o_x, o_y, o_z, d_x, d_y, d_z, tmin;
+} RtPkRays;
 
 /// Per-lane closest-hit state of a packet.
 typedef struct RtPkHit {
@@ -78,64 +83,111 @@ typedef struct RtPkWalk {
   rt_pkf t[RT_WIDE_STACK];
 } RtPkWalk;
 
-/// What rays must share to walk as one packet: Woop's permutation (kz, and kx, which carries
-/// the swap for d[kz] < 0), the near planes (1 / d < 0) and the octant of the order row (d < 0;
-/// they differ only for a -0 component).
-RT_FN uint rt_pk_key(const RtRaySetup* r) {
-  return (uint)r->kz | ((uint)r->kx << 2) | ((uint)(r->inv_d.x < 0.0f) << 4) | ((uint)(r->inv_d.y < 0.0f) << 5) |
-         ((uint)(r->inv_d.z < 0.0f) << 6) | ((uint)(r->d.x < 0.0f) << 7) | ((uint)(r->d.y < 0.0f) << 8) |
-         ((uint)(r->d.z < 0.0f) << 9);
-}
-
 /// Lane mask (-1 / 0 per lane) from lane bits.
 RT_FN rt_pki rt_pk_mask(uint bits) {
   return (rt_pk_isplat((int)bits) & RT_PK_POW2) != rt_pk_isplat(0);
 }
 
-/// Packs the setups of the lanes in `lanes` (all of one key) into a packet; other lanes copy
-/// lane `lead` so that they compute harmless numbers.
-RT_HOT void rt_pk_pack(const RtRaySetup* r, uint lanes, uint lead, RtPk* p) {
-  float f[15][RT_PKW];
-  for (uint i = 0; i < RT_PKW; ++i) {
-    const RtRaySetup* q = r + (((lanes >> i) & 1u) ? i : lead);
-    f[0][i] = q->o.x;
-    f[1][i] = q->o.y;
-    f[2][i] = q->o.z;
-    f[3][i] = q->inv_d.x;
-    f[4][i] = q->inv_d.y;
-    f[5][i] = q->inv_d.z;
-    f[6][i] = rt_axis(q->o, q->kx);
-    f[7][i] = rt_axis(q->o, q->ky);
-    f[8][i] = rt_axis(q->o, q->kz);
-    f[9][i] = q->sx;
-    f[10][i] = q->sy;
-    f[11][i] = q->sz;
-    f[12][i] = q->tmin;
+/// m ? -x : x per lane: |x| for comparisons (-0 and +0 compare equal either way).
+RT_FN rt_pkf rt_pk_abs(rt_pkf x) { return RT_PK_SELECT(x, -x, x < rt_pk_splat(0.0f)); }
+
+/// Field `axis` (0, 1, 2) of three lane vectors.
+RT_FN rt_pkf rt_pk_axis(rt_pkf x, rt_pkf y, rt_pkf z, int axis) { return axis == 0 ? x : (axis == 1 ? y : z); }
+
+/// Sets up a packet from rays r in the lanes `lanes` (valid rays): rt_setup's numbers per lane
+/// (the same quotients, in vectors). The lanes that share the lowest lane's key walk as one
+/// packet: Woop's permutation (kz, and the swap of kx and ky for d[kz] < 0), the near planes
+/// (1 / d < 0) and the octant of the order row (d < 0; they differ only for a -0 component).
+/// Returns those lanes; the others need rt_setup of their own.
+RT_HOT uint rt_pk_setup(const RtPkRays* r, uint lanes, RtPk* p) {
+  const rt_pkf zero = rt_pk_splat(0.0f), one = rt_pk_splat(1.0f);
+  uint lead = rt_ctz(lanes);
+  rt_pkf ax = rt_pk_abs(r->d_x), ay = rt_pk_abs(r->d_y), az = rt_pk_abs(r->d_z);
+  rt_pki z0 = (ax >= ay) & (ax >= az), z1 = ~z0 & (ay >= az), z2 = ~z0 & ~z1;
+  uint b0 = rt_pk_bits(z0), b1 = rt_pk_bits(z1);
+  int kz = ((b0 >> lead) & 1u) ? 0 : (((b1 >> lead) & 1u) ? 1 : 2);
+  int kx = kz == 2 ? 0 : kz + 1;
+  int ky = kx == 2 ? 0 : kx + 1;
+  rt_pkf dz = rt_pk_axis(r->d_x, r->d_y, r->d_z, kz);
+  if (RT_LANE(dz, lead) < 0.0f) {
+    int k = kx;
+    kx = ky;
+    ky = k;
   }
-  p->o_x = rt_pk_load(f[0]);
-  p->o_y = rt_pk_load(f[1]);
-  p->o_z = rt_pk_load(f[2]);
-  p->id_x = rt_pk_load(f[3]);
-  p->id_y = rt_pk_load(f[4]);
-  p->id_z = rt_pk_load(f[5]);
-  p->ok_x = rt_pk_load(f[6]);
-  p->ok_y = rt_pk_load(f[7]);
-  p->ok_z = rt_pk_load(f[8]);
-  p->sx = rt_pk_load(f[9]);
-  p->sy = rt_pk_load(f[10]);
-  p->sz = rt_pk_load(f[11]);
-  p->tmin = rt_pk_load(f[12]);
-  const RtRaySetup* q = r + lead;
-  p->kx = q->kx;
-  p->ky = q->ky;
-  p->kz = q->kz;
-  p->neg_x = q->inv_d.x < 0.0f;
-  p->neg_y = q->inv_d.y < 0.0f;
-  p->neg_z = q->inv_d.z < 0.0f;
-  RtWideRay w = rt_wide_ray(q);
-  p->order_shift = w.order_shift;
-  p->order_back = w.order_back;
-  p->rays = r;
+  p->id_x = one / r->d_x;
+  p->id_y = one / r->d_y;
+  p->id_z = one / r->d_z;
+  uint nx = rt_pk_bits(p->id_x < zero), ny = rt_pk_bits(p->id_y < zero), nz = rt_pk_bits(p->id_z < zero);
+  uint sx = rt_pk_bits(r->d_x < zero), sy = rt_pk_bits(r->d_y < zero), sz = rt_pk_bits(r->d_z < zero);
+  uint all = (1u << RT_PKW) - 1u;
+  /* lanes whose bit of x equals the lead's */
+#define RT_PK_SAME(x) ((((x) >> lead) & 1u) ? (x) : (~(x) & all))
+  uint kzb = kz == 0 ? b0 : (kz == 1 ? b1 : rt_pk_bits(z2));
+  uint group = lanes & kzb & RT_PK_SAME(nx) & RT_PK_SAME(ny) & RT_PK_SAME(nz) & RT_PK_SAME(sx) &
+               RT_PK_SAME(sy) & RT_PK_SAME(sz);
+#undef RT_PK_SAME
+  p->o_x = r->o_x;
+  p->o_y = r->o_y;
+  p->o_z = r->o_z;
+  p->d_x = r->d_x;
+  p->d_y = r->d_y;
+  p->d_z = r->d_z;
+  p->tmin = r->tmin;
+  p->ok_x = rt_pk_axis(r->o_x, r->o_y, r->o_z, kx);
+  p->ok_y = rt_pk_axis(r->o_x, r->o_y, r->o_z, ky);
+  p->ok_z = rt_pk_axis(r->o_x, r->o_y, r->o_z, kz);
+  p->sx = rt_pk_axis(r->d_x, r->d_y, r->d_z, kx) / dz;
+  p->sy = rt_pk_axis(r->d_x, r->d_y, r->d_z, ky) / dz;
+  p->sz = rt_pk_axis(p->id_x, p->id_y, p->id_z, kz);
+  p->kx = kx;
+  p->ky = ky;
+  p->kz = kz;
+  p->neg_x = (int)((nx >> lead) & 1u);
+  p->neg_y = (int)((ny >> lead) & 1u);
+  p->neg_z = (int)((nz >> lead) & 1u);
+  /* the order row of rt_wide_ray */
+  int bx = (int)((sx >> lead) & 1u), by = (int)((sy >> lead) & 1u), bz = (int)((sz >> lead) & 1u);
+  p->order_back = bx;
+  p->order_shift = (int)RT_ORDER_SHIFT + 3 * ((by ^ bx) + 2 * (bz ^ bx));
+  return group;
+}
+
+/// Lane l of a packet (l in its group) as a single-ray setup: rt_setup's fields.
+RT_FN RtRaySetup rt_pk_lane(const RtPk* p, uint l) {
+  RtRaySetup r;
+  r.o = rt_vec(RT_LANE(p->o_x, l), RT_LANE(p->o_y, l), RT_LANE(p->o_z, l));
+  r.d = rt_vec(RT_LANE(p->d_x, l), RT_LANE(p->d_y, l), RT_LANE(p->d_z, l));
+  r.inv_d = rt_vec(RT_LANE(p->id_x, l), RT_LANE(p->id_y, l), RT_LANE(p->id_z, l));
+  r.kx = p->kx;
+  r.ky = p->ky;
+  r.kz = p->kz;
+  r.sx = RT_LANE(p->sx, l);
+  r.sy = RT_LANE(p->sy, l);
+  r.sz = RT_LANE(p->sz, l);
+  r.tmin = RT_LANE(p->tmin, l);
+  return r;
+}
+
+/// Lane l of a packet's rays as they come.
+RT_FN void rt_pk_ray(const RtPkRays* r, uint l, RtVec* o, RtVec* d, float* tmin) {
+  *o = rt_vec(RT_LANE(r->o_x, l), RT_LANE(r->o_y, l), RT_LANE(r->o_z, l));
+  *d = rt_vec(RT_LANE(r->d_x, l), RT_LANE(r->d_y, l), RT_LANE(r->d_z, l));
+  *tmin = RT_LANE(r->tmin, l);
+}
+
+/// The packet's rays in an instance's object space (rt_instance_ray's arithmetic per lane).
+RT_HOT RtPkRays rt_pk_instance(RT_GLOBAL const RtInstance* in, const RtPkRays* r) {
+  RtPkRays o;
+#define RT_PK_ROW(a, b, c, x, y, z) (rt_pk_splat(a) * (x) + rt_pk_splat(b) * (y) + rt_pk_splat(c) * (z))
+  o.o_x = RT_PK_ROW(in->ofw0_x, in->ofw0_y, in->ofw0_z, r->o_x, r->o_y, r->o_z) + rt_pk_splat(in->ofw0_w);
+  o.o_y = RT_PK_ROW(in->ofw1_x, in->ofw1_y, in->ofw1_z, r->o_x, r->o_y, r->o_z) + rt_pk_splat(in->ofw1_w);
+  o.o_z = RT_PK_ROW(in->ofw2_x, in->ofw2_y, in->ofw2_z, r->o_x, r->o_y, r->o_z) + rt_pk_splat(in->ofw2_w);
+  o.d_x = RT_PK_ROW(in->ofw0_x, in->ofw0_y, in->ofw0_z, r->d_x, r->d_y, r->d_z);
+  o.d_y = RT_PK_ROW(in->ofw1_x, in->ofw1_y, in->ofw1_z, r->d_x, r->d_y, r->d_z);
+  o.d_z = RT_PK_ROW(in->ofw2_x, in->ofw2_y, in->ofw2_z, r->d_x, r->d_y, r->d_z);
+#undef RT_PK_ROW
+  o.tmin = r->tmin;
+  return o;
 }
 
 /// Slab test of a node's eight children against the packet's active lanes: for each child
@@ -389,9 +441,10 @@ RT_HOT uint rt_pk_leaf(RtWideView s, const RtPk* p, uint first, uint count, uint
     uint l = rt_ctz(act);
     act &= act - 1u;
     RtHitR one = rt_pk_get(h, l);
+    RtRaySetup r = rt_pk_lane(p, l);
     int hit = 0;
     for (uint i = 0; i < count; ++i) {
-      if (rt_packet(p->rays + l, s.packets + first + i, &one, any)) {
+      if (rt_packet(&r, s.packets + first + i, &one, any)) {
         hit = 1;
         if (any) break;
       }
@@ -417,17 +470,14 @@ RT_HOT uint rt_pk_blas(RtWideView s, uint root, const RtPk* p, uint lanes, RtPkH
   return found;
 }
 
-/// Traces eight rays (setups r[], one space) through one wide BLAS: the lanes in `lanes` that
-/// share lane `lead`'s key as a packet, the other lanes of `lanes` one by one (rt_wide_blas).
+/// Traces a packet's rays (one space; the valid ones in `lanes`) through one wide BLAS: the
+/// lanes that share the lowest lane's key as a packet, the others one by one (rt_wide_blas).
 /// Returns the lanes that found a hit.
-RT_HOT uint rt_pk_blas_mixed(RtWideView s, uint root, const RtRaySetup* r, uint lanes, RtPkHit* h, int any) {
-  uint lead = rt_ctz(lanes), key = rt_pk_key(r + lead), group = 0, found = 0;
-  for (uint i = 0; i < RT_PKW; ++i)
-    if (((lanes >> i) & 1u) && rt_pk_key(r + i) == key) group |= 1u << i;
+RT_HOT uint rt_pk_blas_rays(RtWideView s, uint root, const RtPkRays* r, uint lanes, RtPkHit* h, int any) {
+  RtPk p;
+  uint group = rt_pk_setup(r, lanes, &p), found = 0;
   uint rest = lanes & ~group;
   if (rt_popcount(group) > 1) {
-    RtPk p;
-    rt_pk_pack(r, group, lead, &p);
     found = rt_pk_blas(s, root, &p, group, h, any);
   } else {
     rest = lanes;
@@ -435,12 +485,12 @@ RT_HOT uint rt_pk_blas_mixed(RtWideView s, uint root, const RtRaySetup* r, uint 
   while (rest) {
     uint i = rt_ctz(rest);
     rest &= rest - 1u;
+    RtVec o, d;
+    float tmin;
+    rt_pk_ray(r, i, &o, &d, &tmin);
+    RtRaySetup one_ray = rt_setup(o, d, tmin);
     RtHitR one = rt_pk_get(h, i);
-    uint steps = one.steps;
-    one.steps = 0;
-    int hit = rt_wide_blas(s, root, r + i, &one, any);
-    one.steps += steps;
-    if (hit) {
+    if (rt_wide_blas(s, root, &one_ray, &one, any)) {
       found |= 1u << i;
       if (any) one.t = -RT_REAL_INF;
     }
@@ -449,47 +499,41 @@ RT_HOT uint rt_pk_blas_mixed(RtWideView s, uint root, const RtRaySetup* r, uint 
   return found;
 }
 
-/// Two-level packet query over the wide TLAS (rt_wide_query_tlas per lane): world rays o[i],
-/// d[i] with tmin[i] and tmax in h->t, the valid ones in `lanes`; instance ids and slots of
-/// the hits go to inst[] and slot[]. Returns the lanes that found a hit.
-RT_HOT uint rt_pk_query_tlas(RtWideView s, const RtVec* o, const RtVec* d, const float* tmin, uint lanes,
-                            RtPkHit* h, uint* inst, uint* slot, int any) {
-  RtRaySetup wr[RT_PKW];
-  for (uint i = 0; i < RT_PKW; ++i) wr[i] = rt_setup(o[i], d[i], tmin[i]);
-  uint lead = rt_ctz(lanes), key = rt_pk_key(wr + lead), group = 0, found = 0;
-  for (uint i = 0; i < RT_PKW; ++i)
-    if (((lanes >> i) & 1u) && rt_pk_key(wr + i) == key) group |= 1u << i;
+/// Two-level packet query over the wide TLAS (rt_wide_query_tlas per lane): world rays r, the
+/// valid ones in `lanes`, tmax in h->t; instance ids and slots of the hits go to inst[] and
+/// slot[]. Lanes that do not share the lowest lane's key walk the TLAS one by one. Returns
+/// the lanes that found a hit.
+RT_HOT uint rt_pk_query_tlas(RtWideView s, const RtPkRays* r, uint lanes, RtPkHit* h, uint* inst, uint* slot,
+                            int any) {
+  RtPk p;
+  uint group = rt_pk_setup(r, lanes, &p), found = 0;
   uint rest = lanes & ~group;
-  if (group) {
-    RtPk p;
-    rt_pk_pack(wr, group, lead, &p);
-    RtPkWalk k;
-    rt_pk_begin(&k, s.tlas_root, group);
-    uint first, count, act;
-    while (rt_pk_next(&k, s.tlas, &p, h->t, !any, &h->steps, &first, &count, &act)) {
-      for (uint i = 0; i < count && act != 0; ++i) {
-        RT_GLOBAL const RtInstance* in = s.instances + first + i;
-        RtRaySetup orr[RT_PKW];
-        for (uint l = 0; l < RT_PKW; ++l)
-          if ((act >> l) & 1u) orr[l] = rt_instance_ray(in, o[l], d[l], tmin[l]);
-        uint f = rt_pk_blas_mixed(s, in->wide_root, orr, act, h, any);
-        found |= f;
-        while (f) {
-          uint l = rt_ctz(f);
-          f &= f - 1u;
-          inst[l] = in->instance_id;
-          slot[l] = first + i;
-        }
-        if (any) act &= ~found;
+  RtPkWalk k;
+  rt_pk_begin(&k, s.tlas_root, group);
+  uint first, count, act;
+  while (rt_pk_next(&k, s.tlas, &p, h->t, !any, &h->steps, &first, &count, &act)) {
+    for (uint i = 0; i < count && act != 0; ++i) {
+      RT_GLOBAL const RtInstance* in = s.instances + first + i;
+      RtPkRays orays = rt_pk_instance(in, r);
+      uint f = rt_pk_blas_rays(s, in->wide_root, &orays, act, h, any);
+      found |= f;
+      while (f) {
+        uint l = rt_ctz(f);
+        f &= f - 1u;
+        inst[l] = in->instance_id;
+        slot[l] = first + i;
       }
+      if (any) act &= ~found;
     }
   }
   while (rest) {
     uint i = rt_ctz(rest);
     rest &= rest - 1u;
+    RtVec o, d;
+    float tmin;
+    rt_pk_ray(r, i, &o, &d, &tmin);
     RtHitR one = rt_pk_get(h, i);
-    one.steps = 0;
-    if (rt_wide_query_tlas(s, o[i], d[i], tmin[i], &one, any)) {
+    if (rt_wide_query_tlas(s, o, d, tmin, &one, any)) {
       found |= 1u << i;
       inst[i] = one.instance_id;
       slot[i] = one.instance_slot;

@@ -3,14 +3,16 @@
 build-quality table of docs/build-quality.md from `clrt bench --quality ... --json` output.
 
 Usage: scripts/bench_table.py out/bench.json
-Rates are the medians of the run; (x E) is the rate over Embree's on the same rays, shown for
-the wide layout (the default); the error columns are the camera rays' and the shadow rays'.
+Rates are the medians of the run; (x E) is the rate over Embree's single-ray rate on the same
+rays, shown for the wide layout (the default); the error columns are the camera rays' and the
+shadow rays'. A second table gives issue #23's goal ratios.
 """
 import json
 import sys
 
 KINDS = ("camera", "shadow", "diffuse")
 NAMES = {"host float (2 threads)": "host, binary", "host float, wide (2 threads)": "host, wide",
+         "host float, wide, packets (2 threads)": "host, wide, packets of 8",
          "host float, compressed (2 threads)": "host, compressed"}
 
 
@@ -18,7 +20,8 @@ def label(name):
     if name in NAMES:
         return NAMES[name]
     if name.startswith("embree"):
-        return "Embree " + name.split()[1].split(".")[0]
+        packets = name.split(", ")[1].split(" (")[0] if ", packets" in name else ""
+        return "Embree " + name.split()[1].split(".")[0] + (", " + packets if packets else "")
     if name.startswith("cl:"):
         parts = name.split()
         layout = parts[1] if parts[1] in ("wide", "compressed") else "binary"
@@ -73,14 +76,14 @@ def main(path):
     print("|---|---|---|---|---|---|---|---|")
     for scene in doc["scenes"]:
         tracers = [t for t in scene["tracers"] if not t["name"].startswith("host double")]
-        embree = next((t for t in tracers if t["name"].startswith("embree")), None)
+        embree = next((t for t in tracers if t["name"].startswith("embree") and "packets" not in t["name"]), None)
         first = True
         for t in tracers:
             cells = []
             for k in KINDS:
                 r = t["kinds"][k]["mrays_median"]
                 cell = rate(r)
-                if embree and "wide" in t["name"] and "compressed" not in t["name"]:
+                if embree and ("wide" in t["name"] or t["name"].startswith("cl:")) and "compressed" not in t["name"]:
                     cell += f" ({r / embree['kinds'][k]['mrays_median']:.2f}x E)"
                 cells.append(cell)
             cam, sh = t["kinds"]["camera"]["error"], t["kinds"]["shadow"]["error"]
@@ -90,6 +93,30 @@ def main(path):
             first = False
             print(f"| {title} | {label(t['name'])} | " + " | ".join(cells) +
                   f" | {sci(cam['hit_miss_differs'])} | {sci(cam['id_differs'])} | {sci(sh['occlusion_flips'])} |")
+    goals(doc)
+
+
+def goals(doc):
+    """The ratios of issue #23's goals, per scene: host camera rays (the faster of the single-ray
+    and the packet walk) over Embree's best mode; host shadow and diffuse rays over Embree's
+    single ray (shadow also over its best mode); PoCL over the host on camera and shadow rays."""
+    print()
+    print("| scene | host camera / Embree best | host shadow / Embree 1 (/ best) | host diffuse / Embree 1 | PoCL / host camera | PoCL / host shadow |")
+    print("|---|---|---|---|---|---|")
+    for scene in doc["scenes"]:
+        t = {label(x["name"]): x["kinds"] for x in scene["tracers"]}
+        m = lambda name, k: t[name][k]["mrays_median"] if name in t else float("nan")
+        emb = [n for n in t if n.startswith("Embree")]
+        if not emb:
+            continue
+        e1 = next(n for n in emb if "packets" not in n)
+        best = lambda k: max(m(n, k) for n in emb)
+        host = lambda k: max(m("host, wide", k), m("host, wide, packets of 8", k))
+        pocl = lambda k: m("PoCL, wide", k)
+        name = scene["scene"].split("/")[-1]
+        print(f"| {name} | {host('camera') / best('camera'):.2f} | {host('shadow') / m(e1, 'shadow'):.2f} "
+              f"({host('shadow') / best('shadow'):.2f}) | {host('diffuse') / m(e1, 'diffuse'):.2f} | "
+              f"{pocl('camera') / host('camera'):.2f} | {pocl('shadow') / host('shadow'):.2f} |")
 
 
 if __name__ == "__main__":

@@ -109,32 +109,33 @@ template <int any>
 void packet_rays(const SceneBuffers& s, const rt_float::RtWideView& v, const RtRay* rays, size_t n, RtHit* hits,
                  uint8_t* occ) {
   namespace F = rt_float;
-  F::RtVec o[RT_PKW], d[RT_PKW];
-  float tmin[RT_PKW], tmax[RT_PKW];
+  float f[8][RT_PKW];  // o_x, o_y, o_z, d_x, d_y, d_z, tmin, tmax per lane
   uint32_t lanes = 0, inst[RT_PKW], slot[RT_PKW];
   for (size_t i = 0; i < RT_PKW; ++i) {
     const RtRay& r = rays[i < n ? i : 0];
-    o[i] = F::rt_vec(r.o_x, r.o_y, r.o_z);
-    d[i] = F::rt_vec(r.d_x, r.d_y, r.d_z);
-    tmin[i] = r.tmin;
-    tmax[i] = r.tmax;
+    f[0][i] = r.o_x, f[1][i] = r.o_y, f[2][i] = r.o_z;
+    f[3][i] = r.d_x, f[4][i] = r.d_y, f[5][i] = r.d_z;
+    f[6][i] = r.tmin, f[7][i] = r.tmax;
     inst[i] = slot[i] = RT_INVALID;
-    if (i < n && F::rt_ray_valid(o[i], d[i], tmin[i], tmax[i])) lanes |= 1u << i;
+    if (i < n && F::rt_ray_valid(F::rt_vec(r.o_x, r.o_y, r.o_z), F::rt_vec(r.d_x, r.d_y, r.d_z), r.tmin, r.tmax))
+      lanes |= 1u << i;
   }
+  F::RtPkRays r;
+  r.o_x = rt_pk_load(f[0]), r.o_y = rt_pk_load(f[1]), r.o_z = rt_pk_load(f[2]);
+  r.d_x = rt_pk_load(f[3]), r.d_y = rt_pk_load(f[4]), r.d_z = rt_pk_load(f[5]);
+  r.tmin = rt_pk_load(f[6]);
   F::RtPkHit h;
-  h.t = rt_pk_load(tmax);
+  h.t = rt_pk_load(f[7]);
   h.u = h.v = rt_pk_splat(0.0f);
   h.prim_id = h.tri_index = rt_pk_isplat(int(RT_INVALID));
   h.steps = rt_pk_isplat(0);
   uint32_t found = 0;
   if (lanes != 0) {
     if (s.single) {
-      F::RtRaySetup r[RT_PKW];
-      for (size_t i = 0; i < RT_PKW; ++i) r[i] = F::rt_setup(o[i], d[i], tmin[i]);
-      found = F::rt_pk_blas_mixed(v, 0, r, lanes, &h, any);
+      found = F::rt_pk_blas_rays(v, 0, &r, lanes, &h, any);
       for (size_t i = 0; i < RT_PKW; ++i) inst[i] = slot[i] = (found >> i) & 1u ? 0 : RT_INVALID;
     } else if (v.tlas_root != RT_INVALID) {
-      found = F::rt_pk_query_tlas(v, o, d, tmin, lanes, &h, inst, slot, any);
+      found = F::rt_pk_query_tlas(v, &r, lanes, &h, inst, slot, any);
     }
   }
   for (size_t i = 0; i < n; ++i) {
