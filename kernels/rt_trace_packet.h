@@ -543,3 +543,79 @@ RT_HOT uint rt_pk_query_tlas(RtWideView s, const RtPkRays* r, uint lanes, RtPkHi
   }
   return found;
 }
+
+/// Traces rays[0 .. n) (n <= RT_PKW consecutive rays) as one packet and writes their hit
+/// records (closest hit: the single-ray query's RtHit, bit for bit) or occlusion bytes (any).
+/// single: the scene is one identity instance (no TLAS walk).
+RT_HOT void rt_pk_trace(RtWideView s, int single, RT_GLOBAL const RtRay* rays, uint n, RT_GLOBAL RtHit* hits,
+                        RT_GLOBAL uchar_t* occ, int any) {
+  float f[8][RT_PKW]; /* o_x, o_y, o_z, d_x, d_y, d_z, tmin, tmax per lane */
+  uint lanes = 0, inst[RT_PKW], slot[RT_PKW];
+  for (uint i = 0; i < RT_PKW; ++i) {
+    RT_GLOBAL const RtRay* q = rays + (i < n ? i : 0);
+    RtRay r = *q;
+    f[0][i] = r.o_x;
+    f[1][i] = r.o_y;
+    f[2][i] = r.o_z;
+    f[3][i] = r.d_x;
+    f[4][i] = r.d_y;
+    f[5][i] = r.d_z;
+    f[6][i] = r.tmin;
+    f[7][i] = r.tmax;
+    inst[i] = RT_INVALID;
+    slot[i] = RT_INVALID;
+    if (i < n && rt_ray_valid(rt_vec(r.o_x, r.o_y, r.o_z), rt_vec(r.d_x, r.d_y, r.d_z), r.tmin, r.tmax))
+      lanes |= 1u << i;
+  }
+  RtPkRays r;
+  r.o_x = rt_pk_load(f[0]);
+  r.o_y = rt_pk_load(f[1]);
+  r.o_z = rt_pk_load(f[2]);
+  r.d_x = rt_pk_load(f[3]);
+  r.d_y = rt_pk_load(f[4]);
+  r.d_z = rt_pk_load(f[5]);
+  r.tmin = rt_pk_load(f[6]);
+  RtPkHit h;
+  h.t = rt_pk_load(f[7]);
+  h.u = rt_pk_splat(0.0f);
+  h.v = h.u;
+  h.prim_id = rt_pk_isplat((int)RT_INVALID);
+  h.tri_index = h.prim_id;
+  h.steps = rt_pk_isplat(0);
+  uint found = 0;
+  if (lanes != 0) {
+    if (single) {
+      found = rt_pk_blas_rays(s, 0, &r, lanes, &h, any);
+      for (uint i = 0; i < RT_PKW; ++i) {
+        inst[i] = ((found >> i) & 1u) ? 0u : RT_INVALID;
+        slot[i] = inst[i];
+      }
+    } else if (s.tlas_root != RT_INVALID) {
+      found = rt_pk_query_tlas(s, &r, lanes, &h, inst, slot, any);
+    }
+  }
+  for (uint i = 0; i < n; ++i) {
+    uint hit = (found >> i) & 1u;
+    if (any) {
+      occ[i] = (uchar_t)hit;
+      continue;
+    }
+    RT_GLOBAL RtHit* out = hits + i;
+    if (hit) {
+      out->t = RT_LANE(h.t, i);
+      out->u = RT_LANE(h.u, i);
+      out->v = RT_LANE(h.v, i);
+      out->instance_id = inst[i];
+      out->prim_id = ((const uint*)&h.prim_id)[i];
+    } else {
+      out->t = RT_REAL_INF;
+      out->u = 0.0f;
+      out->v = 0.0f;
+      out->instance_id = RT_INVALID;
+      out->prim_id = RT_INVALID;
+    }
+    out->steps = ((const uint*)&h.steps)[i];
+    out->tri_index = ((const uint*)&h.tri_index)[i];
+    out->instance_slot = slot[i];
+  }
+}

@@ -103,62 +103,12 @@ bool occluded_one(const SceneBuffers& s, const View& v, const RtRay& ray) {
   return Query<View>::template run<1>(s, v, ray, h) != 0;
 }
 
-/// Up to eight consecutive rays as one packet (rt_trace_packet.h): lanes that share the first
-/// valid lane's key walk together, the others one by one. Writes hits (closest) or occ (any).
+/// Up to RT_PKW consecutive rays as one packet, specialised per query kind; kept out of line
+/// (inlined into the batch loop the walk ran 8-14% slower on the dragon and mixed scenes).
 template <int any>
-void packet_rays(const SceneBuffers& s, const rt_float::RtWideView& v, const RtRay* rays, size_t n, RtHit* hits,
-                 uint8_t* occ) {
-  namespace F = rt_float;
-  float f[8][RT_PKW];  // o_x, o_y, o_z, d_x, d_y, d_z, tmin, tmax per lane
-  uint32_t lanes = 0, inst[RT_PKW], slot[RT_PKW];
-  for (size_t i = 0; i < RT_PKW; ++i) {
-    const RtRay& r = rays[i < n ? i : 0];
-    f[0][i] = r.o_x, f[1][i] = r.o_y, f[2][i] = r.o_z;
-    f[3][i] = r.d_x, f[4][i] = r.d_y, f[5][i] = r.d_z;
-    f[6][i] = r.tmin, f[7][i] = r.tmax;
-    inst[i] = slot[i] = RT_INVALID;
-    if (i < n && F::rt_ray_valid(F::rt_vec(r.o_x, r.o_y, r.o_z), F::rt_vec(r.d_x, r.d_y, r.d_z), r.tmin, r.tmax))
-      lanes |= 1u << i;
-  }
-  F::RtPkRays r;
-  r.o_x = rt_pk_load(f[0]), r.o_y = rt_pk_load(f[1]), r.o_z = rt_pk_load(f[2]);
-  r.d_x = rt_pk_load(f[3]), r.d_y = rt_pk_load(f[4]), r.d_z = rt_pk_load(f[5]);
-  r.tmin = rt_pk_load(f[6]);
-  F::RtPkHit h;
-  h.t = rt_pk_load(f[7]);
-  h.u = h.v = rt_pk_splat(0.0f);
-  h.prim_id = h.tri_index = rt_pk_isplat(int(RT_INVALID));
-  h.steps = rt_pk_isplat(0);
-  uint32_t found = 0;
-  if (lanes != 0) {
-    if (s.single) {
-      found = F::rt_pk_blas_rays(v, 0, &r, lanes, &h, any);
-      for (size_t i = 0; i < RT_PKW; ++i) inst[i] = slot[i] = (found >> i) & 1u ? 0 : RT_INVALID;
-    } else if (v.tlas_root != RT_INVALID) {
-      found = F::rt_pk_query_tlas(v, &r, lanes, &h, inst, slot, any);
-    }
-  }
-  for (size_t i = 0; i < n; ++i) {
-    const bool hit = (found >> i) & 1u;
-    if (any) {
-      occ[i] = hit ? 1 : 0;
-      continue;
-    }
-    RtHit& out = hits[i];
-    if (hit) {
-      out.t = h.t[i];
-      out.u = h.u[i];
-      out.v = h.v[i];
-      out.instance_id = inst[i];
-      out.prim_id = uint32_t(h.prim_id[i]);
-    } else {
-      out.t = INFINITY;
-      out.instance_id = out.prim_id = RT_INVALID;
-    }
-    out.steps = uint32_t(h.steps[i]);
-    out.tri_index = uint32_t(h.tri_index[i]);
-    out.instance_slot = slot[i];
-  }
+__attribute__((noinline)) void packet_rays(const rt_float::RtWideView& v, int single, const RtRay* rays, uint32_t n,
+                                           RtHit* hits, uint8_t* occ) {
+  rt_float::rt_pk_trace(v, single, rays, n, hits, occ, any);
 }
 
 /// A batch as packets of RT_PKW consecutive rays on `threads` threads.
@@ -169,7 +119,7 @@ void packet_batch(const SceneBuffers& s, int threads, RaySpan rays, RtHit* hits,
   parallel_for((n + RT_PKW - 1) / RT_PKW, threads, [&](size_t b, size_t e) {
     for (size_t g = b; g < e; ++g) {
       const size_t i = g * RT_PKW;
-      packet_rays<any>(s, v, &rays[i], std::min<size_t>(RT_PKW, n - i), any ? nullptr : hits + i,
+      packet_rays<any>(v, s.single, &rays[i], uint32_t(std::min<size_t>(RT_PKW, n - i)), any ? nullptr : hits + i,
                        any ? occ + i : nullptr);
     }
   });
