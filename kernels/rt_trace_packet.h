@@ -16,10 +16,7 @@
 /// not have tested. Leaves test each triangle of a packet against the eight rays
 /// (rt_packet's arithmetic per lane). Any-hit lanes retire at their first hit.
 
-/* Lanes of a packet: RT_PKW rays (8 or 16), in rt_pkf / rt_pki vectors. */
-#ifndef RT_PKW
-#define RT_PKW 8
-#endif
+/* Lanes of a packet: RT_PKW rays (8 or 16, rt_types.h), in rt_pkf / rt_pki vectors. */
 #if RT_PKW == 16
 #define rt_pkf rt_float16
 #define rt_pki rt_int16

@@ -19,6 +19,10 @@ typedef struct RtNode {
 /// Lanes of the wide layout: children per RtWideNode, triangles per RtTriPacket.
 #define RT_WIDTH 8
 #define RT_PACKET 4
+/// Rays of a packet of the packet walk (rt_trace_packet.h): 8 (rt_float8 lanes) or 16.
+#ifndef RT_PKW
+#define RT_PKW 8
+#endif
 /// Entries of the wide walk's stack: a visited node pushes at most RT_WIDTH - 1 children that
 /// stay behind (the nearest is popped at once), and the wide tree is never deeper than the
 /// binary tree it was collapsed from (RT_MAX_DEPTH), so this bounds the stack.

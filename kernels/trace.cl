@@ -4,6 +4,9 @@
 ///   RT_WIDE       the wide layout: 8-wide nodes and 4-triangle packets (rt_trace_wide.h);
 ///                 the node and leaf arguments are then RtWideNode and RtTriPacket arrays
 ///   RT_QUANT      with RT_WIDE: the compressed layout, RtQuantNode arrays in place of RtWideNode
+///   RT_PACKETS    with RT_WIDE (not RT_QUANT): also the packet kernels, one work-item per
+///                 RT_PKW consecutive rays walking as a packet (rt_trace_packet.h), for CPU
+///                 devices, whose compilers turn the lanes into vector registers
 #include "rt_types.h"
 
 #define RT_REAL float
@@ -17,6 +20,9 @@
 
 #ifdef RT_WIDE
 #include "rt_trace_wide.h"
+#ifdef RT_PACKETS
+#include "rt_trace_packet.h"
+#endif
 #ifdef RT_QUANT
 typedef RtQuantNode RtNodeT;
 #else
@@ -103,4 +109,41 @@ __kernel void rt_occluded_kernel(__global const RtNodeT* nodes, __global const R
   RtHitR h;
   occluded[i] = (uchar)(rt_query(s, rays[i], &h, 1) ? 1 : 0);
 }
+#endif
+
+#ifdef RT_PACKETS
+/// Closest hits of rays[RT_PKW i ..] as one packet (rt_pk_trace): the single-ray kernel's hit
+/// records bit for bit.
+__kernel void rt_closest_packets_kernel(__global const RtNodeT* nodes, __global const RtLeafT* leaves,
+                                        __global const RtNodeT* tlas, __global const RtInstance* instances,
+                                        uint tlas_root, __global const RtRay* rays, __global RtHit* hits,
+                                        uint ray_count) {
+  uint first = (uint)get_global_id(0) * RT_PKW;
+  if (first >= ray_count) return;
+  RtViewT s = rt_view(nodes, leaves, tlas, instances, tlas_root);
+#ifdef RT_SINGLE
+  const int single = 1;
+#else
+  const int single = 0;
+#endif
+  rt_pk_trace(s, single, rays + first, min((uint)RT_PKW, ray_count - first), hits + first, 0, 0);
+}
+
+#ifdef RT_OCCLUSION
+/// Occlusion of rays[RT_PKW i ..] as one packet.
+__kernel void rt_occluded_packets_kernel(__global const RtNodeT* nodes, __global const RtLeafT* leaves,
+                                         __global const RtNodeT* tlas, __global const RtInstance* instances,
+                                         uint tlas_root, __global const RtRay* rays,
+                                         __global uchar* occluded, uint ray_count) {
+  uint first = (uint)get_global_id(0) * RT_PKW;
+  if (first >= ray_count) return;
+  RtViewT s = rt_view(nodes, leaves, tlas, instances, tlas_root);
+#ifdef RT_SINGLE
+  const int single = 1;
+#else
+  const int single = 0;
+#endif
+  rt_pk_trace(s, single, rays + first, min((uint)RT_PKW, ray_count - first), 0, occluded + first, 1);
+}
+#endif
 #endif

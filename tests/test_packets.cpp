@@ -9,10 +9,13 @@
 #include <random>
 
 #include "bench/bench_rays.h"
+#include "device_util.h"
+#include "trace/cl_tracer.h"
 #include "mesh_gen.h"
 #include "oracle.h"
 #include "render/render.h"
 #include "trace/host_tracer.h"
+#include "trace/walk.h"
 
 using namespace clrt;
 
@@ -62,8 +65,31 @@ std::vector<std::vector<RtRay>> bench_sets(const World& world) {
   return {cam.rays, sec.shadow.rays, sec.diffuse.rays};
 }
 
-/// Every mode's answers against the single-ray walk's; returns the number of rays compared.
-size_t compare_modes(const World& world, const std::vector<RtRay>& rays, const std::string& what) {
+/// Answers against the single-ray walk's, bit for bit.
+void compare(Tracer& t, const std::vector<RtRay>& rays, const std::vector<RtHit>& want,
+             const std::vector<uint8_t>& want_occ, const std::string& what) {
+  std::vector<RtHit> got;
+  std::vector<uint8_t> occ;
+  t.closest(rays, got);
+  const std::string walk = t.walk();
+  t.occluded(rays, occ);
+  REQUIRE(got.size() == want.size());
+  size_t differ = 0, first = rays.size();
+  for (size_t i = 0; i < rays.size(); ++i)
+    if (std::memcmp(&got[i], &want[i], sizeof(RtHit)) != 0) differ++, first = std::min(first, i);
+  size_t occ_differ = 0;
+  for (size_t i = 0; i < rays.size(); ++i) occ_differ += occ[i] != want_occ[i];
+  INFO(what << ", " << t.name() << " (" << walk << "): " << rays.size() << " rays");
+  CHECK_MESSAGE(differ == 0, differ << " hit records differ from the single-ray walk's, the first at ray " << first
+                                    << " (t " << (first < rays.size() ? got[first].t : 0) << " against "
+                                    << (first < rays.size() ? want[first].t : 0) << ")");
+  CHECK_MESSAGE(occ_differ == 0, occ_differ << " occlusion answers differ from the single-ray walk's");
+}
+
+/// Every mode's answers against the single-ray walk's (and the OpenCL packet kernels' when
+/// `cl` is given); returns the number of rays compared.
+size_t compare_modes(const World& world, const std::vector<RtRay>& rays, const std::string& what,
+                     ClTracer* cl = nullptr) {
   HostTracer single(Precision::single, 0, Layout::wide, Packets::off);
   single.set_scene(world.buffers());
   std::vector<RtHit> want;
@@ -75,33 +101,21 @@ size_t compare_modes(const World& world, const std::vector<RtRay>& rays, const s
   for (Packets mode : {Packets::on, Packets::automatic}) {
     HostTracer t(Precision::single, 0, Layout::wide, mode);
     t.set_scene(world.buffers());
-    std::vector<RtHit> got;
-    std::vector<uint8_t> occ;
-    t.closest(rays, got);
-    const std::string walk = t.walk();
-    t.occluded(rays, occ);
-    REQUIRE(got.size() == want.size());
-    size_t differ = 0, first = rays.size();
-    for (size_t i = 0; i < rays.size(); ++i)
-      if (std::memcmp(&got[i], &want[i], sizeof(RtHit)) != 0) differ++, first = std::min(first, i);
-    size_t occ_differ = 0;
-    for (size_t i = 0; i < rays.size(); ++i) occ_differ += occ[i] != want_occ[i];
-    INFO(what << ", packets " << packets_name(mode) << " (" << walk << "): " << rays.size() << " rays, " << hits
-              << " hits");
-    CHECK_MESSAGE(differ == 0, differ << " hit records differ from the single-ray walk's, the first at ray " << first
-                                      << " (t " << (first < rays.size() ? got[first].t : 0) << " against "
-                                      << (first < rays.size() ? want[first].t : 0) << ")");
-    CHECK_MESSAGE(occ_differ == 0, occ_differ << " occlusion answers differ from the single-ray walk's");
+    compare(t, rays, want, want_occ, what + " (" + std::to_string(hits) + " hits)");
+  }
+  if (cl) {
+    cl->set_scene(world.buffers());
+    compare(*cl, rays, want, want_occ, what + " (" + std::to_string(hits) + " hits)");
   }
   return rays.size();
 }
 
-void check_world(const World& world, const std::string& what) {
-  size_t n = compare_modes(world, test::mixed_rays(world, 30000, 11), what + ", mixed rays");
-  n += compare_modes(world, edge_rays(world.scene(), 12), what + ", edge rays");
+void check_world(const World& world, const std::string& what, ClTracer* cl = nullptr) {
+  size_t n = compare_modes(world, test::mixed_rays(world, 30000, 11), what + ", mixed rays", cl);
+  n += compare_modes(world, edge_rays(world.scene(), 12), what + ", edge rays", cl);
   const char* kinds[] = {"camera", "shadow", "diffuse"};
   std::vector<std::vector<RtRay>> sets = bench_sets(world);
-  for (size_t k = 0; k < sets.size(); ++k) n += compare_modes(world, sets[k], what + ", " + kinds[k] + " rays");
+  for (size_t k = 0; k < sets.size(); ++k) n += compare_modes(world, sets[k], what + ", " + kinds[k] + " rays", cl);
   MESSAGE(what << ": " << n << " rays, every packet mode bit for bit the single-ray walk");
 }
 
@@ -152,6 +166,27 @@ TEST_CASE("packets: mirrored, sheared, rotated and tiny instances, whose object-
   World world(s);
   REQUIRE(!world.buffers().single);
   check_world(world, "64 transformed instances");
+}
+
+TEST_CASE("packets: the OpenCL packet kernels give the single-ray walk's hits bit for bit" * doctest::test_suite("opencl")) {
+  ClTracer cl(test::cl_context_or_skip(), true, "trace.cl", {}, Layout::wide, Packets::on);
+  for (const char* f : {"bunny.obj", "dragon_871k.obj"}) {
+    World world(load_scene(test::cached_mesh(f)));
+    check_world(world, f, &cl);
+    CHECK(cl.variant().packets);
+    CHECK(cl.walk() == "packets of 8 (packets on)");
+  }
+  for (const char* f : {"armadillos.json", "swarm.json", "mixed.json"}) {
+    World world(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/" + f));
+    check_world(world, f, &cl);
+  }
+  ClTracer automatic(test::cl_context_or_skip(), false, "trace.cl", {}, Layout::wide, Packets::automatic);
+  World world(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/mixed.json"));
+  automatic.set_scene(world.buffers());
+  std::vector<RtHit> hits;
+  automatic.closest(camera_rays(world.scene(), 320, 180), hits);
+  const bool cpu = automatic.context().info().type == "CPU";
+  CHECK_MESSAGE(automatic.walk().rfind(cpu ? "packets of 8 (coherent: " : "single rays (a GPU", 0) == 0, automatic.walk());
 }
 
 TEST_CASE("packets: automatic mode walks camera and shadow rays as packets, diffuse and random rays one by one") {

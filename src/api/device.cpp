@@ -34,11 +34,11 @@ std::unique_ptr<Tracer> make_tracer(const std::string& spec, int threads, Layout
     why = choice.why;
     if (!choice.host())
       return std::make_unique<ClTracer>(std::make_shared<ClContext>(devices[size_t(choice.index)].spec()), false,
-                                        "trace.cl", std::vector<std::string>{}, layout);
+                                        "trace.cl", std::vector<std::string>{}, layout, packets);
   } else {
     auto context = std::make_shared<ClContext>(spec);
     why = context->why();
-    return std::make_unique<ClTracer>(context, false, "trace.cl", std::vector<std::string>{}, layout);
+    return std::make_unique<ClTracer>(context, false, "trace.cl", std::vector<std::string>{}, layout, packets);
   }
   return std::make_unique<HostTracer>(Precision::single, threads, layout, packets);
 }
@@ -158,10 +158,7 @@ std::string Device::kernel_variant() const {
   return cl ? cl->variant().describe() : "";
 }
 
-std::string Device::walk() const {
-  auto* host = dynamic_cast<const HostTracer*>(impl_->tracer.get());
-  return host ? host->walk() : "";
-}
+std::string Device::walk() const { return impl_->tracer->walk(); }
 
 double Device::compile_ms() const {
   auto* cl = dynamic_cast<const ClTracer*>(impl_->tracer.get());

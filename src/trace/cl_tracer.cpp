@@ -4,6 +4,7 @@
 
 #include "core/error.h"
 #include "core/timer.h"
+#include "walk.h"
 
 namespace clrt {
 
@@ -13,6 +14,7 @@ std::vector<std::string> KernelVariant::defines() const {
   if (occlusion) d.push_back("RT_OCCLUSION");
   if (layout != Layout::binary) d.push_back("RT_WIDE");
   if (layout == Layout::compressed) d.push_back("RT_QUANT");
+  if (packets) d.push_back("RT_PACKETS");
   return d;
 }
 
@@ -24,24 +26,40 @@ std::string KernelVariant::describe() const {
   s += layout == Layout::wide         ? "; wide layout: 8-wide nodes, 4-triangle packets)"
        : layout == Layout::compressed ? "; compressed layout: 8-wide nodes with 8-bit boxes, 4-triangle packets)"
                                       : "; binary layout)";
+  if (packets) s.insert(s.size() - 1, "; packet kernels: 8 rays a work-item");
   return s;
 }
 
-KernelVariant choose_variant(const SceneBuffers& scene, bool occlusion, Layout layout) {
+KernelVariant choose_variant(const SceneBuffers& scene, bool occlusion, Layout layout, bool packets) {
   KernelVariant v;
   v.single = scene.single;
   v.occlusion = occlusion;
   v.layout = layout;
+  v.packets = packets && layout == Layout::wide;
   return v;
 }
 
 ClTracer::ClTracer(std::shared_ptr<ClContext> context, bool occlusion, std::string program,
-                   std::vector<std::string> extra_defines, Layout layout)
+                   std::vector<std::string> extra_defines, Layout layout, Packets packets)
     : cl_(std::move(context)),
       want_occlusion_(occlusion),
       program_file_(std::move(program)),
       extra_defines_(std::move(extra_defines)),
-      layout_(layout) {}
+      layout_(layout),
+      packets_(packets) {}
+
+bool ClTracer::packet_kernels() const {
+  return layout_ == Layout::wide &&
+         (packets_ == Packets::on || (packets_ == Packets::automatic && cl_->info().type == "CPU"));
+}
+
+bool ClTracer::use_packets(RaySpan rays) {
+  const char* unsupported = layout_ != Layout::wide          ? "packets walk the wide layout"
+                            : packets_ == Packets::automatic && !packet_kernels()
+                                ? "a GPU walks single rays: the packet kernels are shaped for CPU devices"
+                                : nullptr;
+  return choose_packets(packets_, rays, unsupported, walk_);
+}
 
 std::string ClTracer::name() const {
   auto has = [&](const char* d) { return std::find(extra_defines_.begin(), extra_defines_.end(), d) != extra_defines_.end(); };
@@ -52,8 +70,9 @@ std::string ClTracer::name() const {
 }
 
 void ClTracer::ensure_program(bool occlusion) {
-  KernelVariant v = choose_variant(*scene_, occlusion || want_occlusion_, layout_);
-  if (program_ && v.single == variant_.single && v.occlusion == variant_.occlusion && v.layout == variant_.layout) {
+  KernelVariant v = choose_variant(*scene_, occlusion || want_occlusion_, layout_, packet_kernels());
+  if (program_ && v.single == variant_.single && v.occlusion == variant_.occlusion && v.layout == variant_.layout &&
+      v.packets == variant_.packets) {
     compile_ms_ = 0;
     return;
   }
@@ -66,6 +85,8 @@ void ClTracer::ensure_program(bool occlusion) {
   cl_->guard("clCreateKernel", [&] {
     closest_ = cl::Kernel(*program_, "rt_closest_kernel");
     if (v.occlusion) occluded_ = cl::Kernel(*program_, "rt_occluded_kernel");
+    if (v.packets) closest_packets_ = cl::Kernel(*program_, "rt_closest_packets_kernel");
+    if (v.packets && v.occlusion) occluded_packets_ = cl::Kernel(*program_, "rt_occluded_packets_kernel");
     return 0;
   });
 }
@@ -134,8 +155,7 @@ void ClTracer::upload_rays(RaySpan rays) {
   cl_->write(rays_, rays.data(), bytes);
 }
 
-double ClTracer::run(cl::Kernel& k, size_t n) {
-  const size_t group = 64;
+double ClTracer::run(cl::Kernel& k, size_t n, size_t group) {
   size_t global = (n + group - 1) / group * group;
   cl::Event ev;
   Timer host;
@@ -148,13 +168,15 @@ double ClTracer::run(cl::Kernel& k, size_t n) {
   return cl_->kernel_ms(ev, host.ms());
 }
 
-double ClTracer::launch(cl::Kernel& k, const cl::Buffer& rays, const cl::Buffer& results, size_t n) {
+double ClTracer::launch(cl::Kernel& k, const cl::Buffer& rays, const cl::Buffer& results, size_t n, bool packets) {
   return cl_->guard("kernel arguments", [&] {
     set_scene_args(k);
     k.setArg(5, rays);
     k.setArg(6, results);
     k.setArg(7, cl_uint(n));
-    return run(k, n);
+    // a packet work-item holds two packet stacks (about 40 KB): small groups (on PoCL, groups
+    // of 1 to 32 ran the mixed scene's camera rays alike, 23.6-24.8 ms)
+    return packets ? run(k, (n + RT_PKW - 1) / RT_PKW, 8) : run(k, n);
   });
 }
 
@@ -168,7 +190,7 @@ double ClTracer::occluded_on_device(const cl::Buffer& rays, const cl::Buffer& fl
 }
 
 template <typename T>
-void ClTracer::query(cl::Kernel& k, RaySpan rays, std::vector<T>& out, const char* what) {
+void ClTracer::query(cl::Kernel& k, RaySpan rays, std::vector<T>& out, const char* what, bool packets) {
   out.resize(rays.size());
   if (rays.empty()) return;
   Timer total;
@@ -181,7 +203,7 @@ void ClTracer::query(cl::Kernel& k, RaySpan rays, std::vector<T>& out, const cha
     // a copy after all writes it back.
     cl::Buffer in = cl_->wrap(CL_MEM_READ_ONLY, const_cast<RtRay*>(rays.data()), rays.size() * sizeof(RtRay), "rays");
     cl::Buffer results = cl_->wrap(CL_MEM_WRITE_ONLY, out.data(), bytes, what);
-    kernel_ms = launch(k, in, results, rays.size());
+    kernel_ms = launch(k, in, results, rays.size(), packets);
     cl_->guard("clEnqueueMapBuffer", [&] {
       void* p = cl_->queue().enqueueMapBuffer(results, CL_TRUE, CL_MAP_READ, 0, bytes);
       cl_->queue().enqueueUnmapMemObject(results, p);
@@ -193,7 +215,7 @@ void ClTracer::query(cl::Kernel& k, RaySpan rays, std::vector<T>& out, const cha
       results_ = cl_->buffer(CL_MEM_WRITE_ONLY, bytes, what);
       result_capacity_ = bytes;
     }
-    kernel_ms = launch(k, rays_, results_, rays.size());
+    kernel_ms = launch(k, rays_, results_, rays.size(), packets);
     cl_->guard("clEnqueueReadBuffer",
                [&] { return cl_->queue().enqueueReadBuffer(results_, CL_TRUE, 0, bytes, out.data()); });
   }
@@ -204,13 +226,15 @@ void ClTracer::query(cl::Kernel& k, RaySpan rays, std::vector<T>& out, const cha
 
 void ClTracer::closest(RaySpan rays, std::vector<RtHit>& hits) {
   if (!scene_) throw Error(name(), "no scene set");
-  query(closest_, rays, hits, "hits");
+  const bool packets = use_packets(rays);
+  query(packets ? closest_packets_ : closest_, rays, hits, "hits", packets);
 }
 
 void ClTracer::occluded(RaySpan rays, std::vector<uint8_t>& occ) {
   if (!scene_) throw Error(name(), "no scene set");
   ensure_program(true);
-  query(occluded_, rays, occ, "occlusion flags");
+  const bool packets = use_packets(rays);
+  query(packets ? occluded_packets_ : occluded_, rays, occ, "occlusion flags", packets);
 }
 
 }  // namespace clrt

@@ -13,21 +13,25 @@ struct KernelVariant {
   bool single = false;     ///< one identity instance: BLAS walk only, no TLAS, no transform
   bool occlusion = false;  ///< any-hit kernel built (the scene has lights, or occlusion asked)
   Layout layout = Layout::wide;  ///< the arrays the kernels walk (RT_WIDE for wide)
+  bool packets = false;   ///< the packet kernels too (RT_PACKETS; wide layout only)
   std::vector<std::string> defines() const;
   /// e.g. "single+occlusion (one identity instance; lights present)"
   std::string describe() const;
 };
 
 /// The variant for a scene: single when the buffers are single, occlusion when asked.
-KernelVariant choose_variant(const SceneBuffers& scene, bool occlusion, Layout layout);
+KernelVariant choose_variant(const SceneBuffers& scene, bool occlusion, Layout layout, bool packets = false);
 
 class ClTracer : public Tracer {
  public:
   /// `occlusion`: build the any-hit kernel up front (it is also built on first use).
   /// `program`/`extra_defines`: the renderer's program (render.cl includes trace.cl) and its
   /// shading switches.
+  /// `packets`: whether coherent batches walk as packets (the packet kernels, one work-item
+  /// per RT_PKW rays; automatic: on CPU devices only, for batches choose_packets finds coherent).
   ClTracer(std::shared_ptr<ClContext> context, bool occlusion, std::string program = "trace.cl",
-           std::vector<std::string> extra_defines = {}, Layout layout = Layout::wide);
+           std::vector<std::string> extra_defines = {}, Layout layout = Layout::wide,
+           Packets packets = Packets::off);
   std::string name() const override;
   void set_scene(const SceneBuffers& scene) override;
   bool holds(const SceneBuffers& scene) const override {
@@ -46,7 +50,7 @@ class ClTracer : public Tracer {
   /// Occlusion flags of n rays already on the device; returns kernel ms.
   double occluded_on_device(const cl::Buffer& rays, const cl::Buffer& flags, size_t n);
   /// Enqueues a kernel over n work items (rounded up to the group size) and waits; kernel ms.
-  double run(cl::Kernel& k, size_t n);
+  double run(cl::Kernel& k, size_t n, size_t group = 64);
   cl::Program& program() { return *program_; }
   /// The triangle array in leaf order (shading reads it in both layouts).
   const cl::Buffer& tris_buffer() const { return tris_; }
@@ -63,11 +67,16 @@ class ClTracer : public Tracer {
   void ensure_program(bool occlusion);
   void upload_rays(RaySpan rays);
   void set_scene_args(cl::Kernel& k);
-  /// A trace kernel over n rays on the device into results; kernel ms.
-  double launch(cl::Kernel& k, const cl::Buffer& rays, const cl::Buffer& results, size_t n);
+  /// A trace kernel over n rays on the device into results (packets: a packet kernel, one
+  /// work-item per RT_PKW rays); kernel ms.
+  double launch(cl::Kernel& k, const cl::Buffer& rays, const cl::Buffer& results, size_t n, bool packets = false);
   /// Rays up, the kernel, results (T per ray) back; `what` names the result buffer.
   template <typename T>
-  void query(cl::Kernel& k, RaySpan rays, std::vector<T>& out, const char* what);
+  void query(cl::Kernel& k, RaySpan rays, std::vector<T>& out, const char* what, bool packets);
+  /// Whether this tracer builds the packet kernels (wide layout; on, or automatic on a CPU).
+  bool packet_kernels() const;
+  /// Decides how to walk a batch (sets walk_); true: with the packet kernels.
+  bool use_packets(RaySpan rays);
 
   std::shared_ptr<ClContext> cl_;
   bool want_occlusion_;
@@ -76,8 +85,9 @@ class ClTracer : public Tracer {
   KernelVariant variant_;
   const SceneBuffers* scene_ = nullptr;
   cl::Program* program_ = nullptr;
-  cl::Kernel closest_, occluded_;
+  cl::Kernel closest_, occluded_, closest_packets_, occluded_packets_;
   Layout layout_;
+  Packets packets_;
   cl::Buffer nodes_, tris_, tlas_, instances_, rays_, results_;
   cl::Buffer leaves_;  ///< what the walk reads at leaves: tris_ (binary) or the packets (wide)
   size_t ray_capacity_ = 0, result_capacity_ = 0;

@@ -7,6 +7,7 @@
 #include "core/error.h"
 #include "core/timer.h"
 #include "traverse.h"
+#include "walk.h"
 
 namespace clrt {
 
@@ -133,52 +134,9 @@ HostTracer::HostTracer(Precision precision, int threads, Layout layout, Packets 
       layout_(precision == Precision::single ? layout : Layout::binary),
       packets_(packets) {}
 
-double coherent_groups(RaySpan rays, size_t samples, size_t& sampled) {
-  const size_t groups = rays.size() / RT_PKW;
-  sampled = 0;
-  if (groups == 0 || samples == 0) return 0;
-  const size_t step = std::max<size_t>(1, groups / samples);
-  const double cos_limit = std::cos(2.0 * M_PI / 180.0);
-  size_t coherent = 0;
-  for (size_t g = 0; g < groups && sampled < samples; g += step, ++sampled) {
-    const RtRay* r = &rays[g * RT_PKW];
-    int lead = -1;
-    double lx = 0, ly = 0, lz = 0;
-    bool ok = true;
-    for (int i = 0; i < RT_PKW && ok; ++i) {
-      const double x = r[i].d_x, y = r[i].d_y, z = r[i].d_z, len = std::sqrt(x * x + y * y + z * z);
-      if (!(len > 0) || !std::isfinite(len)) continue;  // invalid rays miss at once: they do not count
-      if (lead < 0) {
-        lead = i, lx = x / len, ly = y / len, lz = z / len;
-        continue;
-      }
-      ok = (x < 0) == (lx < 0) && (y < 0) == (ly < 0) && (z < 0) == (lz < 0) &&
-           (x * lx + y * ly + z * lz) / len >= cos_limit;
-    }
-    coherent += ok && lead >= 0;
-  }
-  return double(coherent) / double(sampled);
-}
-
 bool HostTracer::use_packets(RaySpan rays) {
-  if (layout_ != Layout::wide || precision_ != Precision::single) {
-    walk_ = "single rays (packets walk the wide layout in float)";
-    return false;
-  }
-  if (packets_ == Packets::off) {
-    walk_ = "single rays (packets off)";
-    return false;
-  }
-  if (packets_ == Packets::on) {
-    walk_ = "packets of " + std::to_string(RT_PKW) + " (packets on)";
-    return true;
-  }
-  size_t sampled = 0;
-  const double f = coherent_groups(rays, 256, sampled);
-  const bool packets = f >= 0.5;
-  walk_ = std::string(packets ? "packets of " + std::to_string(RT_PKW) : "single rays") + " (coherent: " +
-          std::to_string(int(std::lround(100 * f))) + "% of " + std::to_string(sampled) + " sampled groups)";
-  return packets;
+  const bool can = layout_ == Layout::wide && precision_ == Precision::single;
+  return choose_packets(packets_, rays, can ? nullptr : "packets walk the wide layout in float", walk_);
 }
 
 std::string HostTracer::name() const {

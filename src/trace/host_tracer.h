@@ -27,7 +27,7 @@ class HostTracer : public Tracer {
   /// layout: which arrays to walk; the wide layout exists in Precision::single only (the
   /// others always walk the binary tree).
   /// packets: whether the wide layout's batches are walked as packets of RT_PKW rays
-  /// (rt_trace_packet.h; automatic: for the batches coherent_groups finds coherent).
+  /// (rt_trace_packet.h; automatic: for the batches choose_packets finds coherent).
   explicit HostTracer(Precision precision = Precision::single, int threads = 0, Layout layout = Layout::binary,
                       Packets packets = Packets::off);
   std::string name() const override;
@@ -44,8 +44,6 @@ class HostTracer : public Tracer {
   RtHit closest(const RtRay& ray) const;
   bool occluded(const RtRay& ray) const;
   Layout layout() const { return layout_; }
-  /// How the last batch was walked, and why ("packets of 8 (coherent: ...)", "single rays (...)").
-  const std::string& walk() const { return walk_; }
 
  private:
   Precision precision_;
@@ -53,14 +51,9 @@ class HostTracer : public Tracer {
   Layout layout_;
   Packets packets_;
   const SceneBuffers* scene_ = nullptr;
-  std::string walk_;
   /// Decides how to walk a batch (sets walk_); true: as packets.
   bool use_packets(RaySpan rays);
 };
 
-/// Of up to `samples` groups of RT_PKW consecutive rays spread over the batch, the fraction
-/// that is coherent: every valid ray of the group in the direction octant of its first valid
-/// ray and within 2 degrees of that ray's direction. sampled: how many groups were looked at.
-double coherent_groups(RaySpan rays, size_t samples, size_t& sampled);
 
 }  // namespace clrt
