@@ -24,6 +24,8 @@ def label(name):
         return "Embree " + name.split()[1].split(".")[0] + (", " + packets if packets else "")
     if name.startswith("cl:"):
         parts = name.split()
+        if parts[1] == "wide," and parts[2] == "packets":
+            return "PoCL, wide, packets of 8"
         layout = parts[1] if parts[1] in ("wide", "compressed") else "binary"
         return "PoCL, " + layout
     return name
@@ -99,7 +101,8 @@ def main(path):
 def goals(doc):
     """The ratios of issue #23's goals, per scene: host camera rays (the faster of the single-ray
     and the packet walk) over Embree's best mode; host shadow and diffuse rays over Embree's
-    single ray (shadow also over its best mode); PoCL over the host on camera and shadow rays."""
+    single ray (shadow also over its best mode); PoCL (the faster of its two wide kernels) over
+    the host (the faster of its two walks) on camera and shadow rays."""
     print()
     print("| scene | host camera / Embree best | host shadow / Embree 1 (/ best) | host diffuse / Embree 1 | PoCL / host camera | PoCL / host shadow |")
     print("|---|---|---|---|---|---|")
@@ -112,7 +115,7 @@ def goals(doc):
         e1 = next(n for n in emb if "packets" not in n)
         best = lambda k: max(m(n, k) for n in emb)
         host = lambda k: max(m("host, wide", k), m("host, wide, packets of 8", k))
-        pocl = lambda k: m("PoCL, wide", k)
+        pocl = lambda k: max(m("PoCL, wide", k), m("PoCL, wide, packets of 8", k))
         name = scene["scene"].split("/")[-1]
         print(f"| {name} | {host('camera') / best('camera'):.2f} | {host('shadow') / m(e1, 'shadow'):.2f} "
               f"({host('shadow') / best('shadow'):.2f}) | {host('diffuse') / m(e1, 'diffuse'):.2f} | "

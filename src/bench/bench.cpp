@@ -160,8 +160,11 @@ std::vector<std::unique_ptr<Tracer>> make_tracers(const BenchOptions& o, const W
     for (Precision p : {Precision::plain_slab, Precision::plain_triangle, Precision::plain})
       t.push_back(std::make_unique<HostTracer>(p, o.threads));
   for (const std::shared_ptr<ClContext>& context : bench_contexts(o)) {
-    for (Layout l : o.layouts)
+    for (Layout l : o.layouts) {
       t.push_back(std::make_unique<ClTracer>(context, true, "trace.cl", std::vector<std::string>{}, l));
+      if (l == Layout::wide)  // the packet kernels on every ray kind
+        t.push_back(std::make_unique<ClTracer>(context, true, "trace.cl", std::vector<std::string>{}, l, Packets::on));
+    }
     if (!o.methods) continue;
     for (std::vector<std::string> d : {std::vector<std::string>{"RT_PLAIN_SLAB"}, {"RT_PLAIN_TRIANGLE"},
                                        {"RT_PLAIN_SLAB", "RT_PLAIN_TRIANGLE"}})

@@ -66,6 +66,7 @@ std::string ClTracer::name() const {
   bool slab = has("RT_PLAIN_SLAB"), tri = has("RT_PLAIN_TRIANGLE");
   std::string methods = slab && tri ? " plain slab+triangle," : slab ? " plain slab," : tri ? " plain triangle," : "";
   std::string layout = layout_ == Layout::binary ? " " : std::string(" ") + layout_name(layout_) + " ";
+  if (layout_ == Layout::wide && packets_ == Packets::on) layout = " wide, packets ";
   return cl_->info().spec() + methods + layout + cl_->info().name;
 }
 
