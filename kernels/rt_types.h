@@ -19,9 +19,16 @@ typedef struct RtNode {
 /// Lanes of the wide layout: children per RtWideNode, triangles per RtTriPacket.
 #define RT_WIDTH 8
 #define RT_PACKET 4
-/// Rays of a packet of the packet walk (rt_trace_packet.h): 8 (rt_float8 lanes) or 16.
+/// Rays of a packet of the packet walk (rt_trace_packet.h): RT_PKW_CL = 8 (float8 lanes) in
+/// the kernels; on the host 16 where the compiler targets AVX-512 (one zmm register a vector:
+/// 5-11% faster than 8 on camera rays, 1-8% on shadow rays, docs/performance.md), else 8.
+#define RT_PKW_CL 8
 #ifndef RT_PKW
-#define RT_PKW 8
+#if !defined(RT_DEVICE) && defined(__AVX512F__)
+#define RT_PKW 16
+#else
+#define RT_PKW RT_PKW_CL
+#endif
 #endif
 /// Entries of the wide walk's stack: a visited node pushes at most RT_WIDTH - 1 children that
 /// stay behind (the nearest is popped at once), and the wide tree is never deeper than the

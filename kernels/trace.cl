@@ -8,6 +8,9 @@
 ///                 RT_PKW consecutive rays walking as a packet (rt_trace_packet.h), for CPU
 ///                 devices, whose compilers turn the lanes into vector registers
 #include "rt_types.h"
+#if RT_PKW != RT_PKW_CL
+#error "the packet kernels are built for RT_PKW_CL lanes"
+#endif
 
 #define RT_REAL float
 #define RT_REAL_IS_FLOAT 1

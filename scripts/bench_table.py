@@ -12,7 +12,7 @@ import sys
 
 KINDS = ("camera", "shadow", "diffuse")
 NAMES = {"host float (2 threads)": "host, binary", "host float, wide (2 threads)": "host, wide",
-         "host float, wide, packets (2 threads)": "host, wide, packets of 8",
+         "host float, wide, packets (2 threads)": "host, wide, packets",
          "host float, compressed (2 threads)": "host, compressed"}
 
 
@@ -114,7 +114,7 @@ def goals(doc):
             continue
         e1 = next(n for n in emb if "packets" not in n)
         best = lambda k: max(m(n, k) for n in emb)
-        host = lambda k: max(m("host, wide", k), m("host, wide, packets of 8", k))
+        host = lambda k: max(m("host, wide", k), m("host, wide, packets", k))
         pocl = lambda k: max(m("PoCL, wide", k), m("PoCL, wide, packets of 8", k))
         name = scene["scene"].split("/")[-1]
         print(f"| {name} | {host('camera') / best('camera'):.2f} | {host('shadow') / m(e1, 'shadow'):.2f} "

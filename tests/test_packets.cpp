@@ -174,7 +174,7 @@ TEST_CASE("packets: the OpenCL packet kernels give the single-ray walk's hits bi
     World world(load_scene(test::cached_mesh(f)));
     check_world(world, f, &cl);
     CHECK(cl.variant().packets);
-    CHECK(cl.walk() == "packets of 8 (packets on)");
+    CHECK(cl.walk() == "packets of " + std::to_string(RT_PKW_CL) + " (packets on)");
   }
   for (const char* f : {"armadillos.json", "swarm.json", "mixed.json"}) {
     World world(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/" + f));
@@ -186,7 +186,7 @@ TEST_CASE("packets: the OpenCL packet kernels give the single-ray walk's hits bi
   std::vector<RtHit> hits;
   automatic.closest(camera_rays(world.scene(), 320, 180), hits);
   const bool cpu = automatic.context().info().type == "CPU";
-  CHECK_MESSAGE(automatic.walk().rfind(cpu ? "packets of 8 (coherent: " : "single rays (a GPU", 0) == 0, automatic.walk());
+  CHECK_MESSAGE(automatic.walk().rfind(cpu ? "packets of " + std::to_string(RT_PKW_CL) + " (coherent: " : "single rays (a GPU", 0) == 0, automatic.walk());
 }
 
 TEST_CASE("packets: automatic mode walks camera and shadow rays as packets, diffuse and random rays one by one") {
@@ -194,12 +194,13 @@ TEST_CASE("packets: automatic mode walks camera and shadow rays as packets, diff
   std::vector<std::vector<RtRay>> sets = bench_sets(world);
   HostTracer t(Precision::single, 0, Layout::wide, Packets::automatic);
   t.set_scene(world.buffers());
+  const std::string lanes = "packets of " + std::to_string(RT_PKW);
   std::vector<RtHit> hits;
   std::vector<uint8_t> occ;
   t.closest(sets[0], hits);
-  CHECK_MESSAGE(t.walk().rfind("packets of 8 (coherent: ", 0) == 0, "camera rays: " << t.walk());
+  CHECK_MESSAGE(t.walk().rfind(lanes + " (coherent: ", 0) == 0, "camera rays: " << t.walk());
   t.occluded(sets[1], occ);
-  CHECK_MESSAGE(t.walk().rfind("packets of 8 (coherent: ", 0) == 0, "shadow rays: " << t.walk());
+  CHECK_MESSAGE(t.walk().rfind(lanes + " (coherent: ", 0) == 0, "shadow rays: " << t.walk());
   t.closest(sets[2], hits);
   CHECK_MESSAGE(t.walk().rfind("single rays (coherent: ", 0) == 0, "diffuse rays: " << t.walk());
   t.closest(test::test_rays(world.scene().meshes[0], world.scene().world_bounds(), 10000, 3), hits);
@@ -211,21 +212,21 @@ TEST_CASE("packets: automatic mode walks camera and shadow rays as packets, diff
   CHECK(binary.walk() == "single rays (packets walk the wide layout in float)");
 }
 
-TEST_CASE("packets: coherent_groups counts groups by octant and a 2-degree cone, ignoring invalid rays") {
+TEST_CASE("packets: coherent_groups counts groups by octant and a cone of lanes / 4 degrees, ignoring invalid rays") {
   size_t sampled = 0;
   std::vector<RtRay> rays;
   for (int i = 0; i < 64; ++i) {
     const float a = float(i) * 0.001f;  // 0.06 degrees apart
     rays.push_back(RtRay{0, 0, 0, 0, std::cos(a), std::sin(a), 0.1f, INFINITY});
   }
-  CHECK(coherent_groups(rays, 256, sampled) == 1.0);
+  CHECK(coherent_groups(rays, 256, sampled, 8) == 1.0);
   CHECK(sampled == 8);
   rays[9].d_x = NAN;  // an invalid ray does not break its group
   rays[17] = RtRay{0, 0, 0, 0, 0, 0, 0, INFINITY};
-  CHECK(coherent_groups(rays, 256, sampled) == 1.0);
+  CHECK(coherent_groups(rays, 256, sampled, 8) == 1.0);
   rays[26].d_z = -0.1f;  // another octant
   rays[35].d_y = 0.1f;    // 5.7 degrees off
-  CHECK(coherent_groups(rays, 256, sampled) == 0.75);
-  CHECK(coherent_groups(std::vector<RtRay>(rays.begin(), rays.begin() + 7), 256, sampled) == 0.0);
+  CHECK(coherent_groups(rays, 256, sampled, 8) == 0.75);
+  CHECK(coherent_groups(std::vector<RtRay>(rays.begin(), rays.begin() + 7), 256, sampled, 8) == 0.0);
   CHECK(sampled == 0);
 }

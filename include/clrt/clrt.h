@@ -286,7 +286,7 @@ class Device {
   double prepare(const Scene& scene);
   /// The trace kernels' switches for the scene last traced ("" on the host).
   std::string kernel_variant() const;
-  /// How the host tracer walked the last batch and why: "packets of 8 (coherent: 98% of 256
+  /// How the host tracer walked the last batch and why: "packets of 16 (coherent: 98% of 256
   /// sampled groups)", "single rays (...)"; "" on OpenCL devices and before the first batch.
   std::string walk() const;
   /// The last kernel program build, in ms (0 on the host or when it was reused).

@@ -52,7 +52,8 @@ enum class BuildQuality { fast, medium, high };
 /// packets) or compressed (the wide nodes with 8-bit child boxes).
 enum class Layout { binary, wide, compressed };
 
-/// How the host tracer walks the wide layout: automatic (packets of 8 rays for a batch it finds
+/// How the host tracer walks the wide layout: automatic (packets of 16 rays on AVX-512 CPUs, else
+/// 8, for a batch it finds
 /// coherent, single rays otherwise; the choice per batch is Device::walk()), on (packets for
 /// every batch) or off (single rays). Every mode gives the same hits, bit for bit.
 enum class Packets { automatic, on, off };

@@ -8,6 +8,7 @@ OpenCL device exists the device="cl" cases are skipped, or fail when CLRT_REQUIR
 """
 import json
 import os
+import re
 import subprocess
 import threading
 
@@ -593,14 +594,15 @@ def test_devices_cached_and_listed(bunny):
     hits = bunny.intersect_rays(rays, device=clrt.Device("host", threads=1, layout="binary"))
     assert_hits_equal(bunny.intersect_rays(rays, device=host), hits_as_records(hits), "binary layout, one thread")
     assert host.prepare(bunny) == 0 and host.kernel_variant == ""
-    # packets="auto": 8 neighbouring pixels of 64 span 5 degrees, of 640 within the 2-degree cone
+    # packets="auto": 8 neighbouring pixels of 64 span 5 degrees, beyond the cone; of 1280, 0.5
     assert host.walk.startswith("single rays (coherent: ")
-    bunny.intersect_rays(bunny.camera_rays(640, 360), device=host)
-    assert host.walk.startswith("packets of 8 (coherent: ")
+    bunny.intersect_rays(bunny.camera_rays(1280, 720), device=host)
+    assert re.match(r"packets of (8|16) \(coherent: ", host.walk)
     for mode in ("on", "off"):
         each = clrt.Device("host", packets=mode)
         assert_hits_equal(bunny.intersect_rays(rays, device=each), hits_as_records(hits), "packets " + mode)
-        assert each.walk == ("packets of 8 (packets on)" if mode == "on" else "single rays (packets off)")
+        assert re.fullmatch(r"packets of (8|16) \(packets on\)" if mode == "on" else r"single rays \(packets off\)",
+                            each.walk)
     clrt.clear_device_cache()  # handles keep their device
     assert_hits_equal(bunny.intersect_rays(rays, device=host), hits_as_records(hits), "after clear_device_cache")
     if cl_available():

@@ -96,7 +96,7 @@ void DeviceArgs::add(CLI::App* cmd) {
   cmd->add_option("--layout", layout, "BVH layout binary|wide|compressed|auto (binary: the reference tree; wide: 8-wide nodes and 4-triangle packets; compressed: the wide nodes with 8-bit child boxes; auto: wide, measured faster)")
       ->capture_default_str()
       ->check(CLI::IsMember(with_choice(layout_names(), "auto")));
-  cmd->add_option("--packets", packets, "host tracer, wide layout: auto (packets of 8 rays for batches found coherent, such as camera rays and shadow rays toward one light), on or off (single rays); the same hits in every mode")
+  cmd->add_option("--packets", packets, "host tracer, wide layout: auto (packets of 16 rays on AVX-512 CPUs, else 8, for batches found coherent, such as camera rays and shadow rays toward one light), on or off (single rays); the same hits in every mode")
       ->capture_default_str()
       ->check(CLI::IsMember(packets_names()));
 }

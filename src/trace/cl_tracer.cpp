@@ -58,7 +58,7 @@ bool ClTracer::use_packets(RaySpan rays) {
                             : packets_ == Packets::automatic && !packet_kernels()
                                 ? "a GPU walks single rays: the packet kernels are shaped for CPU devices"
                                 : nullptr;
-  return choose_packets(packets_, rays, unsupported, walk_);
+  return choose_packets(packets_, rays, RT_PKW_CL, unsupported, walk_);
 }
 
 std::string ClTracer::name() const {
@@ -177,7 +177,7 @@ double ClTracer::launch(cl::Kernel& k, const cl::Buffer& rays, const cl::Buffer&
     k.setArg(7, cl_uint(n));
     // a packet work-item holds two packet stacks (about 40 KB): small groups (on PoCL, groups
     // of 1 to 32 ran the mixed scene's camera rays alike, 23.6-24.8 ms)
-    return packets ? run(k, (n + RT_PKW - 1) / RT_PKW, 8) : run(k, n);
+    return packets ? run(k, (n + RT_PKW_CL - 1) / RT_PKW_CL, 8) : run(k, n);
   });
 }
 

@@ -28,7 +28,7 @@ class ClTracer : public Tracer {
   /// `program`/`extra_defines`: the renderer's program (render.cl includes trace.cl) and its
   /// shading switches.
   /// `packets`: whether coherent batches walk as packets (the packet kernels, one work-item
-  /// per RT_PKW rays; automatic: on CPU devices only, for batches choose_packets finds coherent).
+  /// per RT_PKW_CL rays; automatic: on CPU devices only, for batches choose_packets finds coherent).
   ClTracer(std::shared_ptr<ClContext> context, bool occlusion, std::string program = "trace.cl",
            std::vector<std::string> extra_defines = {}, Layout layout = Layout::wide,
            Packets packets = Packets::off);
@@ -68,7 +68,7 @@ class ClTracer : public Tracer {
   void upload_rays(RaySpan rays);
   void set_scene_args(cl::Kernel& k);
   /// A trace kernel over n rays on the device into results (packets: a packet kernel, one
-  /// work-item per RT_PKW rays); kernel ms.
+  /// work-item per RT_PKW_CL rays); kernel ms.
   double launch(cl::Kernel& k, const cl::Buffer& rays, const cl::Buffer& results, size_t n, bool packets = false);
   /// Rays up, the kernel, results (T per ray) back; `what` names the result buffer.
   template <typename T>

@@ -136,7 +136,7 @@ HostTracer::HostTracer(Precision precision, int threads, Layout layout, Packets 
 
 bool HostTracer::use_packets(RaySpan rays) {
   const bool can = layout_ == Layout::wide && precision_ == Precision::single;
-  return choose_packets(packets_, rays, can ? nullptr : "packets walk the wide layout in float", walk_);
+  return choose_packets(packets_, rays, RT_PKW, can ? nullptr : "packets walk the wide layout in float", walk_);
 }
 
 std::string HostTracer::name() const {

@@ -43,7 +43,7 @@ class Tracer {
   /// Any hit in (tmin, tmax) per ray: 1 = occluded.
   virtual void occluded(RaySpan rays, std::vector<uint8_t>& occluded) = 0;
   const TraceTimings& timings() const { return timings_; }
-  /// How the last batch was walked, and why ("packets of 8 (coherent: ...)", "single rays
+  /// How the last batch was walked, and why ("packets of 16 (coherent: ...)", "single rays
   /// (...)"; src/trace/walk.h); "" for tracers without a packet walk.
   const std::string& walk() const { return walk_; }
 

@@ -3,27 +3,26 @@
 #include <algorithm>
 #include <cmath>
 
-#include "traverse.h"
 
 namespace clrt {
 
-double coherent_groups(RaySpan rays, size_t samples, size_t& sampled) {
-  const size_t groups = rays.size() / RT_PKW;
+double coherent_groups(RaySpan rays, size_t samples, size_t& sampled, size_t lanes) {
+  const size_t groups = lanes ? rays.size() / lanes : 0;
   sampled = 0;
   if (groups == 0 || samples == 0) return 0;
   const size_t step = std::max<size_t>(1, groups / samples);
-  const double cos_limit = std::cos(2.0 * M_PI / 180.0);
+  const double cos_limit = std::cos(0.25 * double(lanes) * M_PI / 180.0);  // 2 degrees for 8 lanes
   size_t coherent = 0;
   for (size_t g = 0; g < groups && sampled < samples; g += step, ++sampled) {
-    const RtRay* r = &rays[g * RT_PKW];
+    const RtRay* r = &rays[g * lanes];
     int lead = -1;
     double lx = 0, ly = 0, lz = 0;
     bool ok = true;
-    for (int i = 0; i < RT_PKW && ok; ++i) {
+    for (size_t i = 0; i < lanes && ok; ++i) {
       const double x = r[i].d_x, y = r[i].d_y, z = r[i].d_z, len = std::sqrt(x * x + y * y + z * z);
       if (!(len > 0) || !std::isfinite(len)) continue;  // invalid rays miss at once: they do not count
       if (lead < 0) {
-        lead = i, lx = x / len, ly = y / len, lz = z / len;
+        lead = int(i), lx = x / len, ly = y / len, lz = z / len;
         continue;
       }
       ok = (x < 0) == (lx < 0) && (y < 0) == (ly < 0) && (z < 0) == (lz < 0) &&
@@ -34,7 +33,7 @@ double coherent_groups(RaySpan rays, size_t samples, size_t& sampled) {
   return double(coherent) / double(sampled);
 }
 
-bool choose_packets(Packets mode, RaySpan rays, const char* unsupported, std::string& walk) {
+bool choose_packets(Packets mode, RaySpan rays, size_t lanes, const char* unsupported, std::string& walk) {
   if (unsupported) {
     walk = std::string("single rays (") + unsupported + ")";
     return false;
@@ -44,13 +43,13 @@ bool choose_packets(Packets mode, RaySpan rays, const char* unsupported, std::st
     return false;
   }
   if (mode == Packets::on) {
-    walk = "packets of " + std::to_string(RT_PKW) + " (packets on)";
+    walk = "packets of " + std::to_string(lanes) + " (packets on)";
     return true;
   }
   size_t sampled = 0;
-  const double f = coherent_groups(rays, 256, sampled);
+  const double f = coherent_groups(rays, 256, sampled, lanes);
   const bool packets = f >= 0.5;
-  walk = std::string(packets ? "packets of " + std::to_string(RT_PKW) : "single rays") + " (coherent: " +
+  walk = std::string(packets ? "packets of " + std::to_string(lanes) : "single rays") + " (coherent: " +
          std::to_string(int(std::lround(100 * f))) + "% of " + std::to_string(sampled) + " sampled groups)";
   return packets;
 }

@@ -1,5 +1,5 @@
 #pragma once
-/// Which walk a batch of rays gets: single rays, or packets of RT_PKW consecutive rays
+/// Which walk a batch of rays gets: single rays, or packets of consecutive rays
 /// (kernels/rt_trace_packet.h), on the host tracer and on OpenCL CPU devices.
 #include <clrt/types.h>
 
@@ -9,14 +9,14 @@
 
 namespace clrt {
 
-/// Of up to `samples` groups of RT_PKW consecutive rays spread over the batch, the fraction
+/// Of up to `samples` groups of `lanes` consecutive rays spread over the batch, the fraction
 /// that is coherent: every valid ray of the group in the direction octant of its first valid
-/// ray and within 2 degrees of that ray's direction. sampled: how many groups were looked at.
-double coherent_groups(RaySpan rays, size_t samples, size_t& sampled);
+/// ray and within lanes / 4 degrees (2 for 8 lanes, 4 for 16) of that ray's direction. sampled: how many groups were looked at.
+double coherent_groups(RaySpan rays, size_t samples, size_t& sampled, size_t lanes);
 
-/// Whether a batch walks as packets under `mode`, and why, in `walk`: "packets of 8
-/// (coherent: 97% of 256 sampled groups)", "single rays (packets off)". `unsupported`: why
-/// this tracer cannot walk packets for the batch (nullptr when it can).
-bool choose_packets(Packets mode, RaySpan rays, const char* unsupported, std::string& walk);
+/// Whether a batch walks as packets of `lanes` rays under `mode`, and why, in `walk`:
+/// "packets of 16 (coherent: 97% of 256 sampled groups)", "single rays (packets off)".
+/// `unsupported`: why this tracer cannot walk packets for the batch (nullptr when it can).
+bool choose_packets(Packets mode, RaySpan rays, size_t lanes, const char* unsupported, std::string& walk);
 
 }  // namespace clrt
