@@ -432,3 +432,34 @@ TEST_CASE("clrt bench: a built .clrt scene is benchmarked as its scene file is, 
   CHECK(s["tracers"].size() == 3);  // host wide, host wide packets, host double
   for (const nlohmann::json& t : s["tracers"]) CHECK(t["kinds"]["camera"]["rays"].get<size_t>() == 32 * 18);
 }
+
+TEST_CASE("gpu_kernel_figures (clrt/bench.h): every trace kernel variant compiles for NVIDIA sm_80 and AMD gfx90a with its figures") {
+  const nlohmann::json g = nlohmann::json::parse(clrt::gpu_kernel_figures());
+  CHECK(g["compiler"].get<std::string>().find("clang version 14") != std::string::npos);
+  REQUIRE(g["variants"].size() == 6);
+  for (const nlohmann::json& v : g["variants"]) {
+    const std::string name = v["variant"].get<std::string>();
+    INFO(name);
+    const nlohmann::json &nv = v["nvptx_sm80"], &amd = v["amdgcn_gfx90a"];
+    const bool packets = name.find("packets") != std::string::npos;
+    for (const char* k : {"rt_closest_kernel", "rt_occluded_kernel"}) {
+      REQUIRE(nv.contains(k));
+      REQUIRE(amd.contains(k));
+      CHECK(amd[k]["vgprs"].get<size_t>() > 0);
+      CHECK(amd[k].contains("private_bytes"));
+      CHECK(amd[k].contains("vgpr_spills"));
+    }
+    if (packets) {
+      CHECK(nv.contains("rt_closest_packets_kernel"));
+      CHECK(amd.contains("rt_occluded_packets_kernel"));
+    }
+    // every variant keeps walk stacks in per-work-item memory somewhere (kernel or callee)
+    size_t local = 0;
+    for (const auto& [fn, f] : nv.items()) local = std::max<size_t>(local, f["local_bytes"].get<size_t>());
+    CHECK(local > 0);
+    MESSAGE(name << ": NVIDIA local " << local << " B; AMD closest-hit private "
+                 << amd["rt_closest_kernel"]["private_bytes"].get<size_t>() << " B, "
+                 << amd["rt_closest_kernel"]["vgprs"].get<size_t>() << " VGPRs, "
+                 << amd["rt_closest_kernel"]["vgpr_spills"].get<size_t>() << " spilled");
+  }
+}

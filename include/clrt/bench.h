@@ -68,6 +68,15 @@ std::string bench_scaling(const BenchOptions& options = {});
 /// renderer is kept across them, as for the frames of clrt render).
 std::string bench_convergence(const BenchOptions& options, Device& device);
 
+/// What each trace kernel variant costs a GPU by its compiler's own figures (issue #23, item 5):
+/// Debian's clang 14 compiles the built-in kernels/trace.cl for NVIDIA (nvptx64, sm_80: the
+/// PTX __local_depot of each function is its per-thread local memory) and for AMD (amdgcn,
+/// gfx90a: llvm-readelf-14 --notes gives private_segment_fixed_size, vgpr_count and
+/// vgpr_spill_count per kernel). {"compiler", "variants": [{"variant", "defines",
+/// "nvptx_sm80": {FUNCTION: {"local_bytes"}}, "amdgcn_gfx90a": {KERNEL: {"private_bytes",
+/// "vgprs", "vgpr_spills"}}}]}; throws Error naming the tool when one is missing or fails.
+std::string gpu_kernel_figures();
+
 /// The benchmark's secondary rays, for the closest hits of `primary` (camera_rays, or any
 /// rays) as the double-precision reference finds them: from each hit, a shadow ray to every
 /// light it faces and one cosine-weighted diffuse bounce (seeded by the primary ray's index),

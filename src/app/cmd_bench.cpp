@@ -31,7 +31,7 @@ struct BenchArgs {
   std::string device = "all";
   std::string json_path;
   std::string layout = "all";
-  bool scaling = false, convergence = false;
+  bool scaling = false, convergence = false, gpu_figures = false;
   std::vector<std::string> qualities;  ///< --quality levels to compare (the build-quality sweep)
   /// The library's options for these arguments.
   BenchOptions options() const {
@@ -147,6 +147,25 @@ void print_scaling(const json& s, const BenchOptions& o) {
               num(s["instance_ray_cost_exponent"]));
 }
 
+/// The GPU compilers' figures per kernel variant: the largest local (NVIDIA) and private
+/// (AMD) bytes and the most VGPRs over the variant's kernels.
+void print_gpu_figures(const json& g) {
+  std::printf("\n== GPU-shaped kernels (%s): per work-item, the variant's largest figure over its kernels\n",
+              g["compiler"].get<std::string>().c_str());
+  std::printf("%-28s %22s %22s %12s %12s\n", "variant", "NVIDIA sm_80 local B", "AMD gfx90a private B", "AMD VGPRs",
+              "VGPR spills");
+  for (const json& v : g["variants"]) {
+    size_t local = 0, priv = 0, vgprs = 0, spills = 0;
+    for (const auto& [name, f] : v["nvptx_sm80"].items()) local = std::max<size_t>(local, f["local_bytes"].get<size_t>());
+    for (const auto& [name, f] : v["amdgcn_gfx90a"].items()) {
+      priv = std::max<size_t>(priv, f.value("private_bytes", size_t(0)));
+      vgprs = std::max<size_t>(vgprs, f.value("vgprs", size_t(0)));
+      spills = std::max<size_t>(spills, f.value("vgpr_spills", size_t(0)));
+    }
+    std::printf("%-28s %22zu %22zu %12zu %12zu\n", v["variant"].get<std::string>().c_str(), local, priv, vgprs, spills);
+  }
+}
+
 void print_convergence(const json& c, const BenchOptions& o, const Device& device) {
   std::printf("\n== convergence: default.json at %dx%d on %s, RMSE (linear RGB) against 256 spp\n%6s %10s %12s\n",
               o.convergence_width, o.convergence_height, device.name().c_str(), "spp", "render ms", "RMSE");
@@ -171,6 +190,9 @@ void add_bench(CLI::App& app) {
   cmd->add_option("--threads", o->bench.threads, "host and Embree threads (0 = all cores)");
   cmd->add_flag("--scaling", o->scaling, "also measure scaling over dragon resolutions and instance counts");
   cmd->add_flag("--convergence", o->convergence, "also render the default scene at 1..64 spp against 256 spp");
+  cmd->add_flag("--gpu-figures", o->gpu_figures,
+                "also compile each trace kernel variant for an NVIDIA (sm_80) and an AMD (gfx90a) GPU with clang 14 "
+                "and report local/private bytes, VGPRs and spills per work-item");
   cmd->add_flag("!--no-embree", o->bench.embree, "leave Embree out");
   cmd->add_option("--quality", o->qualities,
                   "build-quality sweep instead of the tracer comparison: the levels to compare (fast medium high), "
@@ -205,6 +227,10 @@ void add_bench(CLI::App& app) {
     if (o->scaling) {
       all["scaling"] = json::parse(bench_scaling(bo));
       print_scaling(all["scaling"], bo);
+    }
+    if (o->gpu_figures) {
+      all["gpu_figures"] = json::parse(gpu_kernel_figures());
+      print_gpu_figures(all["gpu_figures"]);
     }
     if (o->convergence) {
       DeviceArgs d;
