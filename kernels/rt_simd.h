@@ -64,6 +64,7 @@ RT_FN int16 rt_iset16(int a, int b, int c, int d, int e, int f, int g, int h, in
 RT_FN float16 rt_load16f(const float* p) { return vload16(0, p); }
 RT_FN uint rt_bits16(int16 m) { return rt_bits8(m.lo) | (rt_bits8(m.hi) << 8); }
 #define RT_SELECT16(a, b, m) select((a), (b), (m))
+#define RT_STORE16(v, p) vstore16((v), 0, (p))
 #define RT_STORE8I(v, p) vstore8((v), 0, (p))
 #else
 #if defined(__SSE__)
@@ -167,6 +168,7 @@ RT_FN uint rt_bits16(rt_int16 m) {
 #endif
 }
 #define RT_SELECT16(a, b, m) ((m) ? (b) : (a))
+#define RT_STORE16(v, p) std::memcpy((p), &(v), 64)
 #define RT_STORE8I(v, p) std::memcpy((p), &(v), 32)
 #endif
 

@@ -24,6 +24,7 @@
 #define rt_pk_isplat rt_isplat16
 #define rt_pk_bits rt_bits16
 #define rt_pk_load rt_load16f
+#define rt_pk_store RT_STORE16
 #define RT_PK_SELECT RT_SELECT16
 #define RT_PK_POW2 rt_iset16(1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024, 2048, 4096, 8192, 16384, 32768)
 #else
@@ -33,6 +34,7 @@
 #define rt_pk_isplat rt_isplat8
 #define rt_pk_bits rt_bits8
 #define rt_pk_load rt_load8f
+#define rt_pk_store RT_STORE8
 #define RT_PK_SELECT RT_SELECT8
 #define RT_PK_POW2 rt_iset8(1, 2, 4, 8, 16, 32, 64, 128)
 #endif
@@ -219,7 +221,14 @@ RT_HOT uint rt_pk_node(const RtPk* p, RT_GLOBAL const RtWideNode* n, rt_pkf tmax
       if (bits == 0) continue;
       float el[RT_WIDTH];
       RT_STORE8(e, el);
+      uint fresh = bits & ~any;
       any |= bits;
+      while (fresh) {  /* a child's first entering lane: the other lanes' entries defined (+inf) */
+        uint c = rt_ctz(fresh);
+        fresh &= fresh - 1u;
+        const rt_pkf inf = rt_pk_splat(RT_REAL_INF);
+        rt_pk_store(inf, ent[c]);
+      }
       while (bits) {
         uint c = rt_ctz(bits);
         bits &= bits - 1u;

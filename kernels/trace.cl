@@ -4,6 +4,8 @@
 ///   RT_WIDE       the wide layout: 8-wide nodes and 4-triangle packets (rt_trace_wide.h);
 ///                 the node and leaf arguments are then RtWideNode and RtTriPacket arrays
 ///   RT_QUANT      with RT_WIDE: the compressed layout, RtQuantNode arrays in place of RtWideNode
+///   RT_GPU        with RT_WIDE (not RT_QUANT): the wide walk shaped for GPUs (rt_trace_gpu.h):
+///                 scalar child tests and a stack of one 5-byte entry per tree level
 ///   RT_PACKETS    with RT_WIDE (not RT_QUANT): also the packet kernels, one work-item per
 ///                 RT_PKW consecutive rays walking as a packet (rt_trace_packet.h), for CPU
 ///                 devices, whose compilers turn the lanes into vector registers
@@ -26,6 +28,9 @@
 #ifdef RT_PACKETS
 #include "rt_trace_packet.h"
 #endif
+#ifdef RT_GPU
+#include "rt_trace_gpu.h"
+#endif
 #ifdef RT_QUANT
 typedef RtQuantNode RtNodeT;
 #else
@@ -33,8 +38,13 @@ typedef RtWideNode RtNodeT;
 #endif
 typedef RtTriPacket RtLeafT;
 typedef RtWideView RtViewT;
+#ifdef RT_GPU
+#define RT_QUERY_SINGLE rt_gpu_query_single
+#define RT_QUERY_TLAS rt_gpu_query_tlas
+#else
 #define RT_QUERY_SINGLE rt_wide_query_single
 #define RT_QUERY_TLAS rt_wide_query_tlas
+#endif
 #else
 typedef RtNode RtNodeT;
 typedef RtTriangle RtLeafT;

@@ -436,7 +436,7 @@ TEST_CASE("clrt bench: a built .clrt scene is benchmarked as its scene file is, 
 TEST_CASE("gpu_kernel_figures (clrt/bench.h): every trace kernel variant compiles for NVIDIA sm_80 and AMD gfx90a with its figures") {
   const nlohmann::json g = nlohmann::json::parse(clrt::gpu_kernel_figures());
   CHECK(g["compiler"].get<std::string>().find("clang version 14") != std::string::npos);
-  REQUIRE(g["variants"].size() == 6);
+  REQUIRE(g["variants"].size() == 8);
   for (const nlohmann::json& v : g["variants"]) {
     const std::string name = v["variant"].get<std::string>();
     INFO(name);

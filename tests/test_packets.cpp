@@ -189,6 +189,23 @@ TEST_CASE("packets: the OpenCL packet kernels give the single-ray walk's hits bi
   CHECK_MESSAGE(automatic.walk().rfind(cpu ? "packets of " + std::to_string(RT_PKW_CL) + " (coherent: " : "single rays (a GPU", 0) == 0, automatic.walk());
 }
 
+TEST_CASE("GPU walk (RT_GPU, rt_trace_gpu.h) on the OpenCL CPU devices: the single-ray walk's hits bit for bit" * doctest::test_suite("opencl")) {
+  // every OpenCL implementation at hand (PoCL, and Mesa's rusticl where test_main enables it)
+  for (const std::shared_ptr<ClContext>& context : test::cl_contexts_or_skip()) {
+    ClTracer gpu(context, true, "trace.cl", {"RT_GPU"}, Layout::wide, Packets::off);
+    for (const char* f : {"bunny.obj", "dragon_871k.obj"}) {
+      World world(load_scene(test::cached_mesh(f)));
+      check_world(world, f, &gpu);
+      CHECK(gpu.variant().gpu);
+      CHECK(gpu.variant().describe().find("GPU walk") != std::string::npos);
+    }
+    for (const char* f : {"armadillos.json", "swarm.json", "mixed.json"}) {
+      World world(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/" + f));
+      check_world(world, f, &gpu);
+    }
+  }
+}
+
 TEST_CASE("packets: automatic mode walks camera and shadow rays as packets, diffuse and random rays one by one") {
   World world(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/default.json"));
   std::vector<std::vector<RtRay>> sets = bench_sets(world);

@@ -123,6 +123,8 @@ std::string gpu_kernel_figures() {
       {"wide, single instance", {"RT_OCCLUSION", "RT_WIDE", "RT_SINGLE"}},
       {"compressed, TLAS", {"RT_OCCLUSION", "RT_WIDE", "RT_QUANT"}},
       {"wide packets, TLAS", {"RT_OCCLUSION", "RT_WIDE", "RT_PACKETS"}},
+      {"wide GPU walk, TLAS", {"RT_OCCLUSION", "RT_WIDE", "RT_GPU"}},
+      {"wide GPU walk, single instance", {"RT_OCCLUSION", "RT_WIDE", "RT_GPU", "RT_SINGLE"}},
   };
   json out;
   const std::string version = run_tool("clang-14", "clang-14 --version");

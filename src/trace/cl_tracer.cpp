@@ -15,6 +15,7 @@ std::vector<std::string> KernelVariant::defines() const {
   if (layout != Layout::binary) d.push_back("RT_WIDE");
   if (layout == Layout::compressed) d.push_back("RT_QUANT");
   if (packets) d.push_back("RT_PACKETS");
+  if (gpu) d.push_back("RT_GPU");
   return d;
 }
 
@@ -27,15 +28,17 @@ std::string KernelVariant::describe() const {
        : layout == Layout::compressed ? "; compressed layout: 8-wide nodes with 8-bit boxes, 4-triangle packets)"
                                       : "; binary layout)";
   if (packets) s.insert(s.size() - 1, "; packet kernels: 8 rays a work-item");
+  if (gpu) s.insert(s.size() - 1, "; GPU walk: scalar child tests, 5-byte stack entries");
   return s;
 }
 
-KernelVariant choose_variant(const SceneBuffers& scene, bool occlusion, Layout layout, bool packets) {
+KernelVariant choose_variant(const SceneBuffers& scene, bool occlusion, Layout layout, bool packets, bool gpu) {
   KernelVariant v;
   v.single = scene.single;
   v.occlusion = occlusion;
   v.layout = layout;
   v.packets = packets && layout == Layout::wide;
+  v.gpu = gpu && layout == Layout::wide;
   return v;
 }
 
@@ -71,15 +74,19 @@ std::string ClTracer::name() const {
 }
 
 void ClTracer::ensure_program(bool occlusion) {
-  KernelVariant v = choose_variant(*scene_, occlusion || want_occlusion_, layout_, packet_kernels());
+  // GPUs get the GPU-shaped wide walk (docs/performance.md: its compiler figures)
+  const bool gpu = cl_->info().type.find("GPU") != std::string::npos ||
+                   std::find(extra_defines_.begin(), extra_defines_.end(), "RT_GPU") != extra_defines_.end();
+  KernelVariant v = choose_variant(*scene_, occlusion || want_occlusion_, layout_, packet_kernels(), gpu);
   if (program_ && v.single == variant_.single && v.occlusion == variant_.occlusion && v.layout == variant_.layout &&
-      v.packets == variant_.packets) {
+      v.packets == variant_.packets && v.gpu == variant_.gpu) {
     compile_ms_ = 0;
     return;
   }
   Timer t;
   std::vector<std::string> defines = v.defines();
-  defines.insert(defines.end(), extra_defines_.begin(), extra_defines_.end());
+  for (const std::string& d : extra_defines_)
+    if (std::find(defines.begin(), defines.end(), d) == defines.end()) defines.push_back(d);
   program_ = &cl_->program(program_file_, defines);
   compile_ms_ = t.ms();
   variant_ = v;

@@ -14,13 +14,15 @@ struct KernelVariant {
   bool occlusion = false;  ///< any-hit kernel built (the scene has lights, or occlusion asked)
   Layout layout = Layout::wide;  ///< the arrays the kernels walk (RT_WIDE for wide)
   bool packets = false;   ///< the packet kernels too (RT_PACKETS; wide layout only)
+  bool gpu = false;       ///< the wide walk shaped for GPUs (RT_GPU; wide layout on a GPU)
   std::vector<std::string> defines() const;
   /// e.g. "single+occlusion (one identity instance; lights present)"
   std::string describe() const;
 };
 
 /// The variant for a scene: single when the buffers are single, occlusion when asked.
-KernelVariant choose_variant(const SceneBuffers& scene, bool occlusion, Layout layout, bool packets = false);
+KernelVariant choose_variant(const SceneBuffers& scene, bool occlusion, Layout layout, bool packets = false,
+                             bool gpu = false);
 
 class ClTracer : public Tracer {
  public:

@@ -1,0 +1,211 @@
+/// The wide walk shaped for GPUs (RT_GPU): the same nodes, order and answers as rt_trace_wide.h,
+/// in scalar registers and a short stack. Include after rt_trace_wide.h (plain RtWideNode).
+///
+/// A GPU runs one ray per work-item, so the eight children's boxes are tested one after the
+/// other in scalars (each test rt_wide_slabs' arithmetic for that lane), not as an 8-lane
+/// vector per ray, which kept every ray and node field in 8 VGPRs. The stack holds one 5-byte
+/// entry per wide node with children still to visit (Ylitie, Karras and Laine, HPG 2017): the
+/// node and the rank bits of its hit children not yet taken, at most one entry per level of
+/// the tree, so RT_MAX_DEPTH entries bound it. Popping takes the lowest pending rank and tests
+/// that child's entry distance against the current tmax, recomputed with the push's arithmetic
+/// (the entry distance does not depend on tmax), so a lane enters exactly the nodes
+/// rt_wide_next enters, in its order, and its hits and step counts are the same bit for bit.
+
+/// The walk: the child to visit next, and per pushed wide node (with hit children still to
+/// visit) its index and the ranks pending (bit r: the child at rank r of the walk's order):
+/// 5 bytes an entry.
+typedef struct RtGpuWalk {
+  uint sp;
+  uint node, count; /* the child to visit next: node or leaf start, leaf size (0: inner) */
+  uint e_node[RT_MAX_DEPTH];
+  uchar_t e_ranks[RT_MAX_DEPTH];
+} RtGpuWalk;
+
+/// The ray fields the walk reads, in one space: a scalar copy of what RtWideRay splats.
+typedef struct RtGpuRay {
+  float o_x, o_y, o_z, id_x, id_y, id_z;
+  int neg_x, neg_y, neg_z, order_shift, order_back;
+} RtGpuRay;
+
+RT_FN RtGpuRay rt_gpu_ray(const RtRaySetup* r) {
+  RtGpuRay g;
+  g.o_x = r->o.x;
+  g.o_y = r->o.y;
+  g.o_z = r->o.z;
+  g.id_x = r->inv_d.x;
+  g.id_y = r->inv_d.y;
+  g.id_z = r->inv_d.z;
+  g.neg_x = r->inv_d.x < 0.0f;
+  g.neg_y = r->inv_d.y < 0.0f;
+  g.neg_z = r->inv_d.z < 0.0f;
+  int bx = r->d.x < 0.0f, by = r->d.y < 0.0f, bz = r->d.z < 0.0f;
+  g.order_back = bx;
+  g.order_shift = (int)RT_ORDER_SHIFT + 3 * ((by ^ bx) + 2 * (bz ^ bx));
+  return g;
+}
+
+/// Entry distance of the ray into child slot i of node n (rt_wide_slabs' t0 for that lane).
+RT_FN float rt_gpu_entry(const RtGpuRay* g, RT_GLOBAL const RtWideNode* n, uint i, float tmin) {
+  RT_GLOBAL const float* mn = (RT_GLOBAL const float*)&n->min_x;
+  RT_GLOBAL const float* mx = (RT_GLOBAL const float*)&n->max_x;
+  /* rows: min_x, min_y, min_z, max_x, max_y, max_z, RT_WIDTH floats each */
+  float t0 = tmin, a;
+  a = ((g->neg_x ? mx[i] : mn[i]) - g->o_x) * g->id_x;
+  t0 = a > t0 ? a : t0;
+  a = ((g->neg_y ? mx[RT_WIDTH + i] : mn[RT_WIDTH + i]) - g->o_y) * g->id_y;
+  t0 = a > t0 ? a : t0;
+  a = ((g->neg_z ? mx[2 * RT_WIDTH + i] : mn[2 * RT_WIDTH + i]) - g->o_z) * g->id_z;
+  t0 = a > t0 ? a : t0;
+  return t0;
+}
+
+/// Slot of the child at rank r in node n for the walk's order (any-hit: descending slots).
+RT_FN uint rt_gpu_slot(const RtGpuRay* g, RT_GLOBAL const RtWideNode* n, uint r, int ordered) {
+  if (!ordered) return 7u - r;
+  return (n->meta[g->order_back ? 7u - r : r] >> (uint)g->order_shift) & 7u;
+}
+
+/// The rank bits of node n's children the ray enters within [tmin, tmax] (rt_wide_slabs per
+/// lane, in scalars).
+RT_FN uint rt_gpu_node(const RtGpuRay* g, RT_GLOBAL const RtWideNode* n, float tmin, float tmax, int ordered) {
+#ifdef RT_PLAIN_SLAB
+  const float widen = 1.0f;
+#else
+  const float widen = 1.0f + 2.0f * (3.0f * RT_REAL_EPS) / (1.0f - 3.0f * RT_REAL_EPS);
+#endif
+  RT_GLOBAL const float* mn = (RT_GLOBAL const float*)&n->min_x;
+  RT_GLOBAL const float* mx = (RT_GLOBAL const float*)&n->max_x;
+  uint ranks = 0;
+  for (uint r = 0; r < RT_WIDTH; ++r) {
+    uint i = rt_gpu_slot(g, n, r, ordered);
+    if (n->child[i] == RT_INVALID) continue;
+    float t0 = tmin, t1 = tmax, a, b;
+    a = ((g->neg_x ? mx[i] : mn[i]) - g->o_x) * g->id_x;
+    b = ((g->neg_x ? mn[i] : mx[i]) - g->o_x) * g->id_x * widen;
+    t0 = a > t0 ? a : t0;
+    t1 = b < t1 ? b : t1;
+    a = ((g->neg_y ? mx[RT_WIDTH + i] : mn[RT_WIDTH + i]) - g->o_y) * g->id_y;
+    b = ((g->neg_y ? mn[RT_WIDTH + i] : mx[RT_WIDTH + i]) - g->o_y) * g->id_y * widen;
+    t0 = a > t0 ? a : t0;
+    t1 = b < t1 ? b : t1;
+    a = ((g->neg_z ? mx[2 * RT_WIDTH + i] : mn[2 * RT_WIDTH + i]) - g->o_z) * g->id_z;
+    b = ((g->neg_z ? mn[2 * RT_WIDTH + i] : mx[2 * RT_WIDTH + i]) - g->o_z) * g->id_z * widen;
+    t0 = a > t0 ? a : t0;
+    t1 = b < t1 ? b : t1;
+    if (t0 <= t1) ranks |= 1u << r;
+  }
+  return ranks;
+}
+
+RT_FN void rt_gpu_begin(RtGpuWalk* k, uint root) {
+  k->sp = 0;
+  k->node = root;
+  k->count = 0;
+}
+
+/// rt_wide_next's contract: the next leaf the ray enters before tmax into *first, *count;
+/// returns 0 when the walk is done.
+RT_FN int rt_gpu_next(RtGpuWalk* k, RT_GLOBAL const RtWideNode* nodes, const RtGpuRay* g, float tmin, float tmax,
+                      int ordered, uint* steps, uint* first, uint* count) {
+  for (;;) {
+    if (k->node == RT_INVALID) {
+      /* pop: the lowest pending rank of the top entry whose entry distance is below tmax */
+      while (k->sp > 0 && k->node == RT_INVALID) {
+        uint top = k->sp - 1, ranks = k->e_ranks[top];
+        uint r = rt_ctz(ranks);
+        ranks &= ranks - 1u;
+        uint parent = k->e_node[top];
+        k->e_ranks[top] = (uchar_t)ranks;
+        if (ranks == 0) k->sp--;
+        RT_GLOBAL const RtWideNode* n = nodes + parent;
+        uint i = rt_gpu_slot(g, n, r, ordered);
+        if (rt_gpu_entry(g, n, i, tmin) < tmax) {
+          k->node = n->child[i];
+          k->count = n->meta[i] & RT_LEAF_MASK;
+        }
+      }
+      if (k->node == RT_INVALID) return 0;
+    }
+    if (k->count > 0) {
+      *first = k->node;
+      *count = k->count;
+      k->node = RT_INVALID;
+      return 1;
+    }
+    RT_GLOBAL const RtWideNode* n = nodes + k->node;
+    (*steps)++;
+    uint ranks = rt_gpu_node(g, n, tmin, tmax, ordered);
+    if (ranks == 0) {
+      k->node = RT_INVALID;
+      continue;
+    }
+    uint r = rt_ctz(ranks);
+    ranks &= ranks - 1u;
+    if (ranks != 0) {
+      k->e_node[k->sp] = k->node;
+      k->e_ranks[k->sp] = (uchar_t)ranks;
+      k->sp++;
+    }
+    uint i = rt_gpu_slot(g, n, r, ordered);
+    k->node = n->child[i];
+    k->count = n->meta[i] & RT_LEAF_MASK;
+  }
+}
+
+/// rt_wide_blas with the GPU walk.
+RT_FN int rt_gpu_blas(RtWideView s, uint root, const RtRaySetup* r, RtHitR* hit, int any) {
+  RtGpuRay g = rt_gpu_ray(r);
+  RtGpuWalk k;
+  rt_gpu_begin(&k, root);
+  uint first, count, steps = 0;
+  int found = 0;
+  while (rt_gpu_next(&k, s.nodes, &g, r->tmin, hit->t, !any, &steps, &first, &count)) {
+    for (uint i = 0; i < count; ++i) {
+      if (rt_packet(r, s.packets + first + i, hit, any)) {
+        found = 1;
+        if (any) break;
+      }
+    }
+    if (found && any) break;
+  }
+  hit->steps += steps;
+  return found;
+}
+
+/// rt_wide_query_tlas with the GPU walk at both levels.
+RT_FN int rt_gpu_query_tlas(RtWideView s, RtVec o, RtVec d, float tmin, RtHitR* hit, int any) {
+  if (!rt_ray_valid(o, d, tmin, hit->t) || s.tlas_root == RT_INVALID) return 0;
+  RtRaySetup wr = rt_setup(o, d, tmin);
+  RtGpuRay g = rt_gpu_ray(&wr);
+  RtGpuWalk k;
+  rt_gpu_begin(&k, s.tlas_root);
+  uint first, count, steps = 0;
+  int found = 0;
+  while (rt_gpu_next(&k, s.tlas, &g, tmin, hit->t, !any, &steps, &first, &count)) {
+    for (uint i = 0; i < count; ++i) {
+      RT_GLOBAL const RtInstance* in = s.instances + first + i;
+      RtRaySetup orr = rt_instance_ray(in, o, d, tmin);
+      if (rt_gpu_blas(s, in->wide_root, &orr, hit, any)) {
+        hit->instance_id = in->instance_id;
+        hit->instance_slot = first + i;
+        found = 1;
+        if (any) break;
+      }
+    }
+    if (found && any) break;
+  }
+  hit->steps += steps;
+  return found;
+}
+
+/// rt_wide_query_single with the GPU walk.
+RT_FN int rt_gpu_query_single(RtWideView s, RtVec o, RtVec d, float tmin, RtHitR* hit, int any) {
+  if (!rt_ray_valid(o, d, tmin, hit->t)) return 0;
+  RtRaySetup r = rt_setup(o, d, tmin);
+  if (rt_gpu_blas(s, 0, &r, hit, any)) {
+    hit->instance_id = 0;
+    hit->instance_slot = 0;
+    return 1;
+  }
+  return 0;
+}
