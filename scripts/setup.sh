@@ -7,7 +7,7 @@ cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
 PKGS=(cmake g++ make pocl-opencl-icd ocl-icd-opencl-dev opencl-clhpp-headers
       libstb-dev libtinyobjloader-dev libtinygltf-dev doctest-dev nlohmann-json3-dev libcli11-dev
-      assimp-utils gltfpack libembree-dev clang-14 llvm-14 libclang-rt-14-dev clinfo python3-matplotlib python3-yaml
+      assimp-utils gltfpack libembree-dev clang-14 llvm-14 clang-15 libclang-rt-14-dev clinfo python3-matplotlib python3-yaml
       oclgrind)
 # the Python module (python/): pybind11 and the headers to build it, NumPy and pytest to test it
 PKGS+=(pybind11-dev python3-dev python3-numpy python3-pytest)

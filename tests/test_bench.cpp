@@ -449,6 +449,9 @@ TEST_CASE("gpu_kernel_figures (clrt/bench.h): every trace kernel variant compile
       CHECK(amd[k].contains("private_bytes"));
       CHECK(amd[k].contains("vgpr_spills"));
     }
+    // Debian's libclc-15 (setup.sh installs it for rusticl) links the built-ins in
+    REQUIRE(v.contains("amdgcn_gfx90a_libclc"));
+    CHECK(v["amdgcn_gfx90a_libclc"]["rt_closest_kernel"]["vgprs"].get<size_t>() > 0);
     if (packets) {
       CHECK(nv.contains("rt_closest_packets_kernel"));
       CHECK(amd.contains("rt_occluded_packets_kernel"));

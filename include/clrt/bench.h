@@ -72,9 +72,12 @@ std::string bench_convergence(const BenchOptions& options, Device& device);
 /// Debian's clang 14 compiles the built-in kernels/trace.cl for NVIDIA (nvptx64, sm_80: the
 /// PTX __local_depot of each function is its per-thread local memory) and for AMD (amdgcn,
 /// gfx90a: llvm-readelf-14 --notes gives private_segment_fixed_size, vgpr_count and
-/// vgpr_spill_count per kernel). {"compiler", "variants": [{"variant", "defines",
-/// "nvptx_sm80": {FUNCTION: {"local_bytes"}}, "amdgcn_gfx90a": {KERNEL: {"private_bytes",
-/// "vgprs", "vgpr_spills"}}}]}; throws Error naming the tool when one is missing or fails.
+/// vgpr_spill_count per kernel, its built-ins left as external calls; and, where Debian's
+/// libclc-15 and clang 15 are installed, "amdgcn_gfx90a_libclc" with the built-ins linked in
+/// and inlined). {"compiler", "libclc", "variants": [{"variant", "defines", "nvptx_sm80":
+/// {FUNCTION: {"local_bytes"}}, "amdgcn_gfx90a": {KERNEL: {"private_bytes", "vgprs",
+/// "vgpr_spills"}}, "amdgcn_gfx90a_libclc": {...}}]}; throws Error naming the tool when one
+/// is missing or fails.
 std::string gpu_kernel_figures();
 
 /// The benchmark's secondary rays, for the closest hits of `primary` (camera_rays, or any

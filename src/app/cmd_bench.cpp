@@ -152,17 +152,24 @@ void print_scaling(const json& s, const BenchOptions& o) {
 void print_gpu_figures(const json& g) {
   std::printf("\n== GPU-shaped kernels (%s): per work-item, the variant's largest figure over its kernels\n",
               g["compiler"].get<std::string>().c_str());
-  std::printf("%-28s %22s %22s %12s %12s\n", "variant", "NVIDIA sm_80 local B", "AMD gfx90a private B", "AMD VGPRs",
-              "VGPR spills");
-  for (const json& v : g["variants"]) {
-    size_t local = 0, priv = 0, vgprs = 0, spills = 0;
-    for (const auto& [name, f] : v["nvptx_sm80"].items()) local = std::max<size_t>(local, f["local_bytes"].get<size_t>());
-    for (const auto& [name, f] : v["amdgcn_gfx90a"].items()) {
+  std::printf("%-31s %12s %25s %25s\n", "", "NVIDIA sm_80", "AMD gfx90a, -nogpulib", "AMD gfx90a, libclc");
+  std::printf("%-31s %12s %9s %6s %8s %9s %6s %8s\n", "variant", "local B", "private B", "VGPRs", "spilled", "private B",
+              "VGPRs", "spilled");
+  auto amd = [](const json& kernels, size_t& priv, size_t& vgprs, size_t& spills) {
+    priv = vgprs = spills = 0;
+    for (const auto& [name, f] : kernels.items()) {
       priv = std::max<size_t>(priv, f.value("private_bytes", size_t(0)));
       vgprs = std::max<size_t>(vgprs, f.value("vgprs", size_t(0)));
       spills = std::max<size_t>(spills, f.value("vgpr_spills", size_t(0)));
     }
-    std::printf("%-28s %22zu %22zu %12zu %12zu\n", v["variant"].get<std::string>().c_str(), local, priv, vgprs, spills);
+  };
+  for (const json& v : g["variants"]) {
+    size_t local = 0, priv, vgprs, spills, cpriv = 0, cvgprs = 0, cspills = 0;
+    for (const auto& [name, f] : v["nvptx_sm80"].items()) local = std::max<size_t>(local, f["local_bytes"].get<size_t>());
+    amd(v["amdgcn_gfx90a"], priv, vgprs, spills);
+    if (v.contains("amdgcn_gfx90a_libclc")) amd(v["amdgcn_gfx90a_libclc"], cpriv, cvgprs, cspills);
+    std::printf("%-31s %12zu %9zu %6zu %8zu %9zu %6zu %8zu\n", v["variant"].get<std::string>().c_str(), local, priv,
+                vgprs, spills, cpriv, cvgprs, cspills);
   }
 }
 

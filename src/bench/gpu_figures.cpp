@@ -21,6 +21,9 @@ namespace {
 
 using nlohmann::json;
 
+/// libclc's generic AMD bitcode (Debian's libclc-15, which rusticl needs too).
+constexpr const char* kLibclc = "/usr/lib/clc/amdgcn--amdhsa.bc";
+
 /// Runs a command, returns its output (stdout and stderr); Error naming `tool` on failure.
 std::string run_tool(const std::string& tool, const std::string& command) {
   FILE* p = popen((command + " 2>&1").c_str(), "r");
@@ -127,6 +130,8 @@ std::string gpu_kernel_figures() {
       {"wide GPU walk, single instance", {"RT_OCCLUSION", "RT_WIDE", "RT_GPU", "RT_SINGLE"}},
   };
   json out;
+  const bool libclc = access(kLibclc, R_OK) == 0 && std::system("clang-15 --version > /dev/null 2>&1") == 0;
+  out["libclc"] = libclc ? kLibclc : "";
   const std::string version = run_tool("clang-14", "clang-14 --version");
   out["compiler"] = version.substr(0, version.find('\n'));
   try {
@@ -144,6 +149,17 @@ std::string gpu_kernel_figures() {
       j["defines"] = v.defines;
       j["nvptx_sm80"] = ptx_figures(text.str());
       j["amdgcn_gfx90a"] = amdgpu_figures(run_tool("llvm-readelf-14", "llvm-readelf-14 --notes " + base + ".o"));
+      // With -nogpulib every OpenCL built-in (clz, fabs, vstore8, get_global_id...) is an
+      // external call, for which the AMD back end reserves a 16 KB stack and its register
+      // budget; linked with a device library (Debian's libclc-15 for clang 15, the one
+      // rusticl uses) the calls are inlined and the figures are the kernel's own.
+      if (libclc) {
+        run_tool("clang-15", "clang-15 -x cl -cl-std=CL1.2 -O2" + d + " " + base +
+                                 ".cl -target amdgcn-amd-amdhsa -mcpu=gfx90a -nogpulib -Xclang -mlink-builtin-bitcode "
+                                 "-Xclang " + std::string(kLibclc) + " -Wno-linker-warnings -c -o " + base + "-clc.o");
+        j["amdgcn_gfx90a_libclc"] =
+            amdgpu_figures(run_tool("llvm-readelf-14", "llvm-readelf-14 --notes " + base + "-clc.o"));
+      }
       out["variants"].push_back(j);
     }
   } catch (...) {
