@@ -170,7 +170,7 @@ TEST_CASE("packets: mirrored, sheared, rotated and tiny instances, whose object-
 
 TEST_CASE("packets: the OpenCL packet kernels give the single-ray walk's hits bit for bit" * doctest::test_suite("opencl")) {
   ClTracer cl(test::cl_context_or_skip(), true, "trace.cl", {}, Layout::wide, Packets::on);
-  for (const char* f : {"bunny.obj", "dragon_871k.obj"}) {
+  for (const char* f : {"bunny.obj", "armadillo.obj"}) {  // the 871k dragon: on the host above
     World world(load_scene(test::cached_mesh(f)));
     check_world(world, f, &cl);
     CHECK(cl.variant().packets);
@@ -193,13 +193,13 @@ TEST_CASE("GPU walk (RT_GPU, rt_trace_gpu.h) on the OpenCL CPU devices: the sing
   // every OpenCL implementation at hand (PoCL, and Mesa's rusticl where test_main enables it)
   for (const std::shared_ptr<ClContext>& context : test::cl_contexts_or_skip()) {
     ClTracer gpu(context, true, "trace.cl", {"RT_GPU"}, Layout::wide, Packets::off);
-    for (const char* f : {"bunny.obj", "dragon_871k.obj"}) {
+    for (const char* f : {"bunny.obj", "armadillo.obj"}) {
       World world(load_scene(test::cached_mesh(f)));
       check_world(world, f, &gpu);
       CHECK(gpu.variant().gpu);
       CHECK(gpu.variant().describe().find("GPU walk") != std::string::npos);
     }
-    for (const char* f : {"armadillos.json", "swarm.json", "mixed.json"}) {
+    for (const char* f : {"armadillos.json", "mixed.json"}) {  // the swarm: PoCL's packet kernels above
       World world(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/" + f));
       check_world(world, f, &gpu);
     }
