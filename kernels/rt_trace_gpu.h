@@ -1,5 +1,6 @@
-/// The wide walk shaped for GPUs (RT_GPU): the same nodes, order and answers as rt_trace_wide.h,
-/// in scalar registers and a short stack. Include after rt_trace_wide.h (plain RtWideNode).
+/// The wide walk shaped for GPUs (RT_GPU): the same nodes, order and answers as rt_wide_next,
+/// in scalar registers and a short stack. Include after rt_trace.h and before rt_trace_wide.h
+/// (plain RtWideNode), whose queries then take this walk.
 ///
 /// A GPU runs one ray per work-item, so the eight children's boxes are tested one after the
 /// other in scalars (each test rt_wide_slabs' arithmetic for that lane), not as an 8-lane
@@ -150,62 +151,4 @@ RT_FN int rt_gpu_next(RtGpuWalk* k, RT_GLOBAL const RtWideNode* nodes, const RtG
     k->node = n->child[i];
     k->count = n->meta[i] & RT_LEAF_MASK;
   }
-}
-
-/// rt_wide_blas with the GPU walk.
-RT_FN int rt_gpu_blas(RtWideView s, uint root, const RtRaySetup* r, RtHitR* hit, int any) {
-  RtGpuRay g = rt_gpu_ray(r);
-  RtGpuWalk k;
-  rt_gpu_begin(&k, root);
-  uint first, count, steps = 0;
-  int found = 0;
-  while (rt_gpu_next(&k, s.nodes, &g, r->tmin, hit->t, !any, &steps, &first, &count)) {
-    for (uint i = 0; i < count; ++i) {
-      if (rt_packet(r, s.packets + first + i, hit, any)) {
-        found = 1;
-        if (any) break;
-      }
-    }
-    if (found && any) break;
-  }
-  hit->steps += steps;
-  return found;
-}
-
-/// rt_wide_query_tlas with the GPU walk at both levels.
-RT_FN int rt_gpu_query_tlas(RtWideView s, RtVec o, RtVec d, float tmin, RtHitR* hit, int any) {
-  if (!rt_ray_valid(o, d, tmin, hit->t) || s.tlas_root == RT_INVALID) return 0;
-  RtRaySetup wr = rt_setup(o, d, tmin);
-  RtGpuRay g = rt_gpu_ray(&wr);
-  RtGpuWalk k;
-  rt_gpu_begin(&k, s.tlas_root);
-  uint first, count, steps = 0;
-  int found = 0;
-  while (rt_gpu_next(&k, s.tlas, &g, tmin, hit->t, !any, &steps, &first, &count)) {
-    for (uint i = 0; i < count; ++i) {
-      RT_GLOBAL const RtInstance* in = s.instances + first + i;
-      RtRaySetup orr = rt_instance_ray(in, o, d, tmin);
-      if (rt_gpu_blas(s, in->wide_root, &orr, hit, any)) {
-        hit->instance_id = in->instance_id;
-        hit->instance_slot = first + i;
-        found = 1;
-        if (any) break;
-      }
-    }
-    if (found && any) break;
-  }
-  hit->steps += steps;
-  return found;
-}
-
-/// rt_wide_query_single with the GPU walk.
-RT_FN int rt_gpu_query_single(RtWideView s, RtVec o, RtVec d, float tmin, RtHitR* hit, int any) {
-  if (!rt_ray_valid(o, d, tmin, hit->t)) return 0;
-  RtRaySetup r = rt_setup(o, d, tmin);
-  if (rt_gpu_blas(s, 0, &r, hit, any)) {
-    hit->instance_id = 0;
-    hit->instance_slot = 0;
-    return 1;
-  }
-  return 0;
 }

@@ -323,14 +323,8 @@ RT_HOT int rt_pk_next(RtPkWalk* k, RT_GLOBAL const RtWideNode* nodes, const RtPk
         act = cl[i];
         continue;
       }
-      rt_int8 rank = rt_iset8(7, 6, 5, 4, 3, 2, 1, 0);
-      if (ordered) {
-        rank = (rt_load8u(n->meta) >> rt_isplat8(p->order_shift)) & rt_isplat8(7);
-        if (p->order_back) rank = rt_reverse8(rank);
-      }
       int slot[RT_WIDTH];
-      RT_STORE8I(rank, slot);
-      bits = rt_bits8(((rt_isplat8((int)bits) >> rank) & rt_isplat8(1)) != rt_isplat8(0));
+      bits = rt_wide_order(n->meta, p->order_shift, p->order_back, ordered, bits, slot);
       uint r = rt_ctz(bits);
       bits &= bits - 1u;
       uint i = (uint)slot[r];
@@ -476,6 +470,32 @@ RT_HOT uint rt_pk_blas(RtWideView s, uint root, const RtPk* p, uint lanes, RtPkH
   return found;
 }
 
+/// Lane i of a packet traced on its own by the single-ray walk: through the BLAS at `root` (r in
+/// its space), or with root RT_INVALID the two-level query (the hit's instance id and slot into
+/// inst[i], slot[i]). The lane's record stays in h (t = -inf once an any-hit query hits).
+/// Returns the lane's bit on a hit, else 0.
+RT_HOT uint rt_pk_alone(RtWideView s, uint root, const RtPkRays* r, uint i, RtPkHit* h, int any, uint* inst,
+                        uint* slot) {
+  RtVec o, d;
+  float tmin;
+  rt_pk_ray(r, i, &o, &d, &tmin);
+  RtHitR one = rt_pk_get(h, i);
+  int hit;
+  if (root != RT_INVALID) {
+    RtRaySetup q = rt_setup(o, d, tmin);
+    hit = rt_wide_blas(s, root, &q, &one, any);
+  } else {
+    hit = rt_wide_query_tlas(s, o, d, tmin, &one, any);
+    if (hit) {
+      inst[i] = one.instance_id;
+      slot[i] = one.instance_slot;
+    }
+  }
+  if (hit && any) one.t = -RT_REAL_INF;
+  rt_pk_set(h, i, &one);
+  return hit ? 1u << i : 0u;
+}
+
 /// Traces a packet's rays (one space; the valid ones in `lanes`) through one wide BLAS: the
 /// lanes that share the lowest lane's key as a packet, the others one by one (rt_wide_blas).
 /// Returns the lanes that found a hit.
@@ -491,16 +511,7 @@ RT_HOT uint rt_pk_blas_rays(RtWideView s, uint root, const RtPkRays* r, uint lan
   while (rest) {
     uint i = rt_ctz(rest);
     rest &= rest - 1u;
-    RtVec o, d;
-    float tmin;
-    rt_pk_ray(r, i, &o, &d, &tmin);
-    RtRaySetup one_ray = rt_setup(o, d, tmin);
-    RtHitR one = rt_pk_get(h, i);
-    if (rt_wide_blas(s, root, &one_ray, &one, any)) {
-      found |= 1u << i;
-      if (any) one.t = -RT_REAL_INF;
-    }
-    rt_pk_set(h, i, &one);
+    found |= rt_pk_alone(s, root, r, i, h, any, 0, 0);
   }
   return found;
 }
@@ -535,17 +546,7 @@ RT_HOT uint rt_pk_query_tlas(RtWideView s, const RtPkRays* r, uint lanes, RtPkHi
   while (rest) {
     uint i = rt_ctz(rest);
     rest &= rest - 1u;
-    RtVec o, d;
-    float tmin;
-    rt_pk_ray(r, i, &o, &d, &tmin);
-    RtHitR one = rt_pk_get(h, i);
-    if (rt_wide_query_tlas(s, o, d, tmin, &one, any)) {
-      found |= 1u << i;
-      inst[i] = one.instance_id;
-      slot[i] = one.instance_slot;
-      if (any) one.t = -RT_REAL_INF;
-    }
-    rt_pk_set(h, i, &one);
+    found |= rt_pk_alone(s, RT_INVALID, r, i, h, any, inst, slot);
   }
   return found;
 }

@@ -138,6 +138,20 @@ RT_FN void rt_wide_begin(RtWideWalk* k, uint root) {
   k->t[0] = -RT_REAL_INF;
 }
 
+/// A node's children in the walk's order: slot[r] is the slot of the child at rank r (the ray's
+/// order row, read from the back for d.x < 0, or for any hit the slots from the highest down).
+/// Returns the hit slots `bits` as ranks: bit r set where the child at rank r is hit.
+RT_HOT uint rt_wide_order(RT_GLOBAL const uint* meta, int order_shift, int order_back, int ordered, uint bits,
+                          int* slot) {
+  rt_int8 rank = rt_iset8(7, 6, 5, 4, 3, 2, 1, 0);
+  if (ordered) {
+    rank = (rt_load8u(meta) >> rt_isplat8(order_shift)) & rt_isplat8(7);
+    if (order_back) rank = rt_reverse8(rank);
+  }
+  RT_STORE8I(rank, slot);
+  return rt_bits8(((rt_isplat8((int)bits) >> rank) & rt_isplat8(1)) != rt_isplat8(0));
+}
+
 /// Advances the walk to the next leaf the ray enters before tmax; its start and size go to
 /// *first and *count. Returns 0 when the walk is done. One walk serves the TLAS and the BLAS.
 /// A node whose slab test hits one child goes on to it without the stack; one that hits
@@ -163,16 +177,8 @@ RT_HOT int rt_wide_next(RtWideWalk* k, RT_GLOBAL const RT_WNODE* nodes, const Rt
       }
       float et[RT_WIDTH];
       RT_STORE8(entry, et);
-      /* rank r's slot: the ray's order row (read from the back for d.x < 0) or, for any hit,
-         the slots from the highest down; then bit r of `bits` set where that child is hit */
-      rt_int8 rank = rt_iset8(7, 6, 5, 4, 3, 2, 1, 0);
-      if (ordered) {
-        rank = (rt_load8u(n->meta) >> rt_isplat8(w->order_shift)) & rt_isplat8(7);
-        if (w->order_back) rank = rt_reverse8(rank);
-      }
       int slot[RT_WIDTH];
-      RT_STORE8I(rank, slot);
-      bits = rt_bits8(((rt_isplat8((int)bits) >> rank) & rt_isplat8(1)) != rt_isplat8(0));
+      bits = rt_wide_order(n->meta, w->order_shift, w->order_back, ordered, bits, slot);
       uint r = rt_ctz(bits);
       bits &= bits - 1u;
       uint i = (uint)slot[r];
@@ -243,14 +249,33 @@ RT_HOT int rt_packet(const RtRaySetup* r, RT_GLOBAL const RtTriPacket* p, RtHitR
   return 1;
 }
 
+/* The walk the queries below take: rt_wide_next, or with RT_GPU the GPU-shaped one
+   (rt_trace_gpu.h, included before this file), which enters the same nodes in the same order. */
+#ifdef RT_GPU
+#ifdef RT_QUANT
+#error "RT_GPU walks the plain wide layout"
+#endif
+#define RT_WALK_RAY RtGpuRay
+#define RT_WALK RtGpuWalk
+#define RT_WALK_RAY_OF rt_gpu_ray
+#define RT_WALK_BEGIN rt_gpu_begin
+#define RT_WALK_NEXT rt_gpu_next
+#else
+#define RT_WALK_RAY RtWideRay
+#define RT_WALK RtWideWalk
+#define RT_WALK_RAY_OF rt_wide_ray
+#define RT_WALK_BEGIN rt_wide_begin
+#define RT_WALK_NEXT rt_wide_next
+#endif
+
 /// Walks one wide BLAS with a ray in its object space; any != 0 stops at the first hit.
 RT_HOT int rt_wide_blas(RtWideView s, uint root, const RtRaySetup* r, RtHitR* hit, int any) {
-  RtWideRay w = rt_wide_ray(r);
-  RtWideWalk k;
-  rt_wide_begin(&k, root);
+  RT_WALK_RAY w = RT_WALK_RAY_OF(r);
+  RT_WALK k;
+  RT_WALK_BEGIN(&k, root);
   uint first, count, steps = 0;
   int found = 0;
-  while (rt_wide_next(&k, s.nodes, &w, r->tmin, hit->t, !any, &steps, &first, &count)) {
+  while (RT_WALK_NEXT(&k, s.nodes, &w, r->tmin, hit->t, !any, &steps, &first, &count)) {
     for (uint i = 0; i < count; ++i) {
       if (rt_packet(r, s.packets + first + i, hit, any)) {
         found = 1;
@@ -267,12 +292,12 @@ RT_HOT int rt_wide_blas(RtWideView s, uint root, const RtRaySetup* r, RtHitR* hi
 RT_HOT int rt_wide_query_tlas(RtWideView s, RtVec o, RtVec d, float tmin, RtHitR* hit, int any) {
   if (!rt_ray_valid(o, d, tmin, hit->t) || s.tlas_root == RT_INVALID) return 0;
   RtRaySetup wr = rt_setup(o, d, tmin);
-  RtWideRay w = rt_wide_ray(&wr);
-  RtWideWalk k;
-  rt_wide_begin(&k, s.tlas_root);
+  RT_WALK_RAY w = RT_WALK_RAY_OF(&wr);
+  RT_WALK k;
+  RT_WALK_BEGIN(&k, s.tlas_root);
   uint first, count, steps = 0;
   int found = 0;
-  while (rt_wide_next(&k, s.tlas, &w, tmin, hit->t, !any, &steps, &first, &count)) {
+  while (RT_WALK_NEXT(&k, s.tlas, &w, tmin, hit->t, !any, &steps, &first, &count)) {
     for (uint i = 0; i < count; ++i) {
       RT_GLOBAL const RtInstance* in = s.instances + first + i;
       RtRaySetup orr = rt_instance_ray(in, o, d, tmin);
@@ -300,4 +325,9 @@ RT_HOT int rt_wide_query_single(RtWideView s, RtVec o, RtVec d, float tmin, RtHi
   }
   return 0;
 }
+#undef RT_WALK_RAY
+#undef RT_WALK
+#undef RT_WALK_RAY_OF
+#undef RT_WALK_BEGIN
+#undef RT_WALK_NEXT
 #undef RT_WNODE

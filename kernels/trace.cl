@@ -24,12 +24,12 @@
 #include "rt_trace.h"
 
 #ifdef RT_WIDE
+#ifdef RT_GPU
+#include "rt_trace_gpu.h"
+#endif
 #include "rt_trace_wide.h"
 #ifdef RT_PACKETS
 #include "rt_trace_packet.h"
-#endif
-#ifdef RT_GPU
-#include "rt_trace_gpu.h"
 #endif
 #ifdef RT_QUANT
 typedef RtQuantNode RtNodeT;
@@ -38,13 +38,8 @@ typedef RtWideNode RtNodeT;
 #endif
 typedef RtTriPacket RtLeafT;
 typedef RtWideView RtViewT;
-#ifdef RT_GPU
-#define RT_QUERY_SINGLE rt_gpu_query_single
-#define RT_QUERY_TLAS rt_gpu_query_tlas
-#else
 #define RT_QUERY_SINGLE rt_wide_query_single
 #define RT_QUERY_TLAS rt_wide_query_tlas
-#endif
 #else
 typedef RtNode RtNodeT;
 typedef RtTriangle RtLeafT;
@@ -125,21 +120,27 @@ __kernel void rt_occluded_kernel(__global const RtNodeT* nodes, __global const R
 #endif
 
 #ifdef RT_PACKETS
-/// Closest hits of rays[RT_PKW i ..] as one packet (rt_pk_trace): the single-ray kernel's hit
-/// records bit for bit.
-__kernel void rt_closest_packets_kernel(__global const RtNodeT* nodes, __global const RtLeafT* leaves,
-                                        __global const RtNodeT* tlas, __global const RtInstance* instances,
-                                        uint tlas_root, __global const RtRay* rays, __global RtHit* hits,
-                                        uint ray_count) {
+/// The packet of work-item i (rays[RT_PKW i ..]) through rt_pk_trace: hit records or occlusion.
+RT_FN void rt_pk_item(RtViewT s, __global const RtRay* rays, uint ray_count, __global RtHit* hits,
+                      __global uchar* occluded, int any) {
   uint first = (uint)get_global_id(0) * RT_PKW;
   if (first >= ray_count) return;
-  RtViewT s = rt_view(nodes, leaves, tlas, instances, tlas_root);
 #ifdef RT_SINGLE
   const int single = 1;
 #else
   const int single = 0;
 #endif
-  rt_pk_trace(s, single, rays + first, min((uint)RT_PKW, ray_count - first), hits + first, 0, 0);
+  rt_pk_trace(s, single, rays + first, min((uint)RT_PKW, ray_count - first), any ? 0 : hits + first,
+              any ? occluded + first : 0, any);
+}
+
+/// Closest hits of rays[RT_PKW i ..] as one packet: the single-ray kernel's hit records bit
+/// for bit.
+__kernel void rt_closest_packets_kernel(__global const RtNodeT* nodes, __global const RtLeafT* leaves,
+                                        __global const RtNodeT* tlas, __global const RtInstance* instances,
+                                        uint tlas_root, __global const RtRay* rays, __global RtHit* hits,
+                                        uint ray_count) {
+  rt_pk_item(rt_view(nodes, leaves, tlas, instances, tlas_root), rays, ray_count, hits, 0, 0);
 }
 
 #ifdef RT_OCCLUSION
@@ -148,15 +149,7 @@ __kernel void rt_occluded_packets_kernel(__global const RtNodeT* nodes, __global
                                          __global const RtNodeT* tlas, __global const RtInstance* instances,
                                          uint tlas_root, __global const RtRay* rays,
                                          __global uchar* occluded, uint ray_count) {
-  uint first = (uint)get_global_id(0) * RT_PKW;
-  if (first >= ray_count) return;
-  RtViewT s = rt_view(nodes, leaves, tlas, instances, tlas_root);
-#ifdef RT_SINGLE
-  const int single = 1;
-#else
-  const int single = 0;
-#endif
-  rt_pk_trace(s, single, rays + first, min((uint)RT_PKW, ray_count - first), 0, occluded + first, 1);
+  rt_pk_item(rt_view(nodes, leaves, tlas, instances, tlas_root), rays, ray_count, 0, occluded, 1);
 }
 #endif
 #endif
