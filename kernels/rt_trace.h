@@ -53,7 +53,29 @@ typedef struct RtSceneView {
   RT_GLOBAL const RtNode* tlas;          /* TLAS nodes; leaves index instances */
   RT_GLOBAL const RtInstance* instances; /* instances in TLAS leaf order */
   uint tlas_root;                        /* root of the TLAS */
+  RT_GLOBAL const uint* masks;           /* instance masks by slot, or 0: the scene has none */
+  uint ray_mask;                         /* the ray's mask (rt_sees) */
 } RtSceneView;
+
+#ifndef RT_SEES
+/// Whether a ray sees the instance in `slot`: the scene has no masks, or its mask shares a bit
+/// with the ray's (Embree's and OptiX's visibility masks). Kernels built without RT_MASKS leave
+/// the test out.
+#if defined(RT_DEVICE) && !defined(RT_MASKS)
+#define RT_SEES(s, slot) 1
+#else
+#define RT_SEES(s, slot) (!(s).masks || ((s).masks[slot] & (s).ray_mask) != 0u)
+#endif
+#endif
+
+/// Where an all-hits query puts its hits: the `cap` nearest in out[0 .. cap), ordered by t,
+/// then instance id, then primitive (so the walk's order never shows); `count` counts every
+/// hit, those past cap too, so a caller whose room was short knows how much it needs.
+typedef struct RtHitList {
+  RT_GLOBAL RtHit* out;
+  uint cap;
+  uint count;
+} RtHitList;
 
 /// Ordered-walk state: the node to visit next and a fixed stack of (node, entry t).
 typedef struct RtWalk {
@@ -320,6 +342,7 @@ RT_FN int rt_query_tlas(RtSceneView s, RtVec o, RtVec d, RT_REAL tmin, RtHitR* h
     RT_GLOBAL const RtNode* n = s.tlas + leaf;
     for (uint i = 0; i < n->count; ++i) {
       RT_GLOBAL const RtInstance* in = s.instances + n->left_first + i;
+      if (!RT_SEES(s, n->left_first + i)) continue;
       RtRaySetup orr = rt_instance_ray(in, o, d, tmin);
       if (rt_blas_query(s, in->node_offset, &orr, hit, any)) {
         hit->instance_id = in->instance_id;
@@ -335,6 +358,7 @@ RT_FN int rt_query_tlas(RtSceneView s, RtVec o, RtVec d, RT_REAL tmin, RtHitR* h
 /// Single-BLAS query for a scene of one identity instance: no TLAS walk, no transform.
 RT_FN int rt_query_single(RtSceneView s, RtVec o, RtVec d, RT_REAL tmin, RtHitR* hit, int any) {
   if (!rt_ray_valid(o, d, tmin, hit->t)) return 0;
+  if (!RT_SEES(s, 0)) return 0;
   RtRaySetup r = rt_setup(o, d, tmin);
   if (rt_blas_query(s, 0, &r, hit, any)) {
     hit->instance_id = 0;
@@ -342,4 +366,84 @@ RT_FN int rt_query_single(RtSceneView s, RtVec o, RtVec d, RT_REAL tmin, RtHitR*
     return 1;
   }
   return 0;
+}
+
+/// Adds a hit to an all-hits list, keeping the list's `cap` nearest in order. A hit equal to
+/// a stored one (the same triangle reached through two leaves: spatial splits reference a
+/// triangle more than once) is dropped; past cap such a twin may be counted twice, so a count
+/// above cap is an upper bound, and a list with that much room holds and counts each hit once.
+RT_FN void rt_list_add(RtHitList* l, RT_REAL t, RT_REAL u, RT_REAL v, uint instance_id, uint prim_id,
+                       uint tri_index, uint slot) {
+  uint n = l->count < l->cap ? l->count : l->cap;
+  float tf = (float)t;
+  uint p = n;
+  while (p > 0) {
+    RT_GLOBAL const RtHit* q = l->out + (p - 1u);
+    if (!(tf < q->t || (tf == q->t && (instance_id < q->instance_id ||
+                                       (instance_id == q->instance_id && prim_id < q->prim_id)))))
+      break;
+    p--;
+  }
+  if (p > 0) {
+    RT_GLOBAL const RtHit* q = l->out + (p - 1u);
+    if (tf == q->t && instance_id == q->instance_id && prim_id == q->prim_id) return;
+  }
+  l->count++;
+  if (p >= l->cap) return;
+  for (uint j = n < l->cap ? n : l->cap - 1u; j > p; --j) l->out[j] = l->out[j - 1u];
+  RtHit h;
+  h.t = tf;
+  h.u = (float)u;
+  h.v = (float)v;
+  h.instance_id = instance_id;
+  h.prim_id = prim_id;
+  h.steps = 0;
+  h.tri_index = tri_index;
+  h.instance_slot = slot;
+  l->out[p] = h;
+}
+
+/// Every hit with tmin < t < tmax of one BLAS (a ray in its object space) into the list.
+RT_FN void rt_blas_all(RtSceneView s, uint root, const RtRaySetup* r, RT_REAL tmax, uint instance_id, uint slot,
+                       RtHitList* l, uint* steps) {
+  RtWalk w;
+  rt_walk_begin(&w, s.nodes, root, r, tmax);
+  uint leaf;
+  while ((leaf = rt_walk_next(&w, s.nodes, r, tmax, steps)) != RT_WALK_DONE) {
+    RT_GLOBAL const RtNode* n = s.nodes + leaf;
+    for (uint i = 0; i < n->count; ++i) {
+      RtHitR h = rt_hit_init(tmax);
+      if (rt_triangle(r, s.tris + n->left_first + i, n->left_first + i, &h))
+        rt_list_add(l, h.t, h.u, h.v, instance_id, h.prim_id, h.tri_index, slot);
+    }
+  }
+}
+
+/// All-hits query: every triangle the ray crosses with tmin < t < tmax, each one once (two
+/// triangles that share the edge or vertex a ray goes through are two hits), into the list.
+/// single: the scene is one identity instance. Returns the number of hits.
+RT_FN uint rt_query_all(RtSceneView s, int single, RtVec o, RtVec d, RT_REAL tmin, RT_REAL tmax, RtHitList* l) {
+  uint steps = 0;
+  if (!rt_ray_valid(o, d, tmin, tmax)) return l->count;
+  if (single) {
+    RtRaySetup r = rt_setup(o, d, tmin);
+    if (RT_SEES(s, 0)) rt_blas_all(s, 0, &r, tmax, 0, 0, l, &steps);
+    return l->count;
+  }
+  if (s.tlas_root == RT_INVALID) return l->count;
+  RtRaySetup wr = rt_setup(o, d, tmin);
+  RtWalk w;
+  rt_walk_begin(&w, s.tlas, s.tlas_root, &wr, tmax);
+  uint leaf;
+  while ((leaf = rt_walk_next(&w, s.tlas, &wr, tmax, &steps)) != RT_WALK_DONE) {
+    RT_GLOBAL const RtNode* n = s.tlas + leaf;
+    for (uint i = 0; i < n->count; ++i) {
+      uint slot = n->left_first + i;
+      if (!RT_SEES(s, slot)) continue;
+      RT_GLOBAL const RtInstance* in = s.instances + slot;
+      RtRaySetup orr = rt_instance_ray(in, o, d, tmin);
+      rt_blas_all(s, in->node_offset, &orr, tmax, in->instance_id, slot, l, &steps);
+    }
+  }
+  return l->count;
 }

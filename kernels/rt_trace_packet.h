@@ -530,6 +530,7 @@ RT_HOT uint rt_pk_query_tlas(RtWideView s, const RtPkRays* r, uint lanes, RtPkHi
   uint first, count, act;
   while (rt_pk_next(&k, s.tlas, &p, h->t, !any, &h->steps, &first, &count, &act)) {
     for (uint i = 0; i < count && act != 0; ++i) {
+      if (!RT_SEES(s, first + i)) continue;
       RT_GLOBAL const RtInstance* in = s.instances + first + i;
       RtPkRays orays = rt_pk_instance(in, r);
       uint f = rt_pk_blas_rays(s, in->wide_root, &orays, act, h, any);
@@ -592,7 +593,7 @@ RT_HOT void rt_pk_trace(RtWideView s, int single, RT_GLOBAL const RtRay* rays, u
   uint found = 0;
   if (lanes != 0) {
     if (single) {
-      found = rt_pk_blas_rays(s, 0, &r, lanes, &h, any);
+      found = RT_SEES(s, 0) ? rt_pk_blas_rays(s, 0, &r, lanes, &h, any) : 0u;
       for (uint i = 0; i < RT_PKW; ++i) {
         inst[i] = ((found >> i) & 1u) ? 0u : RT_INVALID;
         slot[i] = inst[i];

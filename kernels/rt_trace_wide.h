@@ -40,6 +40,8 @@ typedef struct RtWideView {
   RT_GLOBAL const RT_WNODE* tlas;        /* wide TLAS; leaves index instances */
   RT_GLOBAL const RtInstance* instances; /* instances in TLAS leaf order */
   uint tlas_root;                        /* RT_INVALID when there is no TLAS */
+  RT_GLOBAL const uint* masks;           /* instance masks by slot, or 0 (RtSceneView's) */
+  uint ray_mask;                         /* the ray's mask (RT_SEES) */
 } RtWideView;
 
 /// A walk's stack of pending children: node or leaf start, leaf size (0: inner), entry t.
@@ -203,12 +205,12 @@ RT_HOT int rt_wide_next(RtWideWalk* k, RT_GLOBAL const RT_WNODE* nodes, const Rt
   return 0;
 }
 
-/// Watertight test (rt_triangle) of the four triangles of a packet at once. Closest hit: the
-/// nearest lane with tmin < t < hit->t updates the hit (ties: the lowest lane, as a scalar
-/// loop would); any != 0 returns 1 at the first lane that hits. Returns 1 on an update. The
+/// Watertight test (rt_triangle) of the four triangles of a packet at once: the lanes with
+/// tmin < t < tmax as bits, and per lane t, the unscaled barycentrics v, w and 1 / det. The
 /// packet's rows are read in the ray's axis permutation, so each lane does rt_triangle's
 /// arithmetic without selecting axes.
-RT_HOT int rt_packet(const RtRaySetup* r, RT_GLOBAL const RtTriPacket* p, RtHitR* hit, int any) {
+RT_HOT uint rt_packet_test(const RtRaySetup* r, RT_GLOBAL const RtTriPacket* p, float tmax, rt_float4* t_out,
+                           rt_float4* v_out, rt_float4* w_out, rt_float4* inv_out) {
   const int kx = r->kx, ky = r->ky, kz = r->kz;
   rt_float4 okx = rt_splat4(rt_axis(r->o, kx)), oky = rt_splat4(rt_axis(r->o, ky));
   rt_float4 okz = rt_splat4(rt_axis(r->o, kz));
@@ -225,8 +227,20 @@ RT_HOT int rt_packet(const RtRaySetup* r, RT_GLOBAL const RtTriPacket* p, RtHitR
   rt_float4 det = u + v + w;
   rt_float4 inv_det = rt_splat4(1.0f) / det;
   rt_float4 t = (u * inv_det) * (sz * az) + (v * inv_det) * (sz * bz) + (w * inv_det) * (sz * cz);
-  rt_int4 ok = ~outside & (det != zero) & (det == det) & (t > rt_splat4(r->tmin)) & (t < rt_splat4(hit->t));
-  uint bits = rt_bits4(ok);
+  rt_int4 ok = ~outside & (det != zero) & (det == det) & (t > rt_splat4(r->tmin)) & (t < rt_splat4(tmax));
+  *t_out = t;
+  *v_out = v;
+  *w_out = w;
+  *inv_out = inv_det;
+  return rt_bits4(ok);
+}
+
+/// rt_packet_test for a query. Closest hit: the nearest lane with tmin < t < hit->t updates
+/// the hit (ties: the lowest lane, as a scalar loop would); any != 0 returns 1 at the first
+/// lane that hits. Returns 1 on an update.
+RT_HOT int rt_packet(const RtRaySetup* r, RT_GLOBAL const RtTriPacket* p, RtHitR* hit, int any) {
+  rt_float4 t, v, w, inv_det;
+  uint bits = rt_packet_test(r, p, hit->t, &t, &v, &w, &inv_det);
   if (bits == 0) return 0;
   if (any) return 1;
   float tl[RT_PACKET], vl[RT_PACKET], wl[RT_PACKET], il[RT_PACKET];
@@ -247,6 +261,24 @@ RT_HOT int rt_packet(const RtRaySetup* r, RT_GLOBAL const RtTriPacket* p, RtHitR
   hit->prim_id = p->prim_id[best];
   hit->tri_index = p->tri_index[best];
   return 1;
+}
+
+/// Every lane of a packet with tmin < t < tmax into an all-hits list (rt_list_add).
+RT_HOT void rt_packet_all(const RtRaySetup* r, RT_GLOBAL const RtTriPacket* p, float tmax, uint instance_id,
+                          uint slot, RtHitList* l) {
+  rt_float4 t, v, w, inv_det;
+  uint bits = rt_packet_test(r, p, tmax, &t, &v, &w, &inv_det);
+  if (bits == 0) return;
+  float tl[RT_PACKET], vl[RT_PACKET], wl[RT_PACKET], il[RT_PACKET];
+  RT_STORE4(t, tl);
+  RT_STORE4(v, vl);
+  RT_STORE4(w, wl);
+  RT_STORE4(inv_det, il);
+  while (bits) {
+    uint i = rt_ctz(bits);
+    bits &= bits - 1u;
+    rt_list_add(l, tl[i], vl[i] * il[i], wl[i] * il[i], instance_id, p->prim_id[i], p->tri_index[i], slot);
+  }
 }
 
 /* The walk the queries below take: rt_wide_next, or with RT_GPU the GPU-shaped one
@@ -300,6 +332,7 @@ RT_HOT int rt_wide_query_tlas(RtWideView s, RtVec o, RtVec d, float tmin, RtHitR
   while (RT_WALK_NEXT(&k, s.tlas, &w, tmin, hit->t, !any, &steps, &first, &count)) {
     for (uint i = 0; i < count; ++i) {
       RT_GLOBAL const RtInstance* in = s.instances + first + i;
+      if (!RT_SEES(s, first + i)) continue;
       RtRaySetup orr = rt_instance_ray(in, o, d, tmin);
       if (rt_wide_blas(s, in->wide_root, &orr, hit, any)) {
         hit->instance_id = in->instance_id;
@@ -317,6 +350,7 @@ RT_HOT int rt_wide_query_tlas(RtWideView s, RtVec o, RtVec d, float tmin, RtHitR
 /// Single-BLAS query (one identity instance): rt_query_single's contract in the wide layout.
 RT_HOT int rt_wide_query_single(RtWideView s, RtVec o, RtVec d, float tmin, RtHitR* hit, int any) {
   if (!rt_ray_valid(o, d, tmin, hit->t)) return 0;
+  if (!RT_SEES(s, 0)) return 0;
   RtRaySetup r = rt_setup(o, d, tmin);
   if (rt_wide_blas(s, 0, &r, hit, any)) {
     hit->instance_id = 0;
@@ -324,6 +358,43 @@ RT_HOT int rt_wide_query_single(RtWideView s, RtVec o, RtVec d, float tmin, RtHi
     return 1;
   }
   return 0;
+}
+/// Every hit with tmin < t < tmax of one wide BLAS (a ray in its object space) into the list;
+/// the walk goes in slot order, as any-hit queries do: the list orders the hits.
+RT_HOT void rt_wide_blas_all(RtWideView s, uint root, const RtRaySetup* r, float tmax, uint instance_id, uint slot,
+                             RtHitList* l, uint* steps) {
+  RT_WALK_RAY w = RT_WALK_RAY_OF(r);
+  RT_WALK k;
+  RT_WALK_BEGIN(&k, root);
+  uint first, count;
+  while (RT_WALK_NEXT(&k, s.nodes, &w, r->tmin, tmax, 0, steps, &first, &count))
+    for (uint i = 0; i < count; ++i) rt_packet_all(r, s.packets + first + i, tmax, instance_id, slot, l);
+}
+
+/// rt_query_all's contract in the wide layout (single: one identity instance, no TLAS walk).
+RT_HOT uint rt_wide_query_all(RtWideView s, int single, RtVec o, RtVec d, float tmin, float tmax, RtHitList* l) {
+  uint steps = 0;
+  if (!rt_ray_valid(o, d, tmin, tmax)) return l->count;
+  if (single) {
+    RtRaySetup r = rt_setup(o, d, tmin);
+    if (RT_SEES(s, 0)) rt_wide_blas_all(s, 0, &r, tmax, 0, 0, l, &steps);
+    return l->count;
+  }
+  if (s.tlas_root == RT_INVALID) return l->count;
+  RtRaySetup wr = rt_setup(o, d, tmin);
+  RT_WALK_RAY w = RT_WALK_RAY_OF(&wr);
+  RT_WALK k;
+  RT_WALK_BEGIN(&k, s.tlas_root);
+  uint first, count;
+  while (RT_WALK_NEXT(&k, s.tlas, &w, tmin, tmax, 0, &steps, &first, &count)) {
+    for (uint i = 0; i < count; ++i) {
+      if (!RT_SEES(s, first + i)) continue;
+      RT_GLOBAL const RtInstance* in = s.instances + first + i;
+      RtRaySetup orr = rt_instance_ray(in, o, d, tmin);
+      rt_wide_blas_all(s, in->wide_root, &orr, tmax, in->instance_id, first + i, l, &steps);
+    }
+  }
+  return l->count;
 }
 #undef RT_WALK_RAY
 #undef RT_WALK

@@ -9,6 +9,10 @@
 ///   RT_PACKETS    with RT_WIDE (not RT_QUANT): also the packet kernels, one work-item per
 ///                 RT_PKW consecutive rays walking as a packet (rt_trace_packet.h), for CPU
 ///                 devices, whose compilers turn the lanes into vector registers
+///   RT_MASKS      instance and ray masks (RT_SEES): every kernel takes three more arguments,
+///                 the instance masks by slot, the rays' masks (or null) and the mask of rays
+///                 without one
+///   RT_ALL        the all-hits kernel (rt_all_kernel): counts, and the hits where there is room
 #include "rt_types.h"
 #if RT_PKW != RT_PKW_CL
 #error "the packet kernels are built for RT_PKW_CL lanes"
@@ -40,12 +44,29 @@ typedef RtTriPacket RtLeafT;
 typedef RtWideView RtViewT;
 #define RT_QUERY_SINGLE rt_wide_query_single
 #define RT_QUERY_TLAS rt_wide_query_tlas
+#define RT_QUERY_ALL rt_wide_query_all
 #else
 typedef RtNode RtNodeT;
 typedef RtTriangle RtLeafT;
 typedef RtSceneView RtViewT;
 #define RT_QUERY_SINGLE rt_query_single
 #define RT_QUERY_TLAS rt_query_tlas
+#define RT_QUERY_ALL rt_query_all
+#endif
+
+#ifdef RT_SINGLE
+#define RT_SINGLE_SCENE 1
+#else
+#define RT_SINGLE_SCENE 0
+#endif
+
+/* The mask arguments every kernel takes with RT_MASKS, and how work-item i's view gets them. */
+#ifdef RT_MASKS
+#define RT_MASK_PARAMS , __global const uint *masks, __global const uint *ray_masks, uint ray_mask
+#define RT_MASK_SET(s, i) ((s).masks = masks, (s).ray_mask = ray_masks ? ray_masks[i] : ray_mask)
+#else
+#define RT_MASK_PARAMS
+#define RT_MASK_SET(s, i) ((s).masks = 0, (s).ray_mask = 0xFFFFFFFFu)
 #endif
 
 /// Runs the variant's query for one ray.
@@ -73,6 +94,8 @@ RT_FN RtViewT rt_view(__global const RtNodeT* nodes, __global const RtLeafT* lea
   s.tlas = tlas;
   s.instances = instances;
   s.tlas_root = tlas_root;
+  s.masks = 0;
+  s.ray_mask = 0xFFFFFFFFu;
   return s;
 }
 
@@ -80,10 +103,11 @@ RT_FN RtViewT rt_view(__global const RtNodeT* nodes, __global const RtLeafT* lea
 __kernel void rt_closest_kernel(__global const RtNodeT* nodes, __global const RtLeafT* leaves,
                                 __global const RtNodeT* tlas, __global const RtInstance* instances,
                                 uint tlas_root, __global const RtRay* rays, __global RtHit* hits,
-                                uint ray_count) {
+                                uint ray_count RT_MASK_PARAMS) {
   uint i = (uint)get_global_id(0);
   if (i >= ray_count) return;
   RtViewT s = rt_view(nodes, leaves, tlas, instances, tlas_root);
+  RT_MASK_SET(s, i);
   RtHitR h;
   RtHit out;
   if (rt_query(s, rays[i], &h, 0)) {
@@ -110,10 +134,11 @@ __kernel void rt_closest_kernel(__global const RtNodeT* nodes, __global const Rt
 __kernel void rt_occluded_kernel(__global const RtNodeT* nodes, __global const RtLeafT* leaves,
                                  __global const RtNodeT* tlas, __global const RtInstance* instances,
                                  uint tlas_root, __global const RtRay* rays,
-                                 __global uchar* occluded, uint ray_count) {
+                                 __global uchar* occluded, uint ray_count RT_MASK_PARAMS) {
   uint i = (uint)get_global_id(0);
   if (i >= ray_count) return;
   RtViewT s = rt_view(nodes, leaves, tlas, instances, tlas_root);
+  RT_MASK_SET(s, i);
   RtHitR h;
   occluded[i] = (uchar)(rt_query(s, rays[i], &h, 1) ? 1 : 0);
 }
@@ -139,8 +164,10 @@ RT_FN void rt_pk_item(RtViewT s, __global const RtRay* rays, uint ray_count, __g
 __kernel void rt_closest_packets_kernel(__global const RtNodeT* nodes, __global const RtLeafT* leaves,
                                         __global const RtNodeT* tlas, __global const RtInstance* instances,
                                         uint tlas_root, __global const RtRay* rays, __global RtHit* hits,
-                                        uint ray_count) {
-  rt_pk_item(rt_view(nodes, leaves, tlas, instances, tlas_root), rays, ray_count, hits, 0, 0);
+                                        uint ray_count RT_MASK_PARAMS) {
+  RtViewT s = rt_view(nodes, leaves, tlas, instances, tlas_root);
+  RT_MASK_SET(s, (uint)get_global_id(0) * RT_PKW);
+  rt_pk_item(s, rays, ray_count, hits, 0, 0);
 }
 
 #ifdef RT_OCCLUSION
@@ -148,8 +175,32 @@ __kernel void rt_closest_packets_kernel(__global const RtNodeT* nodes, __global 
 __kernel void rt_occluded_packets_kernel(__global const RtNodeT* nodes, __global const RtLeafT* leaves,
                                          __global const RtNodeT* tlas, __global const RtInstance* instances,
                                          uint tlas_root, __global const RtRay* rays,
-                                         __global uchar* occluded, uint ray_count) {
-  rt_pk_item(rt_view(nodes, leaves, tlas, instances, tlas_root), rays, ray_count, 0, occluded, 1);
+                                         __global uchar* occluded, uint ray_count RT_MASK_PARAMS) {
+  RtViewT s = rt_view(nodes, leaves, tlas, instances, tlas_root);
+  RT_MASK_SET(s, (uint)get_global_id(0) * RT_PKW);
+  rt_pk_item(s, rays, ray_count, 0, occluded, 1);
 }
 #endif
+#endif
+
+#ifdef RT_ALL
+/// Every hit of rays[i] with tmin < t < tmax: counts[i] = how many (an upper bound past the
+/// room, rt_list_add), and the nearest, in order, into hits[first[i] .. first[i + 1]). With
+/// first null there is no room: counts only.
+__kernel void rt_all_kernel(__global const RtNodeT* nodes, __global const RtLeafT* leaves,
+                            __global const RtNodeT* tlas, __global const RtInstance* instances,
+                            uint tlas_root, __global const RtRay* rays, __global RtHit* hits,
+                            uint ray_count, __global const uint* first, __global uint* counts RT_MASK_PARAMS) {
+  uint i = (uint)get_global_id(0);
+  if (i >= ray_count) return;
+  RtViewT s = rt_view(nodes, leaves, tlas, instances, tlas_root);
+  RT_MASK_SET(s, i);
+  RtHitList l;
+  l.out = first ? hits + first[i] : hits;
+  l.cap = first ? first[i + 1] - first[i] : 0u;
+  l.count = 0;
+  RtRay r = rays[i];
+  counts[i] = RT_QUERY_ALL(s, RT_SINGLE_SCENE, rt_vec(r.o_x, r.o_y, r.o_z), rt_vec(r.d_x, r.d_y, r.d_z), r.tmin,
+                           r.tmax, &l);
+}
 #endif

@@ -299,7 +299,7 @@ std::shared_ptr<DeviceBox> cached_device(const std::string& spec, int threads,
 std::shared_ptr<DeviceBox> device_input(py::handle obj) {
   if (py::isinstance<PyDevice>(obj)) return obj.cast<PyDevice&>().box;
   if (py::isinstance<py::str>(obj)) return cached_device(obj.cast<std::string>(), 0, std::nullopt);
-  throw py::value_error("device: expected a spec (host, auto, cl, cl:P:D) or a clrt.Device, got " +
+  throw py::value_error("device: expected a spec (host, host:double, auto, cl, cl:P:D) or a clrt.Device, got " +
                         type_name(obj));
 }
 
@@ -376,6 +376,7 @@ struct HitOutput {
   size_t count;
   py::array_t<uint32_t> block;
   uint32_t* words;
+  clrt::RayMasks masks;  ///< the batch's (their storage outlives the trace)
 
   /// Traces the records with `box`'s device, the hits written straight into the rows (the
   /// C++ call splits them as they come back: no unpacking pass here). Called without the GIL,
@@ -388,7 +389,7 @@ struct HitOutput {
     rows.instance = words + 3 * count;
     rows.primitive = rows.instance + count;
     Clock::time_point start = Clock::now();
-    box.device.closest(s.scene, rays, count, rows);
+    box.device.closest(s.scene, rays, count, rows, masks);
     record(box, count, pack_ms, ms_since(start));
   }
 
@@ -408,11 +409,22 @@ struct HitOutput {
   }
 };
 
+clrt::RayMasks mask_input(py::handle obj, size_t count, std::vector<uint32_t>& storage);
+bool double_device(const DeviceBox& box);
+std::vector<clrt::RayD> double_rays(py::handle origins, py::handle directions, py::handle tmin, py::handle tmax);
+py::object double_intersect(PyScene& s, DeviceBox& box, const std::vector<clrt::RayD>& rays, const clrt::RayMasks& m);
+
 py::object intersect(PyScene& s, py::handle origins, py::handle directions, py::handle tmin, py::handle tmax,
-                     py::handle device) {
-  RayInput in = ray_input(origins, directions, tmin, tmax);
+                     py::handle device, py::handle mask) {
   std::shared_ptr<DeviceBox> box = device_input(device);
+  std::vector<uint32_t> mask_storage;
+  if (double_device(*box)) {
+    std::vector<clrt::RayD> rays = double_rays(origins, directions, tmin, tmax);
+    return double_intersect(s, *box, rays, mask_input(mask, rays.size(), mask_storage));
+  }
+  RayInput in = ray_input(origins, directions, tmin, tmax);
   HitOutput out(in.count);
+  out.masks = mask_input(mask, in.count, mask_storage);
   {
     py::gil_scoped_release release;
     std::shared_lock<std::shared_mutex> scene_lock(s.mutex);
@@ -424,11 +436,13 @@ py::object intersect(PyScene& s, py::handle origins, py::handle directions, py::
   return out.result();
 }
 
-py::object intersect_rays(PyScene& s, py::handle rays_obj, py::handle device) {
+py::object intersect_rays(PyScene& s, py::handle rays_obj, py::handle device, py::handle mask) {
   CArray<float> rays = ray_record_input(rays_obj);
   const auto* records = reinterpret_cast<const clrt::Ray*>(rays.data());
   std::shared_ptr<DeviceBox> box = device_input(device);
   HitOutput out(size_t(rays.shape(0)));
+  std::vector<uint32_t> mask_storage;
+  out.masks = mask_input(mask, out.count, mask_storage);
   {
     py::gil_scoped_release release;
     std::shared_lock<std::shared_mutex> scene_lock(s.mutex);
@@ -440,7 +454,7 @@ py::object intersect_rays(PyScene& s, py::handle rays_obj, py::handle device) {
 
 /// Any-hit queries into a bool array (NumPy's bool is one byte, 0 or 1, as Device::any writes).
 py::array_t<bool> occluded_records(PyScene& s, DeviceBox& box, const RayInput* in, const clrt::Ray* records,
-                                   size_t count) {
+                                   size_t count, const clrt::RayMasks& masks) {
   static_assert(sizeof(bool) == sizeof(uint8_t), "one byte per flag");
   py::array_t<bool> out{py::ssize_t(count)};
   auto* flags = reinterpret_cast<uint8_t*>(out.mutable_data());
@@ -452,8 +466,165 @@ py::array_t<bool> occluded_records(PyScene& s, DeviceBox& box, const RayInput* i
     if (in) records = pack_rays(*in, box);
     const double pack_ms = in ? ms_since(start) : 0;
     start = Clock::now();
-    box.device.any(s.scene, records, count, flags);
+    box.device.any(s.scene, records, count, flags, masks);
     HitOutput::record(box, count, pack_ms, ms_since(start));
+  }
+  return out;
+}
+
+/// The mask= argument: None (every ray has all bits), one integer for every ray, or one per
+/// ray ((N,) integers in 0 .. 2**32 - 1); per-ray masks are kept in `storage`.
+clrt::RayMasks mask_input(py::handle obj, size_t count, std::vector<uint32_t>& storage) {
+  clrt::RayMasks m;
+  if (obj.is_none()) return m;
+  py::array a = py::array::ensure(obj);
+  if (!a || (a.dtype().kind() != 'i' && a.dtype().kind() != 'u'))
+    throw py::value_error("mask: expected an integer or (N,) integers, got " + type_name(obj));
+  CArray<int64_t> v = convert<int64_t>(a, "mask");
+  if (v.ndim() != 0 && !(v.ndim() == 1 && size_t(v.shape(0)) == count))
+    throw py::value_error("mask: expected an integer or shape (N,) with N = " + std::to_string(count) + ", got " +
+                          shape_text(v));
+  const size_t n = v.ndim() ? count : 1;
+  storage.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    if (v.data()[i] < 0 || v.data()[i] > int64_t(0xFFFFFFFFu))
+      throw py::value_error("mask: " + std::to_string(v.data()[i]) + " is not in 0 .. 4294967295");
+    storage[i] = uint32_t(v.data()[i]);
+  }
+  if (v.ndim())
+    m.per_ray = storage.data();
+  else
+    m.all = storage[0];
+  return m;
+}
+
+/// Whether the device walks rays in double ("host:double"): it then takes and gives float64.
+bool double_device(const DeviceBox& box) { return box.spec == "host:double"; }
+
+/// Rays as RayD records from float64 conversions of the arguments (for host:double).
+std::vector<clrt::RayD> double_rays(py::handle origins, py::handle directions, py::handle tmin, py::handle tmax) {
+  CArray<double> o = convert<double>(real_input(origins, "origins"), "origins");
+  check_shape(o, "origins", {-1, 3}, "(N, 3)");
+  CArray<double> d = convert<double>(real_input(directions, "directions"), "directions");
+  check_shape(d, "directions", {-1, 3}, "(N, 3)");
+  const size_t n = size_t(o.shape(0));
+  if (size_t(d.shape(0)) != n)
+    throw py::value_error("directions: " + std::to_string(d.shape(0)) + " rows for " + std::to_string(n) + " origins");
+  auto bound = [&](py::handle obj, const char* what) {
+    CArray<double> a = convert<double>(real_input(obj, what), what);
+    if (!(a.ndim() == 0 || (a.ndim() == 1 && size_t(a.shape(0)) == n)))
+      throw py::value_error(std::string(what) + ": expected a number or shape (N,) with N = " + std::to_string(n) +
+                            ", got " + shape_text(a));
+    return a;
+  };
+  CArray<double> lo = bound(tmin, "tmin"), hi = bound(tmax, "tmax");
+  std::vector<clrt::RayD> rays(n);
+  for (size_t i = 0; i < n; ++i) {
+    for (int k = 0; k < 3; ++k) rays[i].origin[k] = o.data()[3 * i + k], rays[i].direction[k] = d.data()[3 * i + k];
+    rays[i].tmin = lo.data()[lo.ndim() ? i : 0];
+    rays[i].tmax = hi.data()[hi.ndim() ? i : 0];
+  }
+  return rays;
+}
+
+/// intersect() on host:double: float64 rays in, Hits with float64 t, u, v out.
+py::object double_intersect(PyScene& s, DeviceBox& box, const std::vector<clrt::RayD>& rays, const clrt::RayMasks& m) {
+  const size_t n = rays.size();
+  py::array_t<double> t{py::ssize_t(n)}, u{py::ssize_t(n)}, v{py::ssize_t(n)};
+  py::array_t<uint32_t> inst{py::ssize_t(n)}, prim{py::ssize_t(n)};
+  std::vector<clrt::HitD> hits(n);
+  {
+    py::gil_scoped_release release;
+    std::shared_lock<std::shared_mutex> scene_lock(s.mutex);
+    std::lock_guard<std::mutex> device_lock(box.mutex);
+    const Clock::time_point start = Clock::now();
+    box.device.closest(s.scene, rays.data(), n, hits.data(), m);
+    HitOutput::record(box, n, 0, ms_since(start));
+  }
+  for (size_t i = 0; i < n; ++i) {
+    t.mutable_data()[i] = hits[i].t, u.mutable_data()[i] = hits[i].u, v.mutable_data()[i] = hits[i].v;
+    inst.mutable_data()[i] = hits[i].instance, prim.mutable_data()[i] = hits[i].primitive;
+  }
+  return hits_type(t, u, v, inst, prim);
+}
+
+/// The clrt.AllHits named tuple type, made at import.
+py::handle all_hits_type;
+
+/// Every hit of each ray as flat arrays sorted by ray, then t (Device::all).
+py::object intersect_all(PyScene& s, py::handle origins, py::handle directions, py::handle tmin, py::handle tmax,
+                         py::handle max_hits, py::handle device, py::handle mask) {
+  RayInput in = ray_input(origins, directions, tmin, tmax);
+  size_t cap = SIZE_MAX;
+  if (!max_hits.is_none()) cap = size_t(range_input(max_hits.cast<int64_t>(), "max_hits", 0, int64_t(1) << 40));
+  std::shared_ptr<DeviceBox> box = device_input(device);
+  std::vector<uint32_t> mask_storage;
+  const clrt::RayMasks m = mask_input(mask, in.count, mask_storage);
+  clrt::AllHits all;
+  {
+    py::gil_scoped_release release;
+    std::shared_lock<std::shared_mutex> scene_lock(s.mutex);
+    std::lock_guard<std::mutex> device_lock(box->mutex);
+    Clock::time_point start = Clock::now();
+    const clrt::Ray* rays = pack_rays(in, *box);
+    const double pack_ms = ms_since(start);
+    start = Clock::now();
+    box->device.all(s.scene, rays, in.count, all, cap, m);
+    HitOutput::record(*box, in.count, pack_ms, ms_since(start));
+  }
+  const size_t n = all.hits.size();
+  py::array_t<uint32_t> ray{py::ssize_t(n)}, inst{py::ssize_t(n)}, prim{py::ssize_t(n)};
+  py::array_t<float> t{py::ssize_t(n)}, u{py::ssize_t(n)}, v{py::ssize_t(n)};
+  for (size_t r = 0; r < in.count; ++r)
+    for (uint64_t k = all.first[r]; k < all.first[r + 1]; ++k) ray.mutable_data()[k] = uint32_t(r);
+  for (size_t k = 0; k < n; ++k) {
+    const clrt::Hit& h = all.hits[k];
+    t.mutable_data()[k] = h.t, u.mutable_data()[k] = h.u, v.mutable_data()[k] = h.v;
+    inst.mutable_data()[k] = h.instance, prim.mutable_data()[k] = h.primitive;
+  }
+  return all_hits_type(ray, t, u, v, inst, prim);
+}
+
+/// Hits per ray (Device::count).
+py::array_t<uint32_t> count_intersections(PyScene& s, py::handle origins, py::handle directions, py::handle tmin,
+                                          py::handle tmax, py::handle device, py::handle mask) {
+  RayInput in = ray_input(origins, directions, tmin, tmax);
+  std::shared_ptr<DeviceBox> box = device_input(device);
+  std::vector<uint32_t> mask_storage;
+  const clrt::RayMasks m = mask_input(mask, in.count, mask_storage);
+  py::array_t<uint32_t> out{py::ssize_t(in.count)};
+  uint32_t* counts = out.mutable_data();
+  {
+    py::gil_scoped_release release;
+    std::shared_lock<std::shared_mutex> scene_lock(s.mutex);
+    std::lock_guard<std::mutex> device_lock(box->mutex);
+    Clock::time_point start = Clock::now();
+    const clrt::Ray* rays = pack_rays(in, *box);
+    const double pack_ms = ms_since(start);
+    start = Clock::now();
+    box->device.count(s.scene, rays, in.count, counts, m);
+    HitOutput::record(*box, in.count, pack_ms, ms_since(start));
+  }
+  return out;
+}
+
+/// Whether each point lies inside a closed mesh (Device::contains).
+py::array_t<bool> contains(PyScene& s, py::handle points, py::handle device, py::handle mask) {
+  CArray<float> p = float32_input(points, "points");
+  check_shape(p, "points", {-1, 3}, "(N, 3)");
+  const size_t n = size_t(p.shape(0));
+  std::shared_ptr<DeviceBox> box = device_input(device);
+  std::vector<uint32_t> mask_storage;
+  const clrt::RayMasks m = mask_input(mask, n, mask_storage);
+  py::array_t<bool> out{py::ssize_t(n)};
+  auto* inside = reinterpret_cast<uint8_t*>(out.mutable_data());
+  {
+    py::gil_scoped_release release;
+    std::shared_lock<std::shared_mutex> scene_lock(s.mutex);
+    std::lock_guard<std::mutex> device_lock(box->mutex);
+    const Clock::time_point start = Clock::now();
+    box->device.contains(s.scene, p.data(), n, inside, m);
+    HitOutput::record(*box, n, 0, ms_since(start));
   }
   return out;
 }
@@ -617,7 +788,9 @@ release the GIL. Devices ("host", "auto", "cl", "cl:P:D") are built once per spe
 const char* kRayArgsDoc = R"(
 origins, directions: (N, 3) arrays (directions need not be unit length; t is in their units).
 tmin, tmax: numbers, or (N,) arrays, one per ray. NaN rays are allowed: they miss.
-device: "host", "auto", "cl", "cl:P:D" or a clrt.Device.)";
+device: "host", "host:double", "auto", "cl", "cl:P:D" or a clrt.Device.
+mask: None, an integer or (N,) integers: a ray sees an instance when its mask and the
+instance's (Scene.set_mask) share a bit.)";
 
 }  // namespace
 
@@ -640,13 +813,21 @@ PYBIND11_MODULE(clrt, m) {
       "clrt.INVALID_ID = 4294967295 on a miss).";
   m.attr("Hits") = hits;
   hits_type = hits.inc_ref();
+  py::object all_hits = namedtuple("AllHits", py::make_tuple("ray", "t", "u", "v", "instance", "primitive"),
+                                   "module"_a = "clrt");
+  all_hits.attr("__doc__") =
+      "Every hit of a batch of rays as flat arrays, one entry per hit, sorted by ray, then t: ray, instance, "
+      "primitive (uint32) and t, u, v (float32).";
+  m.attr("AllHits") = all_hits;
+  all_hits_type = all_hits.inc_ref();
 
   py::class_<PyDevice>(m, "Device",
                        "Where rays are traced; devices with the same spec and options are one device.")
       .def(py::init([](const std::string& spec, int threads, const std::optional<std::string>& layout,
                        const std::string& packets) { return PyDevice{cached_device(spec, threads, layout, packets)}; }),
            "spec"_a = "auto", "threads"_a = 0, "layout"_a = py::none(), "packets"_a = "auto",
-           "Device(spec='auto', threads=0, layout=None, packets='auto')\n\nspec: host, auto, cl or cl:P:D; "
+           "Device(spec='auto', threads=0, layout=None, packets='auto')\n\nspec: host, host:double (double "
+           "precision: float64 rays and hits), auto, cl or cl:P:D; "
            "threads: host tracer threads (0: all cores); layout: binary, wide, compressed or auto (wide); "
            "packets: the host's packet walk, auto (for batches found coherent), on or off, the same hits in "
            "every mode. Built once per (spec, threads, layout, packets), then shared.")
@@ -770,18 +951,40 @@ PYBIND11_MODULE(clrt, m) {
           "(needs uvs). Takes effect at update().")
       .def(
           "add_instance",
-          [](PyScene& s, int64_t mesh, py::handle transform, py::handle color, double mirror) {
+          [](PyScene& s, int64_t mesh, py::handle transform, py::handle color, double mirror, int64_t mask) {
             const uint32_t id = index_input(mesh, "mesh");
             const clrt::Matrix4 t = matrix_input(transform, "transform");
             const clrt::Material material = material_input(color, mirror);
+            const auto m = uint32_t(range_input(mask, "mask", 0, int64_t(0xFFFFFFFFu)));
             auto lock = lock_for_change(s);
-            return argument_call([&] { return s.scene.add_instance(id, t, material); });
+            return argument_call([&] { return s.scene.add_instance(id, t, material, m); });
           },
           "mesh"_a, "transform"_a = py::none(), "color"_a = py::make_tuple(0.8, 0.8, 0.8), "mirror"_a = 0.0,
-          "add_instance(mesh, transform=None, color=(0.8, 0.8, 0.8), mirror=0.0) -> int\n\n"
+          "mask"_a = int64_t(0xFFFFFFFFu),
+          "add_instance(mesh, transform=None, color=(0.8, 0.8, 0.8), mirror=0.0, mask=0xFFFFFFFF) -> int\n\n"
+          "mask: the instance's visibility mask (set_mask).\n"
           "Places a mesh with a (4, 4) world_from_object matrix (None: the identity; last row 0 0 0 1, "
           "invertible and "
           "well conditioned), linear RGB colour and mirror weight; returns the instance index hits report.")
+      .def(
+          "set_mask",
+          [](PyScene& s, int64_t instance, int64_t mask) {
+            const uint32_t id = index_input(instance, "instance");
+            const auto m = uint32_t(range_input(mask, "mask", 0, int64_t(0xFFFFFFFFu)));
+            auto lock = lock_for_change(s);
+            argument_call([&] { s.scene.set_mask(id, m); });
+          },
+          "instance"_a, "mask"_a,
+          "set_mask(instance, mask)\n\nAn instance's 32-bit visibility mask: a ray (mask= of the queries, all "
+          "ones by default) sees it when the two share a bit. At once, no update() needed.")
+      .def(
+          "mask",
+          [](PyScene& s, int64_t instance) {
+            const uint32_t id = index_input(instance, "instance");
+            auto lock = lock_for_reading(s);
+            return argument_call([&] { return s.scene.mask(id); });
+          },
+          "instance"_a, "mask(instance) -> int\n\nAn instance's visibility mask.")
       .def(
           "set_transform",
           [](PyScene& s, int64_t instance, py::handle transform) {
@@ -913,44 +1116,82 @@ PYBIND11_MODULE(clrt, m) {
           "top left, "
           "as (width * height, 8) float32 records (ox, oy, oz, tmin, dx, dy, dz, tmax) for intersect_rays.")
       .def("intersect", &intersect, "origins"_a, "directions"_a, "tmin"_a = 0.0f,
-           "tmax"_a = std::numeric_limits<float>::infinity(), "device"_a = "auto",
+           "tmax"_a = std::numeric_limits<float>::infinity(), "device"_a = "auto", "mask"_a = py::none(),
            (std::string(
-                "intersect(origins, directions, tmin=0.0, tmax=inf, device='auto') -> Hits\n\n"
+                "intersect(origins, directions, tmin=0.0, tmax=inf, device='auto', mask=None) -> Hits\n\n"
                 "Closest hit of each ray: a clrt.Hits of arrays t, u, v (float32) and instance, primitive "
-                "(uint32); a miss has t = +inf and both ids clrt.INVALID_ID.") +
+                "(uint32); a miss has t = +inf and both ids clrt.INVALID_ID. On device='host:double' the rays "
+                "are read as float64 and t, u, v are float64.") +
             kRayArgsDoc)
                .c_str())
+      .def("intersect_all", &intersect_all, "origins"_a, "directions"_a, "tmin"_a = 0.0f,
+           "tmax"_a = std::numeric_limits<float>::infinity(), "max_hits"_a = py::none(), "device"_a = "auto",
+           "mask"_a = py::none(),
+           (std::string("intersect_all(origins, directions, tmin=0.0, tmax=inf, max_hits=None, device='auto', "
+                        "mask=None) -> AllHits\n\n"
+                        "Every hit of each ray with tmin < t < tmax: a clrt.AllHits of flat arrays ray, instance, "
+                        "primitive (uint32) and t, u, v (float32), sorted by ray, then by t (then instance, then "
+                        "primitive). A ray through an edge or vertex that triangles share hits each of them, at "
+                        "one t. max_hits: keep each ray's nearest max_hits.") +
+            kRayArgsDoc)
+               .c_str())
+      .def("count_intersections", &count_intersections, "origins"_a, "directions"_a, "tmin"_a = 0.0f,
+           "tmax"_a = std::numeric_limits<float>::infinity(), "device"_a = "auto", "mask"_a = py::none(),
+           (std::string("count_intersections(origins, directions, tmin=0.0, tmax=inf, device='auto', mask=None) "
+                        "-> numpy.ndarray\n\n"
+                        "How many hits each ray has with tmin < t < tmax (intersect_all's count): (N,) uint32.") +
+            kRayArgsDoc)
+               .c_str())
+      .def("contains", &contains, "points"_a, "device"_a = "auto", "mask"_a = py::none(),
+           "contains(points, device='auto', mask=None) -> numpy.ndarray\n\n"
+           "Whether each point ((N, 3)) lies inside a closed mesh of the scene: (N,) bool. Per instance, the "
+           "parity of the hits along 5 fixed directions and the majority of those votes, so a ray through an "
+           "edge, a crack or a hole does not decide the answer. Points on a surface may go either way.")
       .def(
           "occluded",
           [](PyScene& s, py::handle origins, py::handle directions, py::handle tmin, py::handle tmax,
-             py::handle device) {
-            RayInput in = ray_input(origins, directions, tmin, tmax);
+             py::handle device, py::handle mask) {
             std::shared_ptr<DeviceBox> box = device_input(device);
-            return occluded_records(s, *box, &in, nullptr, in.count);
+            std::vector<uint32_t> mask_storage;
+            if (double_device(*box)) {
+              std::vector<clrt::RayD> rays = double_rays(origins, directions, tmin, tmax);
+              const clrt::RayMasks m = mask_input(mask, rays.size(), mask_storage);
+              py::array_t<bool> out{py::ssize_t(rays.size())};
+              auto* flags = reinterpret_cast<uint8_t*>(out.mutable_data());
+              py::gil_scoped_release release;
+              std::shared_lock<std::shared_mutex> scene_lock(s.mutex);
+              std::lock_guard<std::mutex> device_lock(box->mutex);
+              box->device.any(s.scene, rays.data(), rays.size(), flags, m);
+              return out;
+            }
+            RayInput in = ray_input(origins, directions, tmin, tmax);
+            return occluded_records(s, *box, &in, nullptr, in.count, mask_input(mask, in.count, mask_storage));
           },
           "origins"_a, "directions"_a, "tmin"_a = 0.0f, "tmax"_a = std::numeric_limits<float>::infinity(),
-          "device"_a = "auto",
-          (std::string("occluded(origins, directions, tmin=0.0, tmax=inf, device='auto') -> numpy.ndarray\n\n"
+          "device"_a = "auto", "mask"_a = py::none(),
+          (std::string("occluded(origins, directions, tmin=0.0, tmax=inf, device='auto', mask=None) -> numpy.ndarray\n\n"
                        "Whether each ray hits anything in [tmin, tmax]: an (N,) bool array.") +
            kRayArgsDoc)
               .c_str())
       .def(
-          "intersect_rays", &intersect_rays, "rays"_a, "device"_a = "auto",
-          "intersect_rays(rays, device='auto') -> Hits\n\n"
+          "intersect_rays", &intersect_rays, "rays"_a, "device"_a = "auto", "mask"_a = py::none(),
+          "intersect_rays(rays, device='auto', mask=None) -> Hits\n\n"
           "intersect() for rays given as (N, 8) records (ox, oy, oz, tmin, dx, dy, dz, tmax), the ray file's "
           "layout "
           "(np.fromfile(path, np.float32).reshape(-1, 8)); C-contiguous float32 records are traced in place, "
           "without the packing intersect() does.")
       .def(
           "occluded_rays",
-          [](PyScene& s, py::handle rays_obj, py::handle device) {
+          [](PyScene& s, py::handle rays_obj, py::handle device, py::handle mask) {
             CArray<float> rays = ray_record_input(rays_obj);
             std::shared_ptr<DeviceBox> box = device_input(device);
-            return occluded_records(s, *box, nullptr, reinterpret_cast<const clrt::Ray*>(rays.data()),
-                                    size_t(rays.shape(0)));
+            std::vector<uint32_t> mask_storage;
+            const size_t n = size_t(rays.shape(0));
+            return occluded_records(s, *box, nullptr, reinterpret_cast<const clrt::Ray*>(rays.data()), n,
+                                    mask_input(mask, n, mask_storage));
           },
-          "rays"_a, "device"_a = "auto",
-          "occluded_rays(rays, device='auto') -> numpy.ndarray\n\noccluded() for (N, 8) ray records, as "
+          "rays"_a, "device"_a = "auto", "mask"_a = py::none(),
+          "occluded_rays(rays, device='auto', mask=None) -> numpy.ndarray\n\noccluded() for (N, 8) ray records, as "
           "intersect_rays.")
       .def("render", &render, "width"_a, "height"_a, "spp"_a = 1, "seed"_a = 1, "depth"_a = 3,
            "device"_a = "auto", "srgb"_a = false, "tile"_a = py::none(), "first_sample"_a = 0,

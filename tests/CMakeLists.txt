@@ -54,7 +54,11 @@ foreach(entry "trace:" "trace:-DRT_SINGLE" "trace:-DRT_OCCLUSION" "trace:-DRT_SI
               "trace:-DRT_WIDE -DRT_OCCLUSION" "trace:-DRT_WIDE -DRT_SINGLE"
               "trace:-DRT_WIDE -DRT_QUANT -DRT_OCCLUSION" "trace:-DRT_WIDE -DRT_QUANT -DRT_SINGLE -DRT_PLAIN_SLAB"
               "render:-DRT_WIDE -DRT_NORMALS -DRT_TEXTURES -DRT_MIRROR -DRT_OCCLUSION"
-              "render:-DRT_WIDE -DRT_QUANT -DRT_SINGLE -DRT_OCCLUSION")
+              "render:-DRT_WIDE -DRT_QUANT -DRT_SINGLE -DRT_OCCLUSION"
+              "trace:-DRT_MASKS -DRT_ALL -DRT_OCCLUSION" "trace:-DRT_MASKS -DRT_ALL -DRT_SINGLE"
+              "trace:-DRT_WIDE -DRT_PACKETS -DRT_MASKS -DRT_ALL -DRT_OCCLUSION"
+              "trace:-DRT_WIDE -DRT_GPU -DRT_MASKS -DRT_ALL -DRT_OCCLUSION"
+              "trace:-DRT_WIDE -DRT_QUANT -DRT_ALL -DRT_SINGLE" "render:-DRT_WIDE -DRT_MASKS -DRT_OCCLUSION")
   string(REPLACE ":" ";" parts "${entry}:")
   list(GET parts 0 file)
   list(GET parts 1 variant)

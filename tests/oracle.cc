@@ -1,5 +1,7 @@
 #include "oracle.h"
 
+#include <algorithm>
+
 #include "bvh/sah_builder.h"
 
 #include <doctest/doctest.h>
@@ -120,6 +122,42 @@ OracleHit Oracle::closest(const RtRay& r) const {
     }
   }
   return best;
+}
+
+std::vector<OracleHit> Oracle::all(const RtRay& r, const std::vector<uint32_t>& instance_masks, uint32_t ray_mask) const {
+  std::vector<OracleHit> out;
+  Vec3d o{r.o_x, r.o_y, r.o_z}, d{r.d_x, r.d_y, r.d_z};
+  if (!finite(o) || !finite(d) || (d.x == 0 && d.y == 0 && d.z == 0) || std::isnan(r.tmin) || std::isnan(r.tmax))
+    return out;
+  Vec3d inv{1 / d.x, 1 / d.y, 1 / d.z};
+  for (size_t ci = 0; ci < chunks_.size(); ++ci) {
+    const Chunk& c = chunks_[ci];
+    if (!slab(o, inv, c.min, c.max, r.tmin, r.tmax)) continue;
+    for (uint32_t k = c.first; k < c.first + c.count; ++k) {
+      const Tri& tr = tris_[k];
+      if (!instance_masks.empty() && (instance_masks[tr.instance] & ray_mask) == 0) continue;
+      if (instance_masks.empty() && ray_mask == 0) continue;
+      double t, u, v;
+      if (mt(o, d, tr.a, tr.b, tr.c, 0.0, t, u, v) && t > r.tmin && t < r.tmax)
+        out.push_back({true, t, u, v, tr.instance, tr.prim});
+    }
+  }
+  std::sort(out.begin(), out.end(), [](const OracleHit& a, const OracleHit& b) {
+    return a.t != b.t ? a.t < b.t : a.instance != b.instance ? a.instance < b.instance : a.prim < b.prim;
+  });
+  return out;
+}
+
+std::vector<double> Oracle::winding_numbers(const Vec3d& p) const {
+  std::vector<double> sum(first_tri_of_instance_.size(), 0.0);
+  for (const Tri& tr : tris_) {
+    Vec3d a = tr.a - p, b = tr.b - p, c = tr.c - p;
+    double la = length(a), lb = length(b), lc = length(c);
+    double num = dot(a, cross(b, c));
+    double den = la * lb * lc + dot(a, b) * lc + dot(b, c) * la + dot(c, a) * lb;
+    sum[tr.instance] += 2 * std::atan2(num, den) / (4 * M_PI);
+  }
+  return sum;
 }
 
 const Oracle::Tri* Oracle::find(uint32_t instance, uint32_t prim) const {

@@ -23,6 +23,14 @@ class Oracle {
   Oracle(const SceneDesc& scene, const std::vector<Mat4>& world_from_object);
   explicit Oracle(const World& world);
   OracleHit closest(const RtRay& ray) const;
+  /// Every triangle the ray meets with tmin < t < tmax, ordered by t (then instance, then
+  /// triangle), seen by a ray of `ray_mask` (instance_masks by instance id; empty: all ones).
+  std::vector<OracleHit> all(const RtRay& ray, const std::vector<uint32_t>& instance_masks = {},
+                             uint32_t ray_mask = ~0u) const;
+  /// The generalised winding number about p of each instance's triangles (the sum of their
+  /// signed solid angles over 4 pi, Van Oosterom and Strackee's formula, in double), by
+  /// instance id: about +-1 inside a closed mesh (-1 when mirrored), 0 outside.
+  std::vector<double> winding_numbers(const Vec3d& p) const;
   /// t where the ray meets triangle (instance, prim) when the point where it meets the
   /// triangle's plane lies within `slack` world units outside the triangle (slack < 0: that
   /// far inside), else NaN.

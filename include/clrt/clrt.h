@@ -10,6 +10,7 @@
 /// OpenCL device. Everything under this header's folder is the public API; the rest of clrt
 /// is internal and may change. Every failure throws clrt::Error with a one-line message.
 #include <array>
+#include <cstdint>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -143,7 +144,12 @@ class Scene {
   /// Places mesh `mesh` with world_from_object (checked: finite, invertible, well
   /// conditioned) and returns the instance's index, the id hits report.
   uint32_t add_instance(uint32_t mesh, const Matrix4& world_from_object = identity_matrix(),
-                        const Material& material = {});
+                        const Material& material = {}, uint32_t mask = ~0u);
+  /// Gives an instance a visibility mask (RayMasks): at once, with no update() and no BVH
+  /// work. A scene whose masks are all ones builds its kernels without the mask test.
+  void set_mask(uint32_t instance, uint32_t mask);
+  /// An instance's visibility mask.
+  uint32_t mask(uint32_t instance) const;
   /// The pinhole camera renders use (fov_y in degrees). Without one, a scene built in memory
   /// frames its bounds, as a bare .obj does.
   void set_camera(const Double3& eye, const Double3& target, const Double3& up, double fov_y);
@@ -236,6 +242,16 @@ struct HitArrays {
   uint32_t* primitive = nullptr;
 };
 
+/// Every hit of a batch's rays (Device::all).
+struct AllHits {
+  std::vector<uint64_t> first;   ///< rays + 1 offsets: ray i's hits are hits[first[i] .. first[i + 1])
+  std::vector<Hit> hits;         ///< per ray nearest first; at one t: lower instance, then lower primitive
+  std::vector<uint32_t> counts;  ///< each ray's hits in all (more than its list holds when max_hits cut it)
+};
+
+/// The directions Device::contains casts from each point.
+constexpr int kContainsDirections = 5;
+
 /// How a Device traces.
 struct DeviceOptions {
   int threads = 0;  ///< host threads (0: all cores)
@@ -270,11 +286,29 @@ class Device {
   Layout layout() const;
 
   /// The closest hit of each of `count` rays into hits[0 .. count).
-  void closest(const Scene& scene, const Ray* rays, size_t count, Hit* hits);
+  void closest(const Scene& scene, const Ray* rays, size_t count, Hit* hits, const RayMasks& masks = {});
   /// The same into separate arrays, written in one pass as the hits come back.
-  void closest(const Scene& scene, const Ray* rays, size_t count, const HitArrays& hits);
+  void closest(const Scene& scene, const Ray* rays, size_t count, const HitArrays& hits,
+               const RayMasks& masks = {});
   /// Any hit of each ray in [tmin, tmax]: occluded[i] = 1 when ray i hits something, else 0.
-  void any(const Scene& scene, const Ray* rays, size_t count, uint8_t* occluded);
+  void any(const Scene& scene, const Ray* rays, size_t count, uint8_t* occluded, const RayMasks& masks = {});
+  /// Rays in double precision: "host:double" walks them in double (its t, u and v are double);
+  /// the other devices round them to float rays and trace those.
+  void closest(const Scene& scene, const RayD* rays, size_t count, HitD* hits, const RayMasks& masks = {});
+  void any(const Scene& scene, const RayD* rays, size_t count, uint8_t* occluded, const RayMasks& masks = {});
+  /// Every hit of each ray with tmin < t < tmax: out.counts[i] of them, the nearest
+  /// min(counts[i], max_hits) in order into out.hits[out.first[i] .. out.first[i + 1]). A ray
+  /// through an edge or vertex that two triangles share hits each of them: two hits at one t.
+  /// Nothing is cut: a device short of room for a ray's hits makes room and traces it again.
+  void all(const Scene& scene, const Ray* rays, size_t count, AllHits& out, size_t max_hits = SIZE_MAX,
+           const RayMasks& masks = {});
+  /// How many hits each ray has (all()'s counts, without the lists).
+  void count(const Scene& scene, const Ray* rays, size_t count, uint32_t* counts, const RayMasks& masks = {});
+  /// Whether each point (count x 3 floats, world space) lies inside a closed mesh of the scene:
+  /// per instance, the parity of the hits along kContainsDirections fixed directions, and the
+  /// majority of those votes (a ray through an edge, a crack or a missing triangle spoils one
+  /// vote, not the answer). Points on a surface may go either way. masks: one per point.
+  void contains(const Scene& scene, const float* points, size_t count, uint8_t* inside, const RayMasks& masks = {});
   /// closest() into a new vector.
   std::vector<Hit> closest(const Scene& scene, const std::vector<Ray>& rays);
   /// any() into a new vector.

@@ -35,18 +35,20 @@ const char* tlas_builder_name(TlasBuilder builder);
 std::vector<std::string> tlas_builder_names();
 TlasBuilder parse_tlas_builder(const std::string& name, const std::string& argument = "tlas");
 
-/// A device spec: "host" (the host tracer), "auto" (the runner the library ranks first), "cl"
-/// (the best OpenCL device, never a simulator) or "cl:P:D" (platform P's device D, any).
+/// A device spec: "host" (the host tracer), "host:double" (the same walk in double precision,
+/// over the binary layout), "auto" (the runner the library ranks first), "cl" (the best OpenCL
+/// device, never a simulator) or "cl:P:D" (platform P's device D, any).
 struct DeviceSpec {
-  enum class Kind { host, automatic, best_cl, indexed } kind = Kind::automatic;
+  enum class Kind { host, automatic, best_cl, indexed, host_double } kind = Kind::automatic;
   int platform = -1, device = -1;  ///< for indexed
 };
-/// "host", "auto", "cl" or "cl:P:D".
+/// "host", "host:double", "auto", "cl" or "cl:P:D".
 std::string device_spec_name(const DeviceSpec& spec);
 /// Parses a spec (P and D: up to 9 digits each); Error(argument, ...) for anything else. Whether
 /// cl:P:D names an installed device is found out when it is opened.
 DeviceSpec parse_device_spec(const std::string& spec, const std::string& argument = "device");
-/// The forms a device spec takes, for messages and help texts: "host, auto, cl or cl:P:D".
+/// The forms a device spec takes, for messages and help texts: "host, host:double, auto, cl or
+/// cl:P:D".
 const char* device_spec_forms();
 
 }  // namespace clrt

@@ -42,6 +42,33 @@ struct Hit {
   uint32_t primitive;
 };
 
+/// A ray in double precision, for Device("host:double"), which walks it as it is (the float
+/// devices round it to a Ray first). 64 bytes.
+struct RayD {
+  double origin[3];
+  double tmin;
+  double direction[3];
+  double tmax;
+};
+
+/// A closest hit with t, u and v in double (Hit's meaning).
+struct HitD {
+  double t;
+  double u, v;
+  uint32_t instance;
+  uint32_t primitive;
+};
+
+/// The masks of a batch of rays. A ray sees an instance when its mask and the instance's
+/// (Scene::set_mask, "mask" in scene files; all ones by default) share a bit, as with
+/// Embree's and OptiX's visibility masks: a ray of mask 0 sees nothing.
+struct RayMasks {
+  const uint32_t* per_ray = nullptr;  ///< one mask per ray of the batch, or null
+  uint32_t all = ~0u;                 ///< every ray's mask when per_ray is null
+  /// Whether the batch asks for masks at all (all ones everywhere changes nothing).
+  bool given() const { return per_ray || all != ~0u; }
+};
+
 /// How much work a BLAS build spends on its tree (docs/build-quality.md): fast (the binned
 /// SAH over Morton cells of up to 8 triangles, as in HLBVH, Pantaleoni & Luebke 2010), medium
 /// (the binned SAH), high (spatial splits, Stich et al. 2009, then reinsertion, Bittner et al.

@@ -369,7 +369,7 @@ def test_bad_ray_arrays(bunny):
 
 def test_bad_devices(bunny):
     good = np.zeros((1, 3), np.float32)
-    with pytest.raises(ValueError, match="device: 'gpu' is not host, auto, cl or cl:P:D"):
+    with pytest.raises(ValueError, match="device: 'gpu' is not host, host:double, auto, cl or cl:P:D"):
         bunny.intersect(good, good, device="gpu")
     with pytest.raises(ValueError, match="device: expected a spec"):
         bunny.intersect(good, good, device=3)

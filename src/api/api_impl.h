@@ -56,7 +56,7 @@ struct Device::Impl {
   /// Gives the tracer the scene's buffers when they are not the ones it has; returns the world.
   const World& bind(const Scene& scene, const char* what);
   /// The closest hits of `count` rays (checked non-null) into `hits`, the tracer's records.
-  void trace_closest(const Scene& scene, const Ray* rays, size_t count);
+  void trace_closest(const Scene& scene, const Ray* rays, size_t count, const RayMasks& masks = {});
 };
 
 }  // namespace clrt

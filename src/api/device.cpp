@@ -6,6 +6,7 @@
 
 #include "api_impl.h"
 #include "trace/cl_tracer.h"
+#include "trace/contains.h"
 #include "trace/host_tracer.h"
 #include "trace/runner_choice.h"
 
@@ -18,6 +19,9 @@ static_assert(offsetof(Ray, origin) == offsetof(RtRay, o_x) && offsetof(Ray, tmi
               "Ray must have RtRay's layout");
 static_assert(sizeof(Hit) == 20, "Hit is the 20-byte hit file record");
 static_assert(kInvalidId == RT_INVALID, "one invalid id");
+static_assert(sizeof(RayD) == sizeof(RtRayD) && offsetof(RayD, tmin) == offsetof(RtRayD, tmin) &&
+                  offsetof(RayD, direction) == offsetof(RtRayD, d_x) && offsetof(RayD, tmax) == offsetof(RtRayD, tmax),
+              "RayD must have RtRayD's layout");
 
 namespace {
 
@@ -26,6 +30,10 @@ std::unique_ptr<Tracer> make_tracer(const std::string& spec, int threads, Layout
                                     std::string& why) {
   if (threads < 0) throw Error("threads", std::to_string(threads) + " is negative (0: all cores)");
   const DeviceSpec asked = parse_device_spec(spec);
+  if (asked.kind == DeviceSpec::Kind::host_double) {
+    why = "as asked";
+    return std::make_unique<HostTracer>(Precision::dual, threads, Layout::binary, Packets::off);
+  }
   if (asked.kind == DeviceSpec::Kind::host) {
     why = "as asked";
   } else if (asked.kind == DeviceSpec::Kind::automatic) {
@@ -114,37 +122,128 @@ std::string Device::why() const { return impl_->why; }
 Layout Device::layout() const { return impl_->layout; }
 TraceTimings Device::timings() const { return impl_->tracer->timings(); }
 
-void Device::Impl::trace_closest(const Scene& scene, const Ray* rays, size_t count) {
+void Device::Impl::trace_closest(const Scene& scene, const Ray* rays, size_t count, const RayMasks& masks) {
   bind(scene, "closest");
-  if (count > 0) tracer->closest(RaySpan(reinterpret_cast<const RtRay*>(rays), count), hits);
+  if (count > 0) tracer->closest(RaySpan(reinterpret_cast<const RtRay*>(rays), count), hits, masks);
 }
 
-void Device::closest(const Scene& scene, const Ray* rays, size_t count, Hit* hits) {
+void Device::closest(const Scene& scene, const Ray* rays, size_t count, Hit* hits, const RayMasks& masks) {
   if (count > 0 && (!rays || !hits)) throw Error("closest", "null ray or hit array");
-  impl_->trace_closest(scene, rays, count);
+  impl_->trace_closest(scene, rays, count, masks);
   for (size_t i = 0; i < count; ++i) {
     const RtHit& h = impl_->hits[i];
     hits[i] = Hit{h.t, h.u, h.v, h.instance_id, h.prim_id};
   }
 }
 
-void Device::closest(const Scene& scene, const Ray* rays, size_t count, const HitArrays& out) {
+void Device::closest(const Scene& scene, const Ray* rays, size_t count, const HitArrays& out, const RayMasks& masks) {
   if (count > 0 && (!rays || !out.t || !out.u || !out.v || !out.instance || !out.primitive))
     throw Error("closest", "null ray or hit array");
-  impl_->trace_closest(scene, rays, count);
+  impl_->trace_closest(scene, rays, count, masks);
   for (size_t i = 0; i < count; ++i) {
     const RtHit& h = impl_->hits[i];
     out.t[i] = h.t, out.u[i] = h.u, out.v[i] = h.v, out.instance[i] = h.instance_id, out.primitive[i] = h.prim_id;
   }
 }
 
-void Device::any(const Scene& scene, const Ray* rays, size_t count, uint8_t* occluded) {
+void Device::any(const Scene& scene, const Ray* rays, size_t count, uint8_t* occluded, const RayMasks& masks) {
   Impl& im = *impl_;
   im.bind(scene, "any");
   if (count == 0) return;
   if (!rays || !occluded) throw Error("any", "null ray or result array");
-  im.tracer->occluded(RaySpan(reinterpret_cast<const RtRay*>(rays), count), im.flags);
+  im.tracer->occluded(RaySpan(reinterpret_cast<const RtRay*>(rays), count), im.flags, masks);
   std::memcpy(occluded, im.flags.data(), count);
+}
+
+namespace {
+
+/// The double tracer behind a device, or null for a float one.
+HostTracer* double_tracer(Tracer& t) {
+  auto* h = dynamic_cast<HostTracer*>(&t);
+  return h && h->precision() == Precision::dual ? h : nullptr;
+}
+
+/// Double rays rounded to the float rays a float device traces.
+std::vector<Ray> rounded(const RayD* rays, size_t count) {
+  std::vector<Ray> out(count);
+  for (size_t i = 0; i < count; ++i) {
+    for (int k = 0; k < 3; ++k) {
+      out[i].origin[k] = float(rays[i].origin[k]);
+      out[i].direction[k] = float(rays[i].direction[k]);
+    }
+    out[i].tmin = float(rays[i].tmin);
+    out[i].tmax = float(rays[i].tmax);
+  }
+  return out;
+}
+
+}  // namespace
+
+void Device::closest(const Scene& scene, const RayD* rays, size_t count, HitD* hits, const RayMasks& masks) {
+  if (count > 0 && (!rays || !hits)) throw Error("closest", "null ray or hit array");
+  Impl& im = *impl_;
+  im.bind(scene, "closest");
+  if (count == 0) return;
+  if (HostTracer* d = double_tracer(*im.tracer)) {
+    std::vector<ExactHit> exact(count);
+    d->closest_exact(reinterpret_cast<const RtRayD*>(rays), count, exact.data(), masks);
+    for (size_t i = 0; i < count; ++i) hits[i] = HitD{exact[i].t, exact[i].u, exact[i].v, exact[i].instance_id, exact[i].prim_id};
+    return;
+  }
+  std::vector<Ray> fr = rounded(rays, count);
+  im.trace_closest(scene, fr.data(), count, masks);
+  for (size_t i = 0; i < count; ++i) {
+    const RtHit& h = im.hits[i];
+    hits[i] = HitD{h.t, h.u, h.v, h.instance_id, h.prim_id};
+  }
+}
+
+void Device::any(const Scene& scene, const RayD* rays, size_t count, uint8_t* occluded, const RayMasks& masks) {
+  if (count > 0 && (!rays || !occluded)) throw Error("any", "null ray or result array");
+  Impl& im = *impl_;
+  im.bind(scene, "any");
+  if (count == 0) return;
+  if (HostTracer* d = double_tracer(*im.tracer)) {
+    d->occluded_exact(reinterpret_cast<const RtRayD*>(rays), count, occluded, masks);
+    return;
+  }
+  std::vector<Ray> fr = rounded(rays, count);
+  any(scene, fr.data(), count, occluded, masks);
+}
+
+void Device::all(const Scene& scene, const Ray* rays, size_t count, AllHits& out, size_t max_hits,
+                 const RayMasks& masks) {
+  Impl& im = *impl_;
+  im.bind(scene, "all");
+  if (count > 0 && !rays) throw Error("all", "null ray array");
+  HitLists lists;
+  im.tracer->all(RaySpan(reinterpret_cast<const RtRay*>(rays), count), max_hits, true, masks, lists);
+  out.first = std::move(lists.first);
+  out.counts = std::move(lists.counts);
+  out.hits.resize(lists.hits.size());
+  for (size_t i = 0; i < lists.hits.size(); ++i) {
+    const RtHit& h = lists.hits[i];
+    out.hits[i] = Hit{h.t, h.u, h.v, h.instance_id, h.prim_id};
+  }
+  if (out.first.empty()) out.first.assign(1, 0);
+}
+
+void Device::count(const Scene& scene, const Ray* rays, size_t count, uint32_t* counts, const RayMasks& masks) {
+  Impl& im = *impl_;
+  im.bind(scene, "count");
+  if (count == 0) return;
+  if (!rays || !counts) throw Error("count", "null ray or count array");
+  HitLists lists;
+  im.tracer->all(RaySpan(reinterpret_cast<const RtRay*>(rays), count), 0, false, masks, lists);
+  std::memcpy(counts, lists.counts.data(), count * sizeof(uint32_t));
+}
+
+void Device::contains(const Scene& scene, const float* points, size_t count, uint8_t* inside, const RayMasks& masks) {
+  Impl& im = *impl_;
+  im.bind(scene, "contains");
+  if (count == 0) return;
+  if (!points || !inside) throw Error("contains", "null point or result array");
+  contains_points(*im.tracer, points, count, inside, masks);
 }
 
 double Device::prepare(const Scene& scene) {

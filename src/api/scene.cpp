@@ -161,7 +161,8 @@ uint32_t Scene::add_mesh(const MeshArrays& mesh, std::optional<BuildQuality> qua
   return uint32_t(count);
 }
 
-uint32_t Scene::add_instance(uint32_t mesh, const Matrix4& world_from_object, const Material& material) {
+uint32_t Scene::add_instance(uint32_t mesh, const Matrix4& world_from_object, const Material& material,
+                             uint32_t mask) {
   const std::string where = impl_->where() + ": instances[" + std::to_string(instance_count()) + "]";
   if (mesh >= mesh_count())
     throw Error(where, "mesh " + std::to_string(mesh) + " does not exist (the scene has " +
@@ -176,6 +177,7 @@ uint32_t Scene::add_instance(uint32_t mesh, const Matrix4& world_from_object, co
   check_rgb(inst.color, where, "color");
   check_mirror(material.mirror, where, "mirror");
   inst.mirror = material.mirror;
+  inst.mask = mask;
   Impl& im = *impl_;
   if (im.world) {
     // Built: the next update() places it and rebuilds the TLAS.
@@ -259,6 +261,25 @@ void Scene::set_material(uint32_t instance, const Material& material) {
     im.desc.instances[instance].color = vec(material.color);
     im.desc.instances[instance].mirror = material.mirror;
   }
+}
+
+void Scene::set_mask(uint32_t instance, uint32_t mask) {
+  Impl& im = *impl_;
+  if (instance >= instance_count())
+    throw Error(im.where() + ": instances[" + std::to_string(instance) + "]",
+                "does not exist (the scene has " + std::to_string(instance_count()) + ")");
+  if (im.world)
+    im.world->set_mask(instance, mask);
+  else
+    im.desc.instances[instance].mask = mask;
+}
+
+uint32_t Scene::mask(uint32_t instance) const {
+  const Impl& im = *impl_;
+  if (instance >= instance_count())
+    throw Error(im.where() + ": instances[" + std::to_string(instance) + "]",
+                "does not exist (the scene has " + std::to_string(instance_count()) + ")");
+  return im.world ? im.world->scene().instances[instance].mask : im.desc.instances[instance].mask;
 }
 
 void Scene::set_transform(uint32_t instance, const Matrix4& world_from_object) {

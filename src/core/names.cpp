@@ -80,11 +80,12 @@ TlasBuilder parse_tlas_builder(const std::string& name, const std::string& argum
   return parse(name, argument, kTlasBuilders, tlas_builder_name);
 }
 
-const char* device_spec_forms() { return "host, auto, cl or cl:P:D"; }
+const char* device_spec_forms() { return "host, host:double, auto, cl or cl:P:D"; }
 
 std::string device_spec_name(const DeviceSpec& d) {
   switch (d.kind) {
     case DeviceSpec::Kind::host: return "host";
+    case DeviceSpec::Kind::host_double: return "host:double";
     case DeviceSpec::Kind::automatic: return "auto";
     case DeviceSpec::Kind::best_cl: return "cl";
     case DeviceSpec::Kind::indexed: break;
@@ -95,6 +96,7 @@ std::string device_spec_name(const DeviceSpec& d) {
 DeviceSpec parse_device_spec(const std::string& s, const std::string& argument) {
   DeviceSpec d;
   if (s == "host") d.kind = DeviceSpec::Kind::host;
+  else if (s == "host:double") d.kind = DeviceSpec::Kind::host_double;
   else if (s == "auto") d.kind = DeviceSpec::Kind::automatic;
   else if (s == "cl") d.kind = DeviceSpec::Kind::best_cl;
   else {

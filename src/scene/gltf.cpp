@@ -759,6 +759,21 @@ void Loader::place(int index, const Mat4& world, const std::vector<int>& chain) 
         node_chain->push_back(std::move(t));
     }
   }
+  // A visibility mask from the extras of the node or its nearest ancestor with one ({"mask": 3}).
+  uint32_t mask = ~0u;
+  for (auto k = chain.rbegin(); k != chain.rend(); ++k) {
+    const tinygltf::Value& extras = model_.nodes[size_t(*k)].extras;
+    if (!extras.IsObject() || !extras.Has("mask")) continue;
+    const tinygltf::Value& m = extras.Get("mask");
+    const std::string at = path_ + ": nodes[" + std::to_string(*k) + "].extras.mask";
+    if (m.IsString())
+      mask = parse_mask(m.Get<std::string>(), at);
+    else if (m.IsNumber())
+      mask = parse_mask(m.GetNumberAsDouble(), at);
+    else
+      throw Error(at, "a mask must be an integer in 0..4294967295 or a hex string such as \"0xff\"");
+    break;
+  }
   for (const Part& part : parts_[size_t(n.mesh)]) {
     if (scene_.instances.size() == kMaxInstances)
       fail(where, "too many instances (limit " + std::to_string(kMaxInstances) + ")");
@@ -767,6 +782,7 @@ void Loader::place(int index, const Mat4& world, const std::vector<int>& chain) 
     inst.world_from_object = world;
     inst.color = part.color;
     inst.mirror = part.mirror;
+    inst.mask = mask;
     inst.node_chain = node_chain;
     check_transform(world, path_ + ": " + where);
     scene_.instances.push_back(std::move(inst));

@@ -150,6 +150,21 @@ void check_mirror(double mirror, const std::string& file, const std::string& key
   if (!(mirror >= 0 && mirror <= 1)) fail_key(file, key, "must be in 0..1");
 }
 
+uint32_t parse_mask(double number, const std::string& where) {
+  if (!(number >= 0 && number <= 4294967295.0) || number != std::floor(number))
+    throw Error(where, "a mask must be an integer in 0..4294967295 or a hex string such as \"0xff\"");
+  return uint32_t(number);
+}
+
+uint32_t parse_mask(const std::string& text, const std::string& where) {
+  const bool hex = text.size() > 2 && text[0] == '0' && (text[1] == 'x' || text[1] == 'X');
+  const std::string digits = hex ? text.substr(2) : text;
+  const char* ok = hex ? "0123456789abcdefABCDEF" : "0123456789";
+  if (digits.empty() || digits.size() > (hex ? 8u : 10u) || digits.find_first_not_of(ok) != std::string::npos)
+    throw Error(where, "'" + text + "' is not a mask: an integer in 0..4294967295 or a hex string such as \"0xff\"");
+  return parse_mask(double(std::stoull(digits, nullptr, hex ? 16 : 10)), where);
+}
+
 void check_camera(const Camera& c, const std::string& file) {
   if (!finite3(c.eye) || !finite3(c.target) || !finite3(c.up) || !std::isfinite(c.fov_y))
     fail_key(file, "camera", "must contain only finite numbers");
@@ -499,7 +514,7 @@ SceneDesc parse_scene(const std::string& text, const std::string& path) {
   for (size_t i = 0; i < instances.size(); ++i) {
     std::string where = "instances[" + std::to_string(i) + "]";
     Reader r(instances[i], path, where);
-    r.allow({"mesh", "translate", "rotate", "scale", "matrix", "color", "mirror", "motion"});
+    r.allow({"mesh", "translate", "rotate", "scale", "matrix", "color", "mirror", "mask", "motion"});
     if (!r.has("mesh")) r.fail("missing key 'mesh'");
     std::string name = r.string("mesh");
     auto it = by_name.find(name);
@@ -510,6 +525,16 @@ SceneDesc parse_scene(const std::string& text, const std::string& path) {
     inst.color = r.rgb("color", inst.color);
     inst.mirror = r.number("mirror", 0);
     check_mirror(inst.mirror, path, r.key("mirror"));
+    if (r.has("mask")) {
+      const json& m = r.raw("mask");
+      const std::string at = path + ": " + r.key("mask");
+      if (m.is_string())
+        inst.mask = parse_mask(m.get<std::string>(), at);
+      else if (m.is_number())
+        inst.mask = parse_mask(m.get<double>(), at);
+      else
+        throw Error(at, "a mask must be an integer in 0..4294967295 or a hex string such as \"0xff\"");
+    }
     if (r.has("motion")) {
       Reader mo(r.raw("motion"), path, where + ".motion");
       mo.allow({"spin", "bounce", "period", "phase"});

@@ -70,6 +70,8 @@ struct Instance {
   Mat4 world_from_object;
   Vec3d color{0.8, 0.8, 0.8};
   double mirror = 0;
+  /// Visibility mask: a ray sees the instance when their masks share a bit (all ones: every ray).
+  uint32_t mask = ~0u;
   Motion motion;
   /// Keyframed node chain (glTF animation), root first, or null: when set, the transform at t
   /// is the product of its nodes' transforms at t, composed in double, and `motion` is unused.
@@ -165,6 +167,10 @@ void check_transform(const Mat4& m, const std::string& where);
 void check_rgb(const Vec3d& v, const std::string& file, const std::string& key);
 /// An instance's mirror weight: in 0..1.
 void check_mirror(double mirror, const std::string& file, const std::string& key);
+/// A 32-bit mask written as a number (0 .. 4294967295) or a hex string ("0x00ff"); `where`
+/// names the value in errors.
+uint32_t parse_mask(const std::string& text, const std::string& where);
+uint32_t parse_mask(double number, const std::string& where);
 /// Camera (key "camera"): finite, fov_y in (0, 180), eye != target, up not along the view.
 void check_camera(const Camera& c, const std::string& file);
 /// A light: finite; a directional light's direction non-zero; intensity as check_rgb.

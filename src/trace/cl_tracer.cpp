@@ -16,6 +16,8 @@ std::vector<std::string> KernelVariant::defines() const {
   if (layout == Layout::compressed) d.push_back("RT_QUANT");
   if (packets) d.push_back("RT_PACKETS");
   if (gpu) d.push_back("RT_GPU");
+  if (masks) d.push_back("RT_MASKS");
+  if (all) d.push_back("RT_ALL");
   return d;
 }
 
@@ -29,11 +31,16 @@ std::string KernelVariant::describe() const {
                                       : "; binary layout)";
   if (packets) s.insert(s.size() - 1, "; packet kernels: 8 rays a work-item");
   if (gpu) s.insert(s.size() - 1, "; GPU walk: scalar child tests, 5-byte stack entries");
+  if (masks) s.insert(s.size() - 1, "; instance and ray masks");
+  if (all) s.insert(s.size() - 1, "; all-hits kernel");
   return s;
 }
 
-KernelVariant choose_variant(const SceneBuffers& scene, bool occlusion, Layout layout, bool packets, bool gpu) {
+KernelVariant choose_variant(const SceneBuffers& scene, bool occlusion, Layout layout, bool packets, bool gpu,
+                             bool masks, bool all) {
   KernelVariant v;
+  v.masks = masks || scene.has_masks;
+  v.all = all;
   v.single = scene.single;
   v.occlusion = occlusion;
   v.layout = layout;
@@ -56,11 +63,12 @@ bool ClTracer::packet_kernels() const {
          (packets_ == Packets::on || (packets_ == Packets::automatic && cl_->info().type == "CPU"));
 }
 
-bool ClTracer::use_packets(RaySpan rays) {
-  const char* unsupported = layout_ != Layout::wide          ? "packets walk the wide layout"
+bool ClTracer::use_packets(RaySpan rays, const RayMasks& masks) {
+  const char* unsupported = layout_ != Layout::wide ? "packets walk the wide layout"
                             : packets_ == Packets::automatic && !packet_kernels()
                                 ? "a GPU walks single rays: the packet kernels are shaped for CPU devices"
-                                : nullptr;
+                            : masks.per_ray ? "the rays have masks of their own: a packet's lanes share one"
+                                            : nullptr;
   return choose_packets(packets_, rays, RT_PKW_CL, unsupported, walk_);
 }
 
@@ -73,13 +81,15 @@ std::string ClTracer::name() const {
   return cl_->info().spec() + methods + layout + cl_->info().name;
 }
 
-void ClTracer::ensure_program(bool occlusion) {
+void ClTracer::ensure_program(bool occlusion, bool masks, bool all) {
+  want_masks_ = want_masks_ || masks;
+  want_all_ = want_all_ || all;
   // GPUs get the GPU-shaped wide walk (docs/performance.md: its compiler figures)
   const bool gpu = cl_->info().type.find("GPU") != std::string::npos ||
                    std::find(extra_defines_.begin(), extra_defines_.end(), "RT_GPU") != extra_defines_.end();
-  KernelVariant v = choose_variant(*scene_, occlusion || want_occlusion_, layout_, packet_kernels(), gpu);
-  if (program_ && v.single == variant_.single && v.occlusion == variant_.occlusion && v.layout == variant_.layout &&
-      v.packets == variant_.packets && v.gpu == variant_.gpu) {
+  KernelVariant v = choose_variant(*scene_, occlusion || want_occlusion_ || (program_ && variant_.occlusion), layout_,
+                                   packet_kernels(), gpu, want_masks_, want_all_);
+  if (program_ && v == variant_) {
     compile_ms_ = 0;
     return;
   }
@@ -95,6 +105,7 @@ void ClTracer::ensure_program(bool occlusion) {
     if (v.occlusion) occluded_ = cl::Kernel(*program_, "rt_occluded_kernel");
     if (v.packets) closest_packets_ = cl::Kernel(*program_, "rt_closest_packets_kernel");
     if (v.packets && v.occlusion) occluded_packets_ = cl::Kernel(*program_, "rt_occluded_packets_kernel");
+    if (v.all) all_ = cl::Kernel(*program_, "rt_all_kernel");
     return 0;
   });
 }
@@ -129,6 +140,8 @@ void ClTracer::set_scene(const SceneBuffers& scene) {
       case Layout::compressed: tlas_ = up(scene.quant_tlas, "compressed TLAS nodes"); break;
     }
     instances_ = up(scene.instances, "instances");
+    // the masks only where a kernel tests them (set_mask_args uploads them on first use)
+    masks_ = scene.has_masks || want_masks_ ? up(scene.masks, "instance masks") : cl::Buffer();
     tlas_version_ = scene.tlas_version;
     tlas_source_ = &scene;
   }
@@ -141,6 +154,7 @@ void ClTracer::share_scene(const ClTracer& from) {
   scene_ = from.scene_;
   ensure_program(false);
   nodes_ = from.nodes_, tris_ = from.tris_, leaves_ = from.leaves_, tlas_ = from.tlas_, instances_ = from.instances_;
+  masks_ = from.masks_;
   blas_version_ = from.blas_version_, blas_source_ = from.blas_source_;
   tlas_version_ = from.tlas_version_, tlas_source_ = from.tlas_source_;
   upload_ms_ = 0;
@@ -176,12 +190,34 @@ double ClTracer::run(cl::Kernel& k, size_t n, size_t group) {
   return cl_->kernel_ms(ev, host.ms());
 }
 
-double ClTracer::launch(cl::Kernel& k, const cl::Buffer& rays, const cl::Buffer& results, size_t n, bool packets) {
+void ClTracer::set_mask_args(cl::Kernel& k, cl_uint index, const RayMasks& masks, const cl::Buffer* ray_masks) {
+  if (!variant_.masks) return;
+  if (!masks_())
+    masks_ = cl_->upload(CL_MEM_READ_ONLY, scene_->masks.data(), scene_->masks.size() * sizeof(uint32_t), "instance masks");
+  k.setArg(index, masks_);
+  if (ray_masks)
+    k.setArg(index + 1, *ray_masks);
+  else
+    k.setArg(index + 1, sizeof(cl_mem), nullptr);  // a null pointer: every ray has ray_mask
+  k.setArg(index + 2, cl_uint(masks.all));
+}
+
+double ClTracer::launch(cl::Kernel& k, const cl::Buffer& rays, const cl::Buffer& results, size_t n, bool packets,
+                        const RayMasks& masks) {
+  if (masks.per_ray) {
+    const size_t bytes = n * sizeof(uint32_t);
+    if (n > ray_mask_capacity_) {
+      ray_masks_ = cl_->buffer(CL_MEM_READ_ONLY, bytes, "ray masks");
+      ray_mask_capacity_ = n;
+    }
+    cl_->write(ray_masks_, masks.per_ray, bytes);
+  }
   return cl_->guard("kernel arguments", [&] {
     set_scene_args(k);
     k.setArg(5, rays);
     k.setArg(6, results);
     k.setArg(7, cl_uint(n));
+    set_mask_args(k, 8, masks, masks.per_ray ? &ray_masks_ : nullptr);
     // a packet work-item holds two packet stacks (about 40 KB): small groups (on PoCL, groups
     // of 1 to 32 ran the mixed scene's camera rays alike, 23.6-24.8 ms)
     return packets ? run(k, (n + RT_PKW_CL - 1) / RT_PKW_CL, 8) : run(k, n);
@@ -198,7 +234,8 @@ double ClTracer::occluded_on_device(const cl::Buffer& rays, const cl::Buffer& fl
 }
 
 template <typename T>
-void ClTracer::query(cl::Kernel& k, RaySpan rays, std::vector<T>& out, const char* what, bool packets) {
+void ClTracer::query(cl::Kernel& k, RaySpan rays, std::vector<T>& out, const char* what, bool packets,
+                     const RayMasks& masks) {
   out.resize(rays.size());
   if (rays.empty()) return;
   Timer total;
@@ -211,7 +248,7 @@ void ClTracer::query(cl::Kernel& k, RaySpan rays, std::vector<T>& out, const cha
     // a copy after all writes it back.
     cl::Buffer in = cl_->wrap(CL_MEM_READ_ONLY, const_cast<RtRay*>(rays.data()), rays.size() * sizeof(RtRay), "rays");
     cl::Buffer results = cl_->wrap(CL_MEM_WRITE_ONLY, out.data(), bytes, what);
-    kernel_ms = launch(k, in, results, rays.size(), packets);
+    kernel_ms = launch(k, in, results, rays.size(), packets, masks);
     cl_->guard("clEnqueueMapBuffer", [&] {
       void* p = cl_->queue().enqueueMapBuffer(results, CL_TRUE, CL_MAP_READ, 0, bytes);
       cl_->queue().enqueueUnmapMemObject(results, p);
@@ -223,7 +260,7 @@ void ClTracer::query(cl::Kernel& k, RaySpan rays, std::vector<T>& out, const cha
       results_ = cl_->buffer(CL_MEM_WRITE_ONLY, bytes, what);
       result_capacity_ = bytes;
     }
-    kernel_ms = launch(k, rays_, results_, rays.size(), packets);
+    kernel_ms = launch(k, rays_, results_, rays.size(), packets, masks);
     cl_->guard("clEnqueueReadBuffer",
                [&] { return cl_->queue().enqueueReadBuffer(results_, CL_TRUE, 0, bytes, out.data()); });
   }
@@ -232,17 +269,91 @@ void ClTracer::query(cl::Kernel& k, RaySpan rays, std::vector<T>& out, const cha
   timings_.clock_note = cl_->kernel_clock_note();
 }
 
-void ClTracer::closest(RaySpan rays, std::vector<RtHit>& hits) {
+void ClTracer::closest(RaySpan rays, std::vector<RtHit>& hits, const RayMasks& masks) {
   if (!scene_) throw Error(name(), "no scene set");
-  const bool packets = use_packets(rays);
-  query(packets ? closest_packets_ : closest_, rays, hits, "hits", packets);
+  ensure_program(false, masks.given());
+  const bool packets = use_packets(rays, masks);
+  query(packets ? closest_packets_ : closest_, rays, hits, "hits", packets, masks);
 }
 
-void ClTracer::occluded(RaySpan rays, std::vector<uint8_t>& occ) {
+void ClTracer::occluded(RaySpan rays, std::vector<uint8_t>& occ, const RayMasks& masks) {
   if (!scene_) throw Error(name(), "no scene set");
-  ensure_program(true);
-  const bool packets = use_packets(rays);
-  query(packets ? occluded_packets_ : occluded_, rays, occ, "occlusion flags", packets);
+  ensure_program(true, masks.given());
+  const bool packets = use_packets(rays, masks);
+  query(packets ? occluded_packets_ : occluded_, rays, occ, "occlusion flags", packets, masks);
+}
+
+void ClTracer::all(RaySpan rays, size_t max_hits, bool lists, const RayMasks& masks, HitLists& out) {
+  if (!scene_) throw Error(name(), "no scene set");
+  ensure_program(false, masks.given(), true);
+  walk_ = "single rays (all hits)";
+  const size_t n = rays.size();
+  out.counts.assign(n, 0);
+  out.first.clear();
+  out.hits.clear();
+  if (lists) out.first.assign(n + 1, 0);
+  if (n == 0) return;
+  Timer total;
+  upload_rays(rays);
+  if (masks.per_ray) {
+    if (n > ray_mask_capacity_) {
+      ray_masks_ = cl_->buffer(CL_MEM_READ_ONLY, n * sizeof(uint32_t), "ray masks");
+      ray_mask_capacity_ = n;
+    }
+    cl_->write(ray_masks_, masks.per_ray, n * sizeof(uint32_t));
+  }
+  cl::Buffer counts = cl_->buffer(CL_MEM_READ_WRITE, n * sizeof(cl_uint), "hit counts");
+  auto pass = [&](const cl::Buffer* first, const cl::Buffer* hits) {
+    return cl_->guard("kernel arguments", [&] {
+      set_scene_args(all_);
+      all_.setArg(5, rays_);
+      if (hits)
+        all_.setArg(6, *hits);
+      else
+        all_.setArg(6, sizeof(cl_mem), nullptr);
+      all_.setArg(7, cl_uint(n));
+      if (first)
+        all_.setArg(8, *first);
+      else
+        all_.setArg(8, sizeof(cl_mem), nullptr);
+      all_.setArg(9, counts);
+      set_mask_args(all_, 10, masks, masks.per_ray ? &ray_masks_ : nullptr);
+      return run(all_, n);
+    });
+  };
+  double kernel_ms = pass(nullptr, nullptr);
+  cl_->guard("clEnqueueReadBuffer",
+             [&] { return cl_->queue().enqueueReadBuffer(counts, CL_TRUE, 0, n * sizeof(cl_uint), out.counts.data()); });
+  // Counts past a list's room may count a shared reference twice: with room for every count,
+  // the second pass drops the twins and counts exactly.
+  if (lists || scene_->shared_refs) {
+    std::vector<cl_uint> first(n + 1, 0);
+    uint64_t room = 0;
+    for (size_t i = 0; i < n; ++i) {
+      first[i] = cl_uint(room);
+      room += out.counts[i];
+      if (room >= uint64_t(RT_INVALID)) throw Error(name(), "more than 4,294,967,294 hits in one batch: split it");
+    }
+    first[n] = cl_uint(room);
+    cl::Buffer first_b = cl_->upload(CL_MEM_READ_ONLY, first.data(), first.size() * sizeof(cl_uint), "hit list offsets");
+    cl::Buffer hits_b = cl_->buffer(CL_MEM_READ_WRITE, std::max<uint64_t>(room, 1) * sizeof(RtHit), "hit lists");
+    kernel_ms += pass(&first_b, &hits_b);
+    std::vector<RtHit> all_hits(room);
+    cl_->guard("clEnqueueReadBuffer", [&] {
+      cl_->queue().enqueueReadBuffer(counts, CL_TRUE, 0, n * sizeof(cl_uint), out.counts.data());
+      return room ? cl_->queue().enqueueReadBuffer(hits_b, CL_TRUE, 0, room * sizeof(RtHit), all_hits.data()) : 0;
+    });
+    if (lists) {
+      for (size_t i = 0; i < n; ++i) {
+        const size_t keep = std::min<size_t>(out.counts[i], max_hits);
+        out.hits.insert(out.hits.end(), all_hits.begin() + first[i], all_hits.begin() + first[i] + keep);
+        out.first[i + 1] = out.first[i] + keep;
+      }
+    }
+  }
+  timings_.kernel_ms = kernel_ms;
+  timings_.transfer_ms = total.ms() - kernel_ms;
+  timings_.clock_note = cl_->kernel_clock_note();
 }
 
 }  // namespace clrt

@@ -15,14 +15,20 @@ struct KernelVariant {
   Layout layout = Layout::wide;  ///< the arrays the kernels walk (RT_WIDE for wide)
   bool packets = false;   ///< the packet kernels too (RT_PACKETS; wide layout only)
   bool gpu = false;       ///< the wide walk shaped for GPUs (RT_GPU; wide layout on a GPU)
+  bool masks = false;     ///< instance and ray masks tested (RT_MASKS: the scene has masks, or rays came with them)
+  bool all = false;       ///< the all-hits kernel too (RT_ALL: an all-hits or count query came)
   std::vector<std::string> defines() const;
+  bool operator==(const KernelVariant& o) const {
+    return single == o.single && occlusion == o.occlusion && layout == o.layout && packets == o.packets &&
+           gpu == o.gpu && masks == o.masks && all == o.all;
+  }
   /// e.g. "single+occlusion (one identity instance; lights present)"
   std::string describe() const;
 };
 
 /// The variant for a scene: single when the buffers are single, occlusion when asked.
 KernelVariant choose_variant(const SceneBuffers& scene, bool occlusion, Layout layout, bool packets = false,
-                             bool gpu = false);
+                             bool gpu = false, bool masks = false, bool all = false);
 
 class ClTracer : public Tracer {
  public:
@@ -44,8 +50,11 @@ class ClTracer : public Tracer {
   /// uploading nothing: one copy of the BVH arrays serves the trace and the render programs.
   /// Call it again after `from` is given another scene or changed arrays.
   void share_scene(const ClTracer& from);
-  void closest(RaySpan rays, std::vector<RtHit>& hits) override;
-  void occluded(RaySpan rays, std::vector<uint8_t>& occluded) override;
+  void closest(RaySpan rays, std::vector<RtHit>& hits, const RayMasks& masks = {}) override;
+  void occluded(RaySpan rays, std::vector<uint8_t>& occluded, const RayMasks& masks = {}) override;
+  /// Counts in one pass; lists (or counts of a scene with shared references) in a second pass
+  /// with room for each ray's count, so nothing is cut.
+  void all(RaySpan rays, size_t max_hits, bool lists, const RayMasks& masks, HitLists& out) override;
 
   /// Closest hits of n rays already on the device; returns kernel ms.
   double closest_on_device(const cl::Buffer& rays, const cl::Buffer& hits, size_t n);
@@ -66,19 +75,23 @@ class ClTracer : public Tracer {
   std::shared_ptr<ClContext> context_ptr() const { return cl_; }
 
  private:
-  void ensure_program(bool occlusion);
+  void ensure_program(bool occlusion, bool masks = false, bool all = false);
+  /// Sets the mask arguments from `index` on (RT_MASKS kernels): the scene's masks and the
+  /// batch's (`ray_masks`: a device buffer of one per ray, or null for masks.all).
+  void set_mask_args(cl::Kernel& k, cl_uint index, const RayMasks& masks, const cl::Buffer* ray_masks);
   void upload_rays(RaySpan rays);
   void set_scene_args(cl::Kernel& k);
   /// A trace kernel over n rays on the device into results (packets: a packet kernel, one
   /// work-item per RT_PKW_CL rays); kernel ms.
-  double launch(cl::Kernel& k, const cl::Buffer& rays, const cl::Buffer& results, size_t n, bool packets = false);
+  double launch(cl::Kernel& k, const cl::Buffer& rays, const cl::Buffer& results, size_t n, bool packets = false,
+                const RayMasks& masks = {});
   /// Rays up, the kernel, results (T per ray) back; `what` names the result buffer.
   template <typename T>
-  void query(cl::Kernel& k, RaySpan rays, std::vector<T>& out, const char* what, bool packets);
+  void query(cl::Kernel& k, RaySpan rays, std::vector<T>& out, const char* what, bool packets, const RayMasks& masks);
   /// Whether this tracer builds the packet kernels (wide layout; on, or automatic on a CPU).
   bool packet_kernels() const;
   /// Decides how to walk a batch (sets walk_); true: with the packet kernels.
-  bool use_packets(RaySpan rays);
+  bool use_packets(RaySpan rays, const RayMasks& masks);
 
   std::shared_ptr<ClContext> cl_;
   bool want_occlusion_;
@@ -87,7 +100,11 @@ class ClTracer : public Tracer {
   KernelVariant variant_;
   const SceneBuffers* scene_ = nullptr;
   cl::Program* program_ = nullptr;
-  cl::Kernel closest_, occluded_, closest_packets_, occluded_packets_;
+  cl::Kernel closest_, occluded_, closest_packets_, occluded_packets_, all_;
+  bool want_masks_ = false, want_all_ = false;  ///< asked for once: the program keeps them
+  cl::Buffer masks_;            ///< the scene's instance masks by slot
+  cl::Buffer ray_masks_;        ///< the last masked batch's masks
+  size_t ray_mask_capacity_ = 0;
   Layout layout_;
   Packets packets_;
   cl::Buffer nodes_, tris_, tlas_, instances_, rays_, results_;

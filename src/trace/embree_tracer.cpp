@@ -307,7 +307,8 @@ bool EmbreeTracer::occluded(const RtRay& ray) const {
   return r.tfar == -INFINITY;
 }
 
-void EmbreeTracer::closest(RaySpan rays, std::vector<RtHit>& hits) {
+void EmbreeTracer::closest(RaySpan rays, std::vector<RtHit>& hits, const RayMasks& masks) {
+  if (masks.given()) throw Error(name(), "ray masks are not supported by the Embree peer");
   Timer timer;
   hits.resize(rays.size());
   parallel_for(rays.size(), threads_, [&](size_t b, size_t e) {
@@ -318,7 +319,8 @@ void EmbreeTracer::closest(RaySpan rays, std::vector<RtHit>& hits) {
   timings_ = {timer.ms(), 0, {}};
 }
 
-void EmbreeTracer::occluded(RaySpan rays, std::vector<uint8_t>& occ) {
+void EmbreeTracer::occluded(RaySpan rays, std::vector<uint8_t>& occ, const RayMasks& masks) {
+  if (masks.given()) throw Error(name(), "ray masks are not supported by the Embree peer");
   Timer timer;
   occ.resize(rays.size());
   parallel_for(rays.size(), threads_, [&](size_t b, size_t e) {

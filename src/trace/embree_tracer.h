@@ -51,9 +51,9 @@ class EmbreeTracer : public Tracer {
   bool holds(const SceneBuffers&) const override { return true; }
   /// rtcIntersect1 per ray, or the packet calls. u, v are Embree's barycentrics, which are
   /// clrt's; steps is 0.
-  void closest(RaySpan rays, std::vector<RtHit>& hits) override;
+  void closest(RaySpan rays, std::vector<RtHit>& hits, const RayMasks& masks = {}) override;
   /// rtcOccluded1 per ray, or the packet calls.
-  void occluded(RaySpan rays, std::vector<uint8_t>& occluded) override;
+  void occluded(RaySpan rays, std::vector<uint8_t>& occluded, const RayMasks& masks = {}) override;
   /// Single-ray entry points (no threads).
   RtHit closest(const RtRay& ray) const;
   bool occluded(const RtRay& ray) const;

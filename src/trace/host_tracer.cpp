@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <map>
+#include <mutex>
 
 #include "core/error.h"
 #include "core/timer.h"
@@ -21,8 +23,8 @@ struct Query;
   template <>                                                                               \
   struct Query<NS::RtSceneView> {                                                           \
     using HitR = NS::RtHitR;                                                                \
-    template <int any>                                                                      \
-    static int run(const SceneBuffers& s, const NS::RtSceneView& v, const RtRay& r, HitR& h) { \
+    template <int any, typename R>                                                          \
+    static int run(const SceneBuffers& s, const NS::RtSceneView& v, const R& r, HitR& h) {  \
       h = NS::rt_hit_init(REAL(r.tmax));                                                    \
       NS::RtVec o = NS::rt_vec(REAL(r.o_x), REAL(r.o_y), REAL(r.o_z));                      \
       NS::RtVec d = NS::rt_vec(REAL(r.d_x), REAL(r.d_y), REAL(r.d_z));                      \
@@ -41,8 +43,8 @@ CLRT_QUERY(rt_plain, float)
   template <>                                                                                            \
   struct Query<NS::RtWideView> {                                                                         \
     using HitR = NS::RtHitR;                                                                             \
-    template <int any> /* a constant: the walk is inlined and specialised per query kind */             \
-    static int run(const SceneBuffers& s, const NS::RtWideView& v, const RtRay& r, HitR& h) {            \
+    template <int any, typename R> /* any: a constant, so the walk is specialised per query kind */     \
+    static int run(const SceneBuffers& s, const NS::RtWideView& v, const R& r, HitR& h) {                \
       h = NS::rt_hit_init(r.tmax);                                                                       \
       NS::RtVec o = NS::rt_vec(r.o_x, r.o_y, r.o_z);                                                     \
       NS::RtVec d = NS::rt_vec(r.d_x, r.d_y, r.d_z);                                                     \
@@ -74,7 +76,7 @@ template <typename View>
 RtHit closest_one(const SceneBuffers& s, const View& v, const RtRay& ray) {
   typename Query<View>::HitR h;
   RtHit out{};
-  if (Query<View>::template run<0>(s, v, ray, h)) {
+  if (Query<View>::template run<0, RtRay>(s, v, ray, h)) {
     out.t = float(h.t);
     out.u = float(h.u);
     out.v = float(h.v);
@@ -90,32 +92,65 @@ RtHit closest_one(const SceneBuffers& s, const View& v, const RtRay& ray) {
   return out;
 }
 
-template <typename View>
-ExactHit exact_one(const SceneBuffers& s, const View& v, const RtRay& ray) {
+template <typename View, typename R>
+ExactHit exact_one(const SceneBuffers& s, const View& v, const R& ray) {
   typename Query<View>::HitR h;
   ExactHit out;
-  if (Query<View>::template run<0>(s, v, ray, h)) out = {double(h.t), double(h.u), double(h.v), h.instance_id, h.prim_id};
+  if (Query<View>::template run<0, R>(s, v, ray, h)) out = {double(h.t), double(h.u), double(h.v), h.instance_id, h.prim_id};
   return out;
 }
 
-template <typename View>
-bool occluded_one(const SceneBuffers& s, const View& v, const RtRay& ray) {
+template <typename View, typename R = RtRay>
+bool occluded_one(const SceneBuffers& s, const View& v, const R& ray) {
   typename Query<View>::HitR h;
-  return Query<View>::template run<1>(s, v, ray, h) != 0;
+  return Query<View>::template run<1, R>(s, v, ray, h) != 0;
+}
+
+/// The view a masked batch walks: the scene's masks even when all are ones, so a ray whose
+/// mask is 0 sees nothing. Each ray then sets ray_mask (mask_of).
+template <typename View>
+View masked_view(View v, const SceneBuffers& s, const RayMasks& masks) {
+  if (masks.given() && !s.masks.empty()) v.masks = s.masks.data();
+  v.ray_mask = masks.all;
+  return v;
+}
+
+uint32_t mask_of(const RayMasks& masks, size_t i) { return masks.per_ray ? masks.per_ray[i] : masks.all; }
+
+/// Ray i's all-hits query in either layout's float walk into l.
+uint32_t all_one(const SceneBuffers& s, const rt_float::RtSceneView& v, const RtRay& r, rt_float::RtHitList* l) {
+  return rt_float::rt_query_all(v, s.single, rt_float::rt_vec(r.o_x, r.o_y, r.o_z), rt_float::rt_vec(r.d_x, r.d_y, r.d_z),
+                                r.tmin, r.tmax, l);
+}
+uint32_t all_one(const SceneBuffers& s, const rt_float::RtWideView& v, const RtRay& r, rt_float::RtHitList* l) {
+  return rt_float::rt_wide_query_all(v, s.single, rt_float::rt_vec(r.o_x, r.o_y, r.o_z),
+                                     rt_float::rt_vec(r.d_x, r.d_y, r.d_z), r.tmin, r.tmax, l);
+}
+uint32_t all_one(const SceneBuffers& s, const rt_quant::RtWideView& v, const RtRay& r, rt_float::RtHitList* l) {
+  // rt_quant's list type is rt_float's record for record: one RtHit array either way
+  rt_quant::RtHitList q{l->out, l->cap, l->count};
+  uint32_t n = rt_quant::rt_wide_query_all(v, s.single, rt_quant::rt_vec(r.o_x, r.o_y, r.o_z),
+                                           rt_quant::rt_vec(r.d_x, r.d_y, r.d_z), r.tmin, r.tmax, &q);
+  l->count = q.count;
+  return n;
+}
+template <typename View>
+uint32_t all_one(const SceneBuffers&, const View&, const RtRay&, rt_float::RtHitList*) {
+  throw Error("host tracer", "all-hits queries run in float (host), not in double or with plain methods");
 }
 
 /// Up to RT_PKW consecutive rays as one packet, specialised per query kind; kept out of line
 /// (inlined into the batch loop the walk ran 8-14% slower on the dragon and mixed scenes).
 template <int any>
 __attribute__((noinline)) void packet_rays(const rt_float::RtWideView& v, int single, const RtRay* rays, uint32_t n,
-                                           RtHit* hits, uint8_t* occ) {
+                                           RtHit* hits, uint8_t* occ) {  // NOLINT: rays share v's mask
   rt_float::rt_pk_trace(v, single, rays, n, hits, occ, any);
 }
 
 /// A batch as packets of RT_PKW consecutive rays on `threads` threads.
 template <int any>
-void packet_batch(const SceneBuffers& s, int threads, RaySpan rays, RtHit* hits, uint8_t* occ) {
-  const auto v = s.wide_view<rt_float::RtWideView>();
+void packet_batch(const SceneBuffers& s, int threads, RaySpan rays, RtHit* hits, uint8_t* occ, const RayMasks& masks) {
+  const auto v = masked_view(s.wide_view<rt_float::RtWideView>(), s, masks);
   const size_t n = rays.size();
   parallel_for((n + RT_PKW - 1) / RT_PKW, threads, [&](size_t b, size_t e) {
     for (size_t g = b; g < e; ++g) {
@@ -134,9 +169,13 @@ HostTracer::HostTracer(Precision precision, int threads, Layout layout, Packets 
       layout_(precision == Precision::single ? layout : Layout::binary),
       packets_(packets) {}
 
-bool HostTracer::use_packets(RaySpan rays) {
+bool HostTracer::use_packets(RaySpan rays, const RayMasks& masks) {
   const bool can = layout_ == Layout::wide && precision_ == Precision::single;
-  return choose_packets(packets_, rays, RT_PKW, can ? nullptr : "packets walk the wide layout in float", walk_);
+  return choose_packets(packets_, rays, RT_PKW,
+                        !can             ? "packets walk the wide layout in float"
+                        : masks.per_ray ? "the rays have masks of their own: a packet's lanes share one"
+                                        : nullptr,
+                        walk_);
 }
 
 std::string HostTracer::name() const {
@@ -163,18 +202,22 @@ bool HostTracer::occluded(const RtRay& ray) const {
   return with_view(precision_, layout_, *scene_, [&](const auto& v) { return occluded_one(*scene_, v, ray); });
 }
 
-void HostTracer::closest(RaySpan rays, std::vector<RtHit>& hits) {
+void HostTracer::closest(RaySpan rays, std::vector<RtHit>& hits, const RayMasks& masks) {
   hits.resize(rays.size());  // before the clock: first touch of fresh pages is not tracing
   Timer timer;
   if (!scene_) throw Error("host tracer", "no scene set");
-  if (use_packets(rays)) {
-    packet_batch<0>(*scene_, threads_, rays, hits.data(), nullptr);
+  if (use_packets(rays, masks)) {
+    packet_batch<0>(*scene_, threads_, rays, hits.data(), nullptr, masks);
     timings_ = {timer.ms(), 0, {}};
     return;
   }
   parallel_for(rays.size(), threads_, [&](size_t b, size_t e) {
-    with_view(precision_, layout_, *scene_, [&](const auto& v) {
-      for (size_t i = b; i < e; ++i) hits[i] = closest_one(*scene_, v, rays[i]);
+    with_view(precision_, layout_, *scene_, [&](const auto& view) {
+      auto v = masked_view(view, *scene_, masks);
+      for (size_t i = b; i < e; ++i) {
+        v.ray_mask = mask_of(masks, i);
+        hits[i] = closest_one(*scene_, v, rays[i]);
+      }
       return 0;
     });
   });
@@ -194,21 +237,104 @@ void HostTracer::closest_exact(RaySpan rays, std::vector<ExactHit>& hits) {
   timings_ = {timer.ms(), 0, {}};
 }
 
-void HostTracer::occluded(RaySpan rays, std::vector<uint8_t>& occ) {
+void HostTracer::closest_exact(const RtRayD* rays, size_t n, ExactHit* hits, const RayMasks& masks) {
+  if (!scene_) throw Error("host tracer", "no scene set");
+  Timer timer;
+  parallel_for(n, threads_, [&](size_t b, size_t e) {
+    with_view(precision_, layout_, *scene_, [&](const auto& view) {
+      auto v = masked_view(view, *scene_, masks);
+      for (size_t i = b; i < e; ++i) {
+        v.ray_mask = mask_of(masks, i);
+        hits[i] = exact_one(*scene_, v, rays[i]);
+      }
+      return 0;
+    });
+  });
+  timings_ = {timer.ms(), 0, {}};
+}
+
+void HostTracer::occluded_exact(const RtRayD* rays, size_t n, uint8_t* occ, const RayMasks& masks) {
+  if (!scene_) throw Error("host tracer", "no scene set");
+  Timer timer;
+  parallel_for(n, threads_, [&](size_t b, size_t e) {
+    with_view(precision_, layout_, *scene_, [&](const auto& view) {
+      auto v = masked_view(view, *scene_, masks);
+      for (size_t i = b; i < e; ++i) {
+        v.ray_mask = mask_of(masks, i);
+        occ[i] = occluded_one(*scene_, v, rays[i]) ? 1 : 0;
+      }
+      return 0;
+    });
+  });
+  timings_ = {timer.ms(), 0, {}};
+}
+
+void HostTracer::occluded(RaySpan rays, std::vector<uint8_t>& occ, const RayMasks& masks) {
   occ.resize(rays.size());
   Timer timer;
   if (!scene_) throw Error("host tracer", "no scene set");
-  if (use_packets(rays)) {
-    packet_batch<1>(*scene_, threads_, rays, nullptr, occ.data());
+  if (use_packets(rays, masks)) {
+    packet_batch<1>(*scene_, threads_, rays, nullptr, occ.data(), masks);
     timings_ = {timer.ms(), 0, {}};
     return;
   }
   parallel_for(rays.size(), threads_, [&](size_t b, size_t e) {
-    with_view(precision_, layout_, *scene_, [&](const auto& v) {
-      for (size_t i = b; i < e; ++i) occ[i] = occluded_one(*scene_, v, rays[i]) ? 1 : 0;
+    with_view(precision_, layout_, *scene_, [&](const auto& view) {
+      auto v = masked_view(view, *scene_, masks);
+      for (size_t i = b; i < e; ++i) {
+        v.ray_mask = mask_of(masks, i);
+        occ[i] = occluded_one(*scene_, v, rays[i]) ? 1 : 0;
+      }
       return 0;
     });
   });
+  timings_ = {timer.ms(), 0, {}};
+}
+
+void HostTracer::all(RaySpan rays, size_t max_hits, bool lists, const RayMasks& masks, HitLists& out) {
+  if (!scene_) throw Error("host tracer", "no scene set");
+  if (precision_ != Precision::single) throw Error(name(), "all-hits queries run in float: use the host device");
+  const size_t n = rays.size();
+  out.counts.resize(n);
+  walk_ = "single rays (all hits)";
+  Timer timer;
+  // Each chunk of rays keeps its lists apart; they are joined in ray order afterwards.
+  std::mutex lock;
+  std::map<size_t, std::vector<RtHit>> chunks;
+  parallel_for(n, threads_, [&](size_t b, size_t e) {
+    std::vector<RtHit> room(64), mine;
+    with_view(precision_, layout_, *scene_, [&](const auto& view) {
+      auto v = masked_view(view, *scene_, masks);
+      for (size_t i = b; i < e; ++i) {
+        v.ray_mask = mask_of(masks, i);
+        rt_float::RtHitList l{room.data(), uint32_t(room.size()), 0};
+        uint32_t count = all_one(*scene_, v, rays[i], &l);
+        if (count > room.size()) {  // short of room: again with room for all, so twins drop out
+          room.resize(count);
+          l = {room.data(), count, 0};
+          count = all_one(*scene_, v, rays[i], &l);
+        }
+        out.counts[i] = count;
+        if (lists) mine.insert(mine.end(), room.begin(), room.begin() + std::min<size_t>(count, max_hits));
+      }
+      return 0;
+    });
+    if (lists) {
+      std::lock_guard<std::mutex> g(lock);
+      chunks[b] = std::move(mine);
+    }
+  });
+  out.first.clear();
+  out.hits.clear();
+  if (lists) {
+    size_t total = 0;
+    for (const auto& c : chunks) total += c.second.size();
+    out.hits.reserve(total);
+    for (auto& c : chunks) out.hits.insert(out.hits.end(), c.second.begin(), c.second.end());
+    out.first.resize(n + 1);
+    out.first[0] = 0;
+    for (size_t i = 0; i < n; ++i) out.first[i + 1] = out.first[i] + std::min<size_t>(out.counts[i], max_hits);
+  }
   timings_ = {timer.ms(), 0, {}};
 }
 

@@ -19,6 +19,12 @@ struct ExactHit {
   uint32_t instance_id = RT_INVALID, prim_id = RT_INVALID;
 };
 
+/// A ray in double precision (clrt::RayD's layout): what the double tracer takes as it is.
+struct RtRayD {
+  double o_x, o_y, o_z, tmin;
+  double d_x, d_y, d_z, tmax;
+};
+
 /// The shared traversal (kernels/rt_trace.h) on host threads. Precision::single is the host
 /// tracer (bit-for-bit the kernels' algorithm); Precision::dual evaluates the same algorithm
 /// in double and is the reference of the error reports.
@@ -36,10 +42,17 @@ class HostTracer : public Tracer {
     if (layout_ == Layout::compressed) scene.ensure_compressed();
   }
   bool holds(const SceneBuffers& scene) const override { return scene_ == &scene; }
-  void closest(RaySpan rays, std::vector<RtHit>& hits) override;
-  void occluded(RaySpan rays, std::vector<uint8_t>& occluded) override;
+  void closest(RaySpan rays, std::vector<RtHit>& hits, const RayMasks& masks = {}) override;
+  void occluded(RaySpan rays, std::vector<uint8_t>& occluded, const RayMasks& masks = {}) override;
+  /// Every hit per ray (wide or binary layout, Precision::single).
+  void all(RaySpan rays, size_t max_hits, bool lists, const RayMasks& masks, HitLists& out) override;
   /// Closest hits with t kept in double (Precision::dual: the reference of the error reports).
   void closest_exact(RaySpan rays, std::vector<ExactHit>& hits);
+  /// Closest hits and occlusion of rays given in double (Precision::dual walks them in double;
+  /// the float tracers round them first).
+  void closest_exact(const RtRayD* rays, size_t n, ExactHit* hits, const RayMasks& masks = {});
+  void occluded_exact(const RtRayD* rays, size_t n, uint8_t* occluded, const RayMasks& masks = {});
+  Precision precision() const { return precision_; }
   /// Single-ray entry points (no threads), for tests and shading.
   RtHit closest(const RtRay& ray) const;
   bool occluded(const RtRay& ray) const;
@@ -52,7 +65,7 @@ class HostTracer : public Tracer {
   Packets packets_;
   const SceneBuffers* scene_ = nullptr;
   /// Decides how to walk a batch (sets walk_); true: as packets.
-  bool use_packets(RaySpan rays);
+  bool use_packets(RaySpan rays, const RayMasks& masks);
 };
 
 

@@ -84,6 +84,8 @@ json scene_to_json(const SceneDesc& s) {
                               {"motion", {{"spin_axis", vec(i.motion.spin_axis)}, {"spin", i.motion.spin_deg_per_s},
                                           {"bounce", vec(i.motion.bounce)}, {"period", i.motion.period},
                                           {"phase", i.motion.phase}}}});
+  for (size_t i = 0; i < s.instances.size(); ++i)  // only where set: other scenes keep their hashes
+    if (s.instances[i].mask != ~0u) j["instances"][i]["mask"] = s.instances[i].mask;
   j["camera"] = {{"eye", vec(s.camera.eye)}, {"target", vec(s.camera.target)}, {"up", vec(s.camera.up)},
                  {"fov_y", s.camera.fov_y}};
   j["lights"] = json::array();
@@ -114,6 +116,7 @@ SceneDesc scene_from_json(const json& j) {
       inst.world_from_object.m = i.at("matrix").get<std::array<double, 16>>();
       inst.color = vec(i.at("color"));
       inst.mirror = i.at("mirror").get<double>();
+      inst.mask = i.value("mask", ~0u);
       const json& mo = i.at("motion");
       inst.motion.spin_axis = vec(mo.at("spin_axis"));
       inst.motion.spin_deg_per_s = mo.at("spin").get<double>();

@@ -1,4 +1,6 @@
 #include "world.h"
+
+#include <algorithm>
 #include "bvh/index_limits.h"
 
 #include <stb/stb_image.h>
@@ -128,7 +130,9 @@ void World::lay_out(size_t first) {
     wide = wide_offset_[first - 1] + b.wide().nodes.size(), packets = packet_offset_[first - 1] + b.wide().packets.size();
   }
   node_offset_.resize(first), tri_offset_.resize(first), wide_offset_.resize(first), packet_offset_.resize(first);
+  if (first == 0) buffers_.shared_refs = false;
   for (size_t i = first; i < m; ++i) {
+    if (blas_[i].triangles().size() > scene_.meshes[i].triangle_count()) buffers_.shared_refs = true;
     node_offset_.push_back(uint32_t(nodes));
     tri_offset_.push_back(uint32_t(tris));
     wide_offset_.push_back(uint32_t(wide));
@@ -240,6 +244,22 @@ void World::set_material(size_t instance, const Vec3d& color, double mirror) {
   materials_version_++;
 }
 
+void World::set_mask(size_t instance, uint32_t mask) {
+  if (instance >= scene_.instances.size())
+    throw Error(scene_.path + ": instances[" + std::to_string(instance) + "]",
+                "does not exist (the scene has " + std::to_string(scene_.instances.size()) + ")");
+  scene_.instances[instance].mask = mask;
+  if (buffers_.masks.empty()) return;  // not built yet: the first update() lays the masks out
+  if (buffers_.single) {
+    buffers_.masks[0] = mask;
+  } else {
+    for (size_t slot = 0; slot < tlas_.order.size(); ++slot)
+      if (tlas_.order[slot] == instance) buffers_.masks[slot] = mask;
+  }
+  buffers_.has_masks = std::any_of(buffers_.masks.begin(), buffers_.masks.end(), [](uint32_t m) { return m != ~0u; });
+  buffers_.tlas_version = next_buffer_version();  // devices upload the instances and masks again
+}
+
 FrameTimings World::set_time(double t) {
   time_ = t;
   all_instances_ = true;
@@ -314,6 +334,7 @@ FrameTimings World::update() {
     buffers_.tlas.clear();
     buffers_.wide_tlas.clear();
     buffers_.instances.push_back(make_instance(identity, 0, 0, 0));
+    buffers_.masks.assign(1, scene_.instances[0].mask);
   } else {
     // Boxes and instance records in scene order (sequential reads), then the records
     // gathered in TLAS leaf order.
@@ -339,8 +360,13 @@ FrameTimings World::update() {
     collapse_tlas(tlas_.nodes, buffers_.wide_tlas);
     ft.tlas_collapse_ms = collapse.ms();
     buffers_.instances.reserve(tlas_.order.size());
-    for (uint32_t i : tlas_.order) buffers_.instances.push_back(records[i]);
+    buffers_.masks.clear();
+    for (uint32_t i : tlas_.order) {
+      buffers_.instances.push_back(records[i]);
+      buffers_.masks.push_back(scene_.instances[i].mask);
+    }
   }
+  buffers_.has_masks = std::any_of(buffers_.masks.begin(), buffers_.masks.end(), [](uint32_t m) { return m != ~0u; });
   buffers_.tlas_version = next_buffer_version();
   ft.tlas_ms = timer.ms();
   return ft;

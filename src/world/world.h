@@ -19,6 +19,13 @@ struct SceneBuffers {
   std::vector<RtTriangle> tris;       ///< all BLAS triangles in leaf order
   std::vector<RtNode> tlas;           ///< TLAS nodes (empty when single or no instances)
   std::vector<RtInstance> instances;  ///< instances in TLAS leaf order
+  /// Each instance's mask, by slot (the instances' order); has_masks: some mask is not all
+  /// ones, so tracers test them (kernels with RT_MASKS).
+  std::vector<uint32_t> masks;
+  bool has_masks = false;
+  /// Some BLAS references a triangle from more than one leaf (spatial splits): an all-hits
+  /// query meets such a triangle twice and needs room to drop the twin (rt_list_add).
+  bool shared_refs = false;
   std::vector<RtWideNode> wide_nodes;  ///< all wide BLAS nodes, mesh after mesh (absolute indices)
   std::vector<RtTriPacket> packets;    ///< all BLAS triangle packets (tri_index absolute)
   std::vector<RtWideNode> wide_tlas;   ///< the TLAS collapsed (empty when tlas is)
@@ -43,6 +50,8 @@ struct SceneBuffers {
     v.tlas = tlas.data();
     v.instances = instances.data();
     v.tlas_root = tlas_root();
+    v.masks = has_masks ? masks.data() : nullptr;
+    v.ray_mask = ~0u;
     return v;
   }
   /// Brings quant_nodes and quant_tlas up to date with the wide arrays (not thread-safe: call
@@ -63,6 +72,8 @@ struct SceneBuffers {
     v.packets = packets.data();
     v.instances = instances.data();
     v.tlas_root = tlas_root();
+    v.masks = has_masks ? masks.data() : nullptr;
+    v.ray_mask = ~0u;
     return v;
   }
   /// Bytes a layout's traversal reads (the triangle array counts for binary only: the wide
@@ -138,6 +149,8 @@ class World {
   void set_lights(std::vector<Light> lights);
   void set_sky(const Vec3d& top, const Vec3d& bottom);
   void set_material(size_t instance, const Vec3d& color, double mirror);
+  /// Sets instance i's visibility mask, at once (no BVH work; devices upload the instances again).
+  void set_mask(size_t instance, uint32_t mask);
   /// Bumped by set_lights.
   uint64_t lights_version() const { return lights_version_; }
   /// Bumped by set_material.
