@@ -11,6 +11,9 @@ PKGS=(cmake g++ make pocl-opencl-icd ocl-icd-opencl-dev opencl-clhpp-headers
       oclgrind)
 # the Python module (python/): pybind11 and the headers to build it, NumPy and pytest to test it
 PKGS+=(pybind11-dev python3-dev python3-numpy python3-pytest)
+# the wheel (pyproject.toml, setup.py): PEP 517's build front end and setuptools' wheel
+# backend, and the venv the wheel test installs it into (tests/check_wheel.sh)
+PKGS+=(python3-build python3-setuptools python3-wheel python3-venv)
 # a second OpenCL implementation for the device suites: Mesa's rusticl (its llvmpipe CPU device,
 # with RUSTICL_ENABLE=llvmpipe), whose OpenCL C goes through SPIR-V and NIR instead of PoCL's path
 PKGS+=(mesa-opencl-icd libclc-15)
