@@ -12,8 +12,10 @@ Environment:
                     options, e.g. CLRT_NATIVE, are the wheel's), setuptools' files in its wheel/.
                     Unset: a Release build of its own, configured with -DCLRT_NATIVE=OFF, and
                     setuptools' files, all under build-wheel/.
-  CLRT_CMAKE_ARGS   more arguments for that configure, e.g. -DCLRT_NATIVE=ON for a wheel that
-                    only runs on CPUs like the build machine's.
+  CLRT_CMAKE_ARGS   more arguments for that configure (a change starts its cache afresh), e.g.
+                    -DCMAKE_CXX_FLAGS=-march=x86-64-v3 (a wheel for CPUs with AVX2 alone) or
+                    -DCLRT_NATIVE=ON (for CPUs like the build machine's): docs/library.md says
+                    what the host tracer gains.
   CMAKE_BUILD_PARALLEL_LEVEL  build jobs (default: the CPU count).
 """
 import os
@@ -41,7 +43,8 @@ def reused_build_dir():
 
 
 REUSED_BUILD_DIR = reused_build_dir()
-BUILD_BASE = os.path.join(REUSED_BUILD_DIR, "wheel") if REUSED_BUILD_DIR else os.path.join(ROOT, "build-wheel")
+# setuptools' own files (build_temp, build_lib, egg_info's metadata).
+BUILD_BASE = os.path.join(REUSED_BUILD_DIR or ROOT, "wheel" if REUSED_BUILD_DIR else "build-wheel")
 
 
 def cmake_version():
@@ -69,9 +72,17 @@ class CMakeBuild(build_ext):
             # build_temp names the platform and interpreter: a wheel for another Python gets
             # its own CMake tree.
             build_dir = os.path.abspath(os.path.join(self.build_temp, "cmake"))
-            run(["cmake", "-S", ROOT, "-B", build_dir, "-DCMAKE_BUILD_TYPE=Release", "-DCLRT_NATIVE=OFF",
-                 "-DCLRT_PYTHON=ON", f"-DPython3_EXECUTABLE={sys.executable}",
-                 *shlex.split(os.environ.get("CLRT_CMAKE_ARGS", ""))])
+            configure = ["cmake", "-S", ROOT, "-B", build_dir, "-DCMAKE_BUILD_TYPE=Release",
+                         "-DCLRT_NATIVE=OFF", "-DCLRT_PYTHON=ON", f"-DPython3_EXECUTABLE={sys.executable}",
+                         *shlex.split(os.environ.get("CLRT_CMAKE_ARGS", ""))]
+            # The cache keeps every -D of earlier configures: when the arguments change, start
+            # it afresh, so that a wheel is built with exactly the ones given now.
+            stamp = os.path.join(build_dir, "clrt_wheel_configure.txt")
+            if os.path.isfile(stamp) and open(stamp, encoding="utf-8").read() != shlex.join(configure):
+                os.remove(os.path.join(build_dir, "CMakeCache.txt"))
+            run(configure)
+            with open(stamp, "w", encoding="utf-8") as f:
+                f.write(shlex.join(configure))
         jobs = os.environ.get("CMAKE_BUILD_PARALLEL_LEVEL") or str(os.cpu_count() or 1)
         run(["cmake", "--build", build_dir, "--target", "clrt_python", "--parallel", jobs])
         # The module's name carries the interpreter's ABI: a build directory configured for
