@@ -139,3 +139,16 @@ elseif(CLRT_PYTHON_BUILT)
   add_test(NAME "python:pytest" COMMAND ${CMAKE_COMMAND} -E echo "SKIPPED: ${CLRT_PYTHON_EXECUTABLE} lacks numpy or pytest")
   set_tests_properties("python:pytest" PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED")
 endif()
+
+# The wheel as a pip user meets it (tests/check_wheel.sh): python3 -m build on pyproject.toml,
+# reusing this build directory (only the module target, already built); installed offline into
+# a fresh venv that sees the system's numpy; the README's Python example run there with only the
+# installed module importable; its stubs, py.typed and shared libraries checked.
+if(CLRT_PYTHON_BUILT AND CLRT_PYTHON_TESTABLE)
+  add_test(NAME "python:wheel" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_wheel.sh ${CMAKE_SOURCE_DIR}
+    ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/wheel_check ${CLRT_PYTHON_EXECUTABLE})
+  set_tests_properties("python:wheel" PROPERTIES TIMEOUT 600 LABELS opencl)
+elseif(CLRT_PYTHON_BUILT)
+  add_test(NAME "python:wheel" COMMAND ${CMAKE_COMMAND} -E echo "SKIPPED: ${CLRT_PYTHON_EXECUTABLE} lacks numpy or pytest")
+  set_tests_properties("python:wheel" PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED")
+endif()
