@@ -16,7 +16,16 @@ INVALID_ID: Final = 4294967295
 
 class Error(RuntimeError): ...
 
+# t, u, v are float32, and float64 from device="host:double"
 class Hits(NamedTuple):
+    t: NDArray[np.floating]
+    u: NDArray[np.floating]
+    v: NDArray[np.floating]
+    instance: NDArray[np.uint32]
+    primitive: NDArray[np.uint32]
+
+class AllHits(NamedTuple):
+    ray: NDArray[np.uint32]
     t: NDArray[np.float32]
     u: NDArray[np.float32]
     v: NDArray[np.float32]
@@ -153,7 +162,10 @@ class Scene:
         transform: ArrayLike | None = None,
         color: ArrayLike = (0.8, 0.8, 0.8),
         mirror: float = 0.0,
+        mask: int = 0xFFFFFFFF,
     ) -> int: ...
+    def set_mask(self, instance: int, mask: int) -> None: ...
+    def mask(self, instance: int) -> int: ...
     def set_transform(self, instance: int, transform: ArrayLike | None) -> None: ...
     def set_vertices(self, mesh: int, vertices: ArrayLike) -> None: ...
     def set_camera(self, eye: ArrayLike, target: ArrayLike, up: ArrayLike, fov_y: float = 45.0) -> None: ...
@@ -185,7 +197,30 @@ class Scene:
         tmin: ArrayLike = 0.0,
         tmax: ArrayLike = ...,
         device: _DeviceArg = "auto",
+        mask: ArrayLike | None = None,
     ) -> Hits: ...
+    def intersect_all(
+        self,
+        origins: ArrayLike,
+        directions: ArrayLike,
+        tmin: ArrayLike = 0.0,
+        tmax: ArrayLike = ...,
+        max_hits: int | None = None,
+        device: _DeviceArg = "auto",
+        mask: ArrayLike | None = None,
+    ) -> AllHits: ...
+    def count_intersections(
+        self,
+        origins: ArrayLike,
+        directions: ArrayLike,
+        tmin: ArrayLike = 0.0,
+        tmax: ArrayLike = ...,
+        device: _DeviceArg = "auto",
+        mask: ArrayLike | None = None,
+    ) -> NDArray[np.uint32]: ...
+    def contains(
+        self, points: ArrayLike, device: _DeviceArg = "auto", mask: ArrayLike | None = None
+    ) -> NDArray[np.bool_]: ...
     def occluded(
         self,
         origins: ArrayLike,
@@ -193,9 +228,12 @@ class Scene:
         tmin: ArrayLike = 0.0,
         tmax: ArrayLike = ...,
         device: _DeviceArg = "auto",
+        mask: ArrayLike | None = None,
     ) -> NDArray[np.bool_]: ...
-    def intersect_rays(self, rays: ArrayLike, device: _DeviceArg = "auto") -> Hits: ...
-    def occluded_rays(self, rays: ArrayLike, device: _DeviceArg = "auto") -> NDArray[np.bool_]: ...
+    def intersect_rays(self, rays: ArrayLike, device: _DeviceArg = "auto", mask: ArrayLike | None = None) -> Hits: ...
+    def occluded_rays(
+        self, rays: ArrayLike, device: _DeviceArg = "auto", mask: ArrayLike | None = None
+    ) -> NDArray[np.bool_]: ...
     # srgb=False: linear RGB float32; srgb=True: the 8-bit sRGB bytes of clrt render's PNG.
     @overload
     def render(
