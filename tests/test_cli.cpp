@@ -29,6 +29,7 @@
 #include "rt_types.h"
 #include "scene/scene.h"
 #include "trace/host_tracer.h"
+#include <clrt/clrt.h>
 
 using namespace std::string_literals;
 using namespace clrt::test;
@@ -92,6 +93,8 @@ TEST_CASE("cli: the bad scenes of tests/corpus are refused with one line naming 
       {"bad_mesh.json", {"meshes[0].file", "out_of_range.obj:6"}},
       {"not_an_object.json", {"top level"}},
       {"empty.json", {"line 1, column 1"}},
+      {"bad_mask.json", {"instances[0].mask", "0..4294967295"}},
+      {"bad_mask_hex.json", {"instances[0].mask", "'0xfffffffff'"}},
   };
   for (const auto& [file, also] : cases) check_all_commands_refuse(kCorpus + file, kCorpus + file, also);
 }
@@ -365,6 +368,42 @@ TEST_CASE("cli: an mtllib or texture that is a device, directory, FIFO or huge f
   Result r = run(dir, {"render", ok, "-o", png, "--width", "8", "--height", "8", "--device", "host"}, kTimeLimit);
   CHECK_MESSAGE(r.status == 0, r.command << ": exit status " << r.status << ", stderr: " << r.err);
   CHECK(slurp(png).rfind("\x89PNG", 0) == 0);
+}
+
+TEST_CASE("cli: trace --query all and count write what Device::all and count give; a bad --mask is refused") {
+  TempDir dir("clrt_test_cli");
+  using namespace clrt;
+  const std::string mesh = clrt::test::cached_mesh("bunny.obj");
+  Scene scene = Scene::load(mesh);
+  std::vector<Ray> rays = camera_rays(scene, 64, 48);
+  const std::string rays_path = dir.path() + "/rays.bin";
+  write_ray_file(rays_path, rays.data(), rays.size());
+  Device device("host");
+  AllHits want;
+  device.all(scene, rays.data(), rays.size(), want, SIZE_MAX, RayMasks{nullptr, 1u});
+  const std::string all = dir.path() + "/all.bin", count = dir.path() + "/count.bin";
+  Result r = run(dir, {"trace", mesh, "--rays", rays_path, "--hits", all, "--query", "all", "--device", "host",
+                       "--mask", "0x1"});
+  REQUIRE_MESSAGE(r.status == 0, r.err);
+  const std::string bytes = slurp(all);
+  REQUIRE(bytes.size() == 24 * want.hits.size());
+  REQUIRE(!want.hits.empty());
+  size_t wrong = 0;
+  for (size_t r2 = 0; r2 < rays.size(); ++r2)
+    for (uint64_t k = want.first[r2]; k < want.first[r2 + 1]; ++k) {
+      uint32_t ray;
+      std::memcpy(&ray, &bytes[24 * k], 4);
+      wrong += ray != r2 || std::memcmp(&bytes[24 * k + 4], &want.hits[k], sizeof(Hit)) != 0;
+    }
+  CHECK(wrong == 0);
+  r = run(dir, {"trace", mesh, "--rays", rays_path, "--hits", count, "--query", "count", "--device", "host"});
+  REQUIRE_MESSAGE(r.status == 0, r.err);
+  const std::string c = slurp(count);
+  REQUIRE(c.size() == 4 * rays.size());
+  CHECK(std::memcmp(c.data(), want.counts.data(), c.size()) == 0);
+  const std::string hits = dir.path() + "/hits.bin";
+  check_refused(run(dir, {"trace", mesh, "--rays", rays_path, "--hits", hits, "--mask", "0x1g"}), "--mask", {"'0x1g'"});
+  CHECK(!std::filesystem::exists(hits));
 }
 
 TEST_CASE("cli: corrupt and missing ray files are refused with one line") {

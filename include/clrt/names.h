@@ -24,6 +24,9 @@ const char* default_layout_reason();
 const char* packets_name(Packets packets);
 std::vector<std::string> packets_names();
 Packets parse_packets(const std::string& name, const std::string& argument = "packets");
+/// A 32-bit visibility mask written as a decimal integer (0 .. 4294967295) or in hex ("0xff");
+/// anything else is Error(argument, ...).
+uint32_t parse_mask(const std::string& text, const std::string& argument = "mask");
 
 /// "fast", "medium", "high".
 const char* quality_name(BuildQuality quality);

@@ -72,12 +72,22 @@ void add_trace(CLI::App& app) {
   auto rays_path = std::make_shared<std::string>();
   auto hits_path = std::make_shared<std::string>();
   auto occlusion = std::make_shared<bool>(false);
+  auto query = std::make_shared<std::string>("closest");
+  auto mask_text = std::make_shared<std::string>();
   auto reps = std::make_shared<int>(0);
   args->add(cmd);
   dev->add(cmd);
   cmd->add_option("--rays", *rays_path, "input rays (32-byte records)")->required();
   cmd->add_option("--hits", *hits_path, "output hits (20-byte records) or occlusion bytes")->required();
-  cmd->add_flag("--occlusion", *occlusion, "any-hit queries: one byte per ray, 1 = occluded");
+  cmd->add_flag("--occlusion", *occlusion, "any-hit queries: one byte per ray, 1 = occluded (--query any)");
+  cmd->add_option("--query", *query,
+                  "closest (20-byte hit records), any (one byte per ray, 1 = occluded), all (every hit: 24-byte "
+                  "records of the ray index as uint32 and its hit record, by ray, then t) or count (uint32 hits "
+                  "per ray)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"closest", "any", "all", "count"}));
+  cmd->add_option("--mask", *mask_text, "every ray's mask (an integer or 0x hex): it sees the instances whose "
+                                        "masks share a bit with it");
   cmd->add_option("--reps", *reps,
                   "after the first pass (a warm-up, reported apart), N timed passes: median, min and max; "
                   "all must give the same answers")
@@ -85,6 +95,8 @@ void add_trace(CLI::App& app) {
       ->check(CLI::Range(0, 1000));
   cmd->callback([=] {
     check_writable(*hits_path);  // before the work; write_file_atomic checks again
+    RayMasks masks;
+    if (!mask_text->empty()) masks.all = parse_mask(*mask_text, "--mask");
     Scene scene = args->load();
     std::vector<Ray> rays = read_ray_file(*rays_path);
     Device device = dev->make();
@@ -92,14 +104,40 @@ void add_trace(CLI::App& app) {
     if (!device.kernel_variant().empty())
       std::printf("kernel variant %s: build %.1f ms, scene upload %.1f ms\n", device.kernel_variant().c_str(),
                   device.compile_ms(), upload_ms);
-    if (*occlusion) {
+    const std::string q = *occlusion ? "any" : *query;
+    if (q == "any") {
       std::vector<uint8_t> flags = trace_passes<uint8_t>(device, rays, *reps, [&](std::vector<uint8_t>& o) {
-        device.any(scene, rays.data(), rays.size(), o.data());
+        device.any(scene, rays.data(), rays.size(), o.data(), masks);
       });
       write_occlusion_file(*hits_path, flags.data(), flags.size());
+    } else if (q == "count" || q == "all") {
+      AllHits all;
+      std::vector<uint32_t> counts = trace_passes<uint32_t>(device, rays, *reps, [&](std::vector<uint32_t>& c) {
+        if (q == "count") {
+          device.count(scene, rays.data(), rays.size(), c.data(), masks);
+        } else {
+          device.all(scene, rays.data(), rays.size(), all, SIZE_MAX, masks);
+          std::copy(all.counts.begin(), all.counts.end(), c.begin());
+        }
+      });
+      uint64_t total = 0;
+      for (uint32_t c : counts) total += c;
+      std::printf("%llu hits, %.3f a ray\n", (unsigned long long)total, rays.empty() ? 0.0 : double(total) / rays.size());
+      if (q == "count") {
+        write_file_atomic(*hits_path, counts.data(), counts.size() * sizeof(uint32_t));
+      } else {
+        std::vector<unsigned char> out(all.hits.size() * 24);
+        for (size_t r = 0; r < rays.size(); ++r)
+          for (uint64_t k = all.first[r]; k < all.first[r + 1]; ++k) {
+            const uint32_t ray = uint32_t(r);
+            std::memcpy(&out[24 * k], &ray, 4);
+            std::memcpy(&out[24 * k + 4], &all.hits[k], sizeof(Hit));
+          }
+        write_file_atomic(*hits_path, out.data(), out.size());
+      }
     } else {
       std::vector<Hit> hits = trace_passes<Hit>(device, rays, *reps, [&](std::vector<Hit>& h) {
-        device.closest(scene, rays.data(), rays.size(), h.data());
+        device.closest(scene, rays.data(), rays.size(), h.data(), masks);
       });
       write_hit_file(*hits_path, hits.data(), hits.size());
     }

@@ -57,6 +57,19 @@ Layout parse_layout(const std::string& name, const std::string& argument) {
 
 const char* packets_name(Packets p) { return p == Packets::on ? "on" : p == Packets::off ? "off" : "auto"; }
 std::vector<std::string> packets_names() { return names_of(kPackets, packets_name); }
+uint32_t parse_mask(const std::string& text, const std::string& argument) {
+  const bool hex = text.size() > 2 && text[0] == '0' && (text[1] == 'x' || text[1] == 'X');
+  const std::string digits = hex ? text.substr(2) : text;
+  const char* ok = hex ? "0123456789abcdefABCDEF" : "0123456789";
+  const unsigned long long value =
+      !digits.empty() && digits.size() <= (hex ? 8u : 10u) && digits.find_first_not_of(ok) == std::string::npos
+          ? std::stoull(digits, nullptr, hex ? 16 : 10)
+          : ~0ull;
+  if (value > 0xFFFFFFFFull)
+    throw Error(argument, "'" + text + "' is not a mask: an integer in 0..4294967295 or a hex string such as 0xff");
+  return uint32_t(value);
+}
+
 Packets parse_packets(const std::string& name, const std::string& argument) {
   return parse(name, argument, kPackets, packets_name);
 }

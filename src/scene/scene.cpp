@@ -156,15 +156,6 @@ uint32_t parse_mask(double number, const std::string& where) {
   return uint32_t(number);
 }
 
-uint32_t parse_mask(const std::string& text, const std::string& where) {
-  const bool hex = text.size() > 2 && text[0] == '0' && (text[1] == 'x' || text[1] == 'X');
-  const std::string digits = hex ? text.substr(2) : text;
-  const char* ok = hex ? "0123456789abcdefABCDEF" : "0123456789";
-  if (digits.empty() || digits.size() > (hex ? 8u : 10u) || digits.find_first_not_of(ok) != std::string::npos)
-    throw Error(where, "'" + text + "' is not a mask: an integer in 0..4294967295 or a hex string such as \"0xff\"");
-  return parse_mask(double(std::stoull(digits, nullptr, hex ? 16 : 10)), where);
-}
-
 void check_camera(const Camera& c, const std::string& file) {
   if (!finite3(c.eye) || !finite3(c.target) || !finite3(c.up) || !std::isfinite(c.fov_y))
     fail_key(file, "camera", "must contain only finite numbers");

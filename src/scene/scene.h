@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include <clrt/names.h>
+
 #include "core/mat4.h"
 #include "mesh.h"
 
@@ -167,9 +169,8 @@ void check_transform(const Mat4& m, const std::string& where);
 void check_rgb(const Vec3d& v, const std::string& file, const std::string& key);
 /// An instance's mirror weight: in 0..1.
 void check_mirror(double mirror, const std::string& file, const std::string& key);
-/// A 32-bit mask written as a number (0 .. 4294967295) or a hex string ("0x00ff"); `where`
-/// names the value in errors.
-uint32_t parse_mask(const std::string& text, const std::string& where);
+/// A 32-bit mask given as a JSON number (0 .. 4294967295, whole); `where` names the value in
+/// errors. Strings ("0x00ff") go to parse_mask of clrt/names.h.
 uint32_t parse_mask(double number, const std::string& where);
 /// Camera (key "camera"): finite, fov_y in (0, 180), eye != target, up not along the view.
 void check_camera(const Camera& c, const std::string& file);
