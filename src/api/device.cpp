@@ -110,6 +110,11 @@ const World& Device::Impl::bind(const Scene& scene, const char* what) {
 Device::Device(const std::string& spec, const DeviceOptions& options) : impl_(std::make_unique<Impl>()) {
   Impl& im = *impl_;
   im.layout = options.layout.value_or(Layout::wide);
+  if (parse_device_spec(spec).kind == DeviceSpec::Kind::host_double) {
+    if (options.layout && *options.layout != Layout::binary)
+      throw Error("layout", std::string(layout_name(*options.layout)) + ": host:double walks the binary layout");
+    im.layout = Layout::binary;
+  }
   im.tracer = make_tracer(spec, options.threads, im.layout, options.packets, im.why);
 }
 

@@ -111,7 +111,9 @@ Device DeviceArgs::make(bool announce) const {
   Device d(device, o);
   if (announce) {
     std::printf("device: %s (%s)\n", d.name().c_str(), d.why().c_str());
-    std::printf("layout: %s (%s)\n", layout_name(d.layout()), layout == "auto" ? default_layout_reason() : "as asked");
+    const bool dual = parse_device_spec(device, "--device").kind == DeviceSpec::Kind::host_double;
+    std::printf("layout: %s (%s)\n", layout_name(d.layout()),
+                dual ? "the double-precision walk's" : layout == "auto" ? default_layout_reason() : "as asked");
   }
   return d;
 }
