@@ -128,6 +128,7 @@ std::string gpu_kernel_figures() {
       {"wide packets, TLAS", {"RT_OCCLUSION", "RT_WIDE", "RT_PACKETS"}},
       {"wide GPU walk, TLAS", {"RT_OCCLUSION", "RT_WIDE", "RT_GPU"}},
       {"wide GPU walk, single instance", {"RT_OCCLUSION", "RT_WIDE", "RT_GPU", "RT_SINGLE"}},
+      {"wide GPU walk, TLAS, masks and all hits", {"RT_OCCLUSION", "RT_WIDE", "RT_GPU", "RT_MASKS", "RT_ALL"}},
   };
   json out;
   const bool libclc = access(kLibclc, R_OK) == 0 && std::system("clang-15 --version > /dev/null 2>&1") == 0;
