@@ -551,6 +551,21 @@ py::object double_intersect(PyScene& s, DeviceBox& box, const std::vector<clrt::
 /// The clrt.AllHits named tuple type, made at import.
 py::handle all_hits_type;
 
+/// A query through the device without the GIL, the scene and device locked: the rays packed
+/// into the device's records, then call(records), its timings recorded.
+template <typename F>
+void locked_query(PyScene& s, DeviceBox& box, const RayInput& in, F&& call) {
+  py::gil_scoped_release release;
+  std::shared_lock<std::shared_mutex> scene_lock(s.mutex);
+  std::lock_guard<std::mutex> device_lock(box.mutex);
+  Clock::time_point start = Clock::now();
+  const clrt::Ray* rays = pack_rays(in, box);
+  const double pack_ms = ms_since(start);
+  start = Clock::now();
+  call(rays);
+  HitOutput::record(box, in.count, pack_ms, ms_since(start));
+}
+
 /// Every hit of each ray as flat arrays sorted by ray, then t (Device::all).
 py::object intersect_all(PyScene& s, py::handle origins, py::handle directions, py::handle tmin, py::handle tmax,
                          py::handle max_hits, py::handle device, py::handle mask) {
@@ -561,17 +576,7 @@ py::object intersect_all(PyScene& s, py::handle origins, py::handle directions, 
   std::vector<uint32_t> mask_storage;
   const clrt::RayMasks m = mask_input(mask, in.count, mask_storage);
   clrt::AllHits all;
-  {
-    py::gil_scoped_release release;
-    std::shared_lock<std::shared_mutex> scene_lock(s.mutex);
-    std::lock_guard<std::mutex> device_lock(box->mutex);
-    Clock::time_point start = Clock::now();
-    const clrt::Ray* rays = pack_rays(in, *box);
-    const double pack_ms = ms_since(start);
-    start = Clock::now();
-    box->device.all(s.scene, rays, in.count, all, cap, m);
-    HitOutput::record(*box, in.count, pack_ms, ms_since(start));
-  }
+  locked_query(s, *box, in, [&](const clrt::Ray* rays) { box->device.all(s.scene, rays, in.count, all, cap, m); });
   const size_t n = all.hits.size();
   py::array_t<uint32_t> ray{py::ssize_t(n)}, inst{py::ssize_t(n)}, prim{py::ssize_t(n)};
   py::array_t<float> t{py::ssize_t(n)}, u{py::ssize_t(n)}, v{py::ssize_t(n)};
@@ -594,17 +599,7 @@ py::array_t<uint32_t> count_intersections(PyScene& s, py::handle origins, py::ha
   const clrt::RayMasks m = mask_input(mask, in.count, mask_storage);
   py::array_t<uint32_t> out{py::ssize_t(in.count)};
   uint32_t* counts = out.mutable_data();
-  {
-    py::gil_scoped_release release;
-    std::shared_lock<std::shared_mutex> scene_lock(s.mutex);
-    std::lock_guard<std::mutex> device_lock(box->mutex);
-    Clock::time_point start = Clock::now();
-    const clrt::Ray* rays = pack_rays(in, *box);
-    const double pack_ms = ms_since(start);
-    start = Clock::now();
-    box->device.count(s.scene, rays, in.count, counts, m);
-    HitOutput::record(*box, in.count, pack_ms, ms_since(start));
-  }
+  locked_query(s, *box, in, [&](const clrt::Ray* rays) { box->device.count(s.scene, rays, in.count, counts, m); });
   return out;
 }
 

@@ -117,6 +117,22 @@ View masked_view(View v, const SceneBuffers& s, const RayMasks& masks) {
 
 uint32_t mask_of(const RayMasks& masks, size_t i) { return masks.per_ray ? masks.per_ray[i] : masks.all; }
 
+/// Runs f(view, i) for rays [0, n) on the library's threads in the traversal a precision and
+/// layout select, each ray's view carrying its mask.
+template <typename F>
+void each_ray(Precision p, Layout layout, const SceneBuffers& s, int threads, size_t n, const RayMasks& masks, F&& f) {
+  parallel_for(n, threads, [&](size_t b, size_t e) {
+    with_view(p, layout, s, [&](const auto& view) {
+      auto v = masked_view(view, s, masks);
+      for (size_t i = b; i < e; ++i) {
+        v.ray_mask = mask_of(masks, i);
+        f(v, i);
+      }
+      return 0;
+    });
+  });
+}
+
 /// Ray i's all-hits query in either layout's float walk into l.
 uint32_t all_one(const SceneBuffers& s, const rt_float::RtSceneView& v, const RtRay& r, rt_float::RtHitList* l) {
   return rt_float::rt_query_all(v, s.single, rt_float::rt_vec(r.o_x, r.o_y, r.o_z), rt_float::rt_vec(r.d_x, r.d_y, r.d_z),
@@ -211,16 +227,8 @@ void HostTracer::closest(RaySpan rays, std::vector<RtHit>& hits, const RayMasks&
     timings_ = {timer.ms(), 0, {}};
     return;
   }
-  parallel_for(rays.size(), threads_, [&](size_t b, size_t e) {
-    with_view(precision_, layout_, *scene_, [&](const auto& view) {
-      auto v = masked_view(view, *scene_, masks);
-      for (size_t i = b; i < e; ++i) {
-        v.ray_mask = mask_of(masks, i);
-        hits[i] = closest_one(*scene_, v, rays[i]);
-      }
-      return 0;
-    });
-  });
+  each_ray(precision_, layout_, *scene_, threads_, rays.size(), masks,
+           [&](const auto& v, size_t i) { hits[i] = closest_one(*scene_, v, rays[i]); });
   timings_ = {timer.ms(), 0, {}};
 }
 
@@ -228,44 +236,24 @@ void HostTracer::closest_exact(RaySpan rays, std::vector<ExactHit>& hits) {
   if (!scene_) throw Error("host tracer", "no scene set");
   hits.resize(rays.size());
   Timer timer;
-  parallel_for(rays.size(), threads_, [&](size_t b, size_t e) {
-    with_view(precision_, layout_, *scene_, [&](const auto& v) {
-      for (size_t i = b; i < e; ++i) hits[i] = exact_one(*scene_, v, rays[i]);
-      return 0;
-    });
-  });
+  each_ray(precision_, layout_, *scene_, threads_, rays.size(), {},
+           [&](const auto& v, size_t i) { hits[i] = exact_one(*scene_, v, rays[i]); });
   timings_ = {timer.ms(), 0, {}};
 }
 
 void HostTracer::closest_exact(const RtRayD* rays, size_t n, ExactHit* hits, const RayMasks& masks) {
   if (!scene_) throw Error("host tracer", "no scene set");
   Timer timer;
-  parallel_for(n, threads_, [&](size_t b, size_t e) {
-    with_view(precision_, layout_, *scene_, [&](const auto& view) {
-      auto v = masked_view(view, *scene_, masks);
-      for (size_t i = b; i < e; ++i) {
-        v.ray_mask = mask_of(masks, i);
-        hits[i] = exact_one(*scene_, v, rays[i]);
-      }
-      return 0;
-    });
-  });
+  each_ray(precision_, layout_, *scene_, threads_, n, masks,
+           [&](const auto& v, size_t i) { hits[i] = exact_one(*scene_, v, rays[i]); });
   timings_ = {timer.ms(), 0, {}};
 }
 
 void HostTracer::occluded_exact(const RtRayD* rays, size_t n, uint8_t* occ, const RayMasks& masks) {
   if (!scene_) throw Error("host tracer", "no scene set");
   Timer timer;
-  parallel_for(n, threads_, [&](size_t b, size_t e) {
-    with_view(precision_, layout_, *scene_, [&](const auto& view) {
-      auto v = masked_view(view, *scene_, masks);
-      for (size_t i = b; i < e; ++i) {
-        v.ray_mask = mask_of(masks, i);
-        occ[i] = occluded_one(*scene_, v, rays[i]) ? 1 : 0;
-      }
-      return 0;
-    });
-  });
+  each_ray(precision_, layout_, *scene_, threads_, n, masks,
+           [&](const auto& v, size_t i) { occ[i] = occluded_one(*scene_, v, rays[i]) ? 1 : 0; });
   timings_ = {timer.ms(), 0, {}};
 }
 
@@ -278,16 +266,8 @@ void HostTracer::occluded(RaySpan rays, std::vector<uint8_t>& occ, const RayMask
     timings_ = {timer.ms(), 0, {}};
     return;
   }
-  parallel_for(rays.size(), threads_, [&](size_t b, size_t e) {
-    with_view(precision_, layout_, *scene_, [&](const auto& view) {
-      auto v = masked_view(view, *scene_, masks);
-      for (size_t i = b; i < e; ++i) {
-        v.ray_mask = mask_of(masks, i);
-        occ[i] = occluded_one(*scene_, v, rays[i]) ? 1 : 0;
-      }
-      return 0;
-    });
-  });
+  each_ray(precision_, layout_, *scene_, threads_, rays.size(), masks,
+           [&](const auto& v, size_t i) { occ[i] = occluded_one(*scene_, v, rays[i]) ? 1 : 0; });
   timings_ = {timer.ms(), 0, {}};
 }
 
