@@ -104,7 +104,7 @@ RT_HOT int rt_ray_valid(RtVec o, RtVec d, RT_REAL tmin, RT_REAL tmax) {
 }
 
 /// Precomputes the reciprocal direction and Woop's shear for a ray in one space. In float
-/// (RT_REAL_IS_FLOAT) the five quotients are one 8-lane vector division: the same IEEE
+/// (RT_REAL_IS_FLOAT) the five quotients are one 8-lane vector division on CPUs: the same IEEE
 /// quotients, a fraction of the latency of five scalar ones.
 RT_HOT RtRaySetup rt_setup(RtVec o, RtVec d, RT_REAL tmin) {
   RtRaySetup r;
@@ -120,7 +120,7 @@ RT_HOT RtRaySetup rt_setup(RtVec o, RtVec d, RT_REAL tmin) {
     r.ky = k;
   }
   RT_REAL dz = rt_axis(d, r.kz);
-#ifdef RT_REAL_IS_FLOAT
+#if defined(RT_REAL_IS_FLOAT) && !defined(RT_GPU) /* a GPU divides in scalars, in its registers */
   rt_float8 q = rt_set8(1.0f, 1.0f, 1.0f, rt_axis(d, r.kx), rt_axis(d, r.ky), 1.0f, 1.0f, 1.0f) /
                 rt_set8(d.x, d.y, d.z, dz, dz, 1.0f, 1.0f, 1.0f);
   float qs[8];

@@ -77,6 +77,7 @@ RT_FN uint rt_gpu_node(const RtGpuRay* g, RT_GLOBAL const RtWideNode* n, float t
   RT_GLOBAL const float* mn = (RT_GLOBAL const float*)&n->min_x;
   RT_GLOBAL const float* mx = (RT_GLOBAL const float*)&n->max_x;
   uint ranks = 0;
+#pragma unroll 1
   for (uint r = 0; r < RT_WIDTH; ++r) {
     uint i = rt_gpu_slot(g, n, r, ordered);
     if (n->child[i] == RT_INVALID) continue;

@@ -235,6 +235,69 @@ RT_HOT uint rt_packet_test(const RtRaySetup* r, RT_GLOBAL const RtTriPacket* p, 
   return rt_bits4(ok);
 }
 
+#ifdef RT_GPU
+/// Lane i of a packet's watertight test in scalars (rt_packet_test's arithmetic for that lane,
+/// so the same t, u and v): 1 when tmin < t < tmax, with t and the barycentrics in *t, *u, *v.
+/// The GPU walk tests a packet's triangles one at a time: four lanes of every vertex row in
+/// vectors cost a GPU's registers four times over.
+RT_HOT int rt_packet_lane(const RtRaySetup* r, RT_GLOBAL const RtTriPacket* p, uint i, float tmax, float* t_out,
+                          float* u_out, float* v_out) {
+  const int kx = r->kx, ky = r->ky, kz = r->kz;
+  const float okx = rt_axis(r->o, kx), oky = rt_axis(r->o, ky), okz = rt_axis(r->o, kz);
+  RT_GLOBAL const float* v0x = (RT_GLOBAL const float*)&p->v0[kx];
+  RT_GLOBAL const float* v0y = (RT_GLOBAL const float*)&p->v0[ky];
+  RT_GLOBAL const float* v0z = (RT_GLOBAL const float*)&p->v0[kz];
+  RT_GLOBAL const float* v1x = (RT_GLOBAL const float*)&p->v1[kx];
+  RT_GLOBAL const float* v1y = (RT_GLOBAL const float*)&p->v1[ky];
+  RT_GLOBAL const float* v1z = (RT_GLOBAL const float*)&p->v1[kz];
+  RT_GLOBAL const float* v2x = (RT_GLOBAL const float*)&p->v2[kx];
+  RT_GLOBAL const float* v2y = (RT_GLOBAL const float*)&p->v2[ky];
+  RT_GLOBAL const float* v2z = (RT_GLOBAL const float*)&p->v2[kz];
+  float az = v0z[i] - okz, bz = v1z[i] - okz, cz = v2z[i] - okz;
+  float ax = (v0x[i] - okx) - r->sx * az, ay = (v0y[i] - oky) - r->sy * az;
+  float bx = (v1x[i] - okx) - r->sx * bz, by = (v1y[i] - oky) - r->sy * bz;
+  float cx = (v2x[i] - okx) - r->sx * cz, cy = (v2y[i] - oky) - r->sy * cz;
+  float u = cx * by - cy * bx;
+  float v = ax * cy - ay * cx;
+  float w = bx * ay - by * ax;
+  if ((u < 0.0f || v < 0.0f || w < 0.0f) && (u > 0.0f || v > 0.0f || w > 0.0f)) return 0;
+  float det = u + v + w;
+  float inv_det = 1.0f / det;
+  float t = (u * inv_det) * (r->sz * az) + (v * inv_det) * (r->sz * bz) + (w * inv_det) * (r->sz * cz);
+  if (!(det != 0.0f && det == det && t > r->tmin && t < tmax)) return 0;
+  *t_out = t;
+  *u_out = v * inv_det;
+  *v_out = w * inv_det;
+  return 1;
+}
+
+/// rt_packet's contract, lane by lane in scalars (the nearest lane wins, ties to the lowest).
+RT_HOT int rt_packet(const RtRaySetup* r, RT_GLOBAL const RtTriPacket* p, RtHitR* hit, int any) {
+  int found = 0;
+  for (uint i = 0; i < RT_PACKET; ++i) {
+    float t, u, v;
+    if (!rt_packet_lane(r, p, i, hit->t, &t, &u, &v)) continue;
+    if (any) return 1;
+    hit->t = t;
+    hit->u = u;
+    hit->v = v;
+    hit->prim_id = p->prim_id[i];
+    hit->tri_index = p->tri_index[i];
+    found = 1;
+  }
+  return found;
+}
+
+/// rt_packet_all's contract, lane by lane in scalars.
+RT_HOT void rt_packet_all(const RtRaySetup* r, RT_GLOBAL const RtTriPacket* p, float tmax, uint instance_id,
+                          uint slot, RtHitList* l) {
+  for (uint i = 0; i < RT_PACKET; ++i) {
+    float t, u, v;
+    if (rt_packet_lane(r, p, i, tmax, &t, &u, &v))
+      rt_list_add(l, t, u, v, instance_id, p->prim_id[i], p->tri_index[i], slot);
+  }
+}
+#else
 /// rt_packet_test for a query. Closest hit: the nearest lane with tmin < t < hit->t updates
 /// the hit (ties: the lowest lane, as a scalar loop would); any != 0 returns 1 at the first
 /// lane that hits. Returns 1 on an update.
@@ -280,6 +343,8 @@ RT_HOT void rt_packet_all(const RtRaySetup* r, RT_GLOBAL const RtTriPacket* p, f
     rt_list_add(l, tl[i], vl[i] * il[i], wl[i] * il[i], instance_id, p->prim_id[i], p->tri_index[i], slot);
   }
 }
+
+#endif
 
 /* The walk the queries below take: rt_wide_next, or with RT_GPU the GPU-shaped one
    (rt_trace_gpu.h, included before this file), which enters the same nodes in the same order. */

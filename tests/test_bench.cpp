@@ -436,7 +436,7 @@ TEST_CASE("clrt bench: a built .clrt scene is benchmarked as its scene file is, 
 TEST_CASE("gpu_kernel_figures (clrt/bench.h): every trace kernel variant compiles for NVIDIA sm_80 and AMD gfx90a with its figures") {
   const nlohmann::json g = nlohmann::json::parse(clrt::gpu_kernel_figures());
   CHECK(g["compiler"].get<std::string>().find("clang version 14") != std::string::npos);
-  REQUIRE(g["variants"].size() == 8);
+  REQUIRE(g["variants"].size() == 9);
   for (const nlohmann::json& v : g["variants"]) {
     const std::string name = v["variant"].get<std::string>();
     INFO(name);
@@ -460,6 +460,17 @@ TEST_CASE("gpu_kernel_figures (clrt/bench.h): every trace kernel variant compile
     size_t local = 0;
     for (const auto& [fn, f] : nv.items()) local = std::max<size_t>(local, f["local_bytes"].get<size_t>());
     CHECK(local > 0);
+    // the walk GPUs get (issue #23's goal, compiler output): at most 1 KB per work-item on both
+    // targets and at most 128 VGPRs on gfx90a, the built-ins inlined
+    if (name.find("GPU walk") != std::string::npos) {
+      CHECK(local <= 1024);
+      for (const auto& [fn, f] : v["amdgcn_gfx90a_libclc"].items()) {
+        INFO(fn);
+        CHECK(f["private_bytes"].get<size_t>() <= 1024);
+        CHECK(f["vgprs"].get<size_t>() <= 128);
+        CHECK(f["vgpr_spills"].get<size_t>() == 0);
+      }
+    }
     MESSAGE(name << ": NVIDIA local " << local << " B; AMD closest-hit private "
                  << amd["rt_closest_kernel"]["private_bytes"].get<size_t>() << " B, "
                  << amd["rt_closest_kernel"]["vgprs"].get<size_t>() << " VGPRs, "
