@@ -13,6 +13,7 @@
 #include <cstring>
 #include <filesystem>
 
+#include "core/big_array.h"
 #include "core/error.h"
 #include "core/file_util.h"
 
@@ -201,7 +202,8 @@ class Writer {
   size_t total_ = 0;
 };
 
-/// Reads the sections in order from the file's bytes, each copied once, into its array.
+/// Reads the sections in order from the file's bytes, each copied once, into its array (no
+/// zero-fill first; huge pages where the kernel offers them: core/big_array.h).
 class Reader {
  public:
   Reader(const char* data, size_t size, size_t offset, const std::string& path)
@@ -210,9 +212,7 @@ class Reader {
   std::vector<T> section(Tag tag, const char* what) {
     auto [bytes, n] = raw(tag, what);
     if (n % sizeof(T) != 0) throw Error(path_, std::string("corrupt file: section '") + what + "' has a bad size");
-    std::vector<T> v(n / sizeof(T));
-    if (!v.empty()) std::memcpy(v.data(), bytes, n);
-    return v;
+    return records_from_bytes<T>(bytes, n / sizeof(T));
   }
   std::pair<const char*, size_t> raw(Tag tag, const char* what) {
     if (size_ - p_ < 16) throw Error(path_, std::string("truncated file: section '") + what + "' missing");

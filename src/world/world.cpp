@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include "bvh/index_limits.h"
+#include "core/big_array.h"
 
 #include <stb/stb_image.h>
 
@@ -145,35 +146,64 @@ void World::lay_out(size_t first) {
     if (nodes > kMaxSceneNodes || tris > kMaxSceneTriangles)
       throw Error(scene_.path, "scene exceeds 32-bit node or triangle indices");
   }
-  buffers_.nodes.resize(nodes);
-  buffers_.tris.resize(tris);
-  buffers_.wide_nodes.resize(wide);
-  buffers_.packets.resize(packets);
-  for (size_t i = first; i < m; ++i) flatten_mesh(i);
+  // The meshes before `first` keep their place; each later one is appended once, its indices
+  // made absolute as it is copied (no zero-fill pass, huge pages where offered).
+  auto keep = [&](auto& v, size_t before, size_t total) {
+    v.resize(std::min(v.size(), before));
+    v.reserve(total);
+    hint_huge_pages(v);
+  };
+  const bool all = first == m;
+  keep(buffers_.nodes, all ? nodes : node_offset_[first], nodes);
+  keep(buffers_.tris, all ? tris : tri_offset_[first], tris);
+  keep(buffers_.wide_nodes, all ? wide : wide_offset_[first], wide);
+  keep(buffers_.packets, all ? packets : packet_offset_[first], packets);
+  for (size_t i = first; i < m; ++i) flatten_mesh(i, true);
 }
 
-void World::flatten_mesh(size_t mesh) {
-  const Blas& b = blas_[mesh];
-  uint32_t no = node_offset_[mesh], to = tri_offset_[mesh];
-  for (size_t k = 0; k < b.nodes().size(); ++k) {
-    RtNode n = b.nodes()[k];
-    n.left_first += n.count > 0 ? to : no;
-    buffers_.nodes[no + k] = n;
+namespace {
+
+/// Writes src into dst at `at` (or appends it, at == dst.size()), each element through
+/// adjust; with nothing to adjust (zero offsets: a scene's first mesh) as one block copy.
+template <typename T, typename F>
+void put_flat(std::vector<T>& dst, size_t at, const std::vector<T>& src, bool identity, F&& adjust) {
+  if (at == dst.size()) {
+    if (identity) {
+      dst.insert(dst.end(), src.begin(), src.end());
+      return;
+    }
+    for (const T& x : src) {
+      dst.push_back(x);
+      adjust(dst.back());
+    }
+    return;
   }
-  std::copy(b.triangles().begin(), b.triangles().end(), buffers_.tris.begin() + to);
-  uint32_t wo = wide_offset_[mesh], po = packet_offset_[mesh];
-  for (size_t k = 0; k < b.wide().nodes.size(); ++k) {
-    RtWideNode n = b.wide().nodes[k];
+  for (size_t k = 0; k < src.size(); ++k) {
+    dst[at + k] = src[k];
+    adjust(dst[at + k]);
+  }
+}
+
+}  // namespace
+
+void World::flatten_mesh(size_t mesh, bool append) {
+  const Blas& b = blas_[mesh];
+  const uint32_t no = node_offset_[mesh], to = tri_offset_[mesh];
+  const uint32_t wo = wide_offset_[mesh], po = packet_offset_[mesh];
+  if (append && (buffers_.nodes.size() != no || buffers_.tris.size() != to || buffers_.wide_nodes.size() != wo ||
+                 buffers_.packets.size() != po))
+    throw Error(scene_.path, "internal: mesh arrays appended out of order");
+  put_flat(buffers_.nodes, no, b.nodes(), no == 0 && to == 0,
+           [&](RtNode& n) { n.left_first += n.count > 0 ? to : no; });
+  put_flat(buffers_.tris, to, b.triangles(), true, [](RtTriangle&) {});
+  put_flat(buffers_.wide_nodes, wo, b.wide().nodes, wo == 0 && po == 0, [&](RtWideNode& n) {
     for (int i = 0; i < RT_WIDTH; ++i)
       if (n.child[i] != RT_INVALID) n.child[i] += leaf_size(n.meta[i]) > 0 ? po : wo;
-    buffers_.wide_nodes[wo + k] = n;
-  }
-  for (size_t k = 0; k < b.wide().packets.size(); ++k) {
-    RtTriPacket p = b.wide().packets[k];
+  });
+  put_flat(buffers_.packets, po, b.wide().packets, to == 0, [&](RtTriPacket& p) {
     for (int l = 0; l < RT_PACKET; ++l)
       if (p.tri_index[l] != RT_INVALID) p.tri_index[l] += to;
-    buffers_.packets[po + k] = p;
-  }
+  });
   buffers_.blas_version = next_buffer_version();
 }
 

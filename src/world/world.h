@@ -176,7 +176,7 @@ class World {
   /// Places the arrays of meshes `first` onwards in the flattened buffers after the meshes
   /// before them (offsets, sizes) and fills them: all of them for 0.
   void lay_out(size_t first = 0);
-  void flatten_mesh(size_t mesh);
+  void flatten_mesh(size_t mesh, bool append = false);
   /// world_from_object and its inverse at time t: of every instance, or of the instances whose
   /// transform set_transform changed since the last update (none moves by itself between two
   /// set_time calls).
