@@ -66,6 +66,44 @@ std::string forge(const std::string& good, const std::function<void(nlohmann::js
   });
 }
 
+/// An instance record of the instances section (format 4, docs/formats.md): 240 bytes.
+struct Record {
+  double matrix[16], color[3], mirror, spin_axis[3], spin, bounce[3], period, phase;
+  uint32_t mesh, mask;
+};
+static_assert(sizeof(Record) == 240, "the documented record");
+
+/// .clrt bytes with the first instance record (the instances section follows the scene
+/// section) edited as JSON of the scene section's old instance form, then resealed.
+std::string forge_instance(const std::string& good, const std::function<void(nlohmann::json&)>& edit) {
+  const size_t header = 56, head = 16;
+  uint64_t n, m;
+  std::memcpy(&n, good.data() + header + 8, 8);
+  const size_t at = header + head + size_t(n);
+  std::memcpy(&m, good.data() + at + 8, 8);
+  REQUIRE(m >= sizeof(Record));
+  Record r;
+  std::memcpy(&r, good.data() + at + head, sizeof r);
+  using json = nlohmann::json;
+  auto vec = [](const double* v) { return json::array({v[0], v[1], v[2]}); };
+  json j = {{"matrix", std::vector<double>(r.matrix, r.matrix + 16)}, {"color", vec(r.color)}, {"mirror", r.mirror},
+            {"mesh", r.mesh},
+            {"motion", {{"spin_axis", vec(r.spin_axis)}, {"spin", r.spin}, {"bounce", vec(r.bounce)},
+                        {"period", r.period}, {"phase", r.phase}}}};
+  edit(j);
+  auto put = [](const json& v, double* out, size_t count) {
+    for (size_t k = 0; k < count; ++k) out[k] = v.at(k).get<double>();
+  };
+  put(j["matrix"], r.matrix, 16), put(j["color"], r.color, 3), put(j["motion"]["spin_axis"], r.spin_axis, 3);
+  put(j["motion"]["bounce"], r.bounce, 3);
+  r.mirror = j["mirror"], r.spin = j["motion"]["spin"], r.period = j["motion"]["period"], r.phase = j["motion"]["phase"];
+  r.mesh = j["mesh"];
+  std::string out = good;
+  std::memcpy(&out[at + head], &r, sizeof r);
+  reseal_clrt(out);
+  return out;
+}
+
 }  // namespace
 
 TEST_CASE("serialise -> load -> trace gives the same hits (host and device)" * doctest::test_suite("opencl")) {
@@ -119,7 +157,10 @@ TEST_CASE("truncated, corrupt and other-version .clrt files are rejected with a 
   expect_error(old, "rebuild it with clrt build", "a format version 1 file");
   std::string v2 = good;
   v2[8] = 2;  // the format whose checksum was FNV-1a: refused, saying to rebuild
-  expect_error(v2, "format version 2, this clrt reads 3; rebuild it with clrt build", "a format version 2 file");
+  expect_error(v2, "format version 2, this clrt reads 4; rebuild it with clrt build", "a format version 2 file");
+  std::string v3 = good;
+  v3[8] = 3;  // the format whose instances were JSON: refused, saying to rebuild
+  expect_error(v3, "format version 3, this clrt reads 4; rebuild it with clrt build", "a format version 3 file");
   std::string last = good;
   last[good.size() - 1] ^= 0x01;  // the last byte of the last section
   expect_error(last, "checksum", "a flipped last byte");
@@ -180,7 +221,8 @@ TEST_CASE(".clrt scene sections are checked as scene files are, and errors name 
     std::function<void(json&)> edit;
     std::vector<std::string> expect;
   };
-  auto instance = [](json& j) -> json& { return j["instances"][0]; };
+  // an edit of instance(j) goes to the first instance record, the others to the scene section
+  auto instance = [](json& j) -> json& { return j; };
   const std::vector<Case> cases = {
       {"eye at target", [](json& j) { j["camera"]["eye"] = j["camera"]["target"]; }, {"camera", "eye != target"}},
       {"up along the view",
@@ -233,7 +275,8 @@ TEST_CASE(".clrt scene sections are checked as scene files are, and errors name 
   };
   for (const Case& c : cases) {
     INFO(c.what);
-    write_file_atomic(path, forge(good, c.edit));
+    const bool record = std::string(c.expect[0]).rfind("instances[0]", 0) == 0;
+    write_file_atomic(path, record ? forge_instance(good, c.edit) : forge(good, c.edit));
     std::string msg;
     try {
       load_world(path);
@@ -250,8 +293,13 @@ TEST_CASE(".clrt scene sections are checked as scene files are, and errors name 
     for (const std::string& p : c.expect)
       CHECK_MESSAGE(msg.find(p) != std::string::npos, c.what << ": \"" << msg << "\" does not contain '" << p << "'");
   }
-  // The unedited section, resealed, loads: the refusals above are about the edits.
+  // The unedited sections, resealed, load: the refusals above are about the edits.
   write_file_atomic(path, forge(good, [](json&) {}));
   CHECK_NOTHROW(load_world(path));
+  write_file_atomic(path, forge_instance(good, [](json&) {}));
+  CHECK_NOTHROW(load_world(path));
+  // instances in the scene section (format 3's place for them) are refused
+  write_file_atomic(path, forge(good, [](json& j) { j["instances"] = json::array(); }));
+  CHECK_THROWS_WITH_AS(load_world(path), doctest::Contains("instances belong in the instances section"), Error);
   std::remove(path.c_str());
 }

@@ -12,18 +12,23 @@
 
 namespace clrt {
 
-/// Asks for huge pages over v's allocated capacity (the whole 2 MB pages inside it); a hint
-/// only, and only for capacities of 4 MB or more (smaller ones are not worth a call).
-template <typename T>
-void hint_huge_pages(std::vector<T>& v) {
+/// Asks for huge pages over [data, data + bytes) (the whole 2 MB pages inside it), memory
+/// allocated but not yet touched; a hint only, and only for 4 MB or more (smaller ranges are not
+/// worth a call).
+inline void hint_huge_pages(void* data, size_t bytes) {
   constexpr uintptr_t kHuge = uintptr_t(2) << 20;
-  const size_t bytes = v.capacity() * sizeof(T);
   if (bytes < 2 * kHuge) return;
-  const uintptr_t begin = (reinterpret_cast<uintptr_t>(v.data()) + kHuge - 1) & ~(kHuge - 1);
-  const uintptr_t end = (reinterpret_cast<uintptr_t>(v.data()) + bytes) & ~(kHuge - 1);
+  const uintptr_t begin = (reinterpret_cast<uintptr_t>(data) + kHuge - 1) & ~(kHuge - 1);
+  const uintptr_t end = (reinterpret_cast<uintptr_t>(data) + bytes) & ~(kHuge - 1);
 #ifdef MADV_HUGEPAGE
   if (end > begin) ::madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
 #endif
+}
+
+/// The same over v's allocated capacity.
+template <typename T>
+void hint_huge_pages(std::vector<T>& v) {
+  hint_huge_pages(v.data(), v.capacity() * sizeof(T));
 }
 
 /// A random-access iterator over T records at any byte alignment (a mapped file's sections),

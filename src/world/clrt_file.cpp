@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <type_traits>
 
 #include "core/big_array.h"
 #include "core/error.h"
@@ -24,7 +25,8 @@ namespace {
 using nlohmann::json;
 
 constexpr char kMagic[8] = {'C', 'L', 'R', 'T', 'S', 'C', 'N', 0};
-constexpr uint32_t kFormatVersion = 3;  // 2: wide BVH sections after each BLAS; 3: XXH3-64 checksum
+// 2: wide BVH sections after each BLAS; 3: XXH3-64 checksum; 4: instances as binary records
+constexpr uint32_t kFormatVersion = 4;
 constexpr uint32_t kByteOrderMark = 0x01020304u;
 
 struct Header {
@@ -35,7 +37,47 @@ struct Header {
 };
 static_assert(sizeof(Header) == 56, "header layout");
 
-enum Tag : uint32_t { scene_json = 1, positions, indices, normals, uvs, nodes, triangles, wide_nodes, packets };
+enum Tag : uint32_t { scene_json = 1, positions, indices, normals, uvs, nodes, triangles, wide_nodes, packets, instances };
+
+/// One instance as the instances section stores it (format 4): what the scene JSON's
+/// instance objects held, 240 bytes in place of about 400 of JSON and its parse. Little-endian.
+struct InstanceRecord {
+  double matrix[16];  // world_from_object, row-major
+  double color[3];
+  double mirror;
+  double spin_axis[3];
+  double spin_deg_per_s;
+  double bounce[3];
+  double period, phase;
+  uint32_t mesh, mask;
+};
+static_assert(sizeof(InstanceRecord) == 240 && std::is_trivially_copyable<InstanceRecord>::value, "instance record layout");
+
+InstanceRecord instance_record(const Instance& i) {
+  InstanceRecord r{};
+  std::copy(i.world_from_object.m.begin(), i.world_from_object.m.end(), r.matrix);
+  r.color[0] = i.color.x, r.color[1] = i.color.y, r.color[2] = i.color.z;
+  r.mirror = i.mirror;
+  r.spin_axis[0] = i.motion.spin_axis.x, r.spin_axis[1] = i.motion.spin_axis.y, r.spin_axis[2] = i.motion.spin_axis.z;
+  r.spin_deg_per_s = i.motion.spin_deg_per_s;
+  r.bounce[0] = i.motion.bounce.x, r.bounce[1] = i.motion.bounce.y, r.bounce[2] = i.motion.bounce.z;
+  r.period = i.motion.period, r.phase = i.motion.phase;
+  r.mesh = i.mesh, r.mask = i.mask;
+  return r;
+}
+
+Instance instance_of(const InstanceRecord& r) {
+  Instance i;
+  std::copy(r.matrix, r.matrix + 16, i.world_from_object.m.begin());
+  i.color = {r.color[0], r.color[1], r.color[2]};
+  i.mirror = r.mirror;
+  i.motion.spin_axis = {r.spin_axis[0], r.spin_axis[1], r.spin_axis[2]};
+  i.motion.spin_deg_per_s = r.spin_deg_per_s;
+  i.motion.bounce = {r.bounce[0], r.bounce[1], r.bounce[2]};
+  i.motion.period = r.period, i.motion.phase = r.phase;
+  i.mesh = r.mesh, i.mask = r.mask;
+  return i;
+}
 
 /// The payload checksum: XXH3-64 (xxHash), at memory speed.
 uint64_t checksum(const char* p, size_t n) { return XXH3_64bits(p, n); }
@@ -110,22 +152,7 @@ SceneDesc scene_from_json(const json& j) {
     s.frame_patterns.push_back(m.at("frames").get<std::string>());
     s.mesh_quality.push_back(m.value("quality", std::string()));
   }
-  if (j.contains("instances"))
-    for (const json& i : j.at("instances")) {
-      Instance inst;
-      inst.mesh = i.at("mesh").get<uint32_t>();
-      inst.world_from_object.m = i.at("matrix").get<std::array<double, 16>>();
-      inst.color = vec(i.at("color"));
-      inst.mirror = i.at("mirror").get<double>();
-      inst.mask = i.value("mask", ~0u);
-      const json& mo = i.at("motion");
-      inst.motion.spin_axis = vec(mo.at("spin_axis"));
-      inst.motion.spin_deg_per_s = mo.at("spin").get<double>();
-      inst.motion.bounce = vec(mo.at("bounce"));
-      inst.motion.period = mo.at("period").get<double>();
-      inst.motion.phase = mo.at("phase").get<double>();
-      s.instances.push_back(inst);
-    }
+  if (j.contains("instances")) throw json::other_error::create(501, "instances belong in the instances section", &j);
   const json& c = j.at("camera");
   s.camera = {vec(c.at("eye")), vec(c.at("target")), vec(c.at("up")), c.at("fov_y").get<double>()};
   for (const json& l : j.at("lights")) {
@@ -182,7 +209,11 @@ class Writer {
   void plan(size_t bytes) { total_ += 16 + bytes; }
   template <typename T>
   void plan(const std::vector<T>& v) { plan(v.size() * sizeof(T)); }
-  void start() { out.reserve(sizeof(Header) + total_), out.assign(sizeof(Header), '\0'); }
+  void start() {
+    out.reserve(sizeof(Header) + total_);
+    hint_huge_pages(&out[0], out.capacity());
+    out.assign(sizeof(Header), '\0');
+  }
   template <typename T>
   void section(Tag tag, const std::vector<T>& v) {
     section(tag, v.data(), v.size() * sizeof(T));
@@ -278,9 +309,13 @@ void save_world(const World& world, const std::string& path) {
       throw Error(s.path, "texture " + m.diffuse_texture + " is embedded in the file; a .clrt file stores textures by path only");
   Writer w;
   json sj = scene_to_json(s);
+  sj.erase("instances");  // the instances section holds them
   // the quality each BLAS was built at, for rebuilds of deforming meshes and for info
   for (size_t m = 0; m < s.meshes.size(); ++m) sj["meshes"][m]["quality"] = quality_name(world.blases()[m].quality());
   std::string j = sj.dump();
+  std::vector<InstanceRecord> records;
+  records.reserve(s.instances.size());
+  for (const Instance& i : s.instances) records.push_back(instance_record(i));
   // Two passes over the same sections: their sizes, then their bytes into the sized buffer.
   auto sections = [&](auto&& put) {
     for (size_t m = 0; m < s.meshes.size(); ++m) {
@@ -292,9 +327,11 @@ void save_world(const World& world, const std::string& path) {
     }
   };
   w.plan(j.size());
+  w.plan(records);
   sections([&](Tag, const auto& v) { w.plan(v); });
   w.start();
   w.section(scene_json, j.data(), j.size());
+  w.section(instances, records);
   sections([&](Tag tag, const auto& v) { w.section(tag, v); });
   Header h{};
   std::memcpy(h.magic, kMagic, 8);
@@ -339,6 +376,11 @@ std::unique_ptr<World> load_world(const std::string& path, const WorldOptions& o
   } catch (const json::exception& e) {
     throw Error(path, std::string("corrupt scene section: ") + e.what());
   }
+  const std::vector<InstanceRecord> records = r.section<InstanceRecord>(instances, "instances");
+  if (records.size() > kMaxInstances)
+    throw Error(path, "instances: too many instances (limit " + std::to_string(kMaxInstances) + ")");
+  scene.instances.reserve(records.size());
+  for (const InstanceRecord& rec : records) scene.instances.push_back(instance_of(rec));
   // From here on the scene is this file's: errors at load and later (per-frame transforms)
   // name it, not the scene or mesh file it was built from.
   scene.path = path;
