@@ -55,6 +55,9 @@ typedef struct RtSceneView {
   uint tlas_root;                        /* root of the TLAS */
   RT_GLOBAL const uint* masks;           /* instance masks by slot, or 0: the scene has none */
   uint ray_mask;                         /* the ray's mask (rt_sees) */
+#ifndef RT_DEVICE
+  const double* ofw_rows; /* host only: object_from_world rows in double, 12 a slot, or 0 (the instances' floats) */
+#endif
 } RtSceneView;
 
 #ifndef RT_SEES
@@ -315,6 +318,21 @@ RT_FN RtRaySetup rt_instance_ray(RT_GLOBAL const RtInstance* in, RtVec o, RtVec 
   return rt_setup(oo, od, tmin);
 }
 
+#ifndef RT_DEVICE
+/// rt_instance_ray with the object_from_world rows given in double (m: 12 doubles, row-major):
+/// the double tracer moves its rays with the scene's own matrices, so an instance placed far
+/// from the origin keeps the digits a float matrix would lose.
+RT_FN RtRaySetup rt_instance_ray_rows(const double* m, RtVec o, RtVec d, RT_REAL tmin) {
+  RtVec oo = rt_vec((RT_REAL)m[0] * o.x + (RT_REAL)m[1] * o.y + (RT_REAL)m[2] * o.z + (RT_REAL)m[3],
+                    (RT_REAL)m[4] * o.x + (RT_REAL)m[5] * o.y + (RT_REAL)m[6] * o.z + (RT_REAL)m[7],
+                    (RT_REAL)m[8] * o.x + (RT_REAL)m[9] * o.y + (RT_REAL)m[10] * o.z + (RT_REAL)m[11]);
+  RtVec od = rt_vec((RT_REAL)m[0] * d.x + (RT_REAL)m[1] * d.y + (RT_REAL)m[2] * d.z,
+                    (RT_REAL)m[4] * d.x + (RT_REAL)m[5] * d.y + (RT_REAL)m[6] * d.z,
+                    (RT_REAL)m[8] * d.x + (RT_REAL)m[9] * d.y + (RT_REAL)m[10] * d.z);
+  return rt_setup(oo, od, tmin);
+}
+#endif
+
 /// Starts a query: a miss record whose t is the ray's tmax.
 RT_FN RtHitR rt_hit_init(RT_REAL tmax) {
   RtHitR h;
@@ -343,7 +361,12 @@ RT_FN int rt_query_tlas(RtSceneView s, RtVec o, RtVec d, RT_REAL tmin, RtHitR* h
     for (uint i = 0; i < n->count; ++i) {
       RT_GLOBAL const RtInstance* in = s.instances + n->left_first + i;
       if (!RT_SEES(s, n->left_first + i)) continue;
+#ifndef RT_DEVICE
+      RtRaySetup orr = s.ofw_rows ? rt_instance_ray_rows(s.ofw_rows + 12 * (n->left_first + i), o, d, tmin)
+                                  : rt_instance_ray(in, o, d, tmin);
+#else
       RtRaySetup orr = rt_instance_ray(in, o, d, tmin);
+#endif
       if (rt_blas_query(s, in->node_offset, &orr, hit, any)) {
         hit->instance_id = in->instance_id;
         hit->instance_slot = n->left_first + i;

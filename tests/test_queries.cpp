@@ -512,3 +512,52 @@ TEST_CASE("queries: rays in double precision far from the origin keep their digi
   CHECK(off <= 2);  // rays within the float rounding of the near ray's origin of a silhouette
   CHECK(worst < 1e-5);
 }
+
+TEST_CASE("queries: host:double moves its rays with the instances' double matrices, far from the origin") {
+  // A bunny placed 6.4e6 units out (a planet's radius in metres) at an offset a float cannot
+  // hold (its nearest float is 0.2 away); float rays whose coordinates the float and double
+  // walks read alike, so the difference is the instance matrix alone.
+  Scene scene;
+  SceneDesc bunny = load_scene(test::cached_mesh("bunny.obj"));
+  const Mesh& m = bunny.meshes[0];
+  std::vector<float> pos;
+  for (const Vec3& p : m.positions) pos.insert(pos.end(), {p.x, p.y, p.z});
+  const uint32_t mesh = scene.add_mesh(MeshArrays(pos.data(), m.positions.size(), m.indices.data(), m.triangle_count()));
+  Matrix4 far = identity_matrix();
+  far[3] = 6400000.3;
+  scene.add_instance(mesh, far);
+  scene.add_instance(mesh, identity_matrix());  // a second instance: the two-level walk
+  scene.update();
+  test::Oracle oracle(scene.impl().built("test"));
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<RtRay> rays;
+  std::vector<RayD> exact;
+  for (int i = 0; i < 400; ++i) {
+    const float x = float(6400000.3 - 0.09 + 0.15 * u(rng)), y = float(0.03 + 0.15 * u(rng));
+    rays.push_back(RtRay{x, y, 1.0f, 0.0f, 0.0f, 0.0f, -1.0f, INFINITY});
+    exact.push_back(RayD{{x, y, 1.0}, 0.0, {0.0, 0.0, -1.0}, INFINITY});
+  }
+  std::vector<HitD> hd(rays.size());
+  Device("host:double").closest(scene, exact.data(), exact.size(), hd.data());
+  std::vector<Hit> hf = Device("host").closest(scene, std::vector<Ray>(reinterpret_cast<const Ray*>(rays.data()),
+                                                                       reinterpret_cast<const Ray*>(rays.data()) + rays.size()));
+  size_t hits = 0, differ = 0;
+  double worst_double = 0, worst_float = 0;
+  for (size_t i = 0; i < rays.size(); ++i) {
+    test::OracleHit ref = oracle.closest(rays[i]);
+    if (ref.hit != (hd[i].instance != kInvalidId)) {
+      differ++;
+      continue;
+    }
+    if (!ref.hit) continue;
+    hits++;
+    worst_double = std::max(worst_double, std::fabs(hd[i].t - ref.t));
+    if (hf[i].instance != kInvalidId) worst_float = std::max(worst_float, std::fabs(double(hf[i].t) - ref.t));
+  }
+  INFO(hits << " hits; largest t error: host:double " << worst_double << ", host float " << worst_float);
+  CHECK(hits > 100);
+  CHECK(differ <= 2);  // rays within rounding of the silhouette
+  CHECK(worst_double < 1e-6);
+  MESSAGE("far instance: largest t error host:double " << worst_double << ", host float " << worst_float);
+}

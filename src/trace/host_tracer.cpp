@@ -64,7 +64,11 @@ auto with_view(Precision p, Layout layout, const SceneBuffers& s, F&& f) {
       if (layout == Layout::wide) return f(s.wide_view<rt_float::RtWideView>());
       if (layout == Layout::compressed) return f(s.wide_view<rt_quant::RtWideView>());
       return f(s.view<rt_float::RtSceneView>());
-    case Precision::dual: return f(s.view<rt_double::RtSceneView>());
+    case Precision::dual: {
+      auto v = s.view<rt_double::RtSceneView>();
+      if (!s.ofw_rows.empty()) v.ofw_rows = s.ofw_rows.data();  // the instances' double matrices
+      return f(v);
+    }
     case Precision::plain_slab: return f(s.view<rt_plain_slab::RtSceneView>());
     case Precision::plain_triangle: return f(s.view<rt_plain_triangle::RtSceneView>());
     case Precision::plain: break;

@@ -365,6 +365,7 @@ FrameTimings World::update() {
     buffers_.wide_tlas.clear();
     buffers_.instances.push_back(make_instance(identity, 0, 0, 0));
     buffers_.masks.assign(1, scene_.instances[0].mask);
+    buffers_.ofw_rows.clear();  // one identity instance: its rays are not moved
   } else {
     // Boxes and instance records in scene order (sequential reads), then the records
     // gathered in TLAS leaf order.
@@ -391,9 +392,12 @@ FrameTimings World::update() {
     ft.tlas_collapse_ms = collapse.ms();
     buffers_.instances.reserve(tlas_.order.size());
     buffers_.masks.clear();
+    buffers_.ofw_rows.clear();
     for (uint32_t i : tlas_.order) {
       buffers_.instances.push_back(records[i]);
       buffers_.masks.push_back(scene_.instances[i].mask);
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 4; ++c) buffers_.ofw_rows.push_back(object_from_world_[i](r, c));
     }
   }
   buffers_.has_masks = std::any_of(buffers_.masks.begin(), buffers_.masks.end(), [](uint32_t m) { return m != ~0u; });

@@ -23,6 +23,9 @@ struct SceneBuffers {
   /// ones, so tracers test them (kernels with RT_MASKS).
   std::vector<uint32_t> masks;
   bool has_masks = false;
+  /// Each instance's object_from_world rows in double, 12 a slot: what the double tracer
+  /// moves its rays with (the instances hold them in float).
+  std::vector<double> ofw_rows;
   /// Some BLAS references a triangle from more than one leaf (spatial splits): an all-hits
   /// query meets such a triangle twice and needs room to drop the twin (rt_list_add).
   bool shared_refs = false;
@@ -52,6 +55,7 @@ struct SceneBuffers {
     v.tlas_root = tlas_root();
     v.masks = has_masks ? masks.data() : nullptr;
     v.ray_mask = ~0u;
+    v.ofw_rows = nullptr;
     return v;
   }
   /// Brings quant_nodes and quant_tlas up to date with the wide arrays (not thread-safe: call
