@@ -464,7 +464,9 @@ TEST_CASE("gpu_kernel_figures (clrt/bench.h): every trace kernel variant compile
     // targets and at most 128 VGPRs on gfx90a, the built-ins inlined
     if (name.find("GPU walk") != std::string::npos) {
       CHECK(local <= 1024);
-      for (const auto& [fn, f] : v["amdgcn_gfx90a_libclc"].items()) {
+      for (const auto& item : v["amdgcn_gfx90a_libclc"].items()) {
+        const std::string fn = item.key();
+        const nlohmann::json& f = item.value();
         INFO(fn);
         CHECK(f["private_bytes"].get<size_t>() <= 1024);
         CHECK(f["vgprs"].get<size_t>() <= 128);

@@ -451,8 +451,9 @@ TEST_CASE("queries: contains agrees with the winding number on the bunny, the ar
   std::vector<std::pair<std::string, SceneDesc>> cases = {{"bunny", load_scene(test::cached_mesh("bunny.obj"))},
                                                           {"armadillo", load_scene(test::cached_mesh("armadillo.obj"))},
                                                           {"shapes", shapes}};
-  for (auto& [name, scene] : cases) {
-    World world(scene);
+  for (auto& named : cases) {
+    const std::string name = named.first;
+    World world(named.second);
     test::Oracle oracle(world);
     std::vector<float> pts;
     std::vector<uint8_t> truth;
