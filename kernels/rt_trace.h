@@ -333,6 +333,15 @@ RT_FN RtRaySetup rt_instance_ray_rows(const double* m, RtVec o, RtVec d, RT_REAL
 }
 #endif
 
+/// The world ray in the object space of the instance in `slot`: through the view's double
+/// rows where it has them (the host's double tracer), else the instance record's floats.
+RT_FN RtRaySetup rt_slot_ray(RtSceneView s, uint slot, RtVec o, RtVec d, RT_REAL tmin) {
+#ifndef RT_DEVICE
+  if (s.ofw_rows) return rt_instance_ray_rows(s.ofw_rows + 12 * slot, o, d, tmin);
+#endif
+  return rt_instance_ray(s.instances + slot, o, d, tmin);
+}
+
 /// Starts a query: a miss record whose t is the ray's tmax.
 RT_FN RtHitR rt_hit_init(RT_REAL tmax) {
   RtHitR h;
@@ -361,12 +370,7 @@ RT_FN int rt_query_tlas(RtSceneView s, RtVec o, RtVec d, RT_REAL tmin, RtHitR* h
     for (uint i = 0; i < n->count; ++i) {
       RT_GLOBAL const RtInstance* in = s.instances + n->left_first + i;
       if (!RT_SEES(s, n->left_first + i)) continue;
-#ifndef RT_DEVICE
-      RtRaySetup orr = s.ofw_rows ? rt_instance_ray_rows(s.ofw_rows + 12 * (n->left_first + i), o, d, tmin)
-                                  : rt_instance_ray(in, o, d, tmin);
-#else
-      RtRaySetup orr = rt_instance_ray(in, o, d, tmin);
-#endif
+      RtRaySetup orr = rt_slot_ray(s, n->left_first + i, o, d, tmin);
       if (rt_blas_query(s, in->node_offset, &orr, hit, any)) {
         hit->instance_id = in->instance_id;
         hit->instance_slot = n->left_first + i;
@@ -464,7 +468,7 @@ RT_FN uint rt_query_all(RtSceneView s, int single, RtVec o, RtVec d, RT_REAL tmi
       uint slot = n->left_first + i;
       if (!RT_SEES(s, slot)) continue;
       RT_GLOBAL const RtInstance* in = s.instances + slot;
-      RtRaySetup orr = rt_instance_ray(in, o, d, tmin);
+      RtRaySetup orr = rt_slot_ray(s, slot, o, d, tmin);
       rt_blas_all(s, in->node_offset, &orr, tmax, in->instance_id, slot, l, &steps);
     }
   }

@@ -765,13 +765,10 @@ void Loader::place(int index, const Mat4& world, const std::vector<int>& chain) 
     const tinygltf::Value& extras = model_.nodes[size_t(*k)].extras;
     if (!extras.IsObject() || !extras.Has("mask")) continue;
     const tinygltf::Value& m = extras.Get("mask");
-    const std::string at = path_ + ": nodes[" + std::to_string(*k) + "].extras.mask";
-    if (m.IsString())
-      mask = parse_mask(m.Get<std::string>(), at);
-    else if (m.IsNumber())
-      mask = parse_mask(m.GetNumberAsDouble(), at);
-    else
-      throw Error(at, "a mask must be an integer in 0..4294967295 or a hex string such as \"0xff\"");
+    const std::string text = m.IsString() ? m.Get<std::string>() : "";
+    const double number = m.IsNumber() ? m.GetNumberAsDouble() : 0;
+    mask = parse_mask_value(m.IsString() ? &text : nullptr, m.IsNumber() ? &number : nullptr,
+                            path_ + ": nodes[" + std::to_string(*k) + "].extras.mask");
     break;
   }
   for (const Part& part : parts_[size_t(n.mesh)]) {

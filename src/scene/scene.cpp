@@ -150,10 +150,11 @@ void check_mirror(double mirror, const std::string& file, const std::string& key
   if (!(mirror >= 0 && mirror <= 1)) fail_key(file, key, "must be in 0..1");
 }
 
-uint32_t parse_mask(double number, const std::string& where) {
-  if (!(number >= 0 && number <= 4294967295.0) || number != std::floor(number))
+uint32_t parse_mask_value(const std::string* text, const double* number, const std::string& where) {
+  if (text) return parse_mask(*text, where);
+  if (!number || !(*number >= 0 && *number <= 4294967295.0) || *number != std::floor(*number))
     throw Error(where, "a mask must be an integer in 0..4294967295 or a hex string such as \"0xff\"");
-  return uint32_t(number);
+  return uint32_t(*number);
 }
 
 void check_camera(const Camera& c, const std::string& file) {
@@ -518,13 +519,10 @@ SceneDesc parse_scene(const std::string& text, const std::string& path) {
     check_mirror(inst.mirror, path, r.key("mirror"));
     if (r.has("mask")) {
       const json& m = r.raw("mask");
-      const std::string at = path + ": " + r.key("mask");
-      if (m.is_string())
-        inst.mask = parse_mask(m.get<std::string>(), at);
-      else if (m.is_number())
-        inst.mask = parse_mask(m.get<double>(), at);
-      else
-        throw Error(at, "a mask must be an integer in 0..4294967295 or a hex string such as \"0xff\"");
+      const std::string text = m.is_string() ? m.get<std::string>() : "";
+      const double number = m.is_number() ? m.get<double>() : 0;
+      inst.mask = parse_mask_value(m.is_string() ? &text : nullptr, m.is_number() ? &number : nullptr,
+                                   path + ": " + r.key("mask"));
     }
     if (r.has("motion")) {
       Reader mo(r.raw("motion"), path, where + ".motion");

@@ -169,9 +169,10 @@ void check_transform(const Mat4& m, const std::string& where);
 void check_rgb(const Vec3d& v, const std::string& file, const std::string& key);
 /// An instance's mirror weight: in 0..1.
 void check_mirror(double mirror, const std::string& file, const std::string& key);
-/// A 32-bit mask given as a JSON number (0 .. 4294967295, whole); `where` names the value in
-/// errors. Strings ("0x00ff") go to parse_mask of clrt/names.h.
-uint32_t parse_mask(double number, const std::string& where);
+/// An instance's 32-bit mask as a scene file (JSON, glTF extras) gives it: `text` for a string
+/// (parse_mask of clrt/names.h: decimal or "0x00ff"), `number` for a number (0 .. 4294967295,
+/// whole), neither for a value of another type, which is refused; `where` names the value.
+uint32_t parse_mask_value(const std::string* text, const double* number, const std::string& where);
 /// Camera (key "camera"): finite, fov_y in (0, 180), eye != target, up not along the view.
 void check_camera(const Camera& c, const std::string& file);
 /// A light: finite; a directional light's direction non-zero; intensity as check_rgb.

@@ -190,34 +190,46 @@ double ClTracer::run(cl::Kernel& k, size_t n, size_t group) {
   return cl_->kernel_ms(ev, host.ms());
 }
 
-void ClTracer::set_mask_args(cl::Kernel& k, cl_uint index, const RayMasks& masks, const cl::Buffer* ray_masks) {
+namespace {
+
+/// A buffer argument, or a null pointer for the kernel when there is none.
+void set_buffer_arg(cl::Kernel& k, cl_uint index, const cl::Buffer* b) {
+  if (b)
+    k.setArg(index, *b);
+  else
+    k.setArg(index, sizeof(cl_mem), nullptr);
+}
+
+}  // namespace
+
+void ClTracer::upload_ray_masks(const RayMasks& masks, size_t n) {
+  if (!masks.per_ray) return;
+  const size_t bytes = n * sizeof(uint32_t);
+  if (n > ray_mask_capacity_) {
+    ray_masks_ = cl_->buffer(CL_MEM_READ_ONLY, bytes, "ray masks");
+    ray_mask_capacity_ = n;
+  }
+  cl_->write(ray_masks_, masks.per_ray, bytes);
+}
+
+void ClTracer::set_mask_args(cl::Kernel& k, cl_uint index, const RayMasks& masks) {
   if (!variant_.masks) return;
   if (!masks_())
     masks_ = cl_->upload(CL_MEM_READ_ONLY, scene_->masks.data(), scene_->masks.size() * sizeof(uint32_t), "instance masks");
   k.setArg(index, masks_);
-  if (ray_masks)
-    k.setArg(index + 1, *ray_masks);
-  else
-    k.setArg(index + 1, sizeof(cl_mem), nullptr);  // a null pointer: every ray has ray_mask
+  set_buffer_arg(k, index + 1, masks.per_ray ? &ray_masks_ : nullptr);  // null: every ray has masks.all
   k.setArg(index + 2, cl_uint(masks.all));
 }
 
 double ClTracer::launch(cl::Kernel& k, const cl::Buffer& rays, const cl::Buffer& results, size_t n, bool packets,
                         const RayMasks& masks) {
-  if (masks.per_ray) {
-    const size_t bytes = n * sizeof(uint32_t);
-    if (n > ray_mask_capacity_) {
-      ray_masks_ = cl_->buffer(CL_MEM_READ_ONLY, bytes, "ray masks");
-      ray_mask_capacity_ = n;
-    }
-    cl_->write(ray_masks_, masks.per_ray, bytes);
-  }
+  upload_ray_masks(masks, n);
   return cl_->guard("kernel arguments", [&] {
     set_scene_args(k);
     k.setArg(5, rays);
     k.setArg(6, results);
     k.setArg(7, cl_uint(n));
-    set_mask_args(k, 8, masks, masks.per_ray ? &ray_masks_ : nullptr);
+    set_mask_args(k, 8, masks);
     // a packet work-item holds two packet stacks (about 40 KB): small groups (on PoCL, groups
     // of 1 to 32 ran the mixed scene's camera rays alike, 23.6-24.8 ms)
     return packets ? run(k, (n + RT_PKW_CL - 1) / RT_PKW_CL, 8) : run(k, n);
@@ -295,29 +307,17 @@ void ClTracer::all(RaySpan rays, size_t max_hits, bool lists, const RayMasks& ma
   if (n == 0) return;
   Timer total;
   upload_rays(rays);
-  if (masks.per_ray) {
-    if (n > ray_mask_capacity_) {
-      ray_masks_ = cl_->buffer(CL_MEM_READ_ONLY, n * sizeof(uint32_t), "ray masks");
-      ray_mask_capacity_ = n;
-    }
-    cl_->write(ray_masks_, masks.per_ray, n * sizeof(uint32_t));
-  }
+  upload_ray_masks(masks, n);
   cl::Buffer counts = cl_->buffer(CL_MEM_READ_WRITE, n * sizeof(cl_uint), "hit counts");
   auto pass = [&](const cl::Buffer* first, const cl::Buffer* hits) {
     return cl_->guard("kernel arguments", [&] {
       set_scene_args(all_);
       all_.setArg(5, rays_);
-      if (hits)
-        all_.setArg(6, *hits);
-      else
-        all_.setArg(6, sizeof(cl_mem), nullptr);
+      set_buffer_arg(all_, 6, hits);
       all_.setArg(7, cl_uint(n));
-      if (first)
-        all_.setArg(8, *first);
-      else
-        all_.setArg(8, sizeof(cl_mem), nullptr);
+      set_buffer_arg(all_, 8, first);
       all_.setArg(9, counts);
-      set_mask_args(all_, 10, masks, masks.per_ray ? &ray_masks_ : nullptr);
+      set_mask_args(all_, 10, masks);
       return run(all_, n);
     });
   };

@@ -76,9 +76,11 @@ class ClTracer : public Tracer {
 
  private:
   void ensure_program(bool occlusion, bool masks = false, bool all = false);
+  /// Puts a batch's per-ray masks (if it has them) into ray_masks_.
+  void upload_ray_masks(const RayMasks& masks, size_t n);
   /// Sets the mask arguments from `index` on (RT_MASKS kernels): the scene's masks and the
-  /// batch's (`ray_masks`: a device buffer of one per ray, or null for masks.all).
-  void set_mask_args(cl::Kernel& k, cl_uint index, const RayMasks& masks, const cl::Buffer* ray_masks);
+  /// batch's (ray_masks_, uploaded by upload_ray_masks, or null for masks.all).
+  void set_mask_args(cl::Kernel& k, cl_uint index, const RayMasks& masks);
   void upload_rays(RaySpan rays);
   void set_scene_args(cl::Kernel& k);
   /// A trace kernel over n rays on the device into results (packets: a packet kernel, one

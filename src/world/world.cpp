@@ -286,7 +286,7 @@ void World::set_mask(size_t instance, uint32_t mask) {
     for (size_t slot = 0; slot < tlas_.order.size(); ++slot)
       if (tlas_.order[slot] == instance) buffers_.masks[slot] = mask;
   }
-  buffers_.has_masks = std::any_of(buffers_.masks.begin(), buffers_.masks.end(), [](uint32_t m) { return m != ~0u; });
+  buffers_.note_masks();
   buffers_.tlas_version = next_buffer_version();  // devices upload the instances and masks again
 }
 
@@ -400,7 +400,7 @@ FrameTimings World::update() {
         for (int c = 0; c < 4; ++c) buffers_.ofw_rows.push_back(object_from_world_[i](r, c));
     }
   }
-  buffers_.has_masks = std::any_of(buffers_.masks.begin(), buffers_.masks.end(), [](uint32_t m) { return m != ~0u; });
+  buffers_.note_masks();
   buffers_.tlas_version = next_buffer_version();
   ft.tlas_ms = timer.ms();
   return ft;

@@ -1,6 +1,7 @@
 #pragma once
 /// The world: a scene with one BLAS per mesh, a TLAS over its instances at the current time,
 /// and the flattened arrays (SceneBuffers) that both tracers read.
+#include <algorithm>
 #include <array>
 #include <map>
 #include <string>
@@ -23,6 +24,10 @@ struct SceneBuffers {
   /// ones, so tracers test them (kernels with RT_MASKS).
   std::vector<uint32_t> masks;
   bool has_masks = false;
+  /// Sets has_masks from masks (after they change).
+  void note_masks() {
+    has_masks = std::any_of(masks.begin(), masks.end(), [](uint32_t m) { return m != ~0u; });
+  }
   /// Each instance's object_from_world rows in double, 12 a slot: what the double tracer
   /// moves its rays with (the instances hold them in float).
   std::vector<double> ofw_rows;
