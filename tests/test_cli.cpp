@@ -370,7 +370,7 @@ TEST_CASE("cli: an mtllib or texture that is a device, directory, FIFO or huge f
   CHECK(slurp(png).rfind("\x89PNG", 0) == 0);
 }
 
-TEST_CASE("cli: trace --query all and count write what Device::all and count give; a bad --mask is refused") {
+TEST_CASE("cli: trace --query all and count write what Device::all and count give, and a bad --mask is refused") {
   TempDir dir("clrt_test_cli");
   using namespace clrt;
   const std::string mesh = clrt::test::cached_mesh("bunny.obj");
