@@ -214,7 +214,59 @@ TEST_CASE("edits: each kind gives the hits and renders of the edited scene built
     }
 }
 
-TEST_CASE("edits: the camera, lights, sky and materials do no BVH work; a transform or an added instance rebuilds the TLAS alone; vertices refit their BLAS; an added mesh builds its BLAS alone") {
+TEST_CASE("edits: a one-mesh world traces its BLAS's own arrays, no copy, through a refit, a rebuild and an added mesh" *
+          doctest::test_suite("opencl")) {
+  SceneSpec s;
+  s.meshes.push_back(mesh_spec(test::uv_sphere({0, 0, 0}, 1, 24, 16)));
+  s.instances.push_back({0, placed(-1.5, 0, 0, 1), Material{{0.8, 0.3, 0.2}, 0}});
+  s.instances.push_back({0, placed(1.5, 0.5, -1, 1.2), Material{{0.2, 0.6, 0.8}, 0}});
+  Scene live = build(s);
+  test::cl_context_or_skip();
+  Device host("host"), cl("cl");
+  // Every device answers as a scene built afresh from the spec (a copy left stale, or a borrow
+  // left pointing at a rebuilt BLAS's old arrays, would not).
+  auto same_as_fresh = [&](const char* step) {
+    INFO(step);
+    Scene fresh = build(s);
+    std::vector<Ray> rays = probe_rays(fresh);
+    std::vector<Hit> want = Device("host").closest(fresh, rays);
+    CHECK_MESSAGE(first_difference(want, host.closest(live, rays)) < 0, "host hits differ from the fresh scene's");
+    CHECK_MESSAGE(first_difference(want, cl.closest(live, rays)) < 0, "device hits differ from the fresh scene's");
+  };
+  auto borrowed = [&] {
+    const World& w = *live.impl().world;
+    const SceneBuffers& b = w.buffers();
+    const Blas& blas = w.blases()[0];
+    return b.nodes.borrowed() && b.nodes.data() == blas.nodes().data() && b.tris.data() == blas.triangles().data() &&
+           b.wide_nodes.data() == blas.wide().nodes.data() && b.packets.data() == blas.wide().packets.data() &&
+           b.packets.size() == blas.wide().packets.size();
+  };
+  CHECK(borrowed());
+  same_as_fresh("built");
+  std::vector<float>& p = s.meshes[0].positions;
+  for (size_t v = 0; v < p.size(); v += 3) p[v + 1] *= 1.0f + 0.3f * p[v];  // a bulge: refit
+  live.set_vertices(0, p.data(), p.size() / 3);
+  FrameTimings ft = live.update();
+  CHECK(ft.refits == 1);
+  CHECK(ft.rebuilds == 0);
+  CHECK(borrowed());
+  same_as_fresh("refit");
+  for (size_t v = 0; v < p.size(); ++v) p[v] = float((v * 7919) % 1009) / 300.0f - 1.6f;  // scrambled: rebuilt
+  live.set_vertices(0, p.data(), p.size() / 3);
+  ft = live.update();
+  CHECK(ft.rebuilds == 1);
+  CHECK(borrowed());
+  same_as_fresh("rebuilt");
+  s.meshes.push_back(mesh_spec(test::box_mesh({-1, -1, -1}, {1, 1, 1}, 4)));
+  s.instances.push_back({1, placed(0, -3, 0, 2), Material{{0.9, 0.9, 0.9}, 0}});
+  live.add_mesh(arrays(s.meshes[1]));
+  live.add_instance(1, s.instances.back().world_from_object, s.instances.back().material);
+  live.update();
+  CHECK_FALSE(live.impl().world->buffers().nodes.borrowed());  // two meshes: one flattened copy
+  same_as_fresh("added mesh");
+}
+
+TEST_CASE("edits: the camera, lights, sky and materials do no BVH work, a transform or an added instance rebuilds the TLAS alone, vertices refit their BLAS, and an added mesh builds its BLAS alone") {
   SceneSpec s = base_spec();
   Scene scene = build(s);
   const World& w = *scene.impl().world;
@@ -239,8 +291,8 @@ TEST_CASE("edits: the camera, lights, sky and materials do no BVH work; a transf
   // An added instance: the TLAS alone. An added mesh: its BLAS alone, appended to the others'
   // arrays, which keep their contents; then the TLAS.
   const SceneBuffers& b = w.buffers();
-  const std::vector<RtWideNode> wide_before = b.wide_nodes;
-  const std::vector<RtTriPacket> packets_before = b.packets;
+  const std::vector<RtWideNode> wide_before(b.wide_nodes.begin(), b.wide_nodes.end());
+  const std::vector<RtTriPacket> packets_before(b.packets.begin(), b.packets.end());
   for (const char* what : {"added instance", "added mesh"}) {
     INFO(what);
     auto before = versions();

@@ -241,7 +241,7 @@ TEST_CASE("compressed nodes: decoded child boxes contain the wide node's, same c
     Blas b = Blas::build(s.meshes[0]);
     const std::vector<RtWideNode>& w = b.wide().nodes;
     std::vector<RtQuantNode> q(w.size());
-    quantize_wide(w, 0, w.size(), q);
+    quantize_wide(w.data(), 0, w.size(), q);
     size_t lanes = 0, outside = 0, wrong = 0;
     double growth = 0;
     for (size_t k = 0; k < w.size(); ++k) {

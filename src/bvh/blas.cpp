@@ -97,7 +97,8 @@ Blas Blas::from_arrays(std::vector<RtNode> nodes, std::vector<RtTriangle> tris, 
                        size_t mesh_triangles, const std::string& where, BuildQuality quality) {
   for (const RtTriangle& t : tris)
     if (t.prim_id >= mesh_triangles) throw Error(where, "triangle refers to a primitive outside its mesh");
-  std::vector<int> depth(nodes.size(), 0);
+  // Depths stay below RT_MAX_DEPTH + 2 (a node past the limit is refused before its children).
+  std::vector<uint8_t> depth(nodes.size(), 0);
   if (!nodes.empty()) depth[0] = 1;
   for (size_t i = 0; i < nodes.size(); ++i) {
     const RtNode& n = nodes[i];
@@ -113,7 +114,7 @@ Blas Blas::from_arrays(std::vector<RtNode> nodes, std::vector<RtTriangle> tris, 
       if (depth[n.left_first] || depth[n.left_first + 1])
         throw Error(where, "BVH node " + std::to_string(depth[n.left_first] ? n.left_first : n.left_first + 1) +
                                " has more than one parent");
-      depth[n.left_first] = depth[n.left_first + 1] = depth[i] + 1;
+      depth[n.left_first] = depth[n.left_first + 1] = uint8_t(depth[i] + 1);
     }
   }
   if (nodes.empty() != wide.nodes.empty()) throw Error(where, "wide BVH missing or without a binary tree");

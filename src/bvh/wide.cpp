@@ -336,7 +336,7 @@ uint32_t quantize_axis(const float* lo, const float* hi, uint32_t lanes, float o
 
 }  // namespace
 
-void quantize_wide(const std::vector<RtWideNode>& in, size_t first, size_t count, std::vector<RtQuantNode>& out) {
+void quantize_wide(const RtWideNode* in, size_t first, size_t count, std::vector<RtQuantNode>& out) {
   for (size_t k = first; k < first + count; ++k) {
     const RtWideNode& n = in[k];
     RtQuantNode& q = out[k];
@@ -422,30 +422,30 @@ WideStats wide_stats(const std::vector<RtWideNode>& nodes) {
 }
 
 void validate_wide(const WideTree& t, size_t tri_count, size_t mesh_triangles, const std::string& where) {
-  std::vector<int> depth(t.nodes.size(), 0);
+  std::vector<uint8_t> depth(t.nodes.size(), 0);  // below RT_MAX_DEPTH + 2, as in Blas::from_arrays
   if (!t.nodes.empty()) depth[0] = 1;
   for (size_t k = 0; k < t.nodes.size(); ++k) {
     const RtWideNode& n = t.nodes[k];
-    std::string node = "wide BVH node " + std::to_string(k);
-    if (depth[k] == 0) throw Error(where, node + " is not reachable from the root");
+    auto node = [k] { return "wide BVH node " + std::to_string(k); };  // made for an error only
+    if (depth[k] == 0) throw Error(where, node() + " is not reachable from the root");
     if (depth[k] > RT_MAX_DEPTH) throw Error(where, "wide BVH deeper than the traversal stack");
     for (int q = 0; q < 4; ++q) {
       uint32_t slots = 0;
       for (int r = 0; r < RT_WIDTH; ++r) slots |= 1u << (n.meta[r] >> (RT_ORDER_SHIFT + 3 * q) & 7u);
-      if (slots != (1u << RT_WIDTH) - 1u) throw Error(where, node + " has an order row that is not a permutation");
+      if (slots != (1u << RT_WIDTH) - 1u) throw Error(where, node() + " has an order row that is not a permutation");
     }
     for (int i = 0; i < RT_WIDTH; ++i) {
       uint32_t c = n.child[i], size = leaf_size(n.meta[i]);
       if (c == RT_INVALID) {
         if (size != 0 || !(n.min_x[i] == kInf && n.min_y[i] == kInf && n.min_z[i] == kInf &&
                                  n.max_x[i] == -kInf && n.max_y[i] == -kInf && n.max_z[i] == -kInf))
-          throw Error(where, node + " has an empty lane that is not empty");
+          throw Error(where, node() + " has an empty lane that is not empty");
       } else if (size > 0) {
-        if (size_t(c) + size > t.packets.size()) throw Error(where, node + " has a leaf outside the packet array");
+        if (size_t(c) + size > t.packets.size()) throw Error(where, node() + " has a leaf outside the packet array");
       } else {
-        if (c <= k || c >= t.nodes.size()) throw Error(where, node + " has a child out of range");
+        if (c <= k || c >= t.nodes.size()) throw Error(where, node() + " has a child out of range");
         if (depth[c]) throw Error(where, "wide BVH node " + std::to_string(c) + " has more than one parent");
-        depth[c] = depth[k] + 1;
+        depth[c] = uint8_t(depth[k] + 1);
       }
     }
   }

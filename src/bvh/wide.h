@@ -56,7 +56,7 @@ void refit_wide(WideTree& tree, const std::vector<RtTriangle>& tris);
 /// outwards so that the box the walk decodes (o + step * q, in float) contains the child's;
 /// children, meta words and packets are the wide node's. Writes nodes [first, first + count) of
 /// `in` into the same places of `out` (sized like `in`).
-void quantize_wide(const std::vector<RtWideNode>& in, size_t first, size_t count, std::vector<RtQuantNode>& out);
+void quantize_wide(const RtWideNode* in, size_t first, size_t count, std::vector<RtQuantNode>& out);
 
 /// Nodes, leaves, lanes, depth and SAH cost of a wide tree (root box = union of root lanes).
 WideStats wide_stats(const std::vector<RtWideNode>& nodes);

@@ -12,16 +12,20 @@
 
 namespace clrt {
 
-/// Asks for huge pages over [data, data + bytes) (the whole 2 MB pages inside it), memory
-/// allocated but not yet touched; a hint only, and only for 4 MB or more (smaller ranges are not
-/// worth a call).
+/// Prepares [data, data + bytes), memory allocated but not yet touched, to be filled: huge pages
+/// over the whole 2 MB pages inside it (4 MB or more), then its pages faulted in by one call
+/// (MADV_POPULATE_WRITE, Linux 5.14) rather than one trap per 4 KB page at first touch, which
+/// a virtual machine pays dearly for. Hints only: an older kernel ignores them.
 inline void hint_huge_pages(void* data, size_t bytes) {
-  constexpr uintptr_t kHuge = uintptr_t(2) << 20;
-  if (bytes < 2 * kHuge) return;
-  const uintptr_t begin = (reinterpret_cast<uintptr_t>(data) + kHuge - 1) & ~(kHuge - 1);
-  const uintptr_t end = (reinterpret_cast<uintptr_t>(data) + bytes) & ~(kHuge - 1);
+  constexpr uintptr_t kHuge = uintptr_t(2) << 20, kPage = 4096;
+  const uintptr_t at = reinterpret_cast<uintptr_t>(data);
 #ifdef MADV_HUGEPAGE
-  if (end > begin) ::madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
+  const uintptr_t begin = (at + kHuge - 1) & ~(kHuge - 1), end = (at + bytes) & ~(kHuge - 1);
+  if (bytes >= 2 * kHuge && end > begin) ::madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
+#endif
+#ifdef MADV_POPULATE_WRITE
+  const uintptr_t first = (at + kPage - 1) & ~(kPage - 1), last = (at + bytes) & ~(kPage - 1);
+  if (bytes >= 16 * kPage && last > first) ::madvise(reinterpret_cast<void*>(first), last - first, MADV_POPULATE_WRITE);
 #endif
 }
 

@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <future>
 #include <type_traits>
 
 #include "core/big_array.h"
@@ -348,27 +349,17 @@ void save_world(const World& world, const std::string& path) {
   write_file_atomic(path, w.out);
 }
 
-std::unique_ptr<World> load_world(const std::string& path, const WorldOptions& options) {
-  const FileBytes file(path);
-  const char* data = file.data();
-  const size_t size = file.size();
-  Header h;
-  if (size < sizeof h) throw Error(path, "not a .clrt file (too short for the header)");
-  std::memcpy(&h, data, sizeof h);
-  if (std::memcmp(h.magic, kMagic, 8) != 0) throw Error(path, "not a .clrt file (bad magic)");
-  if (h.byte_order != kByteOrderMark) throw Error(path, "written on a machine of the other byte order");
-  if (h.format_version != kFormatVersion)
-    throw Error(path, "format version " + std::to_string(h.format_version) + ", this clrt reads " +
-                          std::to_string(kFormatVersion) + "; rebuild it with clrt build");
-  if (h.layout_version != kLayoutVersion || h.node_size != sizeof(RtNode) || h.triangle_size != sizeof(RtTriangle) ||
-      h.instance_size != sizeof(RtInstance))
-    throw Error(path, "layout version " + std::to_string(h.layout_version) + " differs from this clrt's " +
-                          std::to_string(kLayoutVersion) + "; rebuild it with clrt build");
-  if (h.payload_bytes != size - sizeof h)
-    throw Error(path, "truncated or padded file (" + std::to_string(size - sizeof h) + " payload bytes, header says " +
-                          std::to_string(h.payload_bytes) + ")");
-  if (checksum(data + sizeof h, size - sizeof h) != h.checksum) throw Error(path, "corrupt file (checksum mismatch)");
-  Reader r(data, size, sizeof h, path);
+namespace {
+
+/// A file's scene and its BLASes, each array copied once from the file and validated.
+struct Sections {
+  SceneDesc scene;
+  std::vector<Blas> blases;
+};
+
+/// The sections after the header (at offset).
+Sections read_sections(const char* data, size_t size, size_t offset, const std::string& path) {
+  Reader r(data, size, offset, path);
   SceneDesc scene;
   try {
     const auto [text, length] = r.raw(scene_json, "scene");
@@ -405,7 +396,45 @@ std::unique_ptr<World> load_world(const std::string& path, const WorldOptions& o
     const BuildQuality q = scene.mesh_quality[m].empty() ? BuildQuality::medium : parse_quality(scene.mesh_quality[m], path);
     blases.push_back(Blas::from_arrays(std::move(n), std::move(t), std::move(wide), mesh.triangle_count(), path, q));
   }
-  return std::make_unique<World>(std::move(scene), std::move(blases), options);
+  return {std::move(scene), std::move(blases)};
+}
+
+}  // namespace
+
+std::unique_ptr<World> load_world(const std::string& path, const WorldOptions& options) {
+  const FileBytes file(path);
+  const char* data = file.data();
+  const size_t size = file.size();
+  Header h;
+  if (size < sizeof h) throw Error(path, "not a .clrt file (too short for the header)");
+  std::memcpy(&h, data, sizeof h);
+  if (std::memcmp(h.magic, kMagic, 8) != 0) throw Error(path, "not a .clrt file (bad magic)");
+  if (h.byte_order != kByteOrderMark) throw Error(path, "written on a machine of the other byte order");
+  if (h.format_version != kFormatVersion)
+    throw Error(path, "format version " + std::to_string(h.format_version) + ", this clrt reads " +
+                          std::to_string(kFormatVersion) + "; rebuild it with clrt build");
+  if (h.layout_version != kLayoutVersion || h.node_size != sizeof(RtNode) || h.triangle_size != sizeof(RtTriangle) ||
+      h.instance_size != sizeof(RtInstance))
+    throw Error(path, "layout version " + std::to_string(h.layout_version) + " differs from this clrt's " +
+                          std::to_string(kLayoutVersion) + "; rebuild it with clrt build");
+  if (h.payload_bytes != size - sizeof h)
+    throw Error(path, "truncated or padded file (" + std::to_string(size - sizeof h) + " payload bytes, header says " +
+                          std::to_string(h.payload_bytes) + ")");
+  // The checksum runs on a second thread while the sections are copied and validated (which
+  // refuse a forged file by themselves); a mismatch is the error either way, and the world is
+  // made only from an intact file.
+  std::future<bool> intact =
+      std::async(std::launch::async, [&] { return checksum(data + sizeof h, size - sizeof h) == h.checksum; });
+  const Error corrupt(path, "corrupt file (checksum mismatch)");
+  Sections s;
+  try {
+    s = read_sections(data, size, sizeof h, path);
+  } catch (...) {
+    if (!intact.get()) throw corrupt;
+    throw;
+  }
+  if (!intact.get()) throw corrupt;
+  return std::make_unique<World>(std::move(s.scene), std::move(s.blases), options);
 }
 
 }  // namespace clrt

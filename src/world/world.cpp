@@ -43,12 +43,12 @@ RtInstance make_instance(const Mat4& ofw, uint32_t instance_id, uint32_t node_of
 void SceneBuffers::ensure_compressed() const {
   if (quant_blas_version != blas_version || quant_nodes.size() != wide_nodes.size()) {
     quant_nodes.resize(wide_nodes.size());
-    quantize_wide(wide_nodes, 0, wide_nodes.size(), quant_nodes);
+    quantize_wide(wide_nodes.data(), 0, wide_nodes.size(), quant_nodes);
     quant_blas_version = blas_version;
   }
   if (quant_tlas_version != tlas_version || quant_tlas.size() != wide_tlas.size()) {
     quant_tlas.resize(wide_tlas.size());
-    quantize_wide(wide_tlas, 0, wide_tlas.size(), quant_tlas);
+    quantize_wide(wide_tlas.data(), 0, wide_tlas.size(), quant_tlas);
     quant_tlas_version = tlas_version;
   }
 }
@@ -124,6 +124,10 @@ void World::decode_textures(size_t first) {
 
 void World::lay_out(size_t first) {
   size_t m = scene_.meshes.size();
+  // Arrays borrowed from a one-mesh world's BLAS hold no copy to append to: all again.
+  if (buffers_.nodes.borrowed() || buffers_.tris.borrowed() || buffers_.wide_nodes.borrowed() ||
+      buffers_.packets.borrowed())
+    first = 0;
   size_t nodes = 0, tris = 0, wide = 0, packets = 0;
   if (first > 0) {
     const Blas& b = blas_[first - 1];
@@ -146,9 +150,14 @@ void World::lay_out(size_t first) {
     if (nodes > kMaxSceneNodes || tris > kMaxSceneTriangles)
       throw Error(scene_.path, "scene exceeds 32-bit node or triangle indices");
   }
+  if (m == 1) {  // offsets zero: the BLAS's arrays are the flattened ones
+    flatten_mesh(0);
+    return;
+  }
   // The meshes before `first` keep their place; each later one is appended once, its indices
   // made absolute as it is copied (no zero-fill pass, huge pages where offered).
-  auto keep = [&](auto& v, size_t before, size_t total) {
+  auto keep = [&](auto& flat, size_t before, size_t total) {
+    std::vector<typename std::decay_t<decltype(flat)>::value_type>& v = flat.own();
     v.resize(std::min(v.size(), before));
     v.reserve(total);
     hint_huge_pages(v);
@@ -190,17 +199,25 @@ void World::flatten_mesh(size_t mesh, bool append) {
   const Blas& b = blas_[mesh];
   const uint32_t no = node_offset_[mesh], to = tri_offset_[mesh];
   const uint32_t wo = wide_offset_[mesh], po = packet_offset_[mesh];
+  if (scene_.meshes.size() == 1) {  // one mesh: borrowed (again: a rebuild brings new arrays)
+    buffers_.nodes.borrow(b.nodes());
+    buffers_.tris.borrow(b.triangles());
+    buffers_.wide_nodes.borrow(b.wide().nodes);
+    buffers_.packets.borrow(b.wide().packets);
+    buffers_.blas_version = next_buffer_version();
+    return;
+  }
   if (append && (buffers_.nodes.size() != no || buffers_.tris.size() != to || buffers_.wide_nodes.size() != wo ||
                  buffers_.packets.size() != po))
     throw Error(scene_.path, "internal: mesh arrays appended out of order");
-  put_flat(buffers_.nodes, no, b.nodes(), no == 0 && to == 0,
+  put_flat(buffers_.nodes.own(), no, b.nodes(), no == 0 && to == 0,
            [&](RtNode& n) { n.left_first += n.count > 0 ? to : no; });
-  put_flat(buffers_.tris, to, b.triangles(), true, [](RtTriangle&) {});
-  put_flat(buffers_.wide_nodes, wo, b.wide().nodes, wo == 0 && po == 0, [&](RtWideNode& n) {
+  put_flat(buffers_.tris.own(), to, b.triangles(), true, [](RtTriangle&) {});
+  put_flat(buffers_.wide_nodes.own(), wo, b.wide().nodes, wo == 0 && po == 0, [&](RtWideNode& n) {
     for (int i = 0; i < RT_WIDTH; ++i)
       if (n.child[i] != RT_INVALID) n.child[i] += leaf_size(n.meta[i]) > 0 ? po : wo;
   });
-  put_flat(buffers_.packets, po, b.wide().packets, to == 0, [&](RtTriPacket& p) {
+  put_flat(buffers_.packets.own(), po, b.wide().packets, to == 0, [&](RtTriPacket& p) {
     for (int l = 0; l < RT_PACKET; ++l)
       if (p.tri_index[l] != RT_INVALID) p.tri_index[l] += to;
   });

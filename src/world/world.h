@@ -14,10 +14,44 @@
 
 namespace clrt {
 
+/// One of the flattened BLAS arrays: the meshes' arrays back to back, owned; or, in a world of
+/// one mesh (offsets zero, nothing to adjust), that mesh's BLAS array itself, borrowed: the same
+/// bytes, no second copy of a loaded or built tree. A borrowed array refers to the BLAS array's
+/// storage, which moves with the Blas (a vector's move keeps it); the world borrows again
+/// whenever the BLAS changes (World::lay_out, World::flatten_mesh).
+template <typename T>
+class FlatArray {
+ public:
+  using value_type = T;
+  const T* data() const { return borrowed_ ? borrowed_ : own_.data(); }
+  size_t size() const { return borrowed_ ? borrowed_size_ : own_.size(); }
+  bool empty() const { return size() == 0; }
+  const T& operator[](size_t i) const { return data()[i]; }
+  const T* begin() const { return data(); }
+  const T* end() const { return data() + size(); }
+  bool borrowed() const { return borrowed_ != nullptr; }
+  /// Reads v's elements in place from now on (v's storage must stay until the next borrow or own).
+  void borrow(const std::vector<T>& v) {
+    std::vector<T>().swap(own_);
+    borrowed_ = v.empty() ? nullptr : v.data();
+    borrowed_size_ = v.size();
+  }
+  /// The owned array, to fill; a borrow is forgotten (not read: its BLAS may have moved on).
+  std::vector<T>& own() {
+    borrowed_ = nullptr, borrowed_size_ = 0;
+    return own_;
+  }
+
+ private:
+  const T* borrowed_ = nullptr;
+  size_t borrowed_size_ = 0;
+  std::vector<T> own_;
+};
+
 /// Every array the tracers read, with absolute indices and no pointers.
 struct SceneBuffers {
-  std::vector<RtNode> nodes;          ///< all BLAS nodes, mesh after mesh
-  std::vector<RtTriangle> tris;       ///< all BLAS triangles in leaf order
+  FlatArray<RtNode> nodes;            ///< all BLAS nodes, mesh after mesh
+  FlatArray<RtTriangle> tris;         ///< all BLAS triangles in leaf order
   std::vector<RtNode> tlas;           ///< TLAS nodes (empty when single or no instances)
   std::vector<RtInstance> instances;  ///< instances in TLAS leaf order
   /// Each instance's mask, by slot (the instances' order); has_masks: some mask is not all
@@ -34,8 +68,8 @@ struct SceneBuffers {
   /// Some BLAS references a triangle from more than one leaf (spatial splits): an all-hits
   /// query meets such a triangle twice and needs room to drop the twin (rt_list_add).
   bool shared_refs = false;
-  std::vector<RtWideNode> wide_nodes;  ///< all wide BLAS nodes, mesh after mesh (absolute indices)
-  std::vector<RtTriPacket> packets;    ///< all BLAS triangle packets (tri_index absolute)
+  FlatArray<RtWideNode> wide_nodes;  ///< all wide BLAS nodes, mesh after mesh (absolute indices)
+  FlatArray<RtTriPacket> packets;    ///< all BLAS triangle packets (tri_index absolute)
   std::vector<RtWideNode> wide_tlas;   ///< the TLAS collapsed (empty when tlas is)
   /// wide_nodes and wide_tlas compressed (same indices), made on first use by a tracer of
   /// the compressed layout (ensure_compressed), so other scenes do not pay for them.
