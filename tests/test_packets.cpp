@@ -216,6 +216,7 @@ TEST_CASE("packets: automatic mode walks camera and shadow rays as packets, diff
   std::vector<uint8_t> occ;
   t.closest(sets[0], hits);
   CHECK_MESSAGE(t.walk().rfind(lanes + " (coherent: ", 0) == 0, "camera rays: " << t.walk());
+  CHECK_MESSAGE(t.walk().find("pixel blocks of rows of 320 rays") != std::string::npos, "camera rays: " << t.walk());
   t.occluded(sets[1], occ);
   CHECK_MESSAGE(t.walk().rfind(lanes + " (coherent: ", 0) == 0, "shadow rays: " << t.walk());
   t.closest(sets[2], hits);
@@ -227,6 +228,47 @@ TEST_CASE("packets: automatic mode walks camera and shadow rays as packets, diff
   binary.set_scene(world.buffers());
   binary.closest(sets[0], hits);
   CHECK(binary.walk() == "single rays (packets walk the wide layout in float)");
+}
+
+TEST_CASE("packets: image_row_width finds camera rays' rows, and no rows in other batches") {
+  World world(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/default.json"));
+  for (auto [w, h] : {std::pair<int, int>{320, 180}, {322, 181}, {17, 40}, {400, 100}, {1280, 720}}) {
+    INFO(w << "x" << h);
+    std::vector<RtRay> rays = camera_rays(world.scene(), w, h);
+    CHECK(image_row_width(rays) == size_t(w));
+    rays[size_t(w) + 3].d_x = NAN;  // invalid rays say nothing
+    rays.push_back(rays[5]);        // nor does a tail past the last row
+    CHECK(image_row_width(rays) == size_t(w));
+  }
+  CHECK(image_row_width(camera_rays(world.scene(), 8, 200)) == 0);     // rows under 16 rays
+  CHECK(image_row_width(camera_rays(world.scene(), 1280, 1)) == 0);  // one row
+  // 8x8 tiles one after another (the renderer's order): rows of 8, so no rows here
+  const std::vector<RtRay> image = camera_rays(world.scene(), 64, 64);
+  std::vector<RtRay> tiles;
+  for (int ty = 0; ty < 8; ++ty)
+    for (int tx = 0; tx < 8; ++tx)
+      for (int y = 0; y < 8; ++y)
+        for (int x = 0; x < 8; ++x) tiles.push_back(image[size_t(ty * 8 + y) * 64 + size_t(tx * 8 + x)]);
+  CHECK(image_row_width(tiles) == 0);
+  // columns one after another (the transposed image): a row's end is not where it looks
+  std::vector<RtRay> columns;
+  for (int x = 0; x < 64; ++x)
+    for (int y = 0; y < 64; ++y) columns.push_back(image[size_t(y) * 64 + size_t(x)]);
+  CHECK(image_row_width(columns) == 64);  // rows of the transposed image are as coherent
+  CHECK(image_row_width(test::test_rays(world.scene().meshes[0], world.scene().world_bounds(), 10000, 3)) == 0);
+  CHECK(image_row_width(bench_sets(world)[2]) == 0);  // diffuse rays
+}
+
+TEST_CASE("packets: pixel-block packets over rows whose width and count are not multiples of the block's, and a tail") {
+  World world(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/mixed.json"));
+  std::vector<RtRay> rays = camera_rays(world.scene(), 322, 181);
+  for (int i = 0; i < 7; ++i) rays.push_back(rays[size_t(i) * 1000]);
+  HostTracer t(Precision::single, 0, Layout::wide, Packets::on);
+  t.set_scene(world.buffers());
+  std::vector<RtHit> hits;
+  t.closest(rays, hits);
+  CHECK_MESSAGE(t.walk().find("pixel blocks of rows of 322 rays") != std::string::npos, t.walk());
+  compare_modes(world, rays, "mixed.json, 322x181 camera rays and 7 more");
 }
 
 TEST_CASE("packets: coherent_groups counts groups by octant and a cone of lanes / 4 degrees, ignoring invalid rays") {

@@ -167,16 +167,47 @@ __attribute__((noinline)) void packet_rays(const rt_float::RtWideView& v, int si
   rt_float::rt_pk_trace(v, single, rays, n, hits, occ, any);
 }
 
-/// A batch as packets of RT_PKW consecutive rays on `threads` threads.
+/// Pixel blocks of a batch of image rows: kBlockW columns by kBlockH rows, RT_PKW rays.
+constexpr size_t kBlockW = 4, kBlockH = RT_PKW / kBlockW;
+
+/// A batch as packets on `threads` threads: of RT_PKW consecutive rays, or, for a batch of
+/// image rows `row_width` wide (image_row_width), of kBlockW x kBlockH pixel blocks, gathered
+/// and their answers put back in the batch's order (the rays past the last whole row go
+/// consecutively). A lane's answer is its ray's whichever packet it rides in.
 template <int any>
-void packet_batch(const SceneBuffers& s, int threads, RaySpan rays, RtHit* hits, uint8_t* occ, const RayMasks& masks) {
+void packet_batch(const SceneBuffers& s, int threads, RaySpan rays, RtHit* hits, uint8_t* occ, const RayMasks& masks,
+                  size_t row_width) {
   const auto v = masked_view(s.wide_view<rt_float::RtWideView>(), s, masks);
   const size_t n = rays.size();
-  parallel_for((n + RT_PKW - 1) / RT_PKW, threads, [&](size_t b, size_t e) {
+  const size_t rows = row_width ? n / row_width : 0, in_rows = rows * row_width;
+  const size_t block_cols = row_width ? (row_width + kBlockW - 1) / kBlockW : 0;
+  const size_t blocks = block_cols * ((rows + kBlockH - 1) / kBlockH);
+  parallel_for(blocks + (n - in_rows + RT_PKW - 1) / RT_PKW, threads, [&](size_t b, size_t e) {
     for (size_t g = b; g < e; ++g) {
-      const size_t i = g * RT_PKW;
-      packet_rays<any>(v, s.single, &rays[i], uint32_t(std::min<size_t>(RT_PKW, n - i)), any ? nullptr : hits + i,
-                       any ? occ + i : nullptr);
+      if (g >= blocks) {
+        const size_t i = in_rows + (g - blocks) * RT_PKW;
+        packet_rays<any>(v, s.single, &rays[i], uint32_t(std::min<size_t>(RT_PKW, n - i)), any ? nullptr : hits + i,
+                         any ? occ + i : nullptr);
+        continue;
+      }
+      const size_t x0 = (g % block_cols) * kBlockW, y0 = (g / block_cols) * kBlockH;
+      RtRay lane_rays[RT_PKW];
+      RtHit lane_hits[RT_PKW];
+      uint8_t lane_occ[RT_PKW];
+      size_t at[RT_PKW];
+      uint32_t lanes = 0;
+      for (size_t y = y0; y < std::min(y0 + kBlockH, rows); ++y)
+        for (size_t x = x0; x < std::min(x0 + kBlockW, row_width); ++x) {
+          at[lanes] = y * row_width + x;
+          lane_rays[lanes++] = rays[y * row_width + x];
+        }
+      packet_rays<any>(v, s.single, lane_rays, lanes, any ? nullptr : lane_hits, any ? lane_occ : nullptr);
+      for (uint32_t l = 0; l < lanes; ++l) {
+        if (any)
+          occ[at[l]] = lane_occ[l];
+        else
+          hits[at[l]] = lane_hits[l];
+      }
     }
   });
 }
@@ -191,11 +222,18 @@ HostTracer::HostTracer(Precision precision, int threads, Layout layout, Packets 
 
 bool HostTracer::use_packets(RaySpan rays, const RayMasks& masks) {
   const bool can = layout_ == Layout::wide && precision_ == Precision::single;
-  return choose_packets(packets_, rays, RT_PKW,
-                        !can             ? "packets walk the wide layout in float"
-                        : masks.per_ray ? "the rays have masks of their own: a packet's lanes share one"
-                                        : nullptr,
-                        walk_);
+  row_width_ = 0;
+  if (!choose_packets(packets_, rays, RT_PKW,
+                      !can             ? "packets walk the wide layout in float"
+                      : masks.per_ray ? "the rays have masks of their own: a packet's lanes share one"
+                                      : nullptr,
+                      walk_))
+    return false;
+  row_width_ = image_row_width(rays);
+  if (row_width_)
+    walk_ += ", in " + std::to_string(kBlockW) + "x" + std::to_string(kBlockH) + " pixel blocks of rows of " +
+             std::to_string(row_width_) + " rays";
+  return true;
 }
 
 std::string HostTracer::name() const {
@@ -227,7 +265,7 @@ void HostTracer::closest(RaySpan rays, std::vector<RtHit>& hits, const RayMasks&
   Timer timer;
   if (!scene_) throw Error("host tracer", "no scene set");
   if (use_packets(rays, masks)) {
-    packet_batch<0>(*scene_, threads_, rays, hits.data(), nullptr, masks);
+    packet_batch<0>(*scene_, threads_, rays, hits.data(), nullptr, masks, row_width_);
     timings_ = {timer.ms(), 0, {}};
     return;
   }
@@ -266,7 +304,7 @@ void HostTracer::occluded(RaySpan rays, std::vector<uint8_t>& occ, const RayMask
   Timer timer;
   if (!scene_) throw Error("host tracer", "no scene set");
   if (use_packets(rays, masks)) {
-    packet_batch<1>(*scene_, threads_, rays, nullptr, occ.data(), masks);
+    packet_batch<1>(*scene_, threads_, rays, nullptr, occ.data(), masks, row_width_);
     timings_ = {timer.ms(), 0, {}};
     return;
   }

@@ -64,7 +64,10 @@ class HostTracer : public Tracer {
   Layout layout_;
   Packets packets_;
   const SceneBuffers* scene_ = nullptr;
-  /// Decides how to walk a batch (sets walk_); true: as packets.
+  /// The row width of the batch use_packets last chose packets for, when it is laid out as
+  /// image rows (its packets are then pixel blocks); 0 otherwise.
+  size_t row_width_ = 0;
+  /// Decides how to walk a batch (sets walk_ and row_width_); true: as packets.
   bool use_packets(RaySpan rays, const RayMasks& masks);
 };
 

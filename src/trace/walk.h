@@ -14,6 +14,13 @@ namespace clrt {
 /// ray and within lanes / 4 degrees (2 for 8 lanes, 4 for 16) of that ray's direction. sampled: how many groups were looked at.
 double coherent_groups(RaySpan rays, size_t samples, size_t& sampled, size_t lanes);
 
+/// The row width of a batch laid out as image rows (a camera's rays in scan-line order, the
+/// ray files clrt rays and bench write): the first place where the step between neighbouring
+/// directions jumps (a row's end), checked on rays sampled over the batch (each one's
+/// neighbour a row down about as near as its neighbour in the row, and every sampled row
+/// ending in a jump). 0 when the batch does not look like rows of 16 rays or more.
+size_t image_row_width(RaySpan rays);
+
 /// Whether a batch walks as packets of `lanes` rays under `mode`, and why, in `walk`:
 /// "packets of 16 (coherent: 97% of 256 sampled groups)", "single rays (packets off)".
 /// `unsupported`: why this tracer cannot walk packets for the batch (nullptr when it can).
