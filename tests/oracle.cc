@@ -302,13 +302,16 @@ Comparison compare_with_oracle(const Oracle& oracle, const std::vector<RtRay>& r
   return c;
 }
 
-std::vector<RtRay> test_rays(const Mesh& mesh, const Aabb& wb, size_t count, uint32_t seed) {
-  // The sanitizer pass sets CLRT_TEST_RAY_SCALE (0.25): memory and undefined-behaviour checks
-  // need the code paths, not 100,000 rays of each; the rays are a prefix of the full set.
+size_t scaled_ray_count(size_t count) {
   if (const char* scale = std::getenv("CLRT_TEST_RAY_SCALE")) {
     const double f = std::atof(scale);
     if (f > 0 && f < 1) count = std::max(std::min<size_t>(count, 4000), size_t(double(count) * f));
   }
+  return count;
+}
+
+std::vector<RtRay> test_rays(const Mesh& mesh, const Aabb& wb, size_t count, uint32_t seed) {
+  count = scaled_ray_count(count);
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> uni(0.0f, 1.0f);
   std::normal_distribution<float> gauss;

@@ -94,6 +94,11 @@ Comparison compare_with_oracle(const Oracle& oracle, const std::vector<RtRay>& r
 /// The ray mix of the foundation tests: random, from inside the bounds, grazing, and
 /// axis-aligned with +0 and -0 components; seeded.
 std::vector<RtRay> test_rays(const Mesh& mesh, const Aabb& world_bounds, size_t count, uint32_t seed);
+/// How many of a suite's `count` random rays to trace: all, or in the sanitizer pass
+/// (CLRT_TEST_RAY_SCALE, 0.25) that fraction of them but at least 4,000: memory and
+/// undefined-behaviour checks need the code paths, not every ray. The rays are a prefix of
+/// the full set.
+size_t scaled_ray_count(size_t count);
 
 /// test_rays of the world's first mesh over the world's bounds, then the scene camera's rays at
 /// 320x180: the mix the layout and device comparisons trace.

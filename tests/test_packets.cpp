@@ -232,7 +232,8 @@ TEST_CASE("packets: automatic mode walks camera and shadow rays as packets, diff
 
 TEST_CASE("packets: image_row_width finds camera rays' rows, and no rows in other batches") {
   World world(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/default.json"));
-  for (auto [w, h] : {std::pair<int, int>{320, 180}, {322, 181}, {17, 40}, {400, 100}, {1280, 720}}) {
+  for (std::pair<int, int> size : {std::pair<int, int>{320, 180}, {322, 181}, {17, 40}, {400, 100}, {1280, 720}}) {
+    const int w = size.first, h = size.second;  // no structured binding: clang 14's INFO cannot capture one
     INFO(w << "x" << h);
     std::vector<RtRay> rays = camera_rays(world.scene(), w, h);
     CHECK(image_row_width(rays) == size_t(w));

@@ -50,6 +50,7 @@ SceneDesc random_scene(size_t instances, uint32_t seed) {
 }
 
 std::vector<RtRay> scene_rays(const Aabb& b, size_t n, uint32_t seed) {
+  n = test::scaled_ray_count(n);  // fewer in the sanitizer pass
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> uni(0, 1);
   std::vector<RtRay> rays;
