@@ -33,9 +33,22 @@ export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 # the ray-mix suites trace a quarter of their rays here (tests/oracle.cc test_rays); the
 # first pass of test.sh traces them all
 export CLRT_TEST_RAY_SCALE=0.25
+# The two groups run side by side, so that each one's last long suites overlap the other's
+# work instead of leaving a core idle (310 s one after the other in a fresh run); the OpenCL
+# group's report follows the other's.
+opencl_log=build-san/ctest-opencl.log
+(cd build-san && ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 ctest --output-on-failure -j2 -L '^opencl$') \
+  > "$opencl_log" 2>&1 &
+opencl_pid=$!
+plain_status=0 opencl_status=0
 (cd build-san && CLRT_TEST_FORBID_OPENCL=1 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
-  ctest --output-on-failure -j2 -LE '^opencl$' -E '^opencl_c')
-(cd build-san && ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 ctest --output-on-failure -j2 -L '^opencl$')
+  ctest --output-on-failure -j2 -LE '^opencl$' -E '^opencl_c') || plain_status=$?
+wait "$opencl_pid" || opencl_status=$?
+cat "$opencl_log"
+if [ "$plain_status" -ne 0 ] || [ "$opencl_status" -ne 0 ]; then
+  echo "sanitize_and_fuzz: the sanitizer build's suites failed (exit $plain_status, OpenCL group $opencl_status)"
+  exit 1
+fi
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1
 # Fuzzing: seeds are the corpus files, each prefixed by the byte that selects its parser (byte 4
 # for glTF, as for the glTF seeds in tests/fuzz/seeds/gltf_*); all share the same seeded minute.
