@@ -601,8 +601,9 @@ def test_devices_cached_and_listed(bunny):
     for mode in ("on", "off"):
         each = clrt.Device("host", packets=mode)
         assert_hits_equal(bunny.intersect_rays(rays, device=each), hits_as_records(hits), "packets " + mode)
-        assert re.fullmatch(r"packets of (8|16) \(packets on\)" if mode == "on" else r"single rays \(packets off\)",
-                            each.walk)
+        # camera rays come as image rows: the packets are pixel blocks of 4 columns
+        on = r"packets of (8|16) \(packets on\), in 4x(2|4) pixel blocks of rows of %d rays" % WIDTH
+        assert re.fullmatch(on if mode == "on" else r"single rays \(packets off\)", each.walk)
     clrt.clear_device_cache()  # handles keep their device
     assert_hits_equal(bunny.intersect_rays(rays, device=host), hits_as_records(hits), "after clear_device_cache")
     if cl_available():
