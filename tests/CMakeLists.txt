@@ -24,6 +24,13 @@ foreach(src ${CLRT_TEST_SOURCES})
   set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${labels_stub})
 endforeach()
 
+# The fixture "kernel_cache" (tests/warm_kernel_cache.sh): the kernel variants the device suites
+# use, built once before them; every test with the label opencl requires it (doctest_labels.cmake
+# for the doctest cases).
+add_test(NAME "opencl:kernel_cache" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/warm_kernel_cache.sh
+  $<TARGET_FILE:clrt> ${CLRT_ASSET_DIR})
+set_tests_properties("opencl:kernel_cache" PROPERTIES FIXTURES_SETUP kernel_cache LABELS opencl TIMEOUT 600)
+
 # The scheduler recipes of a split render (scripts/), checked where a Debian tool can: the
 # shell scripts with bash -n, the Slurm script for its array task id, the Kubernetes manifests
 # with python3-yaml (an Indexed Job whose completions match clrt_task.sh count).
@@ -137,7 +144,7 @@ endif()
 if(CLRT_PYTHON_BUILT AND CLRT_PYTHON_TESTABLE)
   add_test(NAME "python:pytest" COMMAND ${CLRT_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider
     ${CMAKE_SOURCE_DIR}/python/tests WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
-  set_tests_properties("python:pytest" PROPERTIES TIMEOUT 900 LABELS opencl ENVIRONMENT
+  set_tests_properties("python:pytest" PROPERTIES TIMEOUT 900 LABELS opencl FIXTURES_REQUIRED kernel_cache ENVIRONMENT
     "PYTHONPATH=$<TARGET_FILE_DIR:clrt_python>;PYTHONDONTWRITEBYTECODE=1;CLRT_BINARY=$<TARGET_FILE:clrt>;CLRT_ASSET_DIR=${CLRT_ASSET_DIR}")
 elseif(CLRT_PYTHON_BUILT)
   add_test(NAME "python:pytest" COMMAND ${CMAKE_COMMAND} -E echo "SKIPPED: ${CLRT_PYTHON_EXECUTABLE} lacks numpy or pytest")
