@@ -123,7 +123,9 @@ add_executable(clrt ${CLRT_APP_SOURCES})
 # and nlohmann's JSON (to print the benchmark's reports) and links libclrt.so, so an include
 # from src/ or a call into the internals fails its build.
 target_link_libraries(clrt PRIVATE clrt_shared CLI11::CLI11 nlohmann_json::nlohmann_json)
-set_target_properties(clrt PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+# A unity build: each of the command line's files instantiates CLI11's templates again; compiled
+# together under ASan they take 38 s of CPU instead of 118 s (test.sh builds it twice).
+set_target_properties(clrt PROPERTIES UNITY_BUILD ON INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 # clrt view's window: GLFW 3.3 and OpenGL (libglfw3-dev, libgl-dev). Without them the command
 # stays and says in one line that this build has no window.
 find_package(glfw3 3.3 CONFIG QUIET)

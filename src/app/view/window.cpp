@@ -371,7 +371,7 @@ std::string camera_json(const CameraView& c) {
          ", \"fov_y\": " + fov + "}";
 }
 
-double median(std::vector<double> v) {
+double upper_median(std::vector<double> v) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
   return v[v.size() / 2];
@@ -668,8 +668,8 @@ class Window {
     std::printf("view stats: %zu frames after %d of warm-up: a new frame every %.2f ms (median; %.1f frames/s), the "
                 "worker's frame %.2f ms (median; %.2f of it in Device::render); window: upload %.3f ms and present %.3f ms a frame, events %.3f "
                 "ms a loop (medians); the window's own work %.1f%% of the time\n",
-                interval_ms_.size(), kWarmup, median(interval_ms_), 1000 / median(interval_ms_), median(frame_ms_), median(device_ms_),
-                median(upload_ms_), median(present_ms_), median(events_ms_), wall > 0 ? 100 * window_ms_ / wall : 0.0);
+                interval_ms_.size(), kWarmup, upper_median(interval_ms_), 1000 / upper_median(interval_ms_), upper_median(frame_ms_), upper_median(device_ms_),
+                upper_median(upload_ms_), upper_median(present_ms_), upper_median(events_ms_), wall > 0 ? 100 * window_ms_ / wall : 0.0);
   }
   static constexpr int kWarmup = 10;
 
