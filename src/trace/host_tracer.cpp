@@ -197,9 +197,9 @@ void packet_batch(const SceneBuffers& s, int threads, RaySpan rays, RtHit* hits,
       size_t at[RT_PKW];
       uint32_t lanes = 0;
       for (size_t y = y0; y < std::min(y0 + kBlockH, rows); ++y)
-        for (size_t x = x0; x < std::min(x0 + kBlockW, row_width); ++x) {
+        for (size_t x = x0; x < std::min(x0 + kBlockW, row_width); ++x, ++lanes) {
           at[lanes] = y * row_width + x;
-          lane_rays[lanes++] = rays[y * row_width + x];
+          lane_rays[lanes] = rays[at[lanes]];
         }
       packet_rays<any>(v, s.single, lane_rays, lanes, any ? nullptr : lane_hits, any ? lane_occ : nullptr);
       for (uint32_t l = 0; l < lanes; ++l) {

@@ -124,10 +124,9 @@ void World::decode_textures(size_t first) {
 
 void World::lay_out(size_t first) {
   size_t m = scene_.meshes.size();
-  // Arrays borrowed from a one-mesh world's BLAS hold no copy to append to: all again.
-  if (buffers_.nodes.borrowed() || buffers_.tris.borrowed() || buffers_.wide_nodes.borrowed() ||
-      buffers_.packets.borrowed())
-    first = 0;
+  // A world of one mesh traced its BLAS's own arrays (flatten_mesh borrows them): meshes added
+  // to it have no flattened copy to append to, so all are laid out again.
+  if (first == 1) first = 0;
   size_t nodes = 0, tris = 0, wide = 0, packets = 0;
   if (first > 0) {
     const Blas& b = blas_[first - 1];
@@ -197,8 +196,6 @@ void put_flat(std::vector<T>& dst, size_t at, const std::vector<T>& src, bool id
 
 void World::flatten_mesh(size_t mesh, bool append) {
   const Blas& b = blas_[mesh];
-  const uint32_t no = node_offset_[mesh], to = tri_offset_[mesh];
-  const uint32_t wo = wide_offset_[mesh], po = packet_offset_[mesh];
   if (scene_.meshes.size() == 1) {  // one mesh: borrowed (again: a rebuild brings new arrays)
     buffers_.nodes.borrow(b.nodes());
     buffers_.tris.borrow(b.triangles());
@@ -207,6 +204,8 @@ void World::flatten_mesh(size_t mesh, bool append) {
     buffers_.blas_version = next_buffer_version();
     return;
   }
+  const uint32_t no = node_offset_[mesh], to = tri_offset_[mesh];
+  const uint32_t wo = wide_offset_[mesh], po = packet_offset_[mesh];
   if (append && (buffers_.nodes.size() != no || buffers_.tris.size() != to || buffers_.wide_nodes.size() != wo ||
                  buffers_.packets.size() != po))
     throw Error(scene_.path, "internal: mesh arrays appended out of order");
