@@ -313,8 +313,8 @@ size_t scaled_ray_count(size_t count) {
 std::vector<RtRay> test_rays(const Mesh& mesh, const Aabb& wb, size_t count, uint32_t seed) {
   count = scaled_ray_count(count);
   std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> uni(0.0f, 1.0f);
-  std::normal_distribution<float> gauss;
+  test::Uniform<float> uni(0.0f, 1.0f);
+  test::Normal<float> gauss;
   Vec3 lo = wb.min, ext = wb.extent();
   float diag = length(ext);
   auto inside = [&] { return Vec3{lo.x + uni(rng) * ext.x, lo.y + uni(rng) * ext.y, lo.z + uni(rng) * ext.z}; };

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "random.h"
 #include "world/world.h"
 
 namespace clrt::test {

@@ -126,7 +126,7 @@ TEST_CASE("api: instances, per-frame transforms and vertices: the same hits as a
   Mesh box = test::box_mesh({-1, -1, -1}, {1, 1, 1}, 4);
   Arrays sa = arrays_of(sphere), ba = arrays_of(box);
   std::mt19937 rng(11);
-  std::uniform_real_distribution<double> u(-6, 6);
+  test::Uniform<double> u(-6, 6);
   auto placement = [&](int i) {
     return Mat4::translate({u(rng), u(rng), u(rng)}) * Mat4::rotate({1, 2, 3}, 37.0 * i) *
            Mat4::scale({0.5 + 0.1 * i, 1, i % 3 == 0 ? -0.7 : 0.7});  // mirrored ones too

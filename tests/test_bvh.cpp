@@ -92,7 +92,7 @@ void check_blas(const Mesh& mesh, BuildQuality quality = BuildQuality::medium) {
 
 Mesh grid_mesh(int n, uint32_t seed) {
   std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> jitter(-0.2f, 0.2f);
+  test::Uniform<float> jitter(-0.2f, 0.2f);
   Mesh m;
   m.name = "grid";
   for (int y = 0; y <= n; ++y)
@@ -106,6 +106,32 @@ Mesh grid_mesh(int n, uint32_t seed) {
 }
 
 }  // namespace
+
+TEST_CASE("random: the tests' uniform and normal numbers are the standard library's, bit for bit") {
+  // tests/random.h stands in for std::uniform_real_distribution and std::normal_distribution,
+  // so that every seeded test draws the rays it drew with the library
+  std::mt19937 lib(7), ours(7);
+  std::uniform_real_distribution<float> lib_f(0.02f, 0.9f);
+  std::uniform_real_distribution<double> lib_d(-1.5, 4.0);
+  std::normal_distribution<double> lib_n;
+  std::normal_distribution<float> lib_nf(0.5f, 2.0f);
+  test::Uniform<float> ours_f(0.02f, 0.9f);
+  test::Uniform<double> ours_d(-1.5, 4.0);
+  test::Normal<double> ours_n;
+  test::Normal<float> ours_nf(0.5f, 2.0f);
+  size_t differ = 0;
+  for (int i = 0; i < 200000; ++i) {
+    float a = lib_f(lib), b = ours_f(ours);
+    double c = lib_d(lib), d = ours_d(ours), e = lib_n(lib), f = ours_n(ours);
+    float g = lib_nf(lib), h = ours_nf(ours);
+    differ += std::memcmp(&a, &b, sizeof a) != 0;
+    differ += std::memcmp(&c, &d, sizeof c) != 0;
+    differ += std::memcmp(&e, &f, sizeof e) != 0;
+    differ += std::memcmp(&g, &h, sizeof g) != 0;
+  }
+  CHECK(differ == 0);
+  CHECK(lib() == ours());  // and the engines stand at the same place
+}
 
 TEST_CASE("BLAS invariants on real meshes") {
   for (const char* f : {"bunny.obj", "armadillo.obj", "dragon_871k.obj"}) {
@@ -148,7 +174,7 @@ TEST_CASE("refit after deformation matches the boxes of a fresh build's triangle
   Mesh m = grid_mesh(60, 7);
   Blas b = Blas::build(m);
   std::mt19937 rng(3);
-  std::uniform_real_distribution<float> wobble(-0.5f, 0.5f);
+  test::Uniform<float> wobble(-0.5f, 0.5f);
   for (Vec3& p : m.positions) p.y += wobble(rng);
   b.refit(m);
   std::vector<uint32_t> order;
@@ -172,7 +198,7 @@ TEST_CASE("refit after deformation matches the boxes of a fresh build's triangle
 
 TEST_CASE("TLAS builders: invariants over random instance boxes") {
   std::mt19937 rng(11);
-  std::uniform_real_distribution<float> pos(-100, 100), size(0.1f, 5);
+  test::Uniform<float> pos(-100, 100), size(0.1f, 5);
   for (size_t n : {1u, 2u, 3u, 17u, 256u, 10000u}) {
     std::vector<Aabb> boxes(n);
     for (Aabb& b : boxes) {
@@ -222,7 +248,7 @@ uint32_t morton_by_definition(double x, double y, double z) {
 /// Boxes scattered in a slab, with repeats (equal codes), empty, NaN and infinite ones.
 std::vector<Aabb> scattered_boxes(size_t n, uint32_t seed) {
   std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> u(-3.0f, 5.0f), size(0.0f, 0.05f);
+  test::Uniform<float> u(-3.0f, 5.0f), size(0.0f, 0.05f);
   std::vector<Aabb> boxes(n);
   for (size_t i = 0; i < n; ++i) {
     if (i % 97 == 5) continue;  // empty

@@ -97,7 +97,7 @@ SceneDesc instanced_scene() {
   s.meshes = {uv_sphere(16, 24), wave_grid(32)};
   s.frame_patterns.assign(s.meshes.size(), "");
   std::mt19937 rng(77);
-  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  test::Uniform<double> uni(0.0, 1.0);
   for (int i = 0; i < 50; ++i) {
     Instance inst;
     inst.mesh = uint32_t(i % 2);

@@ -28,12 +28,13 @@ std::vector<RtRay> edge_rays(const SceneDesc& scene, uint32_t seed) {
   Aabb b = scene.world_bounds();
   Vec3 c = (b.min + b.max) * 0.5f, e = b.max - b.min;
   std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  test::Uniform<float> u(-1.0f, 1.0f);
   std::vector<RtRay> rays;
   auto add = [&](Vec3 o, Vec3 d, float tmin = 0.0f, float tmax = INFINITY) {
     rays.push_back(RtRay{o.x, o.y, o.z, tmin, d.x, d.y, d.z, tmax});
   };
-  for (int k = 0; k < 20000; ++k) {
+  const int count = int(test::scaled_ray_count(20000));
+  for (int k = 0; k < count; ++k) {
     Vec3 o{c.x - 1.5f * e.x, c.y + 0.4f * u(rng) * e.y, c.z + 0.4f * u(rng) * e.z};
     Vec3 target{c.x + 0.4f * u(rng) * e.x, c.y + 0.4f * u(rng) * e.y, c.z + 0.4f * u(rng) * e.z};
     Vec3 d = target - o;
@@ -50,14 +51,14 @@ std::vector<RtRay> edge_rays(const SceneDesc& scene, uint32_t seed) {
     add(o, d, 0.0f, k % 5 == 0 ? 0.5f * e.x : INFINITY);  // some short rays
   }
   add(Vec3{INFINITY, 0, 0}, Vec3{1, 0, 0});
-  return rays;  // 20000 + a few: not a multiple of 8
+  return rays;  // 20000 (5000 in the sanitizer pass) + a few: not a multiple of 8
 }
 
-/// Camera rays of the scene and the bench's shadow and diffuse rays from their hits.
-std::vector<std::vector<RtRay>> bench_sets(const World& world) {
+/// Camera rays of the scene at w x h and the bench's shadow and diffuse rays from their hits.
+std::vector<std::vector<RtRay>> bench_sets(const World& world, int w = 320, int h = 180) {
   RaySet cam;
   cam.kind = "camera";
-  cam.rays = camera_rays(world.scene(), 320, 180);
+  cam.rays = camera_rays(world.scene(), w, h);
   HostTracer ref(Precision::dual);
   ref.set_scene(world.buffers());
   ref.closest_exact(cam.rays, cam.ref);
@@ -114,7 +115,9 @@ void check_world(const World& world, const std::string& what, ClTracer* cl = nul
   size_t n = compare_modes(world, test::mixed_rays(world, 30000, 11), what + ", mixed rays", cl);
   n += compare_modes(world, edge_rays(world.scene(), 12), what + ", edge rays", cl);
   const char* kinds[] = {"camera", "shadow", "diffuse"};
-  std::vector<std::vector<RtRay>> sets = bench_sets(world);
+  // 320x180 camera rays, a quarter of them (160x90) in the sanitizer pass
+  const bool scaled = test::scaled_ray_count(320 * 180) < 320 * 180;
+  std::vector<std::vector<RtRay>> sets = scaled ? bench_sets(world, 160, 90) : bench_sets(world);
   for (size_t k = 0; k < sets.size(); ++k) n += compare_modes(world, sets[k], what + ", " + kinds[k] + " rays", cl);
   MESSAGE(what << ": " << n << " rays, every packet mode bit for bit the single-ray walk");
 }
@@ -144,7 +147,7 @@ TEST_CASE("packets: mirrored, sheared, rotated and tiny instances, whose object-
   s.path = "transformed instances";
   s.frame_patterns.assign(s.meshes.size(), "");
   std::mt19937 rng(5);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  test::Uniform<double> u(-1.0, 1.0);
   Mat4 shear;
   shear(0, 1) = 0.8, shear(1, 0) = -0.5, shear(2, 1) = 0.3;
   for (int i = 0; i < 64; ++i) {

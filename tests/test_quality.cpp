@@ -35,7 +35,7 @@ SceneDesc one_mesh_scene(Mesh mesh) {
 /// the long ones) and c = a + 0.1 to 0.2 off both.
 Mesh slivers(int n, uint32_t seed) {
   std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  test::Uniform<float> u(-1.0f, 1.0f);
   Mesh m;
   m.name = "slivers";
   for (int i = 0; i < n; ++i) {

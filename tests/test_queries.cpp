@@ -127,7 +127,7 @@ SceneDesc instances_scene(bool masks) {
   s.path = "transformed instances";
   s.frame_patterns.assign(s.meshes.size(), "");
   std::mt19937 rng(11);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  test::Uniform<double> u(-1.0, 1.0);
   Mat4 shear;
   shear(0, 1) = 0.8, shear(1, 0) = -0.5, shear(2, 1) = 0.3;
   for (int i = 0; i < 48; ++i) {
@@ -159,7 +159,7 @@ std::vector<RtRay> through_rays(const World& w, size_t count, uint32_t seed) {
   std::vector<RtRay> rays = test::test_rays(w.scene().meshes[0], w.scene().world_bounds(), count, seed);
   Aabb b = w.scene().world_bounds();
   std::mt19937 rng(seed + 1);
-  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  test::Uniform<float> u(0.0f, 1.0f);
   for (size_t k = 0; k < count; ++k) {
     Vec3 p{b.min.x + u(rng) * (b.max.x - b.min.x), b.min.y + u(rng) * (b.max.y - b.min.y),
            b.min.z + u(rng) * (b.max.z - b.min.z)};
@@ -417,7 +417,7 @@ void sure_points(const test::Oracle& o, size_t count, uint32_t seed, std::vector
   Vec3d lo{b.min.x, b.min.y, b.min.z}, hi{b.max.x, b.max.y, b.max.z};
   Vec3d pad = (hi - lo) * 0.1;
   std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
+  test::Uniform<double> u(0.0, 1.0);
   while (truth.size() < count) {
     Vec3d p{lo.x - pad.x + u(rng) * (hi.x - lo.x + 2 * pad.x), lo.y - pad.y + u(rng) * (hi.y - lo.y + 2 * pad.y),
             lo.z - pad.z + u(rng) * (hi.z - lo.z + 2 * pad.z)};
@@ -477,7 +477,7 @@ TEST_CASE("queries: rays in double precision far from the origin keep their digi
   // rays that reach the bunny 1e7 units from their origin: a float origin there is off by
   // about 0.5, a double one by about 1e-9
   std::mt19937 rng(2);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
+  test::Uniform<double> u(0.0, 1.0);
   const SceneInfo info = scene.info();
   std::vector<RayD> rays;
   for (int i = 0; i < 300; ++i) {
@@ -531,7 +531,7 @@ TEST_CASE("queries: host:double moves its rays with the instances' double matric
   scene.update();
   test::Oracle oracle(scene.impl().built("test"));
   std::mt19937 rng(3);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
+  test::Uniform<double> u(0.0, 1.0);
   std::vector<RtRay> rays;
   std::vector<RayD> exact;
   for (int i = 0; i < 400; ++i) {

@@ -144,7 +144,7 @@ Hit traverse(const BuiltTree& t, const Mesh& m, const Ray& r) {
 /// Rays from around the mesh: half aimed at random triangles' centroids, half at random points.
 std::vector<Ray> random_rays(const Mesh& m, const Aabb& bounds, size_t count, uint32_t seed) {
   std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> unit(0, 1);
+  test::Uniform<double> unit(0, 1);
   const Vec3d lo{bounds.min}, ext = Vec3d{bounds.max} - lo;
   auto point = [&](double grow) {
     return lo - ext * (grow / 2) + Vec3d{ext.x * unit(rng), ext.y * unit(rng), ext.z * unit(rng)} * (1 + grow);
@@ -225,7 +225,7 @@ TEST_CASE("reinsertion keeps duplicated references and leaf boxes as given") {
     if (t.nodes[i].count > 0) leaves.push_back(i);
   std::vector<uint32_t> order;
   std::mt19937 rng(9);
-  std::uniform_real_distribution<float> margin(0, 0.05f);
+  test::Uniform<float> margin(0, 0.05f);
   for (size_t j = 0; j < leaves.size(); ++j) {
     RtNode& n = t.nodes[leaves[j]];
     const uint32_t first = uint32_t(order.size());

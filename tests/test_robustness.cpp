@@ -134,7 +134,7 @@ Mesh baked(Mesh mesh, const Mat4& m) {
 
 /// Uniformly distributed unit vector.
 Vec3d random_unit(std::mt19937& rng) {
-  std::normal_distribution<double> g;
+  test::Normal<double> g;
   for (;;) {
     Vec3d v{g(rng), g(rng), g(rng)};
     double l = length(v);
@@ -199,7 +199,7 @@ void require_all_hit(Runners& runners, const std::vector<RtRay>& rays, const std
 /// directions of random length (0.05 to 3); seeded.
 std::vector<RtRay> rays_from_inside(Vec3d center, double max_radius, size_t n, uint32_t seed) {
   std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> uni(0, 1);
+  test::Uniform<double> uni(0, 1);
   std::vector<RtRay> rays;
   rays.reserve(n);
   for (size_t i = 0; i < n; ++i) {
@@ -213,7 +213,7 @@ std::vector<RtRay> rays_from_inside(Vec3d center, double max_radius, size_t n, u
 /// point inside it; every fourth ray bounded (tmax 0.5 to 1.5); seeded.
 std::vector<RtRay> box_rays(const Aabb& b, size_t n, uint32_t seed) {
   std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> uni(0, 1);
+  test::Uniform<double> uni(0, 1);
   Vec3d lo{b.min}, ext{b.extent()};
   auto at = [&](double grow) {
     return Vec3d{lo.x + ext.x * (uni(rng) * (1 + 2 * grow) - grow),
@@ -260,7 +260,7 @@ namespace {
 /// aimed at p from 2 fan radii away in float.
 void aim_at(const Vec3& p, const std::vector<Vec3d>& normals, const Vec3d& up, float radius, int tilted,
             std::mt19937& rng, std::vector<RtRay>& rays) {
-  std::uniform_real_distribution<double> uni(0, 1);
+  test::Uniform<double> uni(0, 1);
   auto crosses = [&](const Vec3d& d) {
     for (const Vec3d& n : normals)
       if (!(dot(d, n) < -0.02)) return false;
@@ -281,7 +281,7 @@ void aim_at(const Vec3& p, const std::vector<Vec3d>& normals, const Vec3d& up, f
 
 TEST_CASE("watertight: rays at the shared centre vertex and along the shared edges of triangle fans" * doctest::test_suite("opencl")) {
   std::mt19937 rng(5);
-  std::uniform_real_distribution<float> uni(0.02f, 0.9f);
+  test::Uniform<float> uni(0.02f, 0.9f);
   const Mat4 tilt = Mat4::rotate({1, 2, 3}, 37);
   struct Placement {
     const char* what;
@@ -359,7 +359,7 @@ struct SelfHits {
 SelfHits self_hits(const World& world, Tracer& tracer, const std::vector<RtRay>& primary, double scale,
                    uint32_t seed) {
   std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> uni(0, 1);
+  test::Uniform<double> uni(0, 1);
   SelfHits r;
   r.primary = primary.size();
   std::vector<RtHit> hits;
@@ -420,7 +420,7 @@ SelfHits self_hits(const World& world, Tracer& tracer, const std::vector<RtRay>&
 /// 16 random triangles of size about `scale` around offsets of about 2 `scale` (or around
 /// the origin, for an instance to move there); none is thin.
 Mesh random_triangles(double scale, bool centred, std::mt19937& rng) {
-  std::uniform_real_distribution<double> uni(0, 1);
+  test::Uniform<double> uni(0, 1);
   Mesh m;
   m.name = "triangles";
   while (m.triangle_count() < 16) {
@@ -441,7 +441,7 @@ Mesh random_triangles(double scale, bool centred, std::mt19937& rng) {
 
 /// 64 rays at random interior points of every triangle, from about 3 `scale` away.
 std::vector<RtRay> primary_rays(const World& world, double scale, std::mt19937& rng) {
-  std::uniform_real_distribution<double> uni(0, 1);
+  test::Uniform<double> uni(0, 1);
   std::vector<RtRay> rays;
   for (uint32_t inst = 0; inst < world.scene().instances.size(); ++inst)
     for (uint32_t p = 0; p < world.scene().meshes[world.scene().instances[inst].mesh].triangle_count(); ++p) {
@@ -469,7 +469,7 @@ TEST_CASE(
     for (int k = -8; k <= 8; ++k) {
       double scale = std::pow(10.0, k);
       std::mt19937 rng(uint32_t(1000 + k));
-      std::uniform_real_distribution<double> uni(0, 1);
+      test::Uniform<double> uni(0, 1);
       SceneDesc scene;
       if (instanced) {
         Vec3d offset{(1 + uni(rng)) * scale, -(1 + uni(rng)) * scale, (1 + 2 * uni(rng)) * scale};
@@ -529,7 +529,7 @@ float signed_zero(std::mt19937& rng) { return rng() & 1 ? 0.0f : -0.0f; }
 /// its triangle's plane), where a hit at t = 0 is the ill-conditioned self-intersection of
 /// the self-intersection case; tmin, a little above 0, leaves it out.
 std::vector<RtRay> node_face_rays(const std::vector<RtNode>& nodes, size_t n, float tmin, std::mt19937& rng) {
-  std::uniform_real_distribution<float> uni(0.0f, 1.0f);
+  test::Uniform<float> uni(0.0f, 1.0f);
   std::vector<RtRay> rays;
   for (size_t i = 0; i < n; ++i) {
     Aabb b = node_box(nodes[rng() % nodes.size()]);
@@ -565,7 +565,7 @@ std::vector<RtRay> node_face_rays(const std::vector<RtNode>& nodes, size_t n, fl
 /// plane (y and d.y +-0), and crossing it exactly at vertices, on the quads' edges and
 /// diagonals (as exactly as float allows), vertically (d.x, d.z +-0) and tilted.
 std::vector<RtRay> flat_grid_rays(int n, size_t count, std::mt19937& rng) {
-  std::uniform_real_distribution<float> uni(0.0f, 1.0f);
+  test::Uniform<float> uni(0.0f, 1.0f);
   std::vector<RtRay> rays;
   for (size_t i = 0; i < count; ++i) {
     int x = int(rng() % uint32_t(n + 1)), z = int(rng() % uint32_t(n + 1));
@@ -607,7 +607,7 @@ std::vector<RtRay> flat_grid_rays(int n, size_t count, std::mt19937& rng) {
 /// Rays in the plane x - y = 4 of the diagonal quad (4,0,-1) (5,1,-1) (5,1,1) (4,0,1), exactly:
 /// origins (4 + t, t, z) with dyadic t and directions (a, a, dz).
 std::vector<RtRay> diagonal_plane_rays(size_t count, std::mt19937& rng) {
-  std::uniform_real_distribution<float> uni(-1.5f, 1.5f);
+  test::Uniform<float> uni(-1.5f, 1.5f);
   std::vector<RtRay> rays;
   for (size_t i = 0; i < count; ++i) {
     float t = float(int(rng() % 193) - 32) / 64.0f, a = uni(rng);
@@ -638,7 +638,7 @@ std::vector<RtRay> triangle_plane_rays(const Mesh& mesh, size_t count, std::mt19
 /// Rays with axis-aligned directions whose other components are +-0, from outside a box
 /// and from inside it; every other one starts on a coordinate plane of a mesh vertex.
 std::vector<RtRay> axis_rays(const Aabb& b, const Mesh& mesh, size_t count, std::mt19937& rng) {
-  std::uniform_real_distribution<float> uni(-0.1f, 1.1f);
+  test::Uniform<float> uni(-0.1f, 1.1f);
   std::vector<RtRay> rays;
   Vec3 ext = b.extent();
   for (size_t i = 0; i < count; ++i) {
@@ -769,7 +769,7 @@ TEST_CASE(
             std::find(planes.begin(), planes.end(), std::make_pair(axis, v)) == planes.end())
           planes.emplace_back(axis, v);
   }
-  std::uniform_real_distribution<float> uni(-0.9f, 0.9f);
+  test::Uniform<float> uni(-0.9f, 0.9f);
   std::vector<RtRay> inside;
   for (const auto& [axis, v] : planes)
     for (int j = 0; j < 32; ++j) {
@@ -840,9 +840,9 @@ TEST_CASE(
   for (World& world : worlds) {
     // Valid rays from around the scene into it; each spoiled in every way in turn.
     std::mt19937 rng(31);
-    std::uniform_real_distribution<double> uni(0, 1);
+    test::Uniform<double> uni(0, 1);
     std::vector<RtRay> valid, spoiled;
-    for (size_t i = 0; i < (size_t(1) << 17); ++i) {
+    for (size_t i = 0; i < test::scaled_ray_count(size_t(1) << 17); ++i) {
       Vec3d o = random_unit(rng) * 4.0, p = random_unit(rng) * std::cbrt(uni(rng));
       valid.push_back(make_ray(Vec3(o), Vec3(p - o)));
     }
@@ -1005,7 +1005,7 @@ void aim_down_at(const Vec3& p, int tilted, std::mt19937& rng, std::vector<RtRay
 TEST_CASE(
     "degenerate geometry: zero-area and needle and non-finite triangles build and trace like the oracle" * doctest::test_suite("opencl")) {
   std::mt19937 rng(41);
-  std::uniform_real_distribution<float> uni(0.0f, 1.0f);
+  test::Uniform<float> uni(0.0f, 1.0f);
   Mesh m;
   m.name = "degenerate";
   std::vector<uint32_t> zero_area, non_finite, needles;
@@ -1121,7 +1121,7 @@ TEST_CASE(
 TEST_CASE(
     "degenerate geometry: 10000 triangles at one centroid and a geometric chain build within RT_MAX_DEPTH" * doctest::test_suite("opencl")) {
   std::mt19937 rng(43);
-  std::uniform_real_distribution<double> uni(0, 1);
+  test::Uniform<double> uni(0, 1);
   const Vec3d c{0.3, -0.2, 0.7}, cb{0.5, 0.25, -0.75};
   Mesh same;
   same.name = "same-centroid";
@@ -1541,7 +1541,7 @@ TEST_CASE("degenerate geometry: worlds with no instances or only instances of em
 
 TEST_CASE("huge coordinates: triangles of size and distance 1e10 to 1e18 are hit" * doctest::test_suite("opencl")) {
   std::mt19937 rng(91);
-  std::uniform_real_distribution<double> uni(0.1, 0.8);
+  test::Uniform<double> uni(0.1, 0.8);
   std::string table[Runners::count];
   size_t total_misses[Runners::count] = {};
   for (int e = 10; e <= 18; ++e) {

@@ -18,7 +18,7 @@ namespace {
 
 /// Random affine transform: rotation, non-uniform scale, optional shear and mirror.
 Mat4 random_transform(std::mt19937& rng, double extent) {
-  std::uniform_real_distribution<double> uni(0, 1);
+  test::Uniform<double> uni(0, 1);
   Vec3d axis{uni(rng) - 0.5, uni(rng) - 0.5, uni(rng) - 0.5};
   if (!(length(axis) > 1e-3)) axis = {0, 1, 0};
   Vec3d s{0.3 + 2.5 * uni(rng), 0.3 + 2.5 * uni(rng), 0.3 + 2.5 * uni(rng)};
@@ -52,7 +52,7 @@ SceneDesc random_scene(size_t instances, uint32_t seed) {
 std::vector<RtRay> scene_rays(const Aabb& b, size_t n, uint32_t seed) {
   n = test::scaled_ray_count(n);  // fewer in the sanitizer pass
   std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> uni(0, 1);
+  test::Uniform<float> uni(0, 1);
   std::vector<RtRay> rays;
   Vec3 ext = b.extent();
   for (size_t i = 0; i < n; ++i) {
@@ -114,7 +114,7 @@ TEST_CASE("TLAS: instance world boxes contain their transformed BLAS") {
 TEST_CASE("animation: set_time rebuilds the TLAS exactly as a fresh build of that frame") {
   SceneDesc s = random_scene(120, 9);
   std::mt19937 rng(5);
-  std::uniform_real_distribution<double> uni(0, 1);
+  test::Uniform<double> uni(0, 1);
   for (Instance& i : s.instances) {
     i.motion.spin_axis = {uni(rng), 1, uni(rng)};
     i.motion.spin_deg_per_s = 90 * uni(rng);
