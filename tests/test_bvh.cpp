@@ -2,7 +2,9 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
+#include <fstream>
 #include <random>
 
 #include "bvh/blas.h"
@@ -20,7 +22,7 @@ namespace {
 
 /// Checks the flat-tree invariants: every primitive of `order` in exactly one leaf, children
 /// inside their parents, primitive boxes inside their leaves, depth within the stack.
-void check_tree(const std::vector<RtNode>& nodes, const std::vector<Aabb>& prim_boxes,
+void check_tree(const BigVector<RtNode>& nodes, const std::vector<Aabb>& prim_boxes,
                 const std::vector<uint32_t>& order, size_t expected_prims) {
   REQUIRE(!nodes.empty());
   std::vector<int> seen(order.size(), 0);
@@ -133,6 +135,46 @@ TEST_CASE("random: the tests' uniform and normal numbers are the standard librar
   CHECK(lib() == ours());  // and the engines stand at the same place
 }
 
+TEST_CASE("BigVector: arrays of 2 MB or more start on a 2 MB boundary, advised as huge pages, and keep their elements") {
+  // the BVH arrays' allocator (core/big_array.h): whole 2 MB pages of their own, so that an
+  // array under 4 MB gets huge pages too; smaller blocks and every block under ASan: operator new
+  BigVector<RtWideNode> v;
+  std::vector<RtWideNode> want;
+  for (uint32_t i = 0; i < 40000; ++i) {  // 10 MB, grown through every size class
+    RtWideNode n{};
+    n.child[0] = i;
+    n.min_x[3] = float(i);
+    v.push_back(n);
+    want.push_back(n);
+    if (v.capacity() * sizeof(RtWideNode) >= (size_t(2) << 20) && BigAllocator<RtWideNode>::maps(v.capacity() * sizeof(RtWideNode)))
+      REQUIRE(reinterpret_cast<uintptr_t>(v.data()) % (uintptr_t(2) << 20) == 0);
+    else
+      REQUIRE(reinterpret_cast<uintptr_t>(v.data()) % alignof(RtWideNode) == 0);
+  }
+  CHECK(std::memcmp(v.data(), want.data(), want.size() * sizeof(RtWideNode)) == 0);
+  if (!BigAllocator<RtWideNode>::maps(v.capacity() * sizeof(RtWideNode))) {
+    MESSAGE("under AddressSanitizer: BigVector takes operator new's blocks, so the sanitizer sees them");
+    return;
+  }
+  // the kernel's record of the mapping: "hg" (MADV_HUGEPAGE) in its VmFlags, where the kernel has THP
+  std::ifstream smaps("/proc/self/smaps");
+  const uintptr_t at = reinterpret_cast<uintptr_t>(v.data());
+  std::string line;
+  bool inside = false, advised = false, found = false;
+  while (std::getline(smaps, line)) {
+    unsigned long lo = 0, hi = 0;
+    if (std::sscanf(line.c_str(), "%lx-%lx ", &lo, &hi) == 2 && line.find(':') > line.find(' ')) {
+      inside = lo <= at && at < hi;
+      found = found || inside;
+    } else if (inside && line.rfind("VmFlags:", 0) == 0) {
+      advised = line.find(" hg") != std::string::npos;
+    }
+  }
+  REQUIRE(found);
+  if (std::ifstream("/sys/kernel/mm/transparent_hugepage/enabled"))
+    CHECK_MESSAGE(advised, "the array's mapping is not advised as huge pages");
+}
+
 TEST_CASE("BLAS invariants on real meshes") {
   for (const char* f : {"bunny.obj", "armadillo.obj", "dragon_871k.obj"}) {
     Mesh m = load_obj(test::cached_mesh(f), f);
@@ -220,7 +262,7 @@ TEST_CASE("BLAS from stored arrays: a node with two parents (a graph, not a tree
   Mesh m = test::height_grid(8, [](double x, double z) { return 0.1 * x * z; });
   Blas b = Blas::build(m);
   CHECK_NOTHROW(Blas::from_arrays(b.nodes(), b.triangles(), b.wide(), m.triangle_count(), "ok.clrt"));
-  std::vector<RtNode> chain(60, b.nodes()[0]);
+  BigVector<RtNode> chain(60, b.nodes()[0]);
   for (uint32_t i = 0; i + 2 < chain.size(); ++i) chain[i].left_first = i + 1, chain[i].count = 0;
   for (size_t i = chain.size() - 2; i < chain.size(); ++i) chain[i].left_first = 0, chain[i].count = 1;
   try {

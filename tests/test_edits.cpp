@@ -291,8 +291,8 @@ TEST_CASE("edits: the camera, lights, sky and materials do no BVH work, a transf
   // An added instance: the TLAS alone. An added mesh: its BLAS alone, appended to the others'
   // arrays, which keep their contents; then the TLAS.
   const SceneBuffers& b = w.buffers();
-  const std::vector<RtWideNode> wide_before(b.wide_nodes.begin(), b.wide_nodes.end());
-  const std::vector<RtTriPacket> packets_before(b.packets.begin(), b.packets.end());
+  const BigVector<RtWideNode> wide_before(b.wide_nodes.begin(), b.wide_nodes.end());
+  const BigVector<RtTriPacket> packets_before(b.packets.begin(), b.packets.end());
   for (const char* what : {"added instance", "added mesh"}) {
     INFO(what);
     auto before = versions();

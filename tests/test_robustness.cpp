@@ -528,7 +528,7 @@ float signed_zero(std::mt19937& rng) { return rng() & 1 ? 0.0f : -0.0f; }
 /// (the other components +-0). Such an origin may lie on a triangle (a flat box's face is
 /// its triangle's plane), where a hit at t = 0 is the ill-conditioned self-intersection of
 /// the self-intersection case; tmin, a little above 0, leaves it out.
-std::vector<RtRay> node_face_rays(const std::vector<RtNode>& nodes, size_t n, float tmin, std::mt19937& rng) {
+std::vector<RtRay> node_face_rays(const BigVector<RtNode>& nodes, size_t n, float tmin, std::mt19937& rng) {
   test::Uniform<float> uni(0.0f, 1.0f);
   std::vector<RtRay> rays;
   for (size_t i = 0; i < n; ++i) {

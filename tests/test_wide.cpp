@@ -239,8 +239,8 @@ TEST_CASE("compressed nodes: decoded child boxes contain the wide node's, same c
   for (const char* f : {"bunny.obj", "dragon_871k.obj"}) {
     SceneDesc s = load_scene(test::cached_mesh(f));
     Blas b = Blas::build(s.meshes[0]);
-    const std::vector<RtWideNode>& w = b.wide().nodes;
-    std::vector<RtQuantNode> q(w.size());
+    const BigVector<RtWideNode>& w = b.wide().nodes;
+    BigVector<RtQuantNode> q(w.size());
     quantize_wide(w.data(), 0, w.size(), q);
     size_t lanes = 0, outside = 0, wrong = 0;
     double growth = 0;

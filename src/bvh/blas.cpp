@@ -93,7 +93,7 @@ void Blas::collapse(int threads) {
   collapse_ms_ = timer.ms();
 }
 
-Blas Blas::from_arrays(std::vector<RtNode> nodes, std::vector<RtTriangle> tris, WideTree wide,
+Blas Blas::from_arrays(BigVector<RtNode> nodes, BigVector<RtTriangle> tris, WideTree wide,
                        size_t mesh_triangles, const std::string& where, BuildQuality quality) {
   for (const RtTriangle& t : tris)
     if (t.prim_id >= mesh_triangles) throw Error(where, "triangle refers to a primitive outside its mesh");

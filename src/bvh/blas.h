@@ -18,7 +18,7 @@ class Blas {
   /// arrays: child pairs in range and after their parent, leaves inside the triangle array,
   /// prim ids below mesh_triangles, depth within RT_MAX_DEPTH. Throws Error(where, ...).
   /// The wide arrays are checked by validate_wide.
-  static Blas from_arrays(std::vector<RtNode> nodes, std::vector<RtTriangle> tris, WideTree wide,
+  static Blas from_arrays(BigVector<RtNode> nodes, BigVector<RtTriangle> tris, WideTree wide,
                           size_t mesh_triangles, const std::string& where,
                           BuildQuality quality = BuildQuality::medium);
 
@@ -26,8 +26,8 @@ class Blas {
   /// (series part 4); the shapes of the binary tree and of the wide layout are kept.
   void refit(const Mesh& mesh);
 
-  const std::vector<RtNode>& nodes() const { return nodes_; }
-  const std::vector<RtTriangle>& triangles() const { return tris_; }
+  const BigVector<RtNode>& nodes() const { return nodes_; }
+  const BigVector<RtTriangle>& triangles() const { return tris_; }
   /// The wide layout collapsed from the binary tree (collapse_blas).
   const WideTree& wide() const { return wide_; }
   const BuildStats& stats() const { return stats_; }
@@ -42,8 +42,8 @@ class Blas {
   }
 
  private:
-  std::vector<RtNode> nodes_;
-  std::vector<RtTriangle> tris_;
+  BigVector<RtNode> nodes_;
+  BigVector<RtTriangle> tris_;
   WideTree wide_;
   BuildStats stats_;
   BuildQuality quality_ = BuildQuality::medium;

@@ -46,7 +46,7 @@ struct Candidate {
 /// The working tree and the removal and insertion steps of Bittner et al. 2013.
 class Optimizer {
  public:
-  Optimizer(const std::vector<RtNode>& nodes, int max_depth)
+  Optimizer(const BigVector<RtNode>& nodes, int max_depth)
       : max_depth_(max_depth), stuck_(nodes.size(), 0) {
     // First touch of fresh pages dominates on virtual machines: ask for huge pages first.
     reserve_huge(nodes_, nodes.size());

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/aabb.h"
+#include "core/big_array.h"
 #include "core/build_quality.h"
 #include "rt_types.h"
 
@@ -41,7 +42,7 @@ struct BuildStats {
 };
 
 struct BuiltTree {
-  std::vector<RtNode> nodes;
+  BigVector<RtNode> nodes;
   std::vector<uint32_t> order;  ///< primitive index for each leaf slot
 };
 
@@ -75,8 +76,8 @@ void parallel_tasks(size_t count, int threads, size_t work, const std::function<
 void advise_huge_pages(const void* p, size_t bytes);
 
 /// Reserves capacity for n elements and advises huge pages for it; for large output arrays.
-template <typename T>
-void reserve_huge(std::vector<T>& v, size_t n) {
+template <typename T, typename A>
+void reserve_huge(std::vector<T, A>& v, size_t n) {
   if (v.capacity() >= n) return;
   v.reserve(n);
   advise_huge_pages(v.data() + v.size(), (v.capacity() - v.size()) * sizeof(T));
@@ -84,7 +85,7 @@ void reserve_huge(std::vector<T>& v, size_t n) {
 
 /// Nodes, leaves, depth and SAH cost of a tree rooted at node 0 of a flat array (one pass in
 /// index order when children follow their parents, else a traversal).
-BuildStats tree_stats(const std::vector<RtNode>& nodes);
+BuildStats tree_stats(const BigVector<RtNode>& nodes);
 
 /// Box of a node as an Aabb.
 inline Aabb node_box(const RtNode& n) {
@@ -101,7 +102,7 @@ inline void set_node_box(RtNode& n, const Aabb& b) {
 /// Recomputes every node box bottom-up from leaf boxes given by leaf_box(first, count)
 /// (series part 4). Relies on children having larger indices than their parents.
 template <typename LeafBox>
-void refit_tree(std::vector<RtNode>& nodes, LeafBox leaf_box) {
+void refit_tree(BigVector<RtNode>& nodes, LeafBox leaf_box) {
   for (size_t i = nodes.size(); i-- > 0;) {
     RtNode& n = nodes[i];
     if (n.count > 0) {

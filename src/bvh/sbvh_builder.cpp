@@ -199,7 +199,7 @@ class SpatialBuilder {
   }
 
   /// Writes an inner node whose children go to the next two slots of nodes; returns the first.
-  static uint32_t write_inner(std::vector<RtNode>& nodes, uint32_t index, const Box& box) {
+  static uint32_t write_inner(BigVector<RtNode>& nodes, uint32_t index, const Box& box) {
     const uint32_t first = uint32_t(nodes.size());
     nodes.resize(nodes.size() + 2);
     write(nodes[index], box, first, 0);
@@ -410,7 +410,7 @@ class SpatialBuilder {
 /// Builds t's subtree with the binned SAH builder over its references' boxes into nodes[index]
 /// and appended nodes, its leaves' references appended to order. False, with nothing
 /// written, where the binned builder would leave a reference out (a box it does not take).
-bool finish_binned(const Task& t, uint32_t index, const BuildOptions& options, std::vector<RtNode>& nodes,
+bool finish_binned(const Task& t, uint32_t index, const BuildOptions& options, BigVector<RtNode>& nodes,
                    std::vector<uint32_t>& order) {
   std::vector<Aabb> boxes(t.refs.size());
   for (size_t i = 0; i < t.refs.size(); ++i) {
@@ -492,7 +492,7 @@ BuiltTree build_spatial_sah(size_t count, const std::function<bool(size_t, Vec3*
     }
   }
   struct Part {
-    std::vector<RtNode> nodes;
+    BigVector<RtNode> nodes;
     std::vector<uint32_t> order;
     SpatialStats stats;
   };

@@ -14,7 +14,7 @@ namespace clrt {
 /// Flat TLAS: nodes rooted at 0; leaves refer to ranges of order (instance indices).
 /// Empty when there are no (non-empty) instances.
 struct Tlas {
-  std::vector<RtNode> nodes;
+  BigVector<RtNode> nodes;
   std::vector<uint32_t> order;
   double build_ms = 0;
 };

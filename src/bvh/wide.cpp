@@ -82,7 +82,7 @@ Aabb lane_box(const RtWideNode& n, int i) {
 /// The greedy choice of a wide node's lanes under inner binary node b: its two children, then
 /// the inner lane of largest surface area opened until `width` lanes or none can be opened.
 template <typename LeafLike>
-void greedy_lanes(const std::vector<RtNode>& bin, int width, LeafLike leaf_like, uint32_t b,
+void greedy_lanes(const BigVector<RtNode>& bin, int width, LeafLike leaf_like, uint32_t b,
                   std::vector<uint32_t>& lanes) {
   lanes.push_back(bin[b].left_first);
   lanes.push_back(bin[b].left_first + 1);
@@ -112,8 +112,8 @@ struct Pending {
 /// gets a fresh empty node appended to out and to todo. leaf_like(b): binary node b becomes
 /// one leaf; emit_leaf(b) returns its (first, count) in the output's units.
 template <typename LeafLike, typename EmitLeaf>
-void collapse_node(const std::vector<RtNode>& bin, int width, LeafLike& leaf_like, EmitLeaf& emit_leaf, Pending p,
-                   std::vector<RtWideNode>& out, std::vector<Pending>& todo, std::vector<uint32_t>& lanes) {
+void collapse_node(const BigVector<RtNode>& bin, int width, LeafLike& leaf_like, EmitLeaf& emit_leaf, Pending p,
+                   BigVector<RtWideNode>& out, std::vector<Pending>& todo, std::vector<uint32_t>& lanes) {
   lanes.clear();
   const RtNode& root = bin[p.binary];
   if (root.count > 0 || leaf_like(p.binary)) {
@@ -152,8 +152,8 @@ struct DivertNone {
 /// (existing) takes its root; nodes in depth-first order, children after their parents. A
 /// pending node for which divert(p) is true is left to the caller (its wide node stays empty).
 template <typename LeafLike, typename EmitLeaf, typename Divert = DivertNone>
-void collapse_subtree(const std::vector<RtNode>& bin, int width, LeafLike leaf_like, EmitLeaf emit_leaf,
-                      Pending root, std::vector<RtWideNode>& out, Divert divert = {}) {
+void collapse_subtree(const BigVector<RtNode>& bin, int width, LeafLike leaf_like, EmitLeaf emit_leaf,
+                      Pending root, BigVector<RtWideNode>& out, Divert divert = {}) {
   std::vector<Pending> todo{root};
   std::vector<uint32_t> lanes;
   while (!todo.empty()) {
@@ -175,10 +175,10 @@ constexpr size_t kParallelCollapse = 65536;
 
 /// Writes the packets of wide leaves into an array sized beforehand, from slot `next` on.
 struct PacketWriter {
-  PacketWriter(const std::vector<RtNode>& b, const std::vector<RtTriangle>& t, RtTriPacket* p, uint32_t first)
+  PacketWriter(const BigVector<RtNode>& b, const BigVector<RtTriangle>& t, RtTriPacket* p, uint32_t first)
       : bin(b), tris(t), packets(p), next(first) {}
-  const std::vector<RtNode>& bin;
-  const std::vector<RtTriangle>& tris;
+  const BigVector<RtNode>& bin;
+  const BigVector<RtTriangle>& tris;
   RtTriPacket* packets;
   uint32_t next;
   std::vector<uint32_t> slots, stack;
@@ -219,7 +219,7 @@ struct PacketWriter {
 
 }  // namespace
 
-WideTree collapse_blas(const std::vector<RtNode>& bin, const std::vector<RtTriangle>& tris, int width, int threads) {
+WideTree collapse_blas(const BigVector<RtNode>& bin, const BigVector<RtTriangle>& tris, int width, int threads) {
   WideTree t;
   check_width(width);
   if (bin.empty()) return t;
@@ -246,7 +246,7 @@ WideTree collapse_blas(const std::vector<RtNode>& bin, const std::vector<RtTrian
   struct Part {
     Pending root;
     uint32_t first_packet;
-    std::vector<RtWideNode> nodes;
+    BigVector<RtWideNode> nodes;
   };
   std::vector<Part> parts;
   PacketWriter top(bin, tris, t.packets.data(), 0);
@@ -279,12 +279,12 @@ WideTree collapse_blas(const std::vector<RtNode>& bin, const std::vector<RtTrian
         if (n.child[l] != RT_INVALID && leaf_size(n.meta[l]) == 0) n.child[l] = uint32_t(node_base[k] + n.child[l] - 1);
       t.nodes[i == 0 ? part.root.wide : node_base[k] + i - 1] = n;
     }
-    std::vector<RtWideNode>().swap(part.nodes);
+    BigVector<RtWideNode>().swap(part.nodes);
   });
   return t;
 }
 
-void collapse_tlas(const std::vector<RtNode>& bin, std::vector<RtWideNode>& out, int width) {
+void collapse_tlas(const BigVector<RtNode>& bin, BigVector<RtWideNode>& out, int width) {
   check_width(width);
   out.clear();
   if (bin.empty()) return;
@@ -336,7 +336,7 @@ uint32_t quantize_axis(const float* lo, const float* hi, uint32_t lanes, float o
 
 }  // namespace
 
-void quantize_wide(const RtWideNode* in, size_t first, size_t count, std::vector<RtQuantNode>& out) {
+void quantize_wide(const RtWideNode* in, size_t first, size_t count, BigVector<RtQuantNode>& out) {
   for (size_t k = first; k < first + count; ++k) {
     const RtWideNode& n = in[k];
     RtQuantNode& q = out[k];
@@ -359,7 +359,7 @@ void quantize_wide(const RtWideNode* in, size_t first, size_t count, std::vector
   }
 }
 
-void refit_wide(WideTree& t, const std::vector<RtTriangle>& tris) {
+void refit_wide(WideTree& t, const BigVector<RtTriangle>& tris) {
   std::vector<Aabb> packet_box(t.packets.size());
   for (size_t k = 0; k < t.packets.size(); ++k) {
     RtTriPacket& p = t.packets[k];
@@ -391,7 +391,7 @@ void refit_wide(WideTree& t, const std::vector<RtTriangle>& tris) {
   }
 }
 
-WideStats wide_stats(const std::vector<RtWideNode>& nodes) {
+WideStats wide_stats(const BigVector<RtWideNode>& nodes) {
   WideStats s;
   if (nodes.empty()) return s;
   Aabb root;

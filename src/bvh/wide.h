@@ -14,8 +14,8 @@ namespace clrt {
 /// A collapsed tree; for a BLAS also its triangle packets. Root at node 0; children after
 /// their parents. Empty when the binary tree is.
 struct WideTree {
-  std::vector<RtWideNode> nodes;
-  std::vector<RtTriPacket> packets;
+  BigVector<RtWideNode> nodes;
+  BigVector<RtTriPacket> packets;
 };
 
 /// The leaf size in a lane's meta word (0: an inner child).
@@ -42,24 +42,24 @@ struct WideStats {
 /// collapsed in parallel (threads as BuildOptions::threads): the wide nodes above subtrees of
 /// about a 64th of the triangles first, then those subtrees as tasks, each into its own arrays,
 /// appended in a fixed order, so the result does not depend on the thread count.
-WideTree collapse_blas(const std::vector<RtNode>& nodes, const std::vector<RtTriangle>& tris,
+WideTree collapse_blas(const BigVector<RtNode>& nodes, const BigVector<RtTriangle>& tris,
                        int width = RT_WIDTH, int threads = 0);
 /// The same over a TLAS, into out (whose capacity is reused frame after frame): leaves are the
 /// binary leaves, ranges of the instance array.
-void collapse_tlas(const std::vector<RtNode>& nodes, std::vector<RtWideNode>& out, int width = RT_WIDTH);
+void collapse_tlas(const BigVector<RtNode>& nodes, BigVector<RtWideNode>& out, int width = RT_WIDTH);
 
 /// Recomputes every lane box bottom-up and the packets' vertices from the triangles (which
 /// moved, same topology); the wide tree's shape is kept, as refit keeps the binary one's.
-void refit_wide(WideTree& tree, const std::vector<RtTriangle>& tris);
+void refit_wide(WideTree& tree, const BigVector<RtTriangle>& tris);
 
 /// The compressed layout: each wide node's child boxes quantised to 8 bits per plane, rounded
 /// outwards so that the box the walk decodes (o + step * q, in float) contains the child's;
 /// children, meta words and packets are the wide node's. Writes nodes [first, first + count) of
 /// `in` into the same places of `out` (sized like `in`).
-void quantize_wide(const RtWideNode* in, size_t first, size_t count, std::vector<RtQuantNode>& out);
+void quantize_wide(const RtWideNode* in, size_t first, size_t count, BigVector<RtQuantNode>& out);
 
 /// Nodes, leaves, lanes, depth and SAH cost of a wide tree (root box = union of root lanes).
-WideStats wide_stats(const std::vector<RtWideNode>& nodes);
+WideStats wide_stats(const BigVector<RtWideNode>& nodes);
 
 /// Checks stored wide arrays (a .clrt file) so that traversal cannot leave them: children in
 /// range, after their parent and with one parent each, empty lanes empty, leaves inside the

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <cstring>
 #include <iterator>
+#include <new>
 #include <type_traits>
 #include <vector>
 
@@ -30,10 +31,76 @@ inline void hint_huge_pages(void* data, size_t bytes) {
 }
 
 /// The same over v's allocated capacity.
-template <typename T>
-void hint_huge_pages(std::vector<T>& v) {
+template <typename T, typename A>
+void hint_huge_pages(std::vector<T, A>& v) {
   hint_huge_pages(v.data(), v.capacity() * sizeof(T));
 }
+
+/// The allocator of the BVH arrays (BigVector). A request of 2 MB or more gets whole 2 MB pages
+/// of its own, mapped at a 2 MB boundary and advised as transparent huge pages (MADV_HUGEPAGE):
+/// then filling the array faults once per 2 MB, and walking it misses the TLB once per 2 MB,
+/// not per 4 KB, which on a virtual machine (nested page walks) is dear. malloc's own large
+/// blocks start 16 bytes past a page, so an array under 4 MB held no whole 2 MB page at all.
+/// Smaller requests, and every request under AddressSanitizer (which must see each block),
+/// come from operator new. Elements are constructed as std::allocator constructs them.
+template <typename T>
+class BigAllocator {
+ public:
+  using value_type = T;
+  BigAllocator() noexcept = default;
+  template <typename U>
+  BigAllocator(const BigAllocator<U>&) noexcept {}
+  T* allocate(size_t n) {
+    if (n > size_t(-1) / sizeof(T)) throw std::bad_array_new_length();
+    const size_t bytes = n * sizeof(T);
+    if (!mapped(bytes)) return static_cast<T*>(::operator new(bytes, std::align_val_t(alignof(T))));
+    const size_t len = round_up(bytes);
+    void* m = ::mmap(nullptr, len + kHuge, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (m == MAP_FAILED) throw std::bad_alloc();
+    char* base = static_cast<char*>(m);
+    char* at = reinterpret_cast<char*>((reinterpret_cast<uintptr_t>(base) + kHuge - 1) & ~(kHuge - 1));
+    if (at > base) ::munmap(base, size_t(at - base));
+    if (base + kHuge > at) ::munmap(at + len, size_t(base + kHuge - at));
+#ifdef MADV_HUGEPAGE
+    ::madvise(at, len, MADV_HUGEPAGE);
+#endif
+    return reinterpret_cast<T*>(at);
+  }
+  void deallocate(T* p, size_t n) noexcept {
+    const size_t bytes = n * sizeof(T);
+    if (mapped(bytes))
+      ::munmap(p, round_up(bytes));
+    else
+      ::operator delete(p, std::align_val_t(alignof(T)));
+  }
+  /// True when a block of this many bytes gets pages of its own (not under AddressSanitizer).
+  static bool maps(size_t bytes) { return mapped(bytes); }
+  template <typename U>
+  bool operator==(const BigAllocator<U>&) const noexcept { return true; }
+  template <typename U>
+  bool operator!=(const BigAllocator<U>&) const noexcept { return false; }
+
+ private:
+  static constexpr size_t kHuge = size_t(2) << 20;
+  static size_t round_up(size_t bytes) { return (bytes + kHuge - 1) & ~(kHuge - 1); }
+  static bool mapped(size_t bytes) {
+#if defined(__SANITIZE_ADDRESS__)
+    return (void)bytes, false;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+    return (void)bytes, false;
+#else
+    return bytes >= kHuge;
+#endif
+#else
+    return bytes >= kHuge;
+#endif
+  }
+};
+
+/// A vector of BVH records (nodes, triangles, packets) in BigAllocator's memory.
+template <typename T>
+using BigVector = std::vector<T, BigAllocator<T>>;
 
 /// A random-access iterator over T records at any byte alignment (a mapped file's sections),
 /// each read with memcpy: std::vector::insert then constructs each element once, in place.
@@ -69,9 +136,9 @@ class UnalignedRecords {
 };
 
 /// `count` T records from `bytes` (any alignment) as a new array: one write of each byte.
-template <typename T>
-std::vector<T> records_from_bytes(const char* bytes, size_t count) {
-  std::vector<T> v;
+template <typename T, typename A = std::allocator<T>>
+std::vector<T, A> records_from_bytes(const char* bytes, size_t count) {
+  std::vector<T, A> v;
   v.reserve(count);
   hint_huge_pages(v);
   v.insert(v.end(), UnalignedRecords<T>(bytes), UnalignedRecords<T>(bytes + count * sizeof(T)));

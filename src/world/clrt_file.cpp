@@ -208,15 +208,15 @@ class Writer {
  public:
   /// Counts a section (the first pass); then write() it (the second).
   void plan(size_t bytes) { total_ += 16 + bytes; }
-  template <typename T>
-  void plan(const std::vector<T>& v) { plan(v.size() * sizeof(T)); }
+  template <typename T, typename A>
+  void plan(const std::vector<T, A>& v) { plan(v.size() * sizeof(T)); }
   void start() {
     out.reserve(sizeof(Header) + total_);
     hint_huge_pages(&out[0], out.capacity());
     out.assign(sizeof(Header), '\0');
   }
-  template <typename T>
-  void section(Tag tag, const std::vector<T>& v) {
+  template <typename T, typename A>
+  void section(Tag tag, const std::vector<T, A>& v) {
     section(tag, v.data(), v.size() * sizeof(T));
   }
   void section(Tag tag, const void* data, size_t bytes) {
@@ -240,11 +240,16 @@ class Reader {
  public:
   Reader(const char* data, size_t size, size_t offset, const std::string& path)
       : d_(data), size_(size), p_(offset), path_(path) {}
-  template <typename T>
-  std::vector<T> section(Tag tag, const char* what) {
+  template <typename T, typename A = std::allocator<T>>
+  std::vector<T, A> section(Tag tag, const char* what) {
     auto [bytes, n] = raw(tag, what);
     if (n % sizeof(T) != 0) throw Error(path_, std::string("corrupt file: section '") + what + "' has a bad size");
-    return records_from_bytes<T>(bytes, n / sizeof(T));
+    return records_from_bytes<T, A>(bytes, n / sizeof(T));
+  }
+  /// A BVH section, into BigAllocator's memory.
+  template <typename T>
+  BigVector<T> bvh_section(Tag tag, const char* what) {
+    return section<T, BigAllocator<T>>(tag, what);
   }
   std::pair<const char*, size_t> raw(Tag tag, const char* what) {
     if (size_ - p_ < 16) throw Error(path_, std::string("truncated file: section '") + what + "' missing");
@@ -388,11 +393,11 @@ Sections read_sections(const char* data, size_t size, size_t offset, const std::
     if (mesh.indices.size() % 3 || (!mesh.corner_normals.empty() && mesh.corner_normals.size() != mesh.indices.size()) ||
         (!mesh.corner_uvs.empty() && mesh.corner_uvs.size() != 2 * mesh.indices.size()))
       throw Error(path, "corrupt file: mesh arrays of inconsistent sizes");
-    auto n = r.section<RtNode>(nodes, "BLAS nodes");
-    auto t = r.section<RtTriangle>(triangles, "BLAS triangles");
+    BigVector<RtNode> n = r.bvh_section<RtNode>(nodes, "BLAS nodes");
+    BigVector<RtTriangle> t = r.bvh_section<RtTriangle>(triangles, "BLAS triangles");
     WideTree wide;
-    wide.nodes = r.section<RtWideNode>(wide_nodes, "wide BVH nodes");
-    wide.packets = r.section<RtTriPacket>(packets, "triangle packets");
+    wide.nodes = r.bvh_section<RtWideNode>(wide_nodes, "wide BVH nodes");
+    wide.packets = r.bvh_section<RtTriPacket>(packets, "triangle packets");
     const BuildQuality q = scene.mesh_quality[m].empty() ? BuildQuality::medium : parse_quality(scene.mesh_quality[m], path);
     blases.push_back(Blas::from_arrays(std::move(n), std::move(t), std::move(wide), mesh.triangle_count(), path, q));
   }

@@ -156,7 +156,7 @@ void World::lay_out(size_t first) {
   // The meshes before `first` keep their place; each later one is appended once, its indices
   // made absolute as it is copied (no zero-fill pass, huge pages where offered).
   auto keep = [&](auto& flat, size_t before, size_t total) {
-    std::vector<typename std::decay_t<decltype(flat)>::value_type>& v = flat.own();
+    auto& v = flat.own();
     v.resize(std::min(v.size(), before));
     v.reserve(total);
     hint_huge_pages(v);
@@ -174,7 +174,7 @@ namespace {
 /// Writes src into dst at `at` (or appends it, at == dst.size()), each element through
 /// adjust; with nothing to adjust (zero offsets: a scene's first mesh) as one block copy.
 template <typename T, typename F>
-void put_flat(std::vector<T>& dst, size_t at, const std::vector<T>& src, bool identity, F&& adjust) {
+void put_flat(BigVector<T>& dst, size_t at, const BigVector<T>& src, bool identity, F&& adjust) {
   if (at == dst.size()) {
     if (identity) {
       dst.insert(dst.end(), src.begin(), src.end());

@@ -31,13 +31,13 @@ class FlatArray {
   const T* end() const { return data() + size(); }
   bool borrowed() const { return borrowed_ != nullptr; }
   /// Reads v's elements in place from now on (v's storage must stay until the next borrow or own).
-  void borrow(const std::vector<T>& v) {
-    std::vector<T>().swap(own_);
+  void borrow(const BigVector<T>& v) {
+    BigVector<T>().swap(own_);
     borrowed_ = v.empty() ? nullptr : v.data();
     borrowed_size_ = v.size();
   }
   /// The owned array, to fill; a borrow is forgotten (not read: its BLAS may have moved on).
-  std::vector<T>& own() {
+  BigVector<T>& own() {
     borrowed_ = nullptr, borrowed_size_ = 0;
     return own_;
   }
@@ -45,14 +45,14 @@ class FlatArray {
  private:
   const T* borrowed_ = nullptr;
   size_t borrowed_size_ = 0;
-  std::vector<T> own_;
+  BigVector<T> own_;
 };
 
 /// Every array the tracers read, with absolute indices and no pointers.
 struct SceneBuffers {
   FlatArray<RtNode> nodes;            ///< all BLAS nodes, mesh after mesh
   FlatArray<RtTriangle> tris;         ///< all BLAS triangles in leaf order
-  std::vector<RtNode> tlas;           ///< TLAS nodes (empty when single or no instances)
+  BigVector<RtNode> tlas;           ///< TLAS nodes (empty when single or no instances)
   std::vector<RtInstance> instances;  ///< instances in TLAS leaf order
   /// Each instance's mask, by slot (the instances' order); has_masks: some mask is not all
   /// ones, so tracers test them (kernels with RT_MASKS).
@@ -70,10 +70,10 @@ struct SceneBuffers {
   bool shared_refs = false;
   FlatArray<RtWideNode> wide_nodes;  ///< all wide BLAS nodes, mesh after mesh (absolute indices)
   FlatArray<RtTriPacket> packets;    ///< all BLAS triangle packets (tri_index absolute)
-  std::vector<RtWideNode> wide_tlas;   ///< the TLAS collapsed (empty when tlas is)
+  BigVector<RtWideNode> wide_tlas;   ///< the TLAS collapsed (empty when tlas is)
   /// wide_nodes and wide_tlas compressed (same indices), made on first use by a tracer of
   /// the compressed layout (ensure_compressed), so other scenes do not pay for them.
-  mutable std::vector<RtQuantNode> quant_nodes, quant_tlas;
+  mutable BigVector<RtQuantNode> quant_nodes, quant_tlas;
   mutable uint64_t quant_blas_version = ~0ull, quant_tlas_version = ~0ull;
   uint32_t instance_count = 0;        ///< instances in the scene (including unplaced empty ones)
   bool single = false;                ///< one identity instance of one mesh: no TLAS walk
