@@ -224,6 +224,10 @@ TEST_CASE("api: renders into the caller's buffer equal the renderer's image, and
     for (int y = 0; y < 8; ++y)
       same = same && std::memcmp(&tile[size_t(y) * 16 * 3], &rgb[(size_t(y + 4) * o.width + 8) * 3], 16 * 3 * sizeof(float)) == 0;
     CHECK_MESSAGE(same, spec << ": the tile is not the whole image's pixels");
+    // into a vector (clrt render's path): the renderer's image, sized to the region
+    std::vector<float> moved(7, 1.0f);
+    d.render(scene, t, moved);
+    CHECK_MESSAGE(moved == tile, spec << ": the vector overload differs from the buffer's");
   }
 }
 

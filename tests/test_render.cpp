@@ -1,6 +1,7 @@
 // The renderer: host and device images agree, golden images, no shadow acne far from the
 // origin, correct normals under non-uniform scale.
 #include <doctest/doctest.h>
+#include <sys/resource.h>
 
 #include <stb/stb_image.h>
 
@@ -268,4 +269,11 @@ TEST_CASE("a render larger than the host memory is refused up front: one line, e
                                    "16384", "--height", "16384", "--device", "host"});
   test::check_refused(r, "render 16384x16384", {"GiB of host memory", "MemAvailable"});
   CHECK(dir.list().empty());
+  // up front: before any of the image's memory is touched (the 3 floats a pixel alone are 3 GiB;
+  // clrt render once zero-filled them before the check)
+  struct rusage children;
+  REQUIRE(getrusage(RUSAGE_CHILDREN, &children) == 0);
+  const double peak_mib = double(children.ru_maxrss) / 1024.0;
+  MESSAGE("peak resident memory of the refused render: " << peak_mib << " MiB");
+  CHECK(peak_mib < 1024);
 }

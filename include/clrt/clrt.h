@@ -328,6 +328,10 @@ class Device {
 
   /// Renders options.region() into rgb: 3 floats per pixel, linear RGB, rows top to bottom.
   RenderStats render(const Scene& scene, const RenderOptions& options, float* rgb);
+  /// The same into a vector, replaced by the renderer's image (moved, not copied): nothing is
+  /// allocated before the render's checks, so a render larger than the host memory is refused
+  /// before it touches any of it (clrt render's path).
+  RenderStats render(const Scene& scene, const RenderOptions& options, std::vector<float>& rgb);
   /// The same encoded as 8-bit sRGB (what a PNG of clrt render holds).
   RenderStats render_srgb8(const Scene& scene, const RenderOptions& options, uint8_t* rgb);
 

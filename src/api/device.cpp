@@ -300,6 +300,12 @@ RenderStats Device::render(const Scene& scene, const RenderOptions& options, flo
   return stats;
 }
 
+RenderStats Device::render(const Scene& scene, const RenderOptions& options, std::vector<float>& rgb) {
+  RenderStats stats;
+  rgb = render_image(*impl_, scene, options, stats).rgb;
+  return stats;
+}
+
 RenderStats Device::render_srgb8(const Scene& scene, const RenderOptions& options, uint8_t* rgb) {
   RenderStats stats;
   Image8 image = to_srgb8(render_image(*impl_, scene, options, stats));

@@ -128,8 +128,7 @@ void add_render(CLI::App& app) {
       };
       Image img;
       img.width = o.region().width, img.height = o.region().height;
-      img.rgb.resize(3 * o.region().pixel_count());
-      st = device.render(scene, o, img.rgb.data());
+      st = device.render(scene, o, img.rgb);  // no buffer before the render's memory check
       if (t.ms() > 1000) std::printf("\r%60s\r", ""), std::fflush(stdout);
       double render_ms = t.ms();
       t.reset();
