@@ -222,8 +222,13 @@ Tlas build_tlas(const std::vector<Aabb>& boxes, TlasBuilder builder) {
   }
   if (builder != TlasBuilder::ploc || deep) {
     // The binned builder is depth-limited; clustering is not, so it falls back here.
+    // One instance a leaf: each gets its own lane of a wide node, so its box is tested before
+    // its object-space ray is made. The SAH's unit leaf cost prices an instance entry (the ray
+    // moved and set up, the BLAS root tested) like one node test and kept pairs; single leaves
+    // traced the armadillos' diffuse rays 8.5% faster on the host (wide), 7.5% on PoCL, the
+    // swarm's 2.5%, with the same hits (session 13, docs/performance.md).
     BuildOptions options;
-    options.max_leaf = 2;
+    options.max_leaf = 1;
     tree = build_binned_sah(boxes, options);
   }
   Tlas tlas;
