@@ -3,6 +3,7 @@
 #include <doctest/doctest.h>
 
 #include <cstdio>
+#include <cstring>
 #include <random>
 #include <unistd.h>
 
@@ -109,6 +110,40 @@ TEST_CASE("TLAS: instance world boxes contain their transformed BLAS") {
       CHECK((w.x >= b.min.x && w.y >= b.min.y && w.z >= b.min.z && w.x <= b.max.x && w.y <= b.max.y && w.z <= b.max.z));
     }
   }
+}
+
+TEST_CASE("TLAS: instance boxes from the BLAS root's lanes are the union of the lanes' boxes, inside the bounds' box, around every vertex") {
+  World world(random_scene(200, 3));  // mirrored, sheared, non-uniformly scaled instances
+  double tight_area = 0, loose_area = 0;
+  for (size_t i = 0; i < world.scene().instances.size(); ++i) {
+    INFO("instance " << i);
+    const uint32_t mesh = world.scene().instances[i].mesh;
+    const Blas& blas = world.blases()[mesh];
+    const Mat4& m = world.world_from_object(i);
+    REQUIRE(!blas.wide().nodes.empty());
+    const RtWideNode& root = blas.wide().nodes[0];
+    const Aabb tight = instance_world_box(m, root), loose = instance_world_box(m, blas.bounds());
+    Aabb united;
+    for (int l = 0; l < RT_WIDTH; ++l) {
+      if (root.child[l] == RT_INVALID) continue;
+      Aabb lane;
+      lane.min = {root.min_x[l], root.min_y[l], root.min_z[l]};
+      lane.max = {root.max_x[l], root.max_y[l], root.max_z[l]};
+      united.grow(instance_world_box(m, lane));
+    }
+    CHECK(std::memcmp(&tight, &united, sizeof tight) == 0);
+    CHECK((tight.min.x >= loose.min.x && tight.min.y >= loose.min.y && tight.min.z >= loose.min.z &&
+           tight.max.x <= loose.max.x && tight.max.y <= loose.max.y && tight.max.z <= loose.max.z));
+    size_t outside = 0;
+    for (const Vec3& p : world.scene().meshes[mesh].positions) {
+      Vec3d w = m.point(Vec3d{p});
+      outside += !(w.x >= tight.min.x && w.y >= tight.min.y && w.z >= tight.min.z && w.x <= tight.max.x &&
+                   w.y <= tight.max.y && w.z <= tight.max.z);
+    }
+    CHECK(outside == 0);
+    tight_area += tight.half_area(), loose_area += loose.half_area();
+  }
+  MESSAGE("the lanes' boxes cover " << tight_area / loose_area << " of the bounds' boxes' surface area");
 }
 
 TEST_CASE("animation: set_time rebuilds the TLAS exactly as a fresh build of that frame") {

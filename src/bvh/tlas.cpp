@@ -266,4 +266,39 @@ Aabb instance_world_box(const Mat4& m, const Aabb& b) {
   return r;
 }
 
+Aabb instance_world_box(const Mat4& m, const RtWideNode& root) {
+  // instance_world_box of each used lane, united: per output axis the smallest (largest) of
+  // the lanes' extreme sums, then rounded and stepped once. Rounded addition, conversion to
+  // float and the step are monotonic, so that is bit for bit the union of the lanes' boxes;
+  // written over all eight lanes at once (unused ones masked out) so that it vectorises.
+  constexpr double kInfD = std::numeric_limits<double>::infinity();
+  bool used[RT_WIDTH];
+  int count = 0;
+  for (int l = 0; l < RT_WIDTH; ++l) count += (used[l] = root.child[l] != RT_INVALID);
+  if (count == 0) return Aabb{};
+  const rt_float8* lo[3] = {&root.min_x, &root.min_y, &root.min_z};
+  const rt_float8* hi[3] = {&root.max_x, &root.max_y, &root.max_z};
+  float out_lo[3], out_hi[3];
+  for (int i = 0; i < 3; ++i) {
+    double best_lo = kInfD, best_hi = -kInfD;
+    for (int l = 0; l < RT_WIDTH; ++l) {
+      double s_lo = 0, s_hi = 0;
+      for (int j = 0; j < 3; ++j) {
+        double p = m(i, j) * double((*lo[j])[l]), q = m(i, j) * double((*hi[j])[l]);
+        double t_lo = std::min(p, q), t_hi = std::max(p, q);
+        s_lo = j == 0 ? t_lo : s_lo + t_lo;
+        s_hi = j == 0 ? t_hi : s_hi + t_hi;
+      }
+      best_lo = used[l] && s_lo < best_lo ? s_lo : best_lo;
+      best_hi = used[l] && s_hi > best_hi ? s_hi : best_hi;
+    }
+    out_lo[i] = step_down(float(best_lo + m(i, 3)));
+    out_hi[i] = step_up(float(best_hi + m(i, 3)));
+  }
+  Aabb r;
+  r.min = {out_lo[0], out_lo[1], out_lo[2]};
+  r.max = {out_hi[0], out_hi[1], out_hi[2]};
+  return r;
+}
+
 }  // namespace clrt

@@ -42,5 +42,9 @@ BuiltTree build_ploc(const std::vector<Aabb>& boxes, int radius = 16);
 /// corner sum is smallest (largest) where each term is, because rounded multiplication and
 /// addition are monotonic, so only the two extreme sums are formed and rounded.
 Aabb instance_world_box(const Mat4& world_from_object, const Aabb& object_box);
+/// The tighter world box of an instance whose BLAS has the wide root `root`: the union of
+/// instance_world_box over the root's child boxes (which contain all of its triangles), so a
+/// rotated instance is not boxed by its rotated bounding box's corners.
+Aabb instance_world_box(const Mat4& world_from_object, const RtWideNode& root);
 
 }  // namespace clrt
