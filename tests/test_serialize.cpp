@@ -5,8 +5,11 @@
 #include <nlohmann/json.hpp>
 
 #include <cstdio>
+#include <filesystem>
 #include <functional>
 #include <cstring>
+#include <signal.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include "world/clrt_file.h"
@@ -122,6 +125,43 @@ TEST_CASE("serialise -> load -> trace gives the same hits (host and device)" * d
   ClTracer device(test::cl_context_or_skip(), false);
   std::vector<RtHit> c = trace(device, *loaded, rays);
   CHECK_MESSAGE(same_hits(a, c), "device hits on the loaded file differ from host hits on the built scene");
+}
+
+TEST_CASE("a .clrt write that fails part way (the file size limit) throws one line and leaves neither the file nor a temporary") {
+  // The sections stream to the file from their arrays (write_file_atomic_pieces); a write that
+  // fails after the first megabyte must still leave nothing behind.
+  World built(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/mixed.json"));
+  char dir_template[] = "/tmp/clrt_test_serialize_XXXXXX";
+  REQUIRE(mkdtemp(dir_template) != nullptr);
+  const std::string dir = dir_template, path = dir + "/mixed.clrt";
+  struct rlimit old_limit;
+  REQUIRE(getrlimit(RLIMIT_FSIZE, &old_limit) == 0);
+  struct sigaction ignore {}, old_action;
+  ignore.sa_handler = SIG_IGN;
+  REQUIRE(sigaction(SIGXFSZ, &ignore, &old_action) == 0);  // write() then fails with EFBIG
+  struct rlimit limit = old_limit;
+  limit.rlim_cur = rlim_t(1) << 20;  // the file is about 32 MB
+  REQUIRE(setrlimit(RLIMIT_FSIZE, &limit) == 0);
+  std::string message;
+  try {
+    save_world(built, path);
+  } catch (const Error& e) {
+    message = e.what();
+  }
+  setrlimit(RLIMIT_FSIZE, &old_limit);
+  sigaction(SIGXFSZ, &old_action, nullptr);
+  CHECK_MESSAGE(message.find(path + ": cannot write: ") != std::string::npos, message);
+  CHECK(message.find('\n') == std::string::npos);
+  size_t left = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    left++;
+    MESSAGE("left behind: " << entry.path().string());
+  }
+  CHECK(left == 0);
+  // and the same scene written without the limit loads
+  save_world(built, path);
+  CHECK(load_world(path)->scene().instances.size() == built.scene().instances.size());
+  std::filesystem::remove_all(dir);
 }
 
 TEST_CASE("truncated, corrupt and other-version .clrt files are rejected with a message") {

@@ -203,6 +203,52 @@ void write_file_atomic(const std::string& path, const void* data, size_t size) {
   }
 }
 
+void write_file_atomic_pieces(const std::string& path, size_t head_bytes,
+                              const std::function<void(const std::function<void(const void*, size_t)>&)>& body,
+                              const std::function<std::string()>& head) {
+  std::string target = check_writable(path);
+  static std::atomic<unsigned> serial{0};
+  std::string tmp = target + ".tmp" + std::to_string(getpid()) + "." + std::to_string(serial++);
+  int fd = open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+  if (fd < 0) throw Error(path, std::string("cannot write: ") + std::strerror(errno));
+  struct Failed {
+    int e;
+  };
+  auto write_at = [&](const void* data, size_t size, off_t* at) {
+    const char* p = static_cast<const char*>(data);
+    while (size > 0) {
+      ssize_t k = at ? ::pwrite(fd, p, size, *at) : ::write(fd, p, size);
+      if (k < 0 && errno == EINTR) continue;
+      if (k <= 0) throw Failed{k < 0 ? errno : EIO};
+      p += k, size -= size_t(k);
+      if (at) *at += k;
+    }
+  };
+  try {
+    const std::string zeros(head_bytes, '\0');
+    write_at(zeros.data(), zeros.size(), nullptr);
+    body([&](const void* data, size_t size) { write_at(data, size, nullptr); });
+    const std::string h = head();
+    if (h.size() != head_bytes) throw Error(path, "internal: the header's size changed while writing");
+    off_t at = 0;
+    write_at(h.data(), h.size(), &at);
+    if (::close(fd) != 0) {
+      fd = -1;
+      throw Failed{errno};
+    }
+    fd = -1;
+    if (std::rename(tmp.c_str(), target.c_str()) != 0) throw Failed{errno};
+  } catch (const Failed& f) {
+    if (fd >= 0) ::close(fd);
+    std::remove(tmp.c_str());
+    throw Error(path, std::string("cannot write: ") + std::strerror(f.e));
+  } catch (...) {
+    if (fd >= 0) ::close(fd);
+    std::remove(tmp.c_str());
+    throw;
+  }
+}
+
 void write_file_atomic(const std::string& path, const std::string& data) {
   write_file_atomic(path, data.data(), data.size());
 }

@@ -4,6 +4,7 @@
 #include <clrt/files.h>
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -33,6 +34,15 @@ std::string read_file(const std::string& path, size_t max_bytes = SIZE_MAX, Pipe
                       const std::string& what = "a file");
 /// Size limits of the readers with one (bytes): MTL files, textures and scene JSON. Meshes,
 /// ray files and BVH caches have none: their size is the user's data.
+/// write_file_atomic (clrt/files.h) from pieces, for outputs too large to assemble first:
+/// head_bytes zero bytes, then every piece body(put) hands to put(data, size), written as it
+/// comes; then head() overwrites the first head_bytes (a header whose checksum covers what
+/// follows). The same temporary file, rename and one-line errors; an exception from body or
+/// head leaves no file either.
+void write_file_atomic_pieces(const std::string& path, size_t head_bytes,
+                              const std::function<void(const std::function<void(const void*, size_t)>&)>& body,
+                              const std::function<std::string()>& head);
+
 constexpr size_t kMaxMtlBytes = size_t(64) << 20;
 constexpr size_t kMaxTextureBytes = size_t(256) << 20;
 constexpr size_t kMaxSceneBytes = size_t(1) << 30;

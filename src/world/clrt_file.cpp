@@ -12,7 +12,9 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <future>
+#include <memory>
 #include <type_traits>
 
 #include "core/big_array.h"
@@ -202,38 +204,6 @@ void check_scene(SceneDesc& s, const std::string& path) {
   check_fps(s.fps, path);
 }
 
-/// The file in one buffer: the header's room first, then each section (16 bytes of tag and
-/// size, then its bytes). Sized before the first byte is written, so nothing is copied twice.
-class Writer {
- public:
-  /// Counts a section (the first pass); then write() it (the second).
-  void plan(size_t bytes) { total_ += 16 + bytes; }
-  template <typename T, typename A>
-  void plan(const std::vector<T, A>& v) { plan(v.size() * sizeof(T)); }
-  void start() {
-    out.reserve(sizeof(Header) + total_);
-    hint_huge_pages(&out[0], out.capacity());
-    out.assign(sizeof(Header), '\0');
-  }
-  template <typename T, typename A>
-  void section(Tag tag, const std::vector<T, A>& v) {
-    section(tag, v.data(), v.size() * sizeof(T));
-  }
-  void section(Tag tag, const void* data, size_t bytes) {
-    uint32_t head[2] = {tag, 0};
-    uint64_t n = bytes;
-    out.append(reinterpret_cast<const char*>(head), 8);
-    out.append(reinterpret_cast<const char*>(&n), 8);
-    out.append(static_cast<const char*>(data), bytes);
-    count++;
-  }
-  std::string out;
-  uint32_t count = 0;
-
- private:
-  size_t total_ = 0;
-};
-
 /// Reads the sections in order from the file's bytes, each copied once, into its array (no
 /// zero-fill first; huge pages where the kernel offers them: core/big_array.h).
 class Reader {
@@ -313,45 +283,61 @@ void save_world(const World& world, const std::string& path) {
   for (const Mesh& m : s.meshes)
     if (m.texture_data)
       throw Error(s.path, "texture " + m.diffuse_texture + " is embedded in the file; a .clrt file stores textures by path only");
-  Writer w;
   json sj = scene_to_json(s);
   sj.erase("instances");  // the instances section holds them
   // the quality each BLAS was built at, for rebuilds of deforming meshes and for info
   for (size_t m = 0; m < s.meshes.size(); ++m) sj["meshes"][m]["quality"] = quality_name(world.blases()[m].quality());
-  std::string j = sj.dump();
+  const std::string j = sj.dump();
   std::vector<InstanceRecord> records;
   records.reserve(s.instances.size());
   for (const Instance& i : s.instances) records.push_back(instance_record(i));
-  // Two passes over the same sections: their sizes, then their bytes into the sized buffer.
-  auto sections = [&](auto&& put) {
-    for (size_t m = 0; m < s.meshes.size(); ++m) {
-      const Mesh& mesh = s.meshes[m];
-      const Blas& b = world.blases()[m];
-      put(positions, mesh.positions), put(indices, mesh.indices), put(normals, mesh.corner_normals);
-      put(uvs, mesh.corner_uvs), put(nodes, b.nodes()), put(triangles, b.triangles());
-      put(wide_nodes, b.wide().nodes), put(packets, b.wide().packets);
-    }
-  };
-  w.plan(j.size());
-  w.plan(records);
-  sections([&](Tag, const auto& v) { w.plan(v); });
-  w.start();
-  w.section(scene_json, j.data(), j.size());
-  w.section(instances, records);
-  sections([&](Tag tag, const auto& v) { w.section(tag, v); });
-  Header h{};
-  std::memcpy(h.magic, kMagic, 8);
-  h.format_version = kFormatVersion;
-  h.layout_version = kLayoutVersion;
-  h.byte_order = kByteOrderMark;
-  h.node_size = sizeof(RtNode);
-  h.triangle_size = sizeof(RtTriangle);
-  h.instance_size = sizeof(RtInstance);
-  h.section_count = w.count;
-  h.payload_bytes = w.out.size() - sizeof h;
-  h.checksum = checksum(w.out.data() + sizeof h, w.out.size() - sizeof h);
-  std::memcpy(&w.out[0], &h, sizeof h);
-  write_file_atomic(path, w.out);
+  // Each section (16 bytes of tag and size, then its bytes) goes to the file from where it
+  // lies, into the checksum as it goes; the header follows with the count, size and checksum.
+  // Assembling the 184 MB of the 871k dragon first cost 9-271 ms of fresh memory and a copy.
+  std::unique_ptr<XXH3_state_t, XXH_errorcode (*)(XXH3_state_t*)> hash(XXH3_createState(), XXH3_freeState);
+  if (!hash || XXH3_64bits_reset(hash.get()) != XXH_OK) throw Error(path, "cannot write: out of memory");
+  uint32_t count = 0;
+  uint64_t payload = 0;
+  write_file_atomic_pieces(
+      path, sizeof(Header),
+      [&](const std::function<void(const void*, size_t)>& put) {
+        auto section = [&](Tag tag, const void* data, size_t bytes) {
+          uint32_t head[2] = {tag, 0};
+          uint64_t n = bytes;
+          char prefix[16];
+          std::memcpy(prefix, head, 8);
+          std::memcpy(prefix + 8, &n, 8);
+          put(prefix, 16);
+          if (bytes) put(data, bytes);
+          XXH3_64bits_update(hash.get(), prefix, 16);
+          if (bytes) XXH3_64bits_update(hash.get(), data, bytes);
+          count++, payload += 16 + bytes;
+        };
+        auto array = [&](Tag tag, const auto& v) { section(tag, v.data(), v.size() * sizeof v[0]); };
+        section(scene_json, j.data(), j.size());
+        array(instances, records);
+        for (size_t m = 0; m < s.meshes.size(); ++m) {
+          const Mesh& mesh = s.meshes[m];
+          const Blas& b = world.blases()[m];
+          array(positions, mesh.positions), array(indices, mesh.indices), array(normals, mesh.corner_normals);
+          array(uvs, mesh.corner_uvs), array(nodes, b.nodes()), array(triangles, b.triangles());
+          array(wide_nodes, b.wide().nodes), array(packets, b.wide().packets);
+        }
+      },
+      [&] {
+        Header h{};
+        std::memcpy(h.magic, kMagic, 8);
+        h.format_version = kFormatVersion;
+        h.layout_version = kLayoutVersion;
+        h.byte_order = kByteOrderMark;
+        h.node_size = sizeof(RtNode);
+        h.triangle_size = sizeof(RtTriangle);
+        h.instance_size = sizeof(RtInstance);
+        h.section_count = count;
+        h.payload_bytes = payload;
+        h.checksum = XXH3_64bits_digest(hash.get());
+        return std::string(reinterpret_cast<const char*>(&h), sizeof h);
+      });
 }
 
 namespace {
