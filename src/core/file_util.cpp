@@ -178,37 +178,14 @@ std::string check_writable(const std::string& path) {
   return target;
 }
 
-void write_file_atomic(const std::string& path, const void* data, size_t size) {
-  std::string target = check_writable(path);
-  static std::atomic<unsigned> serial{0};
-  std::string tmp = target + ".tmp" + std::to_string(getpid()) + "." + std::to_string(serial++);
-  // O_EXCL: the temporary is a new file, never something already there (a link planted under
-  // its name, say).
-  int fd = open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-  if (fd < 0) throw Error(path, std::string("cannot write: ") + std::strerror(errno));
-  FILE* f = fdopen(fd, "wb");
-  if (!f) {
-    int e = errno;
-    close(fd);
-    std::remove(tmp.c_str());
-    throw Error(path, std::string("cannot write: ") + std::strerror(e));
-  }
-  bool ok = std::fwrite(data, 1, size, f) == size;
-  int e = errno;
-  if (std::fclose(f) != 0 && ok) ok = false, e = errno;
-  if (ok && std::rename(tmp.c_str(), target.c_str()) != 0) ok = false, e = errno;
-  if (!ok) {
-    std::remove(tmp.c_str());
-    throw Error(path, std::string("cannot write: ") + std::strerror(e));
-  }
-}
-
 void write_file_atomic_pieces(const std::string& path, size_t head_bytes,
                               const std::function<void(const std::function<void(const void*, size_t)>&)>& body,
                               const std::function<std::string()>& head) {
   std::string target = check_writable(path);
   static std::atomic<unsigned> serial{0};
   std::string tmp = target + ".tmp" + std::to_string(getpid()) + "." + std::to_string(serial++);
+  // O_EXCL: the temporary is a new file, never something already there (a link planted under
+  // its name, say).
   int fd = open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
   if (fd < 0) throw Error(path, std::string("cannot write: ") + std::strerror(errno));
   struct Failed {
@@ -247,6 +224,12 @@ void write_file_atomic_pieces(const std::string& path, size_t head_bytes,
     std::remove(tmp.c_str());
     throw;
   }
+}
+
+void write_file_atomic(const std::string& path, const void* data, size_t size) {
+  write_file_atomic_pieces(
+      path, 0, [&](const std::function<void(const void*, size_t)>& put) { put(data, size); },
+      [] { return std::string(); });
 }
 
 void write_file_atomic(const std::string& path, const std::string& data) {
