@@ -244,61 +244,59 @@ BuildStats tlas_stats(const Tlas& tlas) {
   return s;
 }
 
-Aabb instance_world_box(const Mat4& m, const Aabb& b) {
-  Aabb r;
-  if (b.empty()) return r;
-  const double lo[3] = {b.min.x, b.min.y, b.min.z}, hi[3] = {b.max.x, b.max.y, b.max.z};
-  float out_lo[3], out_hi[3];
-  for (int i = 0; i < 3; ++i) {
-    // Mat4::point sums ((m0 x + m1 y) + m2 z) + m3; the same order over the extreme terms.
-    double s_lo = 0, s_hi = 0;
-    for (int j = 0; j < 3; ++j) {
-      double p = m(i, j) * lo[j], q = m(i, j) * hi[j];
-      double t_lo = std::min(p, q), t_hi = std::max(p, q);
-      s_lo = j == 0 ? t_lo : s_lo + t_lo;
-      s_hi = j == 0 ? t_hi : s_hi + t_hi;
-    }
-    out_lo[i] = step_down(float(s_lo + m(i, 3)));
-    out_hi[i] = step_up(float(s_hi + m(i, 3)));
+namespace {
+
+/// Output axis i of a box [lo, hi] moved by m, before rounding: the smallest and largest of
+/// the corner sums. Mat4::point sums ((m0 x + m1 y) + m2 z) + m3; the same order over the
+/// extreme terms.
+void extreme_sums(const Mat4& m, int i, const double lo[3], const double hi[3], double& s_lo, double& s_hi) {
+  for (int j = 0; j < 3; ++j) {
+    double p = m(i, j) * lo[j], q = m(i, j) * hi[j];
+    double t_lo = std::min(p, q), t_hi = std::max(p, q);
+    s_lo = j == 0 ? t_lo : s_lo + t_lo;
+    s_hi = j == 0 ? t_hi : s_hi + t_hi;
   }
-  r.min = {out_lo[0], out_lo[1], out_lo[2]};
-  r.max = {out_hi[0], out_hi[1], out_hi[2]};
+}
+
+/// The world box of per-axis extreme sums: the translation added, rounded to float and stepped
+/// outward once.
+Aabb box_of_sums(const Mat4& m, const double s_lo[3], const double s_hi[3]) {
+  Aabb r;
+  r.min = {step_down(float(s_lo[0] + m(0, 3))), step_down(float(s_lo[1] + m(1, 3))), step_down(float(s_lo[2] + m(2, 3)))};
+  r.max = {step_up(float(s_hi[0] + m(0, 3))), step_up(float(s_hi[1] + m(1, 3))), step_up(float(s_hi[2] + m(2, 3)))};
   return r;
 }
 
+}  // namespace
+
+Aabb instance_world_box(const Mat4& m, const Aabb& b) {
+  if (b.empty()) return Aabb{};
+  const double lo[3] = {b.min.x, b.min.y, b.min.z}, hi[3] = {b.max.x, b.max.y, b.max.z};
+  double s_lo[3], s_hi[3];
+  for (int i = 0; i < 3; ++i) extreme_sums(m, i, lo, hi, s_lo[i], s_hi[i]);
+  return box_of_sums(m, s_lo, s_hi);
+}
+
 Aabb instance_world_box(const Mat4& m, const RtWideNode& root) {
-  // instance_world_box of each used lane, united: per output axis the smallest (largest) of
-  // the lanes' extreme sums, then rounded and stepped once. Rounded addition, conversion to
-  // float and the step are monotonic, so that is bit for bit the union of the lanes' boxes;
-  // written over all eight lanes at once (unused ones masked out) so that it vectorises.
-  constexpr double kInfD = std::numeric_limits<double>::infinity();
-  bool used[RT_WIDTH];
-  int count = 0;
-  for (int l = 0; l < RT_WIDTH; ++l) count += (used[l] = root.child[l] != RT_INVALID);
-  if (count == 0) return Aabb{};
-  const rt_float8* lo[3] = {&root.min_x, &root.min_y, &root.min_z};
-  const rt_float8* hi[3] = {&root.max_x, &root.max_y, &root.max_z};
-  float out_lo[3], out_hi[3];
+  // The union of instance_world_box over the used lanes: per output axis the smallest (largest)
+  // of the lanes' extreme sums, then rounded and stepped once. Rounded addition, conversion to
+  // float and the step are monotonic, so that is bit for bit the union of the lanes' boxes.
+  // Every lane is summed (unused ones masked out after), so that the loop vectorises.
+  bool used[RT_WIDTH], any = false;
+  for (int l = 0; l < RT_WIDTH; ++l) any |= (used[l] = root.child[l] != RT_INVALID);
+  double s_lo[3], s_hi[3];
   for (int i = 0; i < 3; ++i) {
-    double best_lo = kInfD, best_hi = -kInfD;
+    s_lo[i] = std::numeric_limits<double>::infinity(), s_hi[i] = -s_lo[i];
     for (int l = 0; l < RT_WIDTH; ++l) {
-      double s_lo = 0, s_hi = 0;
-      for (int j = 0; j < 3; ++j) {
-        double p = m(i, j) * double((*lo[j])[l]), q = m(i, j) * double((*hi[j])[l]);
-        double t_lo = std::min(p, q), t_hi = std::max(p, q);
-        s_lo = j == 0 ? t_lo : s_lo + t_lo;
-        s_hi = j == 0 ? t_hi : s_hi + t_hi;
-      }
-      best_lo = used[l] && s_lo < best_lo ? s_lo : best_lo;
-      best_hi = used[l] && s_hi > best_hi ? s_hi : best_hi;
+      const double lo[3] = {root.min_x[l], root.min_y[l], root.min_z[l]};
+      const double hi[3] = {root.max_x[l], root.max_y[l], root.max_z[l]};
+      double a, b;
+      extreme_sums(m, i, lo, hi, a, b);
+      s_lo[i] = used[l] && a < s_lo[i] ? a : s_lo[i];
+      s_hi[i] = used[l] && b > s_hi[i] ? b : s_hi[i];
     }
-    out_lo[i] = step_down(float(best_lo + m(i, 3)));
-    out_hi[i] = step_up(float(best_hi + m(i, 3)));
   }
-  Aabb r;
-  r.min = {out_lo[0], out_lo[1], out_lo[2]};
-  r.max = {out_hi[0], out_hi[1], out_hi[2]};
-  return r;
+  return any ? box_of_sums(m, s_lo, s_hi) : Aabb{};
 }
 
 }  // namespace clrt

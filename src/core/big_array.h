@@ -53,7 +53,7 @@ class BigAllocator {
   T* allocate(size_t n) {
     if (n > size_t(-1) / sizeof(T)) throw std::bad_array_new_length();
     const size_t bytes = n * sizeof(T);
-    if (!mapped(bytes)) return static_cast<T*>(::operator new(bytes, std::align_val_t(alignof(T))));
+    if (!maps(bytes)) return static_cast<T*>(::operator new(bytes, std::align_val_t(alignof(T))));
     const size_t len = round_up(bytes);
     void* m = ::mmap(nullptr, len + kHuge, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
     if (m == MAP_FAILED) throw std::bad_alloc();
@@ -68,13 +68,13 @@ class BigAllocator {
   }
   void deallocate(T* p, size_t n) noexcept {
     const size_t bytes = n * sizeof(T);
-    if (mapped(bytes))
+    if (maps(bytes))
       ::munmap(p, round_up(bytes));
     else
       ::operator delete(p, std::align_val_t(alignof(T)));
   }
-  /// True when a block of this many bytes gets pages of its own (not under AddressSanitizer).
-  static bool maps(size_t bytes) { return mapped(bytes); }
+  /// True when a block of this many bytes gets pages of its own (never under AddressSanitizer).
+  static bool maps(size_t bytes) { return !kSanitized && bytes >= kHuge; }
   template <typename U>
   bool operator==(const BigAllocator<U>&) const noexcept { return true; }
   template <typename U>
@@ -82,20 +82,14 @@ class BigAllocator {
 
  private:
   static constexpr size_t kHuge = size_t(2) << 20;
-  static size_t round_up(size_t bytes) { return (bytes + kHuge - 1) & ~(kHuge - 1); }
-  static bool mapped(size_t bytes) {
 #if defined(__SANITIZE_ADDRESS__)
-    return (void)bytes, false;
+  static constexpr bool kSanitized = true;
 #elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-    return (void)bytes, false;
+  static constexpr bool kSanitized = __has_feature(address_sanitizer);
 #else
-    return bytes >= kHuge;
+  static constexpr bool kSanitized = false;
 #endif
-#else
-    return bytes >= kHuge;
-#endif
-  }
+  static size_t round_up(size_t bytes) { return (bytes + kHuge - 1) & ~(kHuge - 1); }
 };
 
 /// A vector of BVH records (nodes, triangles, packets) in BigAllocator's memory.

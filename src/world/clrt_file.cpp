@@ -308,9 +308,9 @@ void save_world(const World& world, const std::string& path) {
           std::memcpy(prefix, head, 8);
           std::memcpy(prefix + 8, &n, 8);
           put(prefix, 16);
-          if (bytes) put(data, bytes);
+          put(data, bytes);
           XXH3_64bits_update(hash.get(), prefix, 16);
-          if (bytes) XXH3_64bits_update(hash.get(), data, bytes);
+          XXH3_64bits_update(hash.get(), data, bytes);
           count++, payload += 16 + bytes;
         };
         auto array = [&](Tag tag, const auto& v) { section(tag, v.data(), v.size() * sizeof v[0]); };

@@ -397,8 +397,7 @@ FrameTimings World::update() {
         records.emplace_back();
         continue;
       }
-      boxes.push_back(b.wide().nodes.empty() ? instance_world_box(world_from_object_[i], b.bounds())
-                                             : instance_world_box(world_from_object_[i], b.wide().nodes[0]));
+      boxes.push_back(instance_world_box(world_from_object_[i], b.wide().nodes[0]));  // a BLAS has its wide root
       records.push_back(
           make_instance(object_from_world_[i], uint32_t(i), node_offset_[mesh], wide_offset_[mesh]));
     }
