@@ -80,12 +80,16 @@ typedef struct RtHitList {
   uint count;
 } RtHitList;
 
-/// Ordered-walk state: the node to visit next and a fixed stack of (node, entry t).
+/// Ordered-walk state: the node to visit next and a fixed stack of (node, entry t). On a GPU
+/// (RT_GPU) the stack keeps the node alone, 4 bytes an entry, and a pop tests the node's box
+/// again (rt_walk_pop): two walks' stacks of (node, t) were 1,040 bytes a work-item.
 typedef struct RtWalk {
   uint node;
   uint sp;
   uint stack[RT_MAX_DEPTH];
+#ifndef RT_GPU
   RT_REAL stack_t[RT_MAX_DEPTH];
+#endif
 } RtWalk;
 
 
@@ -237,11 +241,20 @@ RT_FN void rt_walk_begin(RtWalk* w, RT_GLOBAL const RtNode* nodes, uint root,
   w->node = rt_box_entry(r, nodes + root, tmax) < RT_REAL_INF ? root : RT_WALK_DONE;
 }
 
-/// Pops the nearest pending node whose entry distance is still below tmax.
-RT_FN uint rt_walk_pop(RtWalk* w, RT_REAL tmax) {
+/// Pops the nearest pending node whose entry distance is still below tmax. On a GPU the entry
+/// distance is recomputed: rt_box_entry's t0 does not depend on tmax, and the push saw t0 at
+/// or before the box's exit, so "recomputed entry < tmax" is "pushed entry < tmax" and the
+/// walk enters the same nodes in the same order.
+RT_FN uint rt_walk_pop(RtWalk* w, RT_GLOBAL const RtNode* nodes, const RtRaySetup* r, RT_REAL tmax) {
   while (w->sp > 0) {
     w->sp--;
+#ifdef RT_GPU
+    if (rt_box_entry(r, nodes + w->stack[w->sp], tmax) < tmax) return w->stack[w->sp];
+#else
+    (void)nodes;
+    (void)r;
     if (w->stack_t[w->sp] < tmax) return w->stack[w->sp];
+#endif
   }
   return RT_WALK_DONE;
 }
@@ -251,7 +264,7 @@ RT_FN uint rt_walk_pop(RtWalk* w, RT_REAL tmax) {
 /// the caller's business: one walk serves the TLAS and the BLAS, closest and any hit.
 RT_FN uint rt_walk_next(RtWalk* w, RT_GLOBAL const RtNode* nodes, const RtRaySetup* r,
                         RT_REAL tmax, uint* steps) {
-  if (w->node == RT_WALK_POP) w->node = rt_walk_pop(w, tmax);
+  if (w->node == RT_WALK_POP) w->node = rt_walk_pop(w, nodes, r, tmax);
   while (w->node != RT_WALK_DONE) {
     RT_GLOBAL const RtNode* n = nodes + w->node;
     (*steps)++;
@@ -272,12 +285,14 @@ RT_FN uint rt_walk_next(RtWalk* w, RT_GLOBAL const RtNode* nodes, const RtRaySet
       far_id = s;
     }
     if (t_near == RT_REAL_INF) {
-      w->node = rt_walk_pop(w, tmax);
+      w->node = rt_walk_pop(w, nodes, r, tmax);
     } else {
       w->node = near_id;
       if (t_far != RT_REAL_INF && w->sp < RT_MAX_DEPTH) {
         w->stack[w->sp] = far_id;
+#ifndef RT_GPU
         w->stack_t[w->sp] = t_far;
+#endif
         w->sp++;
       }
     }

@@ -347,11 +347,9 @@ RT_HOT void rt_packet_all(const RtRaySetup* r, RT_GLOBAL const RtTriPacket* p, f
 #endif
 
 /* The walk the queries below take: rt_wide_next, or with RT_GPU the GPU-shaped one
-   (rt_trace_gpu.h, included before this file), which enters the same nodes in the same order. */
+   (rt_trace_gpu.h), which enters the same nodes in the same order. */
 #ifdef RT_GPU
-#ifdef RT_QUANT
-#error "RT_GPU walks the plain wide layout"
-#endif
+#include "rt_trace_gpu.h"
 #define RT_WALK_RAY RtGpuRay
 #define RT_WALK RtGpuWalk
 #define RT_WALK_RAY_OF rt_gpu_ray

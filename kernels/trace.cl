@@ -4,8 +4,9 @@
 ///   RT_WIDE       the wide layout: 8-wide nodes and 4-triangle packets (rt_trace_wide.h);
 ///                 the node and leaf arguments are then RtWideNode and RtTriPacket arrays
 ///   RT_QUANT      with RT_WIDE: the compressed layout, RtQuantNode arrays in place of RtWideNode
-///   RT_GPU        with RT_WIDE (not RT_QUANT): the wide walk shaped for GPUs (rt_trace_gpu.h):
-///                 scalar child tests and a stack of one 5-byte entry per tree level
+///   RT_GPU        the walks shaped for GPUs: in the wide and compressed layouts rt_trace_gpu.h
+///                 (scalar child tests, a stack of one 5-byte entry per tree level), in the
+///                 binary layout a stack of nodes alone (rt_walk_pop tests a popped box again)
 ///   RT_PACKETS    with RT_WIDE (not RT_QUANT): also the packet kernels, one work-item per
 ///                 RT_PKW consecutive rays walking as a packet (rt_trace_packet.h), for CPU
 ///                 devices, whose compilers turn the lanes into vector registers
@@ -28,9 +29,6 @@
 #include "rt_trace.h"
 
 #ifdef RT_WIDE
-#ifdef RT_GPU
-#include "rt_trace_gpu.h"
-#endif
 #include "rt_trace_wide.h"
 #ifdef RT_PACKETS
 #include "rt_trace_packet.h"

@@ -436,7 +436,15 @@ TEST_CASE("clrt bench: a built .clrt scene is benchmarked as its scene file is, 
 TEST_CASE("gpu_kernel_figures (clrt/bench.h): every trace kernel variant compiles for NVIDIA sm_80 and AMD gfx90a with its figures") {
   const nlohmann::json g = nlohmann::json::parse(clrt::gpu_kernel_figures());
   CHECK(g["compiler"].get<std::string>().find("clang version 14") != std::string::npos);
-  REQUIRE(g["variants"].size() == 9);
+  REQUIRE(g["variants"].size() == 15);
+  // a GPU gets a GPU walk in every layout, for one instance and with a TLAS (ClTracer's choice)
+  for (const char* layout : {"binary", "wide", "compressed"})
+    for (const char* kind : {"TLAS", "single instance", "TLAS, masks and all hits"}) {
+      const std::string want = std::string(layout) + " GPU walk, " + kind;
+      bool found = false;
+      for (const nlohmann::json& v : g["variants"]) found = found || v["variant"] == want;
+      CHECK_MESSAGE(found, want);
+    }
   for (const nlohmann::json& v : g["variants"]) {
     const std::string name = v["variant"].get<std::string>();
     INFO(name);

@@ -209,6 +209,39 @@ TEST_CASE("GPU walk (RT_GPU, rt_trace_gpu.h) on the OpenCL CPU devices: the sing
   }
 }
 
+TEST_CASE("GPU walks of the binary and compressed layouts on the OpenCL CPU devices: the host walk of the same layout bit for bit" * doctest::test_suite("opencl")) {
+  // Each layout's GPU walk enters the nodes its CPU walk enters, in the same order, so every
+  // field of every hit record (step counts too) and every occlusion answer is the host's.
+  for (const std::shared_ptr<ClContext>& context : test::cl_contexts_or_skip()) {
+    for (Layout layout : {Layout::binary, Layout::compressed}) {
+      ClTracer gpu(context, true, "trace.cl", {"RT_GPU"}, layout, Packets::off);
+      HostTracer host(Precision::single, 0, layout, Packets::off);
+      auto check = [&](const World& world, const std::string& what) {
+        host.set_scene(world.buffers());
+        gpu.set_scene(world.buffers());
+        std::vector<std::vector<RtRay>> sets = bench_sets(world, 160, 90);
+        sets.push_back(test::mixed_rays(world, 20000, 11));
+        sets.push_back(edge_rays(world.scene(), 12));
+        size_t n = 0;
+        for (const std::vector<RtRay>& rays : sets) {
+          std::vector<RtHit> want;
+          std::vector<uint8_t> want_occ;
+          host.closest(rays, want);
+          host.occluded(rays, want_occ);
+          compare(gpu, rays, want, want_occ, what + ", " + layout_name(layout));
+          n += rays.size();
+        }
+        CHECK(gpu.variant().gpu);
+        CHECK(gpu.variant().describe().find("GPU walk") != std::string::npos);
+        MESSAGE(what << ", " << std::string(layout_name(layout)) << " GPU walk on " << gpu.name() << ": " << n << " rays");
+      };
+      for (const char* f : {"bunny.obj", "armadillo.obj"}) check(World(load_scene(test::cached_mesh(f))), f);
+      for (const char* f : {"armadillos.json", "mixed.json"})
+        check(World(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/" + f)), f);
+    }
+  }
+}
+
 TEST_CASE("packets: automatic mode walks camera and shadow rays as packets, diffuse and random rays one by one") {
   World world(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/default.json"));
   std::vector<std::vector<RtRay>> sets = bench_sets(world);

@@ -313,9 +313,12 @@ TEST_CASE("queries: the kernels' all hits and counts are the host's, bit for bit
         INFO(what);
         CHECK(counts.counts == want.counts);
       }
-      ClTracer gpu(ctx, false, "trace.cl", {"RT_GPU"}, Layout::wide);
-      gpu.set_scene(w->buffers());
-      require_same(all_of(gpu, rays), want, test::describe(*ctx) + " GPU walk " + w->scene().path);
+      for (Layout layout : {Layout::wide, Layout::binary, Layout::compressed}) {  // the walks GPUs get
+        ClTracer gpu(ctx, false, "trace.cl", {"RT_GPU"}, layout);
+        gpu.set_scene(w->buffers());
+        require_same(all_of(gpu, rays), want, test::describe(*ctx) + " " + layout_name(layout) + " GPU walk " + w->scene().path);
+        CHECK(gpu.variant().gpu);
+      }
     }
   }
 }

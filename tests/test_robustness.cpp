@@ -34,10 +34,11 @@ namespace {
 /// each walking the binary, the wide and the compressed layout; then both walking the wide
 /// layout of the same scene built at the high quality (spatial splits, so triangles in
 /// several leaves, and reinsertion), at the world's time; then the packet walk over both
-/// wide layouts on the host and over the first on OpenCL, and the GPU-shaped wide walk.
+/// wide layouts on the host and over the first on OpenCL, and the GPU-shaped walks of the wide,
+/// binary and compressed layouts on OpenCL.
 class Runners {
  public:
-  static constexpr size_t count = 12;
+  static constexpr size_t count = 14;
   explicit Runners(const World& world) {
     for (Layout l : {Layout::binary, Layout::wide, Layout::compressed}) {
       tracers_.push_back(std::make_unique<HostTracer>(Precision::single, 0, l));
@@ -63,16 +64,18 @@ class Runners {
     tracers_.push_back(std::make_unique<ClTracer>(test::cl_context_or_skip(), true, "trace.cl",
                                                   std::vector<std::string>{}, Layout::wide, Packets::on));
     tracers_.back()->set_scene(world.buffers());
-    tracers_.push_back(std::make_unique<ClTracer>(test::cl_context_or_skip(), true, "trace.cl",
-                                                  std::vector<std::string>{"RT_GPU"}, Layout::wide));
-    tracers_.back()->set_scene(world.buffers());
+    for (Layout l : {Layout::wide, Layout::binary, Layout::compressed}) {  // the walks GPUs get
+      tracers_.push_back(std::make_unique<ClTracer>(test::cl_context_or_skip(), true, "trace.cl",
+                                                    std::vector<std::string>{"RT_GPU"}, l));
+      tracers_.back()->set_scene(world.buffers());
+    }
   }
   Tracer& operator[](size_t i) { return *tracers_[i]; }
   static std::string label(size_t i) {
     const char* names[count] = {"host", "opencl", "host wide", "opencl wide", "host compressed", "opencl compressed",
                                 "host wide, high build", "opencl wide, high build", "host wide packets",
                                 "host wide packets, high build", "opencl wide packets",
-                                "opencl wide GPU walk"};
+                                "opencl wide GPU walk", "opencl binary GPU walk", "opencl compressed GPU walk"};
     return names[i];
   }
 

@@ -152,8 +152,8 @@ void print_scaling(const json& s, const BenchOptions& o) {
 void print_gpu_figures(const json& g) {
   std::printf("\n== GPU-shaped kernels (%s): per work-item, the variant's largest figure over its kernels\n",
               g["compiler"].get<std::string>().c_str());
-  std::printf("%-31s %12s %25s %25s\n", "", "NVIDIA sm_80", "AMD gfx90a, -nogpulib", "AMD gfx90a, libclc");
-  std::printf("%-31s %12s %9s %6s %8s %9s %6s %8s\n", "variant", "local B", "private B", "VGPRs", "spilled", "private B",
+  std::printf("%-46s %12s %25s %25s\n", "", "NVIDIA sm_80", "AMD gfx90a, -nogpulib", "AMD gfx90a, libclc");
+  std::printf("%-46s %12s %9s %6s %8s %9s %6s %8s\n", "variant", "local B", "private B", "VGPRs", "spilled", "private B",
               "VGPRs", "spilled");
   auto amd = [](const json& kernels, size_t& priv, size_t& vgprs, size_t& spills) {
     priv = vgprs = spills = 0;
@@ -168,7 +168,7 @@ void print_gpu_figures(const json& g) {
     for (const auto& [name, f] : v["nvptx_sm80"].items()) local = std::max<size_t>(local, f["local_bytes"].get<size_t>());
     amd(v["amdgcn_gfx90a"], priv, vgprs, spills);
     if (v.contains("amdgcn_gfx90a_libclc")) amd(v["amdgcn_gfx90a_libclc"], cpriv, cvgprs, cspills);
-    std::printf("%-31s %12zu %9zu %6zu %8zu %9zu %6zu %8zu\n", v["variant"].get<std::string>().c_str(), local, priv,
+    std::printf("%-46s %12zu %9zu %6zu %8zu %9zu %6zu %8zu\n", v["variant"].get<std::string>().c_str(), local, priv,
                 vgprs, spills, cpriv, cvgprs, cspills);
   }
 }

@@ -30,7 +30,9 @@ std::string KernelVariant::describe() const {
        : layout == Layout::compressed ? "; compressed layout: 8-wide nodes with 8-bit boxes, 4-triangle packets)"
                                       : "; binary layout)";
   if (packets) s.insert(s.size() - 1, "; packet kernels: 8 rays a work-item");
-  if (gpu) s.insert(s.size() - 1, "; GPU walk: scalar child tests, 5-byte stack entries");
+  if (gpu)
+    s.insert(s.size() - 1, layout == Layout::binary ? "; GPU walk: 4-byte stack entries, popped boxes tested again"
+                                                    : "; GPU walk: scalar child tests, 5-byte stack entries");
   if (masks) s.insert(s.size() - 1, "; instance and ray masks");
   if (all) s.insert(s.size() - 1, "; all-hits kernel");
   return s;
@@ -45,7 +47,7 @@ KernelVariant choose_variant(const SceneBuffers& scene, bool occlusion, Layout l
   v.occlusion = occlusion;
   v.layout = layout;
   v.packets = packets && layout == Layout::wide;
-  v.gpu = gpu && layout == Layout::wide;
+  v.gpu = gpu;
   return v;
 }
 

@@ -14,7 +14,7 @@ struct KernelVariant {
   bool occlusion = false;  ///< any-hit kernel built (the scene has lights, or occlusion asked)
   Layout layout = Layout::wide;  ///< the arrays the kernels walk (RT_WIDE for wide)
   bool packets = false;   ///< the packet kernels too (RT_PACKETS; wide layout only)
-  bool gpu = false;       ///< the wide walk shaped for GPUs (RT_GPU; wide layout on a GPU)
+  bool gpu = false;       ///< the walks shaped for GPUs (RT_GPU; every layout on a GPU)
   bool masks = false;     ///< instance and ray masks tested (RT_MASKS: the scene has masks, or rays came with them)
   bool all = false;       ///< the all-hits kernel too (RT_ALL: an all-hits or count query came)
   std::vector<std::string> defines() const;
