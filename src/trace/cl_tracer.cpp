@@ -1,6 +1,7 @@
 #include "cl_tracer.h"
 
 #include <algorithm>
+#include <cstdlib>
 
 #include "core/error.h"
 #include "core/timer.h"
@@ -86,8 +87,12 @@ std::string ClTracer::name() const {
 void ClTracer::ensure_program(bool occlusion, bool masks, bool all) {
   want_masks_ = want_masks_ || masks;
   want_all_ = want_all_ || all;
-  // GPUs get the GPU-shaped wide walk (docs/performance.md: its compiler figures)
-  const bool gpu = cl_->info().type.find("GPU") != std::string::npos ||
+  // GPUs get the GPU-shaped walks (docs/performance.md: their compiler figures).
+  // CLRT_TEST_GPU_WALK=1 gives them to any device and =0 the CPU walks to any device: the
+  // Oclgrind check runs both on its simulator, which says it is a GPU (tests/oclgrind).
+  const char* force = std::getenv("CLRT_TEST_GPU_WALK");
+  const std::string forced = force ? force : "";
+  const bool gpu = forced == "1" || (forced != "0" && cl_->info().type.find("GPU") != std::string::npos) ||
                    std::find(extra_defines_.begin(), extra_defines_.end(), "RT_GPU") != extra_defines_.end();
   KernelVariant v = choose_variant(*scene_, occlusion || want_occlusion_ || (program_ && variant_.occlusion), layout_,
                                    packet_kernels(), gpu, want_masks_, want_all_);

@@ -31,7 +31,9 @@ LAYOUTS="binary wide compressed"
 
 # Every case: "name|clrt arguments"; {S} is the scene directory, {O} the case's output directory.
 # Variants covered: trace.cl tlas and single, each without and with RT_OCCLUSION, on camera rays
-# and on invalid/edge rays; bench --methods adds RT_PLAIN_SLAB, RT_PLAIN_TRIANGLE and both (with
+# and on invalid/edge rays, in the single-ray walks of CPU devices (CLRT_TEST_GPU_WALK=0: the
+# simulator says it is a GPU); the same in the walks a GPU gets (RT_GPU: cases named *_gpu run
+# with CLRT_TEST_GPU_WALK=1); bench --methods adds RT_PLAIN_SLAB, RT_PLAIN_TRIANGLE and both (with
 # RT_OCCLUSION) on a tlas and a single scene; render.cl with RT_NORMALS RT_TEXTURES RT_MIRROR
 # RT_OCCLUSION (tlas and single), without lights (no RT_OCCLUSION, geometric normals), with no
 # instances at all, and one renderer kept across two animation frames.
@@ -42,6 +44,9 @@ CASES=(
   "trace_single_occlusion|trace {S}/sphere.obj --rays {S}/sphere.rays --hits {O}/occ.bin --occlusion"
   "trace_odd_rays|trace {S}/full.json --rays {S}/odd.rays --hits {O}/occ.bin --occlusion"
   "trace_odd_rays_single|trace {S}/sphere.obj --rays {S}/odd.rays --hits {O}/hits.bin"
+  "trace_tlas_gpu|trace {S}/full.json --rays {S}/full.rays --hits {O}/hits.bin"
+  "trace_tlas_occlusion_gpu|trace {S}/full.json --rays {S}/odd.rays --hits {O}/occ.bin --occlusion"
+  "trace_single_gpu|trace {S}/sphere.obj --rays {S}/sphere.rays --hits {O}/hits.bin"
   "bench_methods|bench {S}/full.json {S}/sphere.obj --methods --no-embree --width 6 --height 4 --reps 1"
   "render_full|render {S}/full.json -o {O}/full.png --width 16 --height 12 --spp 1 --depth 3"
   "render_single|render {S}/single.json -o {O}/single.png --width 16 --height 12 --spp 1 --depth 2"
@@ -159,7 +164,9 @@ for layout in $layouts; do
   expand "$out"
   label="$CASE, layout $layout: clrt ${argv[*]} --device cl:0:0"
   t0=$(date +%s%N)
-  under_oclgrind "$CLRT" "${argv[@]}" --device cl:0:0 > "$out/stdout.txt" 2> "$out/stderr.txt"
+  gpu_walk=0
+  [[ "$CASE" == *_gpu ]] && gpu_walk=1
+  under_oclgrind CLRT_TEST_GPU_WALK=$gpu_walk "$CLRT" "${argv[@]}" --device cl:0:0 > "$out/stdout.txt" 2> "$out/stderr.txt"
   rc=$?
   t1=$(date +%s%N)
   if [ "$rc" -ne 0 ] || [ -s "$out/stderr.txt" ]; then
@@ -178,6 +185,14 @@ for layout in $layouts; do
     continue
   fi
   grep -E "variant" "$out/stdout.txt" | sort -u
+  got_gpu_walk=0
+  grep -q "^kernel variant .*GPU walk" "$out/stdout.txt" && got_gpu_walk=1
+  if [ "$got_gpu_walk" != "$gpu_walk" ]; then
+    echo "oclgrind check: FAILED: $label: the kernel variant is not the walk asked for (GPU walk: $gpu_walk):"
+    grep -E "variant" "$out/stdout.txt"
+    status=1
+    continue
+  fi
   # The simulated device against the host tracer: the same hits, occlusion bytes and pixels.
   same=1
   if [ "$cmd" != bench ]; then
