@@ -4,6 +4,7 @@
 /// other error with status 1. So does a value clrt checks itself (clrt::UsageError: --frames,
 /// --tile). --help prints the help on stdout and exits 0.
 #include <CLI/CLI.hpp>
+#include <malloc.h>
 
 #include <cstdio>
 #include <exception>
@@ -36,6 +37,13 @@ std::string usage_message(const CLI::App& app, const CLI::ParseError& e) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Blocks under 32 MB come from malloc's heap and freed ones stay there (glibc's default
+  // maps each block of 128 KB or more afresh until frees raise that bound): a frame's TLAS
+  // rebuild then reuses the last frame's pages instead of faulting in new ones, which this
+  // virtual machine pays about 5 us a 4 KB page for. Larger arrays (the BVHs) have their own
+  // 2 MB pages (core/big_array.h).
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
   CLI::App app{"clrt: an OpenCL ray tracer over instanced two-level BVHs"};
   app.require_subcommand(1);
   clrt::add_info(app);

@@ -36,6 +36,17 @@ void hint_huge_pages(std::vector<T, A>& v) {
   hint_huge_pages(v.data(), v.capacity() * sizeof(T));
 }
 
+/// Room for n elements in v, for an array about to be filled: a new block (none when v has the
+/// room) is prepared by hint_huge_pages. The per-instance arrays of a scene of 10,000s of
+/// instances (a few MB each) take it: this virtual machine pays about 5 us a 4 KB page at first
+/// touch, in one fault each.
+template <typename T, typename A>
+void reserve_to_fill(std::vector<T, A>& v, size_t n) {
+  if (n <= v.capacity()) return;
+  v.reserve(n);
+  hint_huge_pages(v);
+}
+
 /// The allocator of the BVH arrays (BigVector). A request of 2 MB or more gets whole 2 MB pages
 /// of its own, mapped at a 2 MB boundary and advised as transparent huge pages (MADV_HUGEPAGE):
 /// then filling the array faults once per 2 MB, and walking it misses the TLB once per 2 MB,
@@ -133,8 +144,7 @@ class UnalignedRecords {
 template <typename T, typename A = std::allocator<T>>
 std::vector<T, A> records_from_bytes(const char* bytes, size_t count) {
   std::vector<T, A> v;
-  v.reserve(count);
-  hint_huge_pages(v);
+  reserve_to_fill(v, count);
   v.insert(v.end(), UnalignedRecords<T>(bytes), UnalignedRecords<T>(bytes + count * sizeof(T)));
   return v;
 }

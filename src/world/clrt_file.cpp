@@ -212,9 +212,15 @@ class Reader {
       : d_(data), size_(size), p_(offset), path_(path) {}
   template <typename T, typename A = std::allocator<T>>
   std::vector<T, A> section(Tag tag, const char* what) {
+    auto [bytes, n] = records<T>(tag, what);
+    return records_from_bytes<T, A>(bytes, n);
+  }
+  /// A section of T records in place: its bytes and the number of records.
+  template <typename T>
+  std::pair<const char*, size_t> records(Tag tag, const char* what) {
     auto [bytes, n] = raw(tag, what);
     if (n % sizeof(T) != 0) throw Error(path_, std::string("corrupt file: section '") + what + "' has a bad size");
-    return records_from_bytes<T, A>(bytes, n / sizeof(T));
+    return {bytes, n / sizeof(T)};
   }
   /// A BVH section, into BigAllocator's memory.
   template <typename T>
@@ -358,11 +364,13 @@ Sections read_sections(const char* data, size_t size, size_t offset, const std::
   } catch (const json::exception& e) {
     throw Error(path, std::string("corrupt scene section: ") + e.what());
   }
-  const std::vector<InstanceRecord> records = r.section<InstanceRecord>(instances, "instances");
-  if (records.size() > kMaxInstances)
+  // The records are read in place into the instances (no copy of the section first).
+  const auto [records, count] = r.records<InstanceRecord>(instances, "instances");
+  if (count > kMaxInstances)
     throw Error(path, "instances: too many instances (limit " + std::to_string(kMaxInstances) + ")");
-  scene.instances.reserve(records.size());
-  for (const InstanceRecord& rec : records) scene.instances.push_back(instance_of(rec));
+  reserve_to_fill(scene.instances, count);
+  const UnalignedRecords<InstanceRecord> first(records);
+  for (size_t i = 0; i < count; ++i) scene.instances.push_back(instance_of(first[std::ptrdiff_t(i)]));
   // From here on the scene is this file's: errors at load and later (per-frame transforms)
   // name it, not the scene or mesh file it was built from.
   scene.path = path;

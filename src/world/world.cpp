@@ -158,8 +158,7 @@ void World::lay_out(size_t first) {
   auto keep = [&](auto& flat, size_t before, size_t total) {
     auto& v = flat.own();
     v.resize(std::min(v.size(), before));
-    v.reserve(total);
-    hint_huge_pages(v);
+    reserve_to_fill(v, total);
   };
   const bool all = first == m;
   keep(buffers_.nodes, all ? nodes : node_offset_[first], nodes);
@@ -233,6 +232,8 @@ void World::update_instances(double t) {
     object_from_world_[i] = m.inverse();
   };
   const size_t placed = all_instances_ ? 0 : world_from_object_.size();  // instances added since are placed too
+  reserve_to_fill(world_from_object_, n);
+  reserve_to_fill(object_from_world_, n);
   world_from_object_.resize(n);
   object_from_world_.resize(n);
   for (size_t i = placed; i < n; ++i) place(i);
@@ -406,9 +407,11 @@ FrameTimings World::update() {
     Timer collapse;
     collapse_tlas(tlas_.nodes, buffers_.wide_tlas);
     ft.tlas_collapse_ms = collapse.ms();
-    buffers_.instances.reserve(tlas_.order.size());
     buffers_.masks.clear();
     buffers_.ofw_rows.clear();
+    reserve_to_fill(buffers_.instances, tlas_.order.size());
+    reserve_to_fill(buffers_.masks, tlas_.order.size());
+    reserve_to_fill(buffers_.ofw_rows, 12 * tlas_.order.size());
     for (uint32_t i : tlas_.order) {
       buffers_.instances.push_back(records[i]);
       buffers_.masks.push_back(scene_.instances[i].mask);
