@@ -72,6 +72,31 @@ TEST_CASE("host and device render the same image, on every OpenCL implementation
     }
 }
 
+TEST_CASE("the walks GPUs get render the host's image in every layout, on every OpenCL implementation" * doctest::test_suite("opencl")) {
+  // CLRT_TEST_GPU_WALK=1 gives any device the GPU walks (RT_GPU), render.cl's programs too.
+  struct GpuWalk {
+    GpuWalk() { setenv("CLRT_TEST_GPU_WALK", "1", 1); }
+    ~GpuWalk() { unsetenv("CLRT_TEST_GPU_WALK"); }
+  } forced;
+  World world(load_scene(scene_path("default.json")));
+  for (const std::shared_ptr<ClContext>& ctx : test::cl_contexts_or_skip())
+    for (Layout layout : {Layout::binary, Layout::wide, Layout::compressed}) {
+      HostTracer host(Precision::single, 0, layout);
+      ClTracer device(ctx, true, "trace.cl", {}, layout);
+      RenderOptions o;
+      o.width = 160, o.height = 90, o.spp = 2;
+      RenderStats st;
+      Image a = render_with(host, world, 160, 90, 2), b = render(world, device, o, st);
+      const std::string what = std::string(layout_name(layout)) + " on " + test::describe(*ctx);
+      INFO(what);
+      CHECK_MESSAGE(st.variant.find("GPU walk") != std::string::npos, st.variant);
+      double p = psnr(a, b);
+      MESSAGE(what << ": PSNR " << p << " dB");
+      CHECK(p >= 50.0);  // as the case above: bit for bit where the device rounds as the host
+      if (test::bit_exact(*ctx)) CHECK(srgb8(a) == srgb8(b));
+    }
+}
+
 TEST_CASE("golden images: instanced, mirrored instance, textured, shadowed") {
   // Small host renders of committed scenes against committed PNGs. Regenerate with
   // CLRT_UPDATE_GOLDEN=1 after an intended change (and look at them).

@@ -49,6 +49,7 @@ CASES=(
   "trace_single_gpu|trace {S}/sphere.obj --rays {S}/sphere.rays --hits {O}/hits.bin"
   "bench_methods|bench {S}/full.json {S}/sphere.obj --methods --no-embree --width 6 --height 4 --reps 1"
   "render_full|render {S}/full.json -o {O}/full.png --width 16 --height 12 --spp 1 --depth 3"
+  "render_full_gpu|render {S}/full.json -o {O}/full.png --width 16 --height 12 --spp 1 --depth 3"
   "render_single|render {S}/single.json -o {O}/single.png --width 16 --height 12 --spp 1 --depth 2"
   "render_dark|render {S}/dark.json -o {O}/dark.png --width 16 --height 12 --spp 1"
   "render_empty|render {S}/empty.json -o {O}/empty.png --width 8 --height 6 --spp 1"
@@ -186,7 +187,7 @@ for layout in $layouts; do
   fi
   grep -E "variant" "$out/stdout.txt" | sort -u
   got_gpu_walk=0
-  grep -q "^kernel variant .*GPU walk" "$out/stdout.txt" && got_gpu_walk=1
+  grep -qE "^(kernel variant|variant:) .*GPU walk" "$out/stdout.txt" && got_gpu_walk=1
   if [ "$got_gpu_walk" != "$gpu_walk" ]; then
     echo "oclgrind check: FAILED: $label: the kernel variant is not the walk asked for (GPU walk: $gpu_walk):"
     grep -E "variant" "$out/stdout.txt"
