@@ -16,6 +16,7 @@
 #include "core/error.h"
 #include "core/file_util.h"
 #include "device_util.h"
+#include "mesh_gen.h"
 #include "oracle.h"
 #include "render/render.h"
 #include "trace/cl_tracer.h"
@@ -125,6 +126,93 @@ TEST_CASE("serialise -> load -> trace gives the same hits (host and device)" * d
   ClTracer device(test::cl_context_or_skip(), false);
   std::vector<RtHit> c = trace(device, *loaded, rays);
   CHECK_MESSAGE(same_hits(a, c), "device hits on the loaded file differ from host hits on the built scene");
+}
+
+TEST_CASE("a .clrt of several meshes is read once, into the flattened arrays: held BLASes, the built world's arrays byte for byte, and edits after the load as on the built world") {
+  const std::string scene = std::string(CLRT_ASSET_DIR) + "/scenes/mixed.json";
+  World built(load_scene(scene));
+  REQUIRE(built.scene().meshes.size() == 3);
+  const std::string path = temp_path("held.clrt");
+  save_world(built, path);
+  auto same_bytes = [](const auto& a, const auto& b) {
+    return a.size() == b.size() && (a.size() == 0 || std::memcmp(a.data(), b.data(), a.size() * sizeof(a[0])) == 0);
+  };
+  auto same_world = [&](const World& x, const World& y, const std::string& what) {
+    INFO(what);
+    CHECK(same_bytes(x.buffers().nodes, y.buffers().nodes));
+    CHECK(same_bytes(x.buffers().tris, y.buffers().tris));
+    CHECK(same_bytes(x.buffers().wide_nodes, y.buffers().wide_nodes));
+    CHECK(same_bytes(x.buffers().packets, y.buffers().packets));
+    CHECK(same_bytes(x.buffers().instances, y.buffers().instances));
+    CHECK(same_bytes(x.buffers().wide_tlas, y.buffers().wide_tlas));
+    std::vector<RtRay> rays = camera_rays(y.scene(), 160, 90);
+    HostTracer host(Precision::single, 0, Layout::wide);
+    CHECK(same_hits(trace(host, x, rays), trace(host, y, rays)));
+  };
+  {
+    auto loaded = load_world(path);
+    for (size_t m = 0; m < 3; ++m) {
+      INFO("mesh " << m);
+      const Blas &h = loaded->blas(m), &b = built.blas(m);
+      CHECK(h.is_held());
+      CHECK(h.sizes().nodes == b.sizes().nodes);
+      CHECK(h.sizes().tris == b.sizes().tris);
+      CHECK(h.sizes().wide_nodes == b.sizes().wide_nodes);
+      CHECK(h.sizes().packets == b.sizes().packets);
+      CHECK(h.stats().sah_cost == b.stats().sah_cost);
+      CHECK(h.stats().depth == b.stats().depth);
+      CHECK(same_bytes(std::vector<Aabb>{h.bounds()}, std::vector<Aabb>{b.bounds()}));
+      CHECK_THROWS_WITH_AS(h.nodes(), doctest::Contains("internal"), Error);
+    }
+    same_world(*loaded, built, "loaded against built");
+    // Given back, each BLAS's arrays are the built BLAS's (indices relative again).
+    const std::vector<Blas>& given = loaded->blases();
+    for (size_t m = 0; m < 3; ++m) {
+      INFO("mesh " << m);
+      CHECK(!given[m].is_held());
+      CHECK(same_bytes(given[m].nodes(), built.blas(m).nodes()));
+      CHECK(same_bytes(given[m].triangles(), built.blas(m).triangles()));
+      CHECK(same_bytes(given[m].wide().nodes, built.blas(m).wide().nodes));
+      CHECK(same_bytes(given[m].wide().packets, built.blas(m).wide().packets));
+    }
+    same_world(*loaded, built, "loaded, its BLASes given back");
+  }
+  // Edits on a fresh load, held BLASes and all, as on a world built from the scene file: mesh 1
+  // refit (the others stay held), a mesh and an instance added, then the TLAS.
+  auto loaded = load_world(path);
+  World edited(load_scene(scene));
+  for (World* w : {loaded.get(), &edited}) {
+    std::vector<Vec3> p = w->scene().meshes[1].positions;
+    for (Vec3& v : p) v = v * 1.02f + Vec3{0.01f, 0.0f, 0.0f};
+    w->set_positions(1, p);
+    w->update();
+  }
+  CHECK(loaded->blas(0).is_held());
+  CHECK(!loaded->blas(1).is_held());
+  same_world(*loaded, edited, "mesh 1 refit after the load");
+  for (World* w : {loaded.get(), &edited}) {
+    const size_t m = w->add_mesh(test::uv_sphere({0, 3, 0}, 0.5, 24, 12), "");
+    Instance in;
+    in.mesh = uint32_t(m);
+    w->add_instance(in);
+    w->update();
+  }
+  same_world(*loaded, edited, "a mesh and an instance added after the load");
+  // Saved again, the edited load is the edited build's file.
+  const std::string again = temp_path("held_again.clrt"), edited_path = temp_path("edited.clrt");
+  save_world(*loaded, again);
+  save_world(edited, edited_path);
+  // Every section after the scene's JSON (which names the file each world came from) the same.
+  auto after_scene = [](const std::string& f) {
+    const size_t header = 56, head = 16;
+    uint64_t n = 0;
+    if (f.size() >= header + head) std::memcpy(&n, f.data() + header + 8, 8);
+    return f.substr(std::min(f.size(), header + head + size_t(n)));
+  };
+  const std::string x = after_scene(read_file(again)), y = after_scene(read_file(edited_path));
+  CHECK(x.size() > 30000000);
+  CHECK(x == y);
+  std::remove(path.c_str()), std::remove(again.c_str()), std::remove(edited_path.c_str());
 }
 
 TEST_CASE("a .clrt write that fails part way (the file size limit) throws one line and leaves neither the file nor a temporary") {

@@ -321,7 +321,7 @@ FrameTimings Scene::update() {
     im.world = std::make_unique<World>(std::move(d), im.world_options());
     im.generation = next_generation();
     ft.tlas_ms = im.world->tlas().build_ms;
-    ft.rebuilds = im.world->blases().size();
+    ft.rebuilds = im.world->scene().meshes.size();
     ft.rebuild_ms = im.world->blas_build_ms();
     if (im.time_set && im.time != 0) ft = im.world->set_time(im.time);
     im.changed = im.added = im.time_set = false;
@@ -356,11 +356,11 @@ SceneInfo Scene::info() const {
   r.path = s.path;
   for (size_t i = 0; i < s.meshes.size(); ++i) {
     const Mesh& m = s.meshes[i];
-    const Blas& b = w.blases()[i];
+    const Blas& b = w.blas(i);
     MeshInfo mi;
     mi.name = m.name, mi.file = m.file;
     mi.triangles = m.triangle_count(), mi.vertices = m.positions.size();
-    mi.references = b.triangles().size();
+    mi.references = b.sizes().tris;
     mi.quality = b.quality();
     mi.quality_given = i < s.mesh_quality.size() && !s.mesh_quality[i].empty();
     mi.nodes = b.stats().nodes, mi.leaves = b.stats().leaves, mi.max_leaf = b.stats().max_leaf_size;
@@ -373,7 +373,7 @@ SceneInfo Scene::info() const {
     // Each instance's box at the current time (its transform as placed, motion included).
     Aabb b;
     for (size_t i = 0; i < s.instances.size(); ++i)
-      if (const Blas& blas = w.blases()[s.instances[i].mesh]; !blas.empty())
+      if (const Blas& blas = w.blas(s.instances[i].mesh); !blas.empty())
         b.grow(instance_world_box(w.world_from_object(i), blas.bounds()));
     if (!b.empty()) r.bounds_min = {b.min.x, b.min.y, b.min.z}, r.bounds_max = {b.max.x, b.max.y, b.max.z};
   }

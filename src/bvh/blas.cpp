@@ -95,6 +95,41 @@ void Blas::collapse(int threads) {
 
 Blas Blas::from_arrays(BigVector<RtNode> nodes, BigVector<RtTriangle> tris, WideTree wide,
                        size_t mesh_triangles, const std::string& where, BuildQuality quality) {
+  validate(nodes, tris, wide.nodes, wide.packets, mesh_triangles, where);
+  Blas b;
+  b.nodes_ = std::move(nodes);
+  b.tris_ = std::move(tris);
+  b.wide_ = std::move(wide);
+  b.stats_ = tree_stats(b.nodes_);
+  b.quality_ = quality;
+  return b;
+}
+
+Blas Blas::held(const Sizes& sizes, const BuildStats& stats, BuildQuality quality, const Aabb& bounds) {
+  Blas b;
+  b.held_ = true;
+  b.held_sizes_ = sizes;
+  b.stats_ = stats;
+  b.quality_ = quality;
+  b.held_bounds_ = bounds;
+  return b;
+}
+
+void Blas::restore(BigVector<RtNode> nodes, BigVector<RtTriangle> tris, WideTree wide) {
+  if (!held_) throw Error("Blas::restore", "internal: the BLAS holds its arrays");
+  nodes_ = std::move(nodes);
+  tris_ = std::move(tris);
+  wide_ = std::move(wide);
+  held_ = false;
+}
+
+const Blas& Blas::arrays() const {
+  if (held_) throw Error("Blas", "internal: the arrays of a BLAS its world holds were read before the world gave them back");
+  return *this;
+}
+
+void Blas::validate(Span<RtNode> nodes, Span<RtTriangle> tris, Span<RtWideNode> wide_nodes, Span<RtTriPacket> packets,
+                    size_t mesh_triangles, const std::string& where) {
   for (const RtTriangle& t : tris)
     if (t.prim_id >= mesh_triangles) throw Error(where, "triangle refers to a primitive outside its mesh");
   // Depths stay below RT_MAX_DEPTH + 2 (a node past the limit is refused before its children).
@@ -117,18 +152,12 @@ Blas Blas::from_arrays(BigVector<RtNode> nodes, BigVector<RtTriangle> tris, Wide
       depth[n.left_first] = depth[n.left_first + 1] = uint8_t(depth[i] + 1);
     }
   }
-  if (nodes.empty() != wide.nodes.empty()) throw Error(where, "wide BVH missing or without a binary tree");
-  validate_wide(wide, tris.size(), mesh_triangles, where);
-  Blas b;
-  b.nodes_ = std::move(nodes);
-  b.tris_ = std::move(tris);
-  b.wide_ = std::move(wide);
-  b.stats_ = tree_stats(b.nodes_);
-  b.quality_ = quality;
-  return b;
+  if (nodes.empty() != wide_nodes.empty()) throw Error(where, "wide BVH missing or without a binary tree");
+  validate_wide(wide_nodes, packets, tris.size(), mesh_triangles, where);
 }
 
 void Blas::refit(const Mesh& mesh) {
+  arrays();  // a held BLAS is given its arrays back first (World::update)
   Timer timer;
   for (RtTriangle& t : tris_) {
     if (t.prim_id >= mesh.triangle_count())

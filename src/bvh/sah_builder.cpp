@@ -771,13 +771,13 @@ void account_node(const RtNode& n, int d, BuildStats& s, double& cost) {
 }
 
 /// The SAH cost relative to the root's area.
-void finish_stats(const BigVector<RtNode>& nodes, BuildStats& s, double cost) {
+void finish_stats(Span<RtNode> nodes, BuildStats& s, double cost) {
   double root_area = node_box(nodes[0]).half_area();
   s.sah_cost = root_area > 0 ? cost / root_area : cost;
 }
 
 /// tree_stats by traversal from the root: any tree whose nodes are reachable in finite time.
-BuildStats stats_by_traversal(const BigVector<RtNode>& nodes) {
+BuildStats stats_by_traversal(Span<RtNode> nodes) {
   BuildStats s;
   s.nodes = nodes.size();
   std::vector<std::pair<uint32_t, int>> stack{{0, 1}};
@@ -798,7 +798,7 @@ BuildStats stats_by_traversal(const BigVector<RtNode>& nodes) {
 
 }  // namespace
 
-BuildStats tree_stats(const BigVector<RtNode>& nodes) {
+BuildStats tree_stats(Span<RtNode> nodes) {
   if (nodes.empty()) return BuildStats{};
   // One pass in index order, valid when every child pair follows its parent and is
   // referenced once (the builders' layout); anything else takes the traversal.

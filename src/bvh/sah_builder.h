@@ -11,6 +11,7 @@
 
 #include "core/aabb.h"
 #include "core/big_array.h"
+#include "core/span.h"
 #include "core/build_quality.h"
 #include "rt_types.h"
 
@@ -85,7 +86,7 @@ void reserve_huge(std::vector<T, A>& v, size_t n) {
 
 /// Nodes, leaves, depth and SAH cost of a tree rooted at node 0 of a flat array (one pass in
 /// index order when children follow their parents, else a traversal).
-BuildStats tree_stats(const BigVector<RtNode>& nodes);
+BuildStats tree_stats(Span<RtNode> nodes);
 
 /// Box of a node as an Aabb.
 inline Aabb node_box(const RtNode& n) {

@@ -421,11 +421,12 @@ WideStats wide_stats(const BigVector<RtWideNode>& nodes) {
   return s;
 }
 
-void validate_wide(const WideTree& t, size_t tri_count, size_t mesh_triangles, const std::string& where) {
-  std::vector<uint8_t> depth(t.nodes.size(), 0);  // below RT_MAX_DEPTH + 2, as in Blas::from_arrays
-  if (!t.nodes.empty()) depth[0] = 1;
-  for (size_t k = 0; k < t.nodes.size(); ++k) {
-    const RtWideNode& n = t.nodes[k];
+void validate_wide(Span<RtWideNode> nodes, Span<RtTriPacket> packets, size_t tri_count, size_t mesh_triangles,
+                   const std::string& where) {
+  std::vector<uint8_t> depth(nodes.size(), 0);  // below RT_MAX_DEPTH + 2, as in Blas::from_arrays
+  if (!nodes.empty()) depth[0] = 1;
+  for (size_t k = 0; k < nodes.size(); ++k) {
+    const RtWideNode& n = nodes[k];
     auto node = [k] { return "wide BVH node " + std::to_string(k); };  // made for an error only
     if (depth[k] == 0) throw Error(where, node() + " is not reachable from the root");
     if (depth[k] > RT_MAX_DEPTH) throw Error(where, "wide BVH deeper than the traversal stack");
@@ -441,15 +442,15 @@ void validate_wide(const WideTree& t, size_t tri_count, size_t mesh_triangles, c
                                  n.max_x[i] == -kInf && n.max_y[i] == -kInf && n.max_z[i] == -kInf))
           throw Error(where, node() + " has an empty lane that is not empty");
       } else if (size > 0) {
-        if (size_t(c) + size > t.packets.size()) throw Error(where, node() + " has a leaf outside the packet array");
+        if (size_t(c) + size > packets.size()) throw Error(where, node() + " has a leaf outside the packet array");
       } else {
-        if (c <= k || c >= t.nodes.size()) throw Error(where, node() + " has a child out of range");
+        if (c <= k || c >= nodes.size()) throw Error(where, node() + " has a child out of range");
         if (depth[c]) throw Error(where, "wide BVH node " + std::to_string(c) + " has more than one parent");
         depth[c] = uint8_t(depth[k] + 1);
       }
     }
   }
-  for (const RtTriPacket& p : t.packets)
+  for (const RtTriPacket& p : packets)
     for (int l = 0; l < RT_PACKET; ++l) {
       bool unused = p.tri_index[l] == RT_INVALID;
       if (unused != (p.prim_id[l] == RT_INVALID) || (!unused && (p.tri_index[l] >= tri_count || p.prim_id[l] >= mesh_triangles)))

@@ -65,6 +65,10 @@ WideStats wide_stats(const BigVector<RtWideNode>& nodes);
 /// range, after their parent and with one parent each, empty lanes empty, leaves inside the
 /// packet array, packet lanes naming triangle slots below tri_count and primitives below
 /// mesh_triangles, depth within RT_MAX_DEPTH. Throws Error(where, ...).
-void validate_wide(const WideTree& tree, size_t tri_count, size_t mesh_triangles, const std::string& where);
+void validate_wide(Span<RtWideNode> nodes, Span<RtTriPacket> packets, size_t tri_count, size_t mesh_triangles,
+                   const std::string& where);
+inline void validate_wide(const WideTree& tree, size_t tri_count, size_t mesh_triangles, const std::string& where) {
+  validate_wide(tree.nodes, tree.packets, tri_count, mesh_triangles, where);
+}
 
 }  // namespace clrt

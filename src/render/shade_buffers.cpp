@@ -55,10 +55,12 @@ ShadeBuffers make_shade_buffers(const World& world) {
   if (sb.normals || sb.textures) {
     const SceneBuffers& bufs = world.buffers();
     sb.attribs.assign(bufs.tris.size(), RtTriAttrib{});
+    // The flattened triangles, mesh after mesh (a held BLAS has no array of its own to read).
     size_t slot = 0;
     for (size_t mi = 0; mi < scene.meshes.size(); ++mi) {
       const Mesh& m = scene.meshes[mi];
-      for (const RtTriangle& t : world.blases()[mi].triangles()) {
+      for (size_t end = slot + world.blas(mi).sizes().tris; slot < end;) {
+        const RtTriangle& t = bufs.tris[slot];
         RtTriAttrib& a = sb.attribs[slot++];
         size_t k = 3 * size_t(t.prim_id);
         if (!m.corner_normals.empty()) {

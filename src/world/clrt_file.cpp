@@ -222,11 +222,6 @@ class Reader {
     if (n % sizeof(T) != 0) throw Error(path_, std::string("corrupt file: section '") + what + "' has a bad size");
     return {bytes, n / sizeof(T)};
   }
-  /// A BVH section, into BigAllocator's memory.
-  template <typename T>
-  BigVector<T> bvh_section(Tag tag, const char* what) {
-    return section<T, BigAllocator<T>>(tag, what);
-  }
   std::pair<const char*, size_t> raw(Tag tag, const char* what) {
     if (size_ - p_ < 16) throw Error(path_, std::string("truncated file: section '") + what + "' missing");
     uint32_t head[2];
@@ -292,7 +287,7 @@ void save_world(const World& world, const std::string& path) {
   json sj = scene_to_json(s);
   sj.erase("instances");  // the instances section holds them
   // the quality each BLAS was built at, for rebuilds of deforming meshes and for info
-  for (size_t m = 0; m < s.meshes.size(); ++m) sj["meshes"][m]["quality"] = quality_name(world.blases()[m].quality());
+  for (size_t m = 0; m < s.meshes.size(); ++m) sj["meshes"][m]["quality"] = quality_name(world.blas(m).quality());
   const std::string j = sj.dump();
   std::vector<InstanceRecord> records;
   records.reserve(s.instances.size());
@@ -348,11 +343,20 @@ void save_world(const World& world, const std::string& path) {
 
 namespace {
 
-/// A file's scene and its BLASes, each array copied once from the file and validated.
+/// A file's scene and its BLASes, each array copied once from the file and validated: into
+/// the BLAS's own arrays for one mesh, into `flat` (back to back, the BLASes held) for several.
 struct Sections {
   SceneDesc scene;
   std::vector<Blas> blases;
+  FlatBlasArrays flat;
 };
+
+/// Appends a section's records to v.
+template <typename T>
+void append_records(BigVector<T>& v, std::pair<const char*, size_t> records) {
+  v.insert(v.end(), UnalignedRecords<T>(records.first),
+           UnalignedRecords<T>(records.first + records.second * sizeof(T)));
+}
 
 /// The sections after the header (at offset).
 Sections read_sections(const char* data, size_t size, size_t offset, const std::string& path) {
@@ -375,7 +379,11 @@ Sections read_sections(const char* data, size_t size, size_t offset, const std::
   // name it, not the scene or mesh file it was built from.
   scene.path = path;
   check_scene(scene, path);
-  std::vector<Blas> blases;
+  // Each mesh's four BVH sections, in place in the file, until they are copied out.
+  struct Bvh {
+    std::pair<const char*, size_t> nodes, tris, wide_nodes, packets;
+  };
+  std::vector<Bvh> bvh(scene.meshes.size());
   for (size_t m = 0; m < scene.meshes.size(); ++m) {
     Mesh& mesh = scene.meshes[m];
     mesh.positions = r.section<Vec3>(positions, "positions");
@@ -387,15 +395,48 @@ Sections read_sections(const char* data, size_t size, size_t offset, const std::
     if (mesh.indices.size() % 3 || (!mesh.corner_normals.empty() && mesh.corner_normals.size() != mesh.indices.size()) ||
         (!mesh.corner_uvs.empty() && mesh.corner_uvs.size() != 2 * mesh.indices.size()))
       throw Error(path, "corrupt file: mesh arrays of inconsistent sizes");
-    BigVector<RtNode> n = r.bvh_section<RtNode>(nodes, "BLAS nodes");
-    BigVector<RtTriangle> t = r.bvh_section<RtTriangle>(triangles, "BLAS triangles");
-    WideTree wide;
-    wide.nodes = r.bvh_section<RtWideNode>(wide_nodes, "wide BVH nodes");
-    wide.packets = r.bvh_section<RtTriPacket>(packets, "triangle packets");
-    const BuildQuality q = scene.mesh_quality[m].empty() ? BuildQuality::medium : parse_quality(scene.mesh_quality[m], path);
-    blases.push_back(Blas::from_arrays(std::move(n), std::move(t), std::move(wide), mesh.triangle_count(), path, q));
+    bvh[m].nodes = r.records<RtNode>(nodes, "BLAS nodes");
+    bvh[m].tris = r.records<RtTriangle>(triangles, "BLAS triangles");
+    bvh[m].wide_nodes = r.records<RtWideNode>(wide_nodes, "wide BVH nodes");
+    bvh[m].packets = r.records<RtTriPacket>(packets, "triangle packets");
   }
-  return {std::move(scene), std::move(blases)};
+  Sections out;
+  auto quality = [&](size_t m) {
+    return scene.mesh_quality[m].empty() ? BuildQuality::medium : parse_quality(scene.mesh_quality[m], path);
+  };
+  if (scene.meshes.size() <= 1) {  // one mesh: the BLAS's own arrays are the world's flattened ones
+    for (const Bvh& b : bvh) {
+      WideTree wide;
+      wide.nodes = records_from_bytes<RtWideNode, BigAllocator<RtWideNode>>(b.wide_nodes.first, b.wide_nodes.second);
+      wide.packets = records_from_bytes<RtTriPacket, BigAllocator<RtTriPacket>>(b.packets.first, b.packets.second);
+      out.blases.push_back(Blas::from_arrays(records_from_bytes<RtNode, BigAllocator<RtNode>>(b.nodes.first, b.nodes.second),
+                                             records_from_bytes<RtTriangle, BigAllocator<RtTriangle>>(b.tris.first, b.tris.second),
+                                             std::move(wide), scene.meshes[0].triangle_count(), path, quality(0)));
+    }
+  } else {
+    // Several meshes: every array read once, into place in the world's flattened arrays (the
+    // World makes their indices absolute there), each mesh's slice validated as a BLAS's own.
+    Blas::Sizes total;
+    for (const Bvh& b : bvh)
+      total.nodes += b.nodes.second, total.tris += b.tris.second, total.wide_nodes += b.wide_nodes.second,
+          total.packets += b.packets.second;
+    FlatBlasArrays& f = out.flat;
+    reserve_to_fill(f.nodes, total.nodes), reserve_to_fill(f.tris, total.tris);
+    reserve_to_fill(f.wide_nodes, total.wide_nodes), reserve_to_fill(f.packets, total.packets);
+    for (size_t m = 0; m < bvh.size(); ++m) {
+      const Blas::Sizes at{f.nodes.size(), f.tris.size(), f.wide_nodes.size(), f.packets.size()};
+      append_records(f.nodes, bvh[m].nodes), append_records(f.tris, bvh[m].tris);
+      append_records(f.wide_nodes, bvh[m].wide_nodes), append_records(f.packets, bvh[m].packets);
+      const Blas::Sizes z{bvh[m].nodes.second, bvh[m].tris.second, bvh[m].wide_nodes.second, bvh[m].packets.second};
+      const Span<RtNode> nodes_m(f.nodes.data() + at.nodes, z.nodes);
+      Blas::validate(nodes_m, Span<RtTriangle>(f.tris.data() + at.tris, z.tris),
+                     Span<RtWideNode>(f.wide_nodes.data() + at.wide_nodes, z.wide_nodes),
+                     Span<RtTriPacket>(f.packets.data() + at.packets, z.packets), scene.meshes[m].triangle_count(), path);
+      out.blases.push_back(Blas::held(z, tree_stats(nodes_m), quality(m), z.nodes ? node_box(nodes_m[0]) : Aabb{}));
+    }
+  }
+  out.scene = std::move(scene);
+  return out;
 }
 
 }  // namespace
@@ -433,6 +474,8 @@ std::unique_ptr<World> load_world(const std::string& path, const WorldOptions& o
     throw;
   }
   if (!intact.get()) throw corrupt;
+  if (s.scene.meshes.size() > 1)
+    return std::make_unique<World>(std::move(s.scene), std::move(s.blases), std::move(s.flat), options);
   return std::make_unique<World>(std::move(s.scene), std::move(s.blases), options);
 }
 

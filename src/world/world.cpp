@@ -75,6 +75,21 @@ World::World(SceneDesc scene, std::vector<Blas> blases, const WorldOptions& opti
   init();
 }
 
+World::World(SceneDesc scene, std::vector<Blas> held, FlatBlasArrays arrays, const WorldOptions& options)
+    : scene_(std::move(scene)), options_(options), blas_(std::move(held)), adopted_(std::move(arrays)), adopt_(true) {
+  if (blas_.size() != scene_.meshes.size() || blas_.size() < 2) throw Error(scene_.path, "internal: held BLASes of several meshes expected");
+  Blas::Sizes total;
+  for (const Blas& b : blas_) {
+    if (!b.is_held()) throw Error(scene_.path, "internal: a BLAS with arrays of its own among held ones");
+    const Blas::Sizes z = b.sizes();
+    total.nodes += z.nodes, total.tris += z.tris, total.wide_nodes += z.wide_nodes, total.packets += z.packets;
+  }
+  if (total.nodes != adopted_.nodes.size() || total.tris != adopted_.tris.size() ||
+      total.wide_nodes != adopted_.wide_nodes.size() || total.packets != adopted_.packets.size())
+    throw Error(scene_.path, "internal: held BLASes and their arrays differ in size");
+  init();
+}
+
 BuildOptions World::build_options(size_t mesh) const {
   BuildOptions o = options_.blas;
   if (!options_.quality_override && mesh < scene_.mesh_quality.size() && !scene_.mesh_quality[mesh].empty())
@@ -122,35 +137,106 @@ void World::decode_textures(size_t first) {
   if (textures_.texels.size() != before || textures_.version == 0) textures_.version = next_buffer_version();
 }
 
+namespace {
+
+/// A node, wide node or packet of a mesh's arrays with its indices moved by the mesh's offsets:
+/// made absolute (offsets added) or, with the offsets negated, relative again (unsigned
+/// arithmetic wraps, so 0u - offset subtracts).
+void shift(RtNode& n, uint32_t node_offset, uint32_t tri_offset) {
+  n.left_first += n.count > 0 ? tri_offset : node_offset;
+}
+void shift(RtWideNode& n, uint32_t wide_offset, uint32_t packet_offset) {
+  for (int i = 0; i < RT_WIDTH; ++i)
+    if (n.child[i] != RT_INVALID) n.child[i] += leaf_size(n.meta[i]) > 0 ? packet_offset : wide_offset;
+}
+void shift(RtTriPacket& p, uint32_t tri_offset) {
+  for (int l = 0; l < RT_PACKET; ++l)
+    if (p.tri_index[l] != RT_INVALID) p.tri_index[l] += tri_offset;
+}
+
+}  // namespace
+
+void World::restore_blas(size_t m) const {
+  if (!blas_[m].is_held()) return;
+  const Blas::Sizes z = blas_[m].sizes();
+  const uint32_t no = node_offset_[m], to = tri_offset_[m], wo = wide_offset_[m], po = packet_offset_[m];
+  auto slice = [](const auto& flat, size_t at, size_t count) {
+    using T = typename std::decay_t<decltype(flat)>::value_type;
+    BigVector<T> v;
+    reserve_to_fill(v, count);
+    v.insert(v.end(), flat.data() + at, flat.data() + at + count);
+    return v;
+  };
+  BigVector<RtNode> nodes = slice(buffers_.nodes, no, z.nodes);
+  for (RtNode& n : nodes) shift(n, 0u - no, 0u - to);
+  WideTree wide;
+  wide.nodes = slice(buffers_.wide_nodes, wo, z.wide_nodes);
+  for (RtWideNode& n : wide.nodes) shift(n, 0u - wo, 0u - po);
+  wide.packets = slice(buffers_.packets, po, z.packets);
+  for (RtTriPacket& p : wide.packets) shift(p, 0u - to);
+  blas_[m].restore(std::move(nodes), slice(buffers_.tris, to, z.tris), std::move(wide));
+}
+
+const std::vector<Blas>& World::blases() const {
+  for (size_t m = 0; m < blas_.size(); ++m) restore_blas(m);
+  return blas_;
+}
+
 void World::lay_out(size_t first) {
   size_t m = scene_.meshes.size();
   // A world of one mesh traced its BLAS's own arrays (flatten_mesh borrows them): meshes added
   // to it have no flattened copy to append to, so all are laid out again.
   if (first == 1) first = 0;
+  const bool adopt = adopt_;
+  adopt_ = false;
+  // The meshes laid out again are copied from their BLASes' arrays: held ones get them back
+  // first, from where they are now.
+  if (!adopt)
+    for (size_t i = first; i < std::min(m, node_offset_.size()); ++i) restore_blas(i);
   size_t nodes = 0, tris = 0, wide = 0, packets = 0;
   if (first > 0) {
-    const Blas& b = blas_[first - 1];
-    nodes = node_offset_[first - 1] + b.nodes().size(), tris = tri_offset_[first - 1] + b.triangles().size();
-    wide = wide_offset_[first - 1] + b.wide().nodes.size(), packets = packet_offset_[first - 1] + b.wide().packets.size();
+    const Blas::Sizes z = blas_[first - 1].sizes();
+    nodes = node_offset_[first - 1] + z.nodes, tris = tri_offset_[first - 1] + z.tris;
+    wide = wide_offset_[first - 1] + z.wide_nodes, packets = packet_offset_[first - 1] + z.packets;
   }
   node_offset_.resize(first), tri_offset_.resize(first), wide_offset_.resize(first), packet_offset_.resize(first);
   if (first == 0) buffers_.shared_refs = false;
   for (size_t i = first; i < m; ++i) {
-    if (blas_[i].triangles().size() > scene_.meshes[i].triangle_count()) buffers_.shared_refs = true;
+    const Blas::Sizes z = blas_[i].sizes();
+    if (z.tris > scene_.meshes[i].triangle_count()) buffers_.shared_refs = true;
     node_offset_.push_back(uint32_t(nodes));
     tri_offset_.push_back(uint32_t(tris));
     wide_offset_.push_back(uint32_t(wide));
     packet_offset_.push_back(uint32_t(packets));
-    nodes += blas_[i].nodes().size();
-    tris += blas_[i].triangles().size();
-    wide += blas_[i].wide().nodes.size();
-    packets += blas_[i].wide().packets.size();
+    nodes += z.nodes;
+    tris += z.tris;
+    wide += z.wide_nodes;
+    packets += z.packets;
     // Wide nodes and packets are fewer than binary nodes and triangles, so the same limits hold.
     if (nodes > kMaxSceneNodes || tris > kMaxSceneTriangles)
       throw Error(scene_.path, "scene exceeds 32-bit node or triangle indices");
   }
   if (m == 1) {  // offsets zero: the BLAS's arrays are the flattened ones
     flatten_mesh(0);
+    return;
+  }
+  if (adopt) {  // the held BLASes' arrays, read into place: their indices made absolute there
+    buffers_.nodes.own() = std::move(adopted_.nodes);
+    buffers_.tris.own() = std::move(adopted_.tris);
+    buffers_.wide_nodes.own() = std::move(adopted_.wide_nodes);
+    buffers_.packets.own() = std::move(adopted_.packets);
+    adopted_ = FlatBlasArrays{};
+    for (size_t i = 0; i < m; ++i) {
+      const Blas::Sizes z = blas_[i].sizes();
+      const uint32_t no = node_offset_[i], to = tri_offset_[i], wo = wide_offset_[i], po = packet_offset_[i];
+      BigVector<RtNode>& fn = buffers_.nodes.own();
+      for (size_t k = no; k < no + z.nodes; ++k) shift(fn[k], no, to);
+      BigVector<RtWideNode>& fw = buffers_.wide_nodes.own();
+      for (size_t k = wo; k < wo + z.wide_nodes; ++k) shift(fw[k], wo, po);
+      BigVector<RtTriPacket>& fp = buffers_.packets.own();
+      for (size_t k = po; k < po + z.packets; ++k) shift(fp[k], to);
+    }
+    buffers_.blas_version = next_buffer_version();
     return;
   }
   // The meshes before `first` keep their place; each later one is appended once, its indices
@@ -208,17 +294,10 @@ void World::flatten_mesh(size_t mesh, bool append) {
   if (append && (buffers_.nodes.size() != no || buffers_.tris.size() != to || buffers_.wide_nodes.size() != wo ||
                  buffers_.packets.size() != po))
     throw Error(scene_.path, "internal: mesh arrays appended out of order");
-  put_flat(buffers_.nodes.own(), no, b.nodes(), no == 0 && to == 0,
-           [&](RtNode& n) { n.left_first += n.count > 0 ? to : no; });
+  put_flat(buffers_.nodes.own(), no, b.nodes(), no == 0 && to == 0, [&](RtNode& n) { shift(n, no, to); });
   put_flat(buffers_.tris.own(), to, b.triangles(), true, [](RtTriangle&) {});
-  put_flat(buffers_.wide_nodes.own(), wo, b.wide().nodes, wo == 0 && po == 0, [&](RtWideNode& n) {
-    for (int i = 0; i < RT_WIDTH; ++i)
-      if (n.child[i] != RT_INVALID) n.child[i] += leaf_size(n.meta[i]) > 0 ? po : wo;
-  });
-  put_flat(buffers_.packets.own(), po, b.wide().packets, to == 0, [&](RtTriPacket& p) {
-    for (int l = 0; l < RT_PACKET; ++l)
-      if (p.tri_index[l] != RT_INVALID) p.tri_index[l] += to;
-  });
+  put_flat(buffers_.wide_nodes.own(), wo, b.wide().nodes, wo == 0 && po == 0, [&](RtWideNode& n) { shift(n, wo, po); });
+  put_flat(buffers_.packets.own(), po, b.wide().packets, to == 0, [&](RtTriPacket& p) { shift(p, to); });
   buffers_.blas_version = next_buffer_version();
 }
 
@@ -347,6 +426,7 @@ FrameTimings World::update() {
   for (size_t m = 0; m < scene_.meshes.size(); ++m) {
     if (!mesh_moved_[m]) continue;
     mesh_moved_[m] = false;
+    restore_blas(m);  // a held BLAS refits arrays of its own (its slice is where it was: lay_out comes after)
     Timer timer;
     blas_[m].refit(scene_.meshes[m]);
     ft.refit_ms += timer.ms();
@@ -357,10 +437,9 @@ FrameTimings World::update() {
       // Trees of another size (spatial splits make the triangle slots vary, and so may
       // triangles that lost their area) move the arrays of the meshes after this one (lay_out
       // below); the shading attributes follow the slots' primitive ids on the version bump.
-      resized = resized || rebuilt.nodes().size() != blas_[m].nodes().size() ||
-                rebuilt.triangles().size() != blas_[m].triangles().size() ||
-                rebuilt.wide().nodes.size() != blas_[m].wide().nodes.size() ||
-                rebuilt.wide().packets.size() != blas_[m].wide().packets.size();
+      const Blas::Sizes was = blas_[m].sizes(), now = rebuilt.sizes();
+      resized = resized || now.nodes != was.nodes || now.tris != was.tris || now.wide_nodes != was.wide_nodes ||
+                now.packets != was.packets;
       blas_[m] = std::move(rebuilt);
       rebuild_sah_[m] = blas_[m].stats().sah_cost;
       ft.rebuilds++;
@@ -398,7 +477,8 @@ FrameTimings World::update() {
         records.emplace_back();
         continue;
       }
-      boxes.push_back(instance_world_box(world_from_object_[i], b.wide().nodes[0]));  // a BLAS has its wide root
+      // a BLAS has its wide root; its flattened copy has the same boxes (a held BLAS, only it)
+      boxes.push_back(instance_world_box(world_from_object_[i], buffers_.wide_nodes[wide_offset_[mesh]]));
       records.push_back(
           make_instance(object_from_world_[i], uint32_t(i), node_offset_[mesh], wide_offset_[mesh]));
     }

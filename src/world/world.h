@@ -155,11 +155,24 @@ struct WorldOptions {
   double rebuild_threshold = 1.3;
 };
 
+/// Every mesh's BLAS arrays back to back, each mesh's indices still its own (relative): what a
+/// .clrt file of several meshes is read into, once, to become a world's flattened arrays.
+struct FlatBlasArrays {
+  BigVector<RtNode> nodes;
+  BigVector<RtTriangle> tris;
+  BigVector<RtWideNode> wide_nodes;
+  BigVector<RtTriPacket> packets;
+};
+
 class World {
  public:
   explicit World(SceneDesc scene, const WorldOptions& options = {});
   /// A world over BLASes built before (one per mesh, e.g. from a .clrt file).
   World(SceneDesc scene, std::vector<Blas> blases, const WorldOptions& options = {});
+  /// A world over held BLASes (Blas::held, one per mesh, in mesh order) and their arrays back
+  /// to back, validated: the arrays become the flattened ones in place, their indices made
+  /// absolute, with no copy; each BLAS gets its arrays back when it needs them (blases()).
+  World(SceneDesc scene, std::vector<Blas> held, FlatBlasArrays arrays, const WorldOptions& options = {});
 
   /// Moves the world to time t seconds: instance motion, deforming meshes (frame
   /// floor(t * fps) of each "frames" sequence), then update().
@@ -204,7 +217,12 @@ class World {
   /// unless the world's quality was asked for.
   BuildOptions build_options(size_t mesh) const;
   const SceneBuffers& buffers() const { return buffers_; }
-  const std::vector<Blas>& blases() const { return blas_; }
+  /// Mesh m's BLAS: its sizes, statistics, quality and bounds, and its arrays unless the world
+  /// holds them (Blas::is_held).
+  const Blas& blas(size_t m) const { return blas_[m]; }
+  /// Every BLAS with its arrays: a held one gets a copy of its slice of the flattened arrays,
+  /// its indices made relative again (not thread-safe: call it where the scene is set).
+  const std::vector<Blas>& blases() const;
   const Tlas& tlas() const { return tlas_; }
   /// world_from_object of instance i at the current time.
   const Mat4& world_from_object(size_t i) const { return world_from_object_[i]; }
@@ -227,9 +245,16 @@ class World {
   /// Decodes the textures of meshes `first` onwards (with stb_image) into textures_.
   void decode_textures(size_t first);
 
+  /// Gives held BLAS m its arrays back from the flattened ones (at the current offsets).
+  void restore_blas(size_t m) const;
+
   SceneDesc scene_;
   WorldOptions options_;
-  std::vector<Blas> blas_;
+  /// One per mesh; mutable so that blases() can give a held BLAS its arrays back.
+  mutable std::vector<Blas> blas_;
+  /// The arrays of the third constructor until init()'s lay_out makes them the flattened ones.
+  FlatBlasArrays adopted_;
+  bool adopt_ = false;
   std::vector<double> rebuild_sah_;   ///< SAH cost at each mesh's last full build
   std::vector<int> mesh_frame_;       ///< frame index each deforming mesh shows
   std::vector<bool> mesh_moved_;      ///< positions changed since the last update
