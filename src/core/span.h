@@ -1,6 +1,7 @@
 #pragma once
-/// A read-only view of contiguous elements: what the validators and statistics of a BVH read,
-/// so that they serve a BLAS's own arrays and its slice of a world's flattened arrays alike.
+/// A read-only view of contiguous elements: a batch of rays where it lies (RaySpan), or what the
+/// validators and statistics of a BVH read, so that they serve a BLAS's own arrays and its
+/// slice of a world's flattened arrays alike.
 #include <cstddef>
 #include <vector>
 

@@ -6,27 +6,14 @@
 #include <string>
 #include <vector>
 
+#include "core/span.h"
 #include "world/world.h"
 
 namespace clrt {
 
 /// A read-only view of rays in memory: a vector's, or a caller's array of the same records
 /// (clrt::Ray has RtRay's layout), so a batch is traced where it lies.
-class RaySpan {
- public:
-  RaySpan(const std::vector<RtRay>& rays) : data_(rays.data()), size_(rays.size()) {}  // NOLINT: implicit by design
-  RaySpan(const RtRay* data, size_t size) : data_(data), size_(size) {}
-  const RtRay* data() const { return data_; }
-  size_t size() const { return size_; }
-  bool empty() const { return size_ == 0; }
-  const RtRay& operator[](size_t i) const { return data_[i]; }
-  const RtRay* begin() const { return data_; }
-  const RtRay* end() const { return data_ + size_; }
-
- private:
-  const RtRay* data_;
-  size_t size_;
-};
+using RaySpan = Span<RtRay>;
 
 /// Every hit of a batch's rays (Tracer::all): ray i's first min(counts[i], max_hits) hits,
 /// nearest first (ties: lower instance id, then lower primitive), are hits[first[i] ..
