@@ -309,6 +309,16 @@ void ClContext::write(const cl::Buffer& buffer, const void* data, size_t bytes) 
   if (bytes) guard("clEnqueueWriteBuffer", [&] { return queue_.enqueueWriteBuffer(buffer, CL_TRUE, 0, bytes, data); });
 }
 
+cl::Buffer ClContext::share(const void* data, size_t bytes, const std::string& what) {
+  // A CPU device reads the host's arrays in place: PoCL spent 234 ms copying the 871k dragon's
+  // 100 MB of arrays into fresh buffers (their 4 KB pages faulted in one by one), for a trace
+  // of 20 ms.
+  if (info_.type != "CPU" || !data || !bytes) return upload(CL_MEM_READ_ONLY, data, bytes, what);
+  cl::Buffer b = wrap(CL_MEM_READ_ONLY, const_cast<void*>(data), bytes, what);
+  upload_counts_[what]++;
+  return b;
+}
+
 cl::Buffer ClContext::upload(cl_mem_flags flags, const void* data, size_t bytes, const std::string& what) {
   cl::Buffer b = buffer(flags, bytes, what);
   write(b, data, bytes);

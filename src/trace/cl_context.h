@@ -89,6 +89,10 @@ class ClContext {
   void write(const cl::Buffer& buffer, const void* data, size_t bytes);
   /// A buffer() holding a copy of host data; counted in upload_counts() under `what`.
   cl::Buffer upload(cl_mem_flags flags, const void* data, size_t bytes, const std::string& what);
+  /// Read-only host data the kernels read many times (the scene's arrays): on a CPU device a
+  /// buffer over the host memory itself (wrap), which must then stay unchanged while the buffer
+  /// is used and outlive it; elsewhere, and for no bytes, upload(). Counted as upload() is.
+  cl::Buffer share(const void* data, size_t bytes, const std::string& what);
   /// How many times upload() made each buffer ("TLAS nodes", "camera", ...) in this context:
   /// what a scene edit cost the device.
   const std::map<std::string, size_t>& upload_counts() const { return upload_counts_; }

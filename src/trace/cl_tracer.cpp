@@ -122,9 +122,7 @@ void ClTracer::set_scene(const SceneBuffers& scene) {
   ensure_program(false);
   Timer t;
   if (layout_ == Layout::compressed) scene.ensure_compressed();
-  auto up = [&](const auto& v, const char* what) {
-    return cl_->upload(CL_MEM_READ_ONLY, v.data(), v.size() * sizeof(v[0]), what);
-  };
+  auto up = [&](const auto& v, const char* what) { return cl_->share(v.data(), v.size() * sizeof(v[0]), what); };
   if (scene.blas_version != blas_version_ || scene.nodes.data() != blas_source_) {
     blas_version_ = ~0ull;  // nothing valid on the device until both arrays are there
     tris_ = up(scene.tris, "triangles");
