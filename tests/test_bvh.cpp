@@ -175,6 +175,27 @@ TEST_CASE("BigVector: arrays of 2 MB or more start on a 2 MB boundary, advised a
     CHECK_MESSAGE(advised, "the array's mapping is not advised as huge pages");
 }
 
+TEST_CASE("InstanceVector: per-instance arrays of 512 KB or more start on a 2 MB boundary and keep their elements") {
+  using IV = InstanceVector<Mat4>;
+  using A = IV::allocator_type;
+  CHECK(!A::maps((size_t(512) << 10) - 1));
+  CHECK(A::maps(size_t(512) << 10) == BigAllocator<RtWideNode>::maps(size_t(4) << 20));  // off under ASan alone
+  IV v;
+  std::vector<Mat4> want;
+  for (int i = 0; i < 20000; ++i) {  // 2.5 MB of matrices, grown through every size class
+    Mat4 m = Mat4::translate({double(i), 0.5 * i, -1.0 * i});
+    v.push_back(m);
+    want.push_back(m);
+    if (A::maps(v.capacity() * sizeof(Mat4)))
+      REQUIRE(reinterpret_cast<uintptr_t>(v.data()) % (uintptr_t(2) << 20) == 0);
+  }
+  CHECK(std::memcmp(v.data(), want.data(), want.size() * sizeof(Mat4)) == 0);
+  // what the world fills its per-instance arrays with keeps the same rule through a copy
+  IV copy = v;
+  CHECK(std::memcmp(copy.data(), want.data(), want.size() * sizeof(Mat4)) == 0);
+  if (A::maps(copy.capacity() * sizeof(Mat4))) CHECK(reinterpret_cast<uintptr_t>(copy.data()) % (uintptr_t(2) << 20) == 0);
+}
+
 TEST_CASE("BLAS invariants on real meshes") {
   for (const char* f : {"bunny.obj", "armadillo.obj", "dragon_871k.obj"}) {
     Mesh m = load_obj(test::cached_mesh(f), f);

@@ -54,13 +54,17 @@ void reserve_to_fill(std::vector<T, A>& v, size_t n) {
 /// blocks start 16 bytes past a page, so an array under 4 MB held no whole 2 MB page at all.
 /// Smaller requests, and every request under AddressSanitizer (which must see each block),
 /// come from operator new. Elements are constructed as std::allocator constructs them.
-template <typename T>
+template <typename T, size_t kMinBytes = size_t(2) << 20>
 class BigAllocator {
  public:
   using value_type = T;
+  template <typename U>
+  struct rebind {
+    using other = BigAllocator<U, kMinBytes>;
+  };
   BigAllocator() noexcept = default;
   template <typename U>
-  BigAllocator(const BigAllocator<U>&) noexcept {}
+  BigAllocator(const BigAllocator<U, kMinBytes>&) noexcept {}
   T* allocate(size_t n) {
     if (n > size_t(-1) / sizeof(T)) throw std::bad_array_new_length();
     const size_t bytes = n * sizeof(T);
@@ -85,11 +89,11 @@ class BigAllocator {
       ::operator delete(p, std::align_val_t(alignof(T)));
   }
   /// True when a block of this many bytes gets pages of its own (never under AddressSanitizer).
-  static bool maps(size_t bytes) { return !kSanitized && bytes >= kHuge; }
+  static bool maps(size_t bytes) { return !kSanitized && bytes >= kMinBytes; }
   template <typename U>
-  bool operator==(const BigAllocator<U>&) const noexcept { return true; }
+  bool operator==(const BigAllocator<U, kMinBytes>&) const noexcept { return true; }
   template <typename U>
-  bool operator!=(const BigAllocator<U>&) const noexcept { return false; }
+  bool operator!=(const BigAllocator<U, kMinBytes>&) const noexcept { return false; }
 
  private:
   static constexpr size_t kHuge = size_t(2) << 20;
@@ -106,6 +110,14 @@ class BigAllocator {
 /// A vector of BVH records (nodes, triangles, packets) in BigAllocator's memory.
 template <typename T>
 using BigVector = std::vector<T, BigAllocator<T>>;
+
+/// A per-instance array (instances, their matrices and records): blocks of 512 KB or more on
+/// 2 MB pages of their own. A scene of 10,000 instances fills a dozen such arrays of 0.2 to
+/// 2.6 MB when it is loaded and at each frame, and this virtual machine pays about 4 us for the
+/// first touch of each 4 KB page even when it was populated; a block's unused rest of its last
+/// 2 MB is never touched.
+template <typename T>
+using InstanceVector = std::vector<T, BigAllocator<T, size_t(512) << 10>>;
 
 /// A random-access iterator over T records at any byte alignment (a mapped file's sections),
 /// each read with memcpy: std::vector::insert then constructs each element once, in place.

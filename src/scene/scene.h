@@ -8,6 +8,7 @@
 
 #include <clrt/names.h>
 
+#include "core/big_array.h"
 #include "core/mat4.h"
 #include "mesh.h"
 
@@ -107,7 +108,7 @@ struct SceneDesc {
   std::vector<std::string> frame_patterns;  ///< per mesh: printf pattern of per-frame OBJ files or ""
   /// Per mesh: the scene file's build "quality" (fast, medium, high) or "" for the command's.
   std::vector<std::string> mesh_quality;
-  std::vector<Instance> instances;
+  InstanceVector<Instance> instances;
   Camera camera;
   std::vector<Light> lights;
   Vec3d sky_top{0.55, 0.7, 0.95}, sky_bottom{0.95, 0.95, 0.95};

@@ -465,10 +465,11 @@ FrameTimings World::update() {
   } else {
     // Boxes and instance records in scene order (sequential reads), then the records
     // gathered in TLAS leaf order.
-    std::vector<Aabb> boxes;
-    std::vector<RtInstance> records;
-    boxes.reserve(n);
-    records.reserve(n);
+    std::vector<Aabb>& boxes = frame_boxes_;
+    InstanceVector<RtInstance>& records = frame_records_;
+    boxes.clear(), records.clear();
+    reserve_to_fill(boxes, n);
+    reserve_to_fill(records, n);
     for (size_t i = 0; i < n; ++i) {
       const uint32_t mesh = scene_.instances[i].mesh;
       const Blas& b = blas_[mesh];

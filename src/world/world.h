@@ -53,10 +53,10 @@ struct SceneBuffers {
   FlatArray<RtNode> nodes;            ///< all BLAS nodes, mesh after mesh
   FlatArray<RtTriangle> tris;         ///< all BLAS triangles in leaf order
   BigVector<RtNode> tlas;           ///< TLAS nodes (empty when single or no instances)
-  std::vector<RtInstance> instances;  ///< instances in TLAS leaf order
+  InstanceVector<RtInstance> instances;  ///< instances in TLAS leaf order
   /// Each instance's mask, by slot (the instances' order); has_masks: some mask is not all
   /// ones, so tracers test them (kernels with RT_MASKS).
-  std::vector<uint32_t> masks;
+  InstanceVector<uint32_t> masks;
   bool has_masks = false;
   /// Sets has_masks from masks (after they change).
   void note_masks() {
@@ -64,7 +64,7 @@ struct SceneBuffers {
   }
   /// Each instance's object_from_world rows in double, 12 a slot: what the double tracer
   /// moves its rays with (the instances hold them in float).
-  std::vector<double> ofw_rows;
+  InstanceVector<double> ofw_rows;
   /// Some BLAS references a triangle from more than one leaf (spatial splits): an all-hits
   /// query meets such a triangle twice and needs room to drop the twin (rt_list_add).
   bool shared_refs = false;
@@ -261,7 +261,11 @@ class World {
   std::vector<size_t> moved_instances_;  ///< set_transform since the last update
   bool all_instances_ = true;            ///< every instance's transform is due (set_time)
   std::vector<uint32_t> node_offset_, tri_offset_, wide_offset_, packet_offset_;
-  std::vector<Mat4> world_from_object_, object_from_world_;
+  InstanceVector<Mat4> world_from_object_, object_from_world_;
+  /// The instances' world boxes and records in scene order, made by each update: kept from
+  /// frame to frame, so that a frame maps and touches no fresh memory for them.
+  std::vector<Aabb> frame_boxes_;
+  InstanceVector<RtInstance> frame_records_;
   Tlas tlas_;
   SceneBuffers buffers_;
   double blas_build_ms_ = 0;
