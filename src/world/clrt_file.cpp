@@ -407,10 +407,10 @@ Sections read_sections(const char* data, size_t size, size_t offset, const std::
   if (scene.meshes.size() <= 1) {  // one mesh: the BLAS's own arrays are the world's flattened ones
     for (const Bvh& b : bvh) {
       WideTree wide;
-      wide.nodes = records_from_bytes<RtWideNode, BigAllocator<RtWideNode>>(b.wide_nodes.first, b.wide_nodes.second);
-      wide.packets = records_from_bytes<RtTriPacket, BigAllocator<RtTriPacket>>(b.packets.first, b.packets.second);
-      out.blases.push_back(Blas::from_arrays(records_from_bytes<RtNode, BigAllocator<RtNode>>(b.nodes.first, b.nodes.second),
-                                             records_from_bytes<RtTriangle, BigAllocator<RtTriangle>>(b.tris.first, b.tris.second),
+      wide.nodes = records_from_bytes<RtWideNode, BigVector<RtWideNode>::allocator_type>(b.wide_nodes.first, b.wide_nodes.second);
+      wide.packets = records_from_bytes<RtTriPacket, BigVector<RtTriPacket>::allocator_type>(b.packets.first, b.packets.second);
+      out.blases.push_back(Blas::from_arrays(records_from_bytes<RtNode, BigVector<RtNode>::allocator_type>(b.nodes.first, b.nodes.second),
+                                             records_from_bytes<RtTriangle, BigVector<RtTriangle>::allocator_type>(b.tris.first, b.tris.second),
                                              std::move(wide), scene.meshes[0].triangle_count(), path, quality(0)));
     }
   } else {
