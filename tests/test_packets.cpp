@@ -212,32 +212,38 @@ TEST_CASE("GPU walk (RT_GPU, rt_trace_gpu.h) on the OpenCL CPU devices: the sing
 TEST_CASE("GPU walks of the binary and compressed layouts on the OpenCL CPU devices: the host walk of the same layout bit for bit" * doctest::test_suite("opencl")) {
   // Each layout's GPU walk enters the nodes its CPU walk enters, in the same order, so every
   // field of every hit record (step counts too) and every occlusion answer is the host's.
+  std::vector<std::pair<std::string, std::unique_ptr<World>>> worlds;
+  for (const char* f : {"bunny.obj", "armadillo.obj"})
+    worlds.emplace_back(f, std::make_unique<World>(load_scene(test::cached_mesh(f))));
+  for (const char* f : {"armadillos.json", "mixed.json"})
+    worlds.emplace_back(f, std::make_unique<World>(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/" + f)));
+  std::vector<std::vector<std::vector<RtRay>>> sets;  // per world: camera, shadow, diffuse, mixed, edge rays
+  for (const auto& w : worlds) {
+    sets.push_back(bench_sets(*w.second, 160, 90));
+    sets.back().push_back(test::mixed_rays(*w.second, 20000, 11));
+    sets.back().push_back(edge_rays(w.second->scene(), 12));
+  }
   for (const std::shared_ptr<ClContext>& context : test::cl_contexts_or_skip()) {
     for (Layout layout : {Layout::binary, Layout::compressed}) {
       ClTracer gpu(context, true, "trace.cl", {"RT_GPU"}, layout, Packets::off);
       HostTracer host(Precision::single, 0, layout, Packets::off);
-      auto check = [&](const World& world, const std::string& what) {
-        host.set_scene(world.buffers());
-        gpu.set_scene(world.buffers());
-        std::vector<std::vector<RtRay>> sets = bench_sets(world, 160, 90);
-        sets.push_back(test::mixed_rays(world, 20000, 11));
-        sets.push_back(edge_rays(world.scene(), 12));
+      for (size_t k = 0; k < worlds.size(); ++k) {
+        const std::string what = worlds[k].first + ", " + std::string(layout_name(layout));
+        host.set_scene(worlds[k].second->buffers());
+        gpu.set_scene(worlds[k].second->buffers());
         size_t n = 0;
-        for (const std::vector<RtRay>& rays : sets) {
+        for (const std::vector<RtRay>& rays : sets[k]) {
           std::vector<RtHit> want;
           std::vector<uint8_t> want_occ;
           host.closest(rays, want);
           host.occluded(rays, want_occ);
-          compare(gpu, rays, want, want_occ, what + ", " + layout_name(layout));
+          compare(gpu, rays, want, want_occ, what);
           n += rays.size();
         }
         CHECK(gpu.variant().gpu);
         CHECK(gpu.variant().describe().find("GPU walk") != std::string::npos);
-        MESSAGE(what << ", " << std::string(layout_name(layout)) << " GPU walk on " << gpu.name() << ": " << n << " rays");
-      };
-      for (const char* f : {"bunny.obj", "armadillo.obj"}) check(World(load_scene(test::cached_mesh(f))), f);
-      for (const char* f : {"armadillos.json", "mixed.json"})
-        check(World(load_scene(std::string(CLRT_ASSET_DIR) + "/scenes/" + f)), f);
+        MESSAGE(what << " GPU walk on " << gpu.name() << ": " << n << " rays");
+      }
     }
   }
 }
