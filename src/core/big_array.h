@@ -152,12 +152,18 @@ class UnalignedRecords {
   const char* p_;
 };
 
-/// `count` T records from `bytes` (any alignment) as a new array: one write of each byte.
+/// Appends `count` T records from `bytes` (any alignment) to v: one write of each byte.
+template <typename T, typename A>
+void append_records(std::vector<T, A>& v, const char* bytes, size_t count) {
+  v.insert(v.end(), UnalignedRecords<T>(bytes), UnalignedRecords<T>(bytes + count * sizeof(T)));
+}
+
+/// `count` T records from `bytes` (any alignment) as a new array.
 template <typename T, typename A = std::allocator<T>>
 std::vector<T, A> records_from_bytes(const char* bytes, size_t count) {
   std::vector<T, A> v;
   reserve_to_fill(v, count);
-  v.insert(v.end(), UnalignedRecords<T>(bytes), UnalignedRecords<T>(bytes + count * sizeof(T)));
+  append_records(v, bytes, count);
   return v;
 }
 

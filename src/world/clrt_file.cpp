@@ -351,12 +351,6 @@ struct Sections {
   FlatBlasArrays flat;
 };
 
-/// Appends a section's records to v.
-template <typename T>
-void append_records(BigVector<T>& v, std::pair<const char*, size_t> records) {
-  v.insert(v.end(), UnalignedRecords<T>(records.first),
-           UnalignedRecords<T>(records.first + records.second * sizeof(T)));
-}
 
 /// The sections after the header (at offset).
 Sections read_sections(const char* data, size_t size, size_t offset, const std::string& path) {
@@ -404,16 +398,15 @@ Sections read_sections(const char* data, size_t size, size_t offset, const std::
   auto quality = [&](size_t m) {
     return scene.mesh_quality[m].empty() ? BuildQuality::medium : parse_quality(scene.mesh_quality[m], path);
   };
-  if (scene.meshes.size() <= 1) {  // one mesh: the BLAS's own arrays are the world's flattened ones
-    for (const Bvh& b : bvh) {
-      WideTree wide;
-      wide.nodes = records_from_bytes<RtWideNode, BigVector<RtWideNode>::allocator_type>(b.wide_nodes.first, b.wide_nodes.second);
-      wide.packets = records_from_bytes<RtTriPacket, BigVector<RtTriPacket>::allocator_type>(b.packets.first, b.packets.second);
-      out.blases.push_back(Blas::from_arrays(records_from_bytes<RtNode, BigVector<RtNode>::allocator_type>(b.nodes.first, b.nodes.second),
-                                             records_from_bytes<RtTriangle, BigVector<RtTriangle>::allocator_type>(b.tris.first, b.tris.second),
-                                             std::move(wide), scene.meshes[0].triangle_count(), path, quality(0)));
-    }
-  } else {
+  if (scene.meshes.size() == 1) {  // one mesh: the BLAS's own arrays are the world's flattened ones
+    const Bvh& b = bvh[0];
+    WideTree wide;
+    wide.nodes = records_from_bytes<RtWideNode, BigVector<RtWideNode>::allocator_type>(b.wide_nodes.first, b.wide_nodes.second);
+    wide.packets = records_from_bytes<RtTriPacket, BigVector<RtTriPacket>::allocator_type>(b.packets.first, b.packets.second);
+    out.blases.push_back(Blas::from_arrays(records_from_bytes<RtNode, BigVector<RtNode>::allocator_type>(b.nodes.first, b.nodes.second),
+                                           records_from_bytes<RtTriangle, BigVector<RtTriangle>::allocator_type>(b.tris.first, b.tris.second),
+                                           std::move(wide), scene.meshes[0].triangle_count(), path, quality(0)));
+  } else if (scene.meshes.size() > 1) {
     // Several meshes: every array read once, into place in the world's flattened arrays (the
     // World makes their indices absolute there), each mesh's slice validated as a BLAS's own.
     Blas::Sizes total;
@@ -425,8 +418,10 @@ Sections read_sections(const char* data, size_t size, size_t offset, const std::
     reserve_to_fill(f.wide_nodes, total.wide_nodes), reserve_to_fill(f.packets, total.packets);
     for (size_t m = 0; m < bvh.size(); ++m) {
       const Blas::Sizes at{f.nodes.size(), f.tris.size(), f.wide_nodes.size(), f.packets.size()};
-      append_records(f.nodes, bvh[m].nodes), append_records(f.tris, bvh[m].tris);
-      append_records(f.wide_nodes, bvh[m].wide_nodes), append_records(f.packets, bvh[m].packets);
+      append_records(f.nodes, bvh[m].nodes.first, bvh[m].nodes.second);
+      append_records(f.tris, bvh[m].tris.first, bvh[m].tris.second);
+      append_records(f.wide_nodes, bvh[m].wide_nodes.first, bvh[m].wide_nodes.second);
+      append_records(f.packets, bvh[m].packets.first, bvh[m].packets.second);
       const Blas::Sizes z{bvh[m].nodes.second, bvh[m].tris.second, bvh[m].wide_nodes.second, bvh[m].packets.second};
       const Span<RtNode> nodes_m(f.nodes.data() + at.nodes, z.nodes);
       Blas::validate(nodes_m, Span<RtTriangle>(f.tris.data() + at.tris, z.tris),

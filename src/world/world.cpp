@@ -76,7 +76,7 @@ World::World(SceneDesc scene, std::vector<Blas> blases, const WorldOptions& opti
 }
 
 World::World(SceneDesc scene, std::vector<Blas> held, FlatBlasArrays arrays, const WorldOptions& options)
-    : scene_(std::move(scene)), options_(options), blas_(std::move(held)), adopted_(std::move(arrays)), adopt_(true) {
+    : scene_(std::move(scene)), options_(options), blas_(std::move(held)) {
   if (blas_.size() != scene_.meshes.size() || blas_.size() < 2) throw Error(scene_.path, "internal: held BLASes of several meshes expected");
   Blas::Sizes total;
   for (const Blas& b : blas_) {
@@ -84,9 +84,14 @@ World::World(SceneDesc scene, std::vector<Blas> held, FlatBlasArrays arrays, con
     const Blas::Sizes z = b.sizes();
     total.nodes += z.nodes, total.tris += z.tris, total.wide_nodes += z.wide_nodes, total.packets += z.packets;
   }
-  if (total.nodes != adopted_.nodes.size() || total.tris != adopted_.tris.size() ||
-      total.wide_nodes != adopted_.wide_nodes.size() || total.packets != adopted_.packets.size())
+  if (total.nodes != arrays.nodes.size() || total.tris != arrays.tris.size() ||
+      total.wide_nodes != arrays.wide_nodes.size() || total.packets != arrays.packets.size())
     throw Error(scene_.path, "internal: held BLASes and their arrays differ in size");
+  // The flattened arrays as they are; lay_out makes their indices absolute in place.
+  buffers_.nodes.own() = std::move(arrays.nodes);
+  buffers_.tris.own() = std::move(arrays.tris);
+  buffers_.wide_nodes.own() = std::move(arrays.wide_nodes);
+  buffers_.packets.own() = std::move(arrays.packets);
   init();
 }
 
@@ -187,12 +192,11 @@ void World::lay_out(size_t first) {
   // A world of one mesh traced its BLAS's own arrays (flatten_mesh borrows them): meshes added
   // to it have no flattened copy to append to, so all are laid out again.
   if (first == 1) first = 0;
-  const bool adopt = adopt_;
-  adopt_ = false;
+  // Held BLASes before any layout: the third constructor's arrays, already in place.
+  const bool adopt = node_offset_.empty() && m > 1 && blas_[0].is_held();
   // The meshes laid out again are copied from their BLASes' arrays: held ones get them back
   // first, from where they are now.
-  if (!adopt)
-    for (size_t i = first; i < std::min(m, node_offset_.size()); ++i) restore_blas(i);
+  for (size_t i = first; i < std::min(m, node_offset_.size()); ++i) restore_blas(i);
   size_t nodes = 0, tris = 0, wide = 0, packets = 0;
   if (first > 0) {
     const Blas::Sizes z = blas_[first - 1].sizes();
@@ -221,11 +225,6 @@ void World::lay_out(size_t first) {
     return;
   }
   if (adopt) {  // the held BLASes' arrays, read into place: their indices made absolute there
-    buffers_.nodes.own() = std::move(adopted_.nodes);
-    buffers_.tris.own() = std::move(adopted_.tris);
-    buffers_.wide_nodes.own() = std::move(adopted_.wide_nodes);
-    buffers_.packets.own() = std::move(adopted_.packets);
-    adopted_ = FlatBlasArrays{};
     for (size_t i = 0; i < m; ++i) {
       const Blas::Sizes z = blas_[i].sizes();
       const uint32_t no = node_offset_[i], to = tri_offset_[i], wo = wide_offset_[i], po = packet_offset_[i];

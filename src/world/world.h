@@ -252,9 +252,6 @@ class World {
   WorldOptions options_;
   /// One per mesh; mutable so that blases() can give a held BLAS its arrays back.
   mutable std::vector<Blas> blas_;
-  /// The arrays of the third constructor until init()'s lay_out makes them the flattened ones.
-  FlatBlasArrays adopted_;
-  bool adopt_ = false;
   std::vector<double> rebuild_sah_;   ///< SAH cost at each mesh's last full build
   std::vector<int> mesh_frame_;       ///< frame index each deforming mesh shows
   std::vector<bool> mesh_moved_;      ///< positions changed since the last update
